@@ -1,0 +1,1 @@
+"""scenarios: what an engineer runs: scenarios, wind, controllers as components, criteria, CLI, plots."""

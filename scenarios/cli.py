@@ -1,0 +1,118 @@
+"""The ``masmpc`` command line.
+
+``masmpc model NAME`` prints a structural model's summary. Exit codes: 0 success, 2 bad arguments.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+__all__ = ["main", "MODELS"]
+
+
+def _benchmark(source: str) -> Callable[[], object]:
+    def build():
+        from structures import benchmark76
+
+        return benchmark76.with_tmd(source)
+
+    return build
+
+
+#: Model names the command line knows, each a builder of a StructuralModel.
+MODELS: dict[str, Callable[[], object]] = {
+    "benchmark76": _benchmark("rebuilt"),
+    "benchmark76-published": _benchmark("published"),
+}
+
+
+def model_summary(name: str, model, *, n_modes: int = 10) -> str:
+    """A readable summary of a structural model with a TMD."""
+    from structures import benchmark76
+
+    lines = [f"model {name}: {model.source}"]
+    n_floors = model.n_dof - (1 if model.tmd else 0)
+    lines.append(f"  DOFs            {model.n_dof} ({n_floors} floors" + (" + TMD)" if model.tmd else ")"))
+    building_mass = model.total_mass - (model.tmd.device.mass if model.tmd else 0.0)
+    lines.append(f"  total mass      {building_mass / 1e3:,.1f} t building (r' M r)"
+                 + (f" + {model.tmd.device.mass / 1e3:,.1f} t TMD" if model.tmd else ""))
+    if model.elevations is not None:
+        lines.append(f"  height          {model.elevations[:n_floors].max():.1f} m")
+    if model.tmd is not None:
+        from structures import StructuralModel
+
+        keep = [i for i in range(model.n_dof) if i != model.tmd.dof_index]
+        bare = StructuralModel(model.M[np.ix_(keep, keep)], model.C[np.ix_(keep, keep)],
+                               model.K[np.ix_(keep, keep)] - _tmd_spring(model, keep))
+        f5 = ", ".join(f"{f:.4f}" for f in bare.frequencies_hz(min(5, bare.n_dof)))
+        z5 = ", ".join(f"{100 * z:.2f}" for z in bare.damping_ratios(min(5, bare.n_dof)))
+        lines.append(f"  building alone  f = {f5} Hz; damping {z5} %")
+    dm = model.damped_modes(n_modes)
+    lines.append(f"  first {n_modes} modes (complex eigenvalues of the state matrix, TMD at nominal damping):")
+    lines.append("     mode   f [Hz]   period [s]   damping [%]")
+    for i, (f, z) in enumerate(zip(dm.frequencies_hz, dm.damping_ratios, strict=True)):
+        lines.append(f"     {i + 1:4d}  {f:7.4f}   {1 / f:9.4f}   {100 * z:9.3f}")
+    if model.tmd is not None:
+        dev = model.tmd.device
+        tun = dev.tuning
+        lines.append(f"  TMD on {model.dof_labels[model.tmd.floor_index]}: mass {dev.mass / 1e3:.1f} t, "
+                     f"k {dev.stiffness / 1e3:.1f} kN/m, c {dev.damping / 1e3:.2f} kN s/m, "
+                     f"f {dev.frequency_hz:.4f} Hz")
+        if tun is not None:
+            lines.append(f"    tuning: {tun.rule} to mode {tun.mode} ({tun.structure_frequency_hz:.4f} Hz), "
+                         f"modal mass {tun.modal_mass / 1e3:,.0f} t (top-normalised), mass ratio "
+                         f"{100 * tun.mass_ratio:.3f} %, damping ratio {100 * tun.damping_ratio:.2f} %")
+        lines.append(f"    semi-active damping range [{dev.c_min / 1e3:.2f}, {dev.c_max / 1e3:.2f}] kN s/m")
+    if name.startswith("benchmark76"):
+        t = benchmark76.floor_table()
+        lines.append(f"  sources: Yang, Agrawal, Samali, Wu, J. Eng. Mech. 130(4) 2004; "
+                     f"{'published B76_inp.mat' if 'published' in name else 'rebuilt from floors.csv (76-element cantilever, Guyan condensation) with the 76 modal damping ratios of damping_ratios.csv'}")
+        lines.append(f"  note: the benchmark text gives 153,000 t; the matrices hold {np.sum(t['floor_mass']) / 1e3:,.0f} t "
+                     "of lumped floor mass plus the beam mass; the TMD is sized on the first modal mass")
+    return "\n".join(lines)
+
+
+def _tmd_spring(model, keep) -> np.ndarray:
+    """The TMD spring's contribution to the floor block of K, N/m."""
+    out = np.zeros((len(keep), len(keep)))
+    f = keep.index(model.tmd.floor_index)
+    out[f, f] = model.tmd.device.stiffness
+    return out
+
+
+def _cmd_model(args: argparse.Namespace) -> int:
+    builder = MODELS.get(args.name)
+    if builder is None:
+        print(f"masmpc model: unknown model {args.name!r}; known models: {', '.join(sorted(MODELS))}",
+              file=sys.stderr)
+        return 2
+    print(model_summary(args.name, builder(), n_modes=args.modes))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="masmpc", description="Structural-control co-simulation "
+                                     "of the 76-storey benchmark building with a semi-active TMD.")
+    sub = parser.add_subparsers(dest="command", required=True)
+    p_model = sub.add_parser("model", help="print a structural model's summary")
+    p_model.add_argument("name", help=f"model name ({', '.join(sorted(MODELS))})")
+    p_model.add_argument("--modes", type=int, default=10, help="number of modes to list (default 10)")
+    p_model.set_defaults(func=_cmd_model)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``masmpc`` console script; returns the exit code."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if getattr(args, "modes", 1) < 1:
+        parser.error(f"--modes must be at least 1, got {args.modes}")
+    return args.func(args)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

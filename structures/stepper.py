@@ -1,0 +1,207 @@
+"""Co-simulation stepper: exact ZOH at the nominal damping, implicit rank-one coupling of the rest.
+
+With ``A_n = A0 - c_n b_e h'`` (the state matrix at the nominal damping ``c_n``) the plant is
+
+    x' = A_n x + B_w w + b_e f_a + b_e df,      df = -(c - c_n) h' x,
+
+where ``df`` is the part of the damper force that departs from the nominal. Over one step the forces
+``w`` and ``f_a`` and the command ``c`` are held (zero-order hold) and ``df`` is taken linear in time
+(first-order hold) between its values at both ends of the step. With
+
+    Phi = e^{A_n dt},  Gamma_w = int_0^dt e^{A_n s} ds B_w,  g0 = int_0^dt e^{A_n s} ds b_e,
+    g1 = int_0^dt e^{A_n (dt - s)} (s / dt) ds b_e,
+
+one step is
+
+    y       = Phi x_k + Gamma_w w_k + g0 f_a + (g0 - g1) df_k
+    x_{k+1} = y - dc g1 (h' y) / (1 + dc h' g1),        dc = c_k - c_n,
+
+which is the first-order-hold update with ``df_{k+1} = -dc h' x_{k+1}`` solved exactly by
+Sherman-Morrison (a scalar division). It is exact (to round-off) at ``c = c_n`` for any step, and
+second-order accurate in ``dt`` otherwise; the trapezoid-like treatment of the damper keeps it stable
+for any step and any damping in ``[c_min, c_max]``. The arithmetic is matrices times vectors and a
+few scalars, the same in numpy and in the C of the exported FMU.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg as sla
+
+from .errors import StructureError
+from .plant import Plant
+
+__all__ = ["DiscretePlant", "PlantResponse"]
+
+
+@dataclass(frozen=True, eq=False)
+class PlantResponse:
+    """Result of :meth:`DiscretePlant.simulate`.
+
+    Attributes
+    ----------
+    time : ndarray, shape (n_steps + 1,)
+        s, ``t_k = k dt``.
+    states : ndarray, shape (n_steps + 1, n_states)
+    outputs : ndarray, shape (n_steps + 1, n_outputs)
+        Outputs at ``t_k`` with the inputs of step k (the last row uses the last inputs).
+    output_names : tuple of str
+    damping : ndarray, shape (n_steps,)
+        Damping actually applied in each step (after clipping), N s/m.
+    """
+
+    time: np.ndarray
+    states: np.ndarray
+    outputs: np.ndarray
+    output_names: tuple[str, ...]
+    damping: np.ndarray
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        """One output over time, shape (n_steps + 1,)."""
+        try:
+            return self.outputs[:, self.output_names.index(name)]
+        except ValueError:
+            raise StructureError(f"{name!r} is not an output; outputs are {self.output_names[:3]}...") from None
+
+
+@dataclass(frozen=True, eq=False)
+class DiscretePlant:
+    """Stepper of a :class:`Plant` at a fixed step (see the module docstring for the scheme).
+
+    Attributes
+    ----------
+    plant : Plant
+    dt : float
+        Step, s.
+    c_nominal : float
+        Damping at which the step is exact, N s/m.
+    Phi : ndarray, shape (n_states, n_states)
+    Gamma_w : ndarray, shape (n_states, n_floors)
+    g0, g1, h : ndarray, shape (n_states,)
+    hg1 : float
+        ``h' g1``, s (stroke velocity per unit force pair after one step, m/s per N).
+    """
+
+    plant: Plant
+    dt: float
+    c_nominal: float
+    Phi: np.ndarray
+    Gamma_w: np.ndarray
+    g0: np.ndarray
+    g1: np.ndarray
+    h: np.ndarray
+    hg1: float
+
+    @classmethod
+    def from_plant(cls, plant: Plant, dt: float, *, c_nominal: float | None = None) -> DiscretePlant:
+        """Discretise ``plant`` at step ``dt`` (s) around ``c_nominal`` (N s/m, default the TMD's nominal)."""
+        if isinstance(dt, bool) or not isinstance(dt, int | float | np.floating) or not np.isfinite(dt) or dt <= 0:
+            raise StructureError(f"dt must be a positive finite number of seconds, got {dt!r}")
+        dt = float(dt)
+        c_n = plant.c_nominal if c_nominal is None else float(c_nominal)
+        if not np.isfinite(c_n) or c_n < 0:
+            raise StructureError(f"c_nominal must be non-negative and finite, got {c_nominal!r}")
+        nx, nw = plant.n_states, plant.n_floors
+        A = plant.A(c_n)
+        B = np.column_stack([plant.B_w, plant.b_e])
+        nu = nw + 1
+        big = np.zeros((nx + nu + 1, nx + nu + 1))
+        big[:nx, :nx] = A * dt
+        big[:nx, nx:nx + nu] = B * dt
+        big[nx + nu - 1, nx + nu] = 1.0  # the b_e input ramps: u(s) = u_k + r s / dt
+        E = sla.expm(big)
+        Phi = E[:nx, :nx]
+        Gamma = E[:nx, nx:nx + nu]
+        g1 = E[:nx, nx + nu]
+        h = plant.h.copy()
+        hg1 = float(h @ g1)
+        for c in (plant.c_min, plant.c_max):
+            if np.isfinite(c) and 1.0 + (c - c_n) * hg1 <= 0.0:
+                raise StructureError(
+                    f"step dt={dt} s cannot carry damping {c} N s/m around c_nominal={c_n} N s/m "
+                    f"(1 + dc h'g1 = {1.0 + (c - c_n) * hg1:.3g} <= 0); use a smaller step or a "
+                    "c_nominal inside the bounds"
+                )
+        arrays = [Phi, Gamma[:, :nw], Gamma[:, nw], g1, h]
+        for a in arrays:
+            a.setflags(write=False)
+        return cls(plant, dt, c_n, Phi, Gamma[:, :nw], Gamma[:, nw], g1, h, hg1)
+
+    @property
+    def n_states(self) -> int:
+        return self.Phi.shape[0]
+
+    def step(self, x, w, c, f_a=0.0) -> np.ndarray:
+        """Advance one step, vectorised over leading axes.
+
+        Parameters
+        ----------
+        x : array_like, shape (..., n_states)
+        w : array_like, shape (..., n_floors)
+            Floor forces held over the step, N.
+        c : array_like, shape (...)
+            Damping command, N s/m (clipped to the bounds).
+        f_a : array_like, shape (...)
+            Active force, N.
+
+        Returns
+        -------
+        ndarray, shape (..., n_states)
+        """
+        c = self.plant.clip_damping(c)
+        x = np.asarray(x, dtype=float)
+        dc = c - self.c_nominal
+        df = -dc * (x @ self.h)
+        y = x @ self.Phi.T + np.asarray(w, dtype=float) @ self.Gamma_w.T
+        y = y + np.multiply.outer(np.asarray(f_a, dtype=float), self.g0) + np.multiply.outer(df, self.g0 - self.g1)
+        s = (y @ self.h) / (1.0 + dc * self.hg1)
+        return y - np.multiply.outer(dc * s, self.g1)
+
+    def simulate(self, w, c, *, f_a=0.0, x0=None) -> PlantResponse:
+        """Step through a whole record.
+
+        Parameters
+        ----------
+        w : array_like, shape (n_steps, n_floors)
+            Floor forces per step, N.
+        c : float or array_like, shape (n_steps,)
+            Damping command per step, N s/m (clipped).
+        f_a : float or array_like, shape (n_steps,)
+            Active force per step, N.
+        x0 : array_like, shape (n_states,), optional
+            Initial state (zero by default).
+
+        Returns
+        -------
+        PlantResponse
+        """
+        p = self.plant
+        w = p.check_forces(w)
+        n = w.shape[0]
+        c = p.clip_damping(p.check_series("c", c, n))
+        f_a = p.check_series("f_a", f_a, n)
+        x = np.zeros(self.n_states) if x0 is None else np.array(x0, dtype=float)
+        if x.shape != (self.n_states,) or not np.all(np.isfinite(x)):
+            raise StructureError(f"x0 must be a finite vector of shape ({self.n_states},), got {x.shape}")
+        # Everything that does not depend on the state is computed for all steps at once.
+        U = w @ self.Gamma_w.T + np.multiply.outer(f_a, self.g0)
+        dc = c - self.c_nominal
+        den = 1.0 + dc * self.hg1
+        Phi, h, g1 = self.Phi, self.h, self.g1
+        gd = self.g0 - self.g1
+        X = np.empty((n + 1, self.n_states))
+        X[0] = x
+        for k in range(n):
+            xn = X[k + 1]
+            np.dot(Phi, x, out=xn)
+            xn += U[k]
+            dck = dc[k]
+            if dck != 0.0:
+                xn -= (dck * (h @ x)) * gd
+                xn -= (dck * (h @ xn) / den[k]) * g1
+            x = xn
+        tail = lambda a: np.append(a, a[-1:], axis=0)  # noqa: E731
+        Y = p.outputs(X, tail(w), tail(c), tail(f_a))
+        return PlantResponse(np.arange(n + 1) * self.dt, X, Y, p.output_names, c)
