@@ -43,11 +43,7 @@ def model_summary(name: str, model, *, n_modes: int = 10) -> str:
     if model.elevations is not None:
         lines.append(f"  height          {model.elevations[:n_floors].max():.1f} m")
     if model.tmd is not None:
-        from structures import StructuralModel
-
-        keep = [i for i in range(model.n_dof) if i != model.tmd.dof_index]
-        bare = StructuralModel(model.M[np.ix_(keep, keep)], model.C[np.ix_(keep, keep)],
-                               model.K[np.ix_(keep, keep)] - _tmd_spring(model, keep))
+        bare = model.without_tmd()
         f5 = ", ".join(f"{f:.4f}" for f in bare.frequencies_hz(min(5, bare.n_dof)))
         z5 = ", ".join(f"{100 * z:.2f}" for z in bare.damping_ratios(min(5, bare.n_dof)))
         lines.append(f"  building alone  f = {f5} Hz; damping {z5} %")
@@ -74,14 +70,6 @@ def model_summary(name: str, model, *, n_modes: int = 10) -> str:
         lines.append(f"  note: the benchmark text gives 153,000 t; the matrices hold {np.sum(t['floor_mass']) / 1e3:,.0f} t "
                      "of lumped floor mass plus the beam mass; the TMD is sized on the first modal mass")
     return "\n".join(lines)
-
-
-def _tmd_spring(model, keep) -> np.ndarray:
-    """The TMD spring's contribution to the floor block of K, N/m."""
-    out = np.zeros((len(keep), len(keep)))
-    f = keep.index(model.tmd.floor_index)
-    out[f, f] = model.tmd.device.stiffness
-    return out
 
 
 def _cmd_model(args: argparse.Namespace) -> int:

@@ -25,7 +25,7 @@ def as_finite_vector(name: str, value, *, length: int | None = None) -> np.ndarr
         raise StructureError(f"{name} must not be empty")
     bad = np.flatnonzero(~np.isfinite(arr))
     if bad.size:
-        raise StructureError(f"{name} must be finite, got {arr[bad[0]]!r} at index {bad[0]}")
+        raise StructureError(f"{name} must be finite, got {float(arr[bad[0]])!r} at index {bad[0]}")
     return arr
 
 
@@ -38,7 +38,7 @@ def as_positive_vector(
     if bad.size:
         expected = "non-negative" if allow_zero else "positive"
         raise StructureError(
-            f"{name} must be {expected}, got {arr[bad[0]]!r} at index {bad[0]}"
+            f"{name} must be {expected}, got {float(arr[bad[0]])!r} at index {bad[0]}"
         )
     return arr
 

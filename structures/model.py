@@ -283,6 +283,21 @@ class StructuralModel:
             self.M, C, self.K, self.dof_labels, self.elevations, None, self.source
         )
 
+    def without_tmd(self) -> StructuralModel:
+        """The building alone: the TMD DOF, spring and nominal damper removed (self if there is none)."""
+        att = self.tmd
+        if att is None:
+            return self
+        e = att.direction_vector(self.n_dof)
+        keep = [i for i in range(self.n_dof) if i != att.dof_index]
+        ix = np.ix_(keep, keep)
+        dev = att.device
+        K = (self.K - dev.stiffness * np.outer(e, e))[ix]
+        C = (self.C - dev.damping * np.outer(e, e))[ix]
+        elev = None if self.elevations is None else self.elevations[keep]
+        labels = tuple(self.dof_labels[i] for i in keep)
+        return StructuralModel(self.M[ix], C, K, labels, elev, None, self.source.removesuffix(" + TMD"))
+
     def plant(self, *, modes: int | None = None) -> Plant:
         """The first-order plant of this model (see :class:`structures.Plant`).
 

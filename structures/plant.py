@@ -94,8 +94,8 @@ class Plant:
             dev = att.device
             C0 = model.C - dev.damping * np.outer(e_phys, e_phys)
             c_min, c_max, c_nom = dev.c_min, dev.c_max, dev.damping
-            Kb = (model.K - dev.stiffness * np.outer(e_phys, e_phys))[np.ix_(floors, floors)]
-            Mb = model.M[np.ix_(floors, floors)]
+            bare = model.without_tmd()
+            Kb, Mb = bare.K, bare.M
         Lw = np.zeros((n, floors.size))
         Lw[floors, np.arange(floors.size)] = 1.0
         if modes is None:

@@ -21,7 +21,8 @@ def den_hartog(mass_ratio: float) -> tuple[float, float]:
 
     Returns ``(frequency ratio f = omega_d / omega_s, damping ratio zeta = c / (2 m_d omega_s))``:
     ``f = 1 / (1 + mu)``, ``zeta = sqrt(3 mu / (8 (1 + mu)^3))``. As in Den Hartog (Mechanical
-    Vibrations, 1956) the damping ratio is referred to the main structure's frequency omega_s.
+    Vibrations, 1956: ``c_c = 2 m Omega_n``) the damping ratio is referred to the main structure's
+    frequency omega_s, so ``c = 2 zeta m_d omega_s``.
     """
     mu = _check_mass_ratio(mass_ratio)
     return 1.0 / (1.0 + mu), math.sqrt(3.0 * mu / (8.0 * (1.0 + mu) ** 3))
@@ -32,8 +33,8 @@ def warburton(mass_ratio: float) -> tuple[float, float]:
 
     Returns ``(f, zeta)`` with ``f = sqrt(1 + mu/2) / (1 + mu)`` and
     ``zeta = sqrt(mu (1 + 3 mu / 4) / (4 (1 + mu) (1 + mu / 2)))`` (Warburton, Earthquake Eng. Struct.
-    Dyn. 10, 1982), the damping ratio referred to the main structure's frequency as in
-    :func:`den_hartog`.
+    Dyn. 10, 1982). Warburton refers the damping ratio to the absorber's own frequency omega_d, so
+    ``c = 2 zeta m_d omega_d`` (unlike :func:`den_hartog`).
     """
     mu = _check_mass_ratio(mass_ratio)
     f = math.sqrt(1.0 + mu / 2.0) / (1.0 + mu)
@@ -66,7 +67,8 @@ class TMDTuning:
     frequency_hz : float
         TMD frequency ``sqrt(k / m) / (2 pi)``, Hz.
     damping_ratio : float
-        ``c / (2 m omega_s)``, -.
+        The rule's optimum damping ratio, -: ``c / (2 m omega_s)`` for Den Hartog,
+        ``c / (2 m omega_d)`` for Warburton (each rule's own convention).
     """
 
     rule: str
@@ -207,7 +209,8 @@ class SemiActiveTMD:
         f, zeta = rules[rule](mu)
         omega_d = f * omega_s
         k = mass * omega_d**2
-        c = 2.0 * zeta * mass * omega_s
+        # each rule's own reference frequency for the damping ratio (see den_hartog, warburton)
+        c = 2.0 * zeta * mass * (omega_s if rule == "den_hartog" else omega_d)
         if c_max is None:
             if not np.isfinite(c_max_factor) or c_max_factor < 1:
                 raise StructureError(f"c_max_factor must be at least 1, got {c_max_factor!r}")

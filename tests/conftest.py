@@ -1,0 +1,26 @@
+"""Shared fixtures: the benchmark models are built once per session (about 50 ms each)."""
+
+import numpy as np
+import pytest
+
+import structures as st
+
+
+@pytest.fixture(scope="session")
+def b76() -> st.StructuralModel:
+    return st.benchmark76.building()
+
+
+@pytest.fixture(scope="session")
+def b76_tmd() -> st.StructuralModel:
+    return st.benchmark76.with_tmd()
+
+
+@pytest.fixture(scope="session")
+def b76_plant(b76_tmd) -> st.Plant:
+    return b76_tmd.plant()
+
+
+@pytest.fixture
+def rng() -> np.random.Generator:
+    return np.random.default_rng(20261213)
