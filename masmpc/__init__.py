@@ -1,4 +1,40 @@
 """masmpc: model-agnostic sparse SDE identification and stochastic MPC (the seed's method).
 
 This package imports nothing else of the project: it sees measurements and returns models and commands.
+
+Identification (issue 4)::
+
+    from masmpc import Library, identify_sde, systems
+    x = systems.lorenz().simulate(n_paths=200, n_steps=1000, dt=1e-3, rng=0)
+    sde = identify_sde(x, 1e-3, library=Library.paper(degree=6), rng=0)
+    print(sde)
 """
+
+from . import gibbs, kramers_moyal as _km_module, systems
+from .errors import ControlError, IdentificationError
+from .gibbs import SpikeSlabPrior, SpikeSlabResult, SufficientStats, log_marginal_likelihood, spike_slab
+from .identify import IdentifiedSDE, identify_sde
+from .kramers_moyal import KramersMoyalTargets, estimate_measurement_noise, kramers_moyal, window_average
+from .library import Library, Term
+
+__all__ = [
+    "ControlError",
+    "IdentificationError",
+    "IdentifiedSDE",
+    "KramersMoyalTargets",
+    "Library",
+    "SpikeSlabPrior",
+    "SpikeSlabResult",
+    "SufficientStats",
+    "Term",
+    "estimate_measurement_noise",
+    "gibbs",
+    "identify_sde",
+    "kramers_moyal",
+    "log_marginal_likelihood",
+    "spike_slab",
+    "systems",
+    "window_average",
+]
+
+del _km_module

@@ -209,6 +209,22 @@ class Plant:
         """State matrix at fixed damping ``c`` (N s/m), ``A0 - c b_e h'``."""
         return self.A0 - float(c) * np.outer(self.b_e, self.h)
 
+    def output_matrices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Matrices of the linear outputs: ``y_lin = Cl x + Dl w + dl (f_a - c h' x)``.
+
+        Returns
+        -------
+        Cl : ndarray, shape (n_linear_outputs, n_states)
+        Dl : ndarray, shape (n_linear_outputs, n_floors)
+        dl : ndarray, shape (n_linear_outputs,)
+            Response to the force pair on the damper (active force plus damper force), per N.
+
+        The remaining outputs follow from ``c`` (applied damping), ``sv = h' x`` and ``f_a``:
+        ``damping = c``, ``damper_force = c sv``, ``damper_power = c sv^2``, ``actuator_power = f_a sv``.
+        """
+        Cl, Dl, dl = self._lin_out
+        return Cl.copy(), Dl.copy(), dl.copy()
+
     @cached_property
     def _lin_out(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``y_lin = Cl x + Dl w + dl (f_a + f_T)`` with ``f_T = -c h' x``."""
