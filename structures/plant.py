@@ -247,6 +247,12 @@ class Plant:
             dl += [np.zeros(2), de_a[[t]], np.zeros(2)]
         return np.vstack(Cl), np.vstack(Dl), np.concatenate(dl)
 
+    @cached_property
+    def _lin_out_stacked(self) -> np.ndarray:
+        """``[Cl, Dl, dl]``, shape (n_linear_outputs, n_states + n_floors + 1)."""
+        Cl, Dl, dl = self._lin_out
+        return np.column_stack([Cl, Dl, dl])
+
     # ------------------------------------------------------------------ evaluation
     def clip_damping(self, c) -> np.ndarray:
         """The damping actually applied for command ``c`` (N s/m): clipped to ``[c_min, c_max]``.
@@ -283,10 +289,11 @@ class Plant:
         w = np.asarray(w, dtype=float)
         c = self.clip_damping(c)
         f_a = np.asarray(f_a, dtype=float)
-        Cl, Dl, dl = self._lin_out
         sv = x @ self.h
-        f_T = -c * sv
-        y = x @ Cl.T + w @ Dl.T + (f_a + f_T)[..., None] * dl
+        pair = (f_a - c * sv)[..., None]
+        lead = np.broadcast_shapes(x.shape[:-1], w.shape[:-1], pair.shape[:-1])
+        z = np.concatenate([np.broadcast_to(a, (*lead, a.shape[-1])) for a in (x, w, pair)], axis=-1)
+        y = z @ self._lin_out_stacked.T
         if not self.has_tmd:
             return y
         extra = np.stack(np.broadcast_arrays(c, c * sv, c * sv * sv, f_a * sv), axis=-1)

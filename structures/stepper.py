@@ -185,23 +185,31 @@ class DiscretePlant:
         x = np.zeros(self.n_states) if x0 is None else np.array(x0, dtype=float)
         if x.shape != (self.n_states,) or not np.all(np.isfinite(x)):
             raise StructureError(f"x0 must be a finite vector of shape ({self.n_states},), got {x.shape}")
-        # Everything that does not depend on the state is computed for all steps at once.
+        # Everything that does not depend on the state is computed for all steps at once. Each row
+        # of Xa is [x_k, alpha_k, beta_k] with alpha_k = -dc_k h'x_k and beta_k = -dc_k h'x_{k+1}, so
+        # that x_{k+1} = [Phi, g0 - g1, g1] @ Xa[k] + U[k] is one matrix-vector product; h'x_{k+1}
+        # is the Sherman-Morrison scalar s of the step, carried to the next step.
         U = w @ self.Gamma_w.T + np.multiply.outer(f_a, self.g0)
         dc = c - self.c_nominal
         den = 1.0 + dc * self.hg1
-        Phi, h, g1 = self.Phi, self.h, self.g1
+        nx = self.n_states
         gd = self.g0 - self.g1
-        X = np.empty((n + 1, self.n_states))
-        X[0] = x
+        Pa = np.column_stack([self.Phi, gd, self.g1])
+        hPa = np.concatenate([self.h @ self.Phi, [self.h @ gd, 0.0]])
+        hU = U @ self.h
+        Xa = np.zeros((n + 1, nx + 2))
+        Xa[0, :nx] = x
+        s = float(self.h @ x)
         for k in range(n):
-            xn = X[k + 1]
-            np.dot(Phi, x, out=xn)
-            xn += U[k]
+            row = Xa[k]
             dck = dc[k]
-            if dck != 0.0:
-                xn -= (dck * (h @ x)) * gd
-                xn -= (dck * (h @ xn) / den[k]) * g1
-            x = xn
+            row[nx] = -dck * s
+            s = (hPa @ row + hU[k]) / den[k]
+            row[nx + 1] = -dck * s
+            nxt = Xa[k + 1, :nx]
+            np.dot(Pa, row, out=nxt)
+            nxt += U[k]
+        X = np.ascontiguousarray(Xa[:, :nx])
         tail = lambda a: np.append(a, a[-1:], axis=0)  # noqa: E731
         Y = p.outputs(X, tail(w), tail(c), tail(f_a))
         return PlantResponse(np.arange(n + 1) * self.dt, X, Y, p.output_names, c)
