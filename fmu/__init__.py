@@ -1,1 +1,27 @@
-"""fmu: FMI co-simulation: FMU export of a plant, FMU import through fmpy, Python components, master."""
+"""fmu: FMI co-simulation: FMU export of a plant, FMU import through fmpy, Python components, master.
+
+Public API
+----------
+- :class:`Master` -- fixed-step Jacobi / Gauss-Seidel multi-rate master; :class:`Connection`.
+- :class:`FMUComponent` (FMI 2.0 / 3.0 Co-Simulation FMUs via fmpy), :class:`PythonComponent`
+  with :class:`Port`; the base :class:`Component`.
+- :class:`Recording` -- recorded signals (``time``, ``rec["plant.x"]``, ``to_csv``, ``to_npz``,
+  ``to_pandas``).
+- :func:`build_fmu`, :func:`fmi_headers_dir` -- compile C sources into an FMU with gcc.
+- :func:`read_ssp`, :func:`write_ssd`, :func:`write_ssp` -- SSP 1.0 system structure files.
+- Errors: :class:`CosimError` (root), :class:`FMUBuildError`, :class:`TopologyError`.
+"""
+
+from .build import build_fmu, fmi_headers_dir
+from .components import Channel, Component, Port, PythonComponent
+from .errors import CosimError, FMUBuildError, TopologyError
+from .fmu_component import FMUComponent
+from .master import Connection, Master
+from .recording import Recording
+from .ssp import read_ssp, write_ssd, write_ssp
+
+__all__ = [
+    "Master", "Connection", "Component", "FMUComponent", "PythonComponent", "Port", "Channel",
+    "Recording", "build_fmu", "fmi_headers_dir", "read_ssp", "write_ssd", "write_ssp",
+    "CosimError", "FMUBuildError", "TopologyError",
+]

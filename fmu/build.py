@@ -20,9 +20,27 @@
 - The archive is written to a temporary name beside ``path`` and renamed, so ``path`` is either the
   old file or the complete new FMU.
 
-The model description is not checked here; run ``fmpy.validate_fmu(path)`` (it wants an
-``initial`` on outputs, outputs listed in ``ModelStructure`` and ``InitialUnknowns`` as FMI 2.0
-requires, and a ``<UnitDefinitions>`` entry for every unit used).
+- fmpy's ``FMU2Slave`` / ``FMU3Slave`` look up *every* ``fmi2*`` / ``fmi3*`` function of the
+  Co-Simulation interface when they load the library (an ``AttributeError`` if one is missing), so
+  define them all; stubs returning ``fmi2Error`` / ``fmi3Error`` are fine for unused ones
+  (``tests/fmu_testlib.py:stubs_c`` generates them from the ``...TYPE`` typedefs of
+  ``fmi2FunctionTypes.h`` / ``fmi3FunctionTypes.h``).
+- Errors are :class:`fmu.errors.FMUBuildError` (a :class:`fmu.errors.CosimError`): gcc missing
+  ("gcc not found on PATH"), a compile error (the message holds the gcc command and its stderr),
+  bad arguments.
+
+The model description is not checked here; run ``fmpy.validation.validate_fmu(str(path))``, which
+returns a list of problems (fmpy 0.3.32 has no top-level ``fmpy.validate_fmu``). It wants an
+``initial`` on outputs, outputs listed in ``ModelStructure`` (and, for FMI 2.0, in
+``InitialUnknowns``), and a ``<UnitDefinitions>`` entry for every unit used. A complete example is
+``tests/fmu_testlib.py:build_test_fmu`` with ``tests/fmu_sources/fmi2_skeleton.h`` and
+``fmi3_skeleton.h``.
+
+Examples
+--------
+>>> build_fmu("gain.fmu", model_identifier="gain", model_description=xml_text,   # doctest: +SKIP
+...           sources={"gain.c": c_text, "gain.h": h_text}, fmi_version="2.0")
+PosixPath('/abs/path/gain.fmu')
 """
 
 from __future__ import annotations

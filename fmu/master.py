@@ -1,0 +1,576 @@
+"""The fixed-step co-simulation master.
+
+Semantics (H the macro step, t_k = t0 + k H, never accumulated):
+
+1. Setup: every component is instantiated and initialised (FMUs stay in initialisation mode).
+2. Initial exchange: outputs are read, then inputs are set in *exchange order* (a topological order
+   of the direct-feedthrough graph, so a feedthrough output is re-read after its own inputs changed),
+   initialisation is left, and the exchange is repeated. The first sample is recorded at t0.
+3. Macro step k:
+   - ``"jacobi"``: every component advances from t_k with the inputs of the last exchange.
+   - ``"gauss-seidel"``: components advance one after the other in the *stepping order*; before its
+     step a component receives the outputs that components earlier in the order produced at t_{k+1}.
+   A component with step h = H / n does n sub-steps at t_k + j h (j = 0..n-1), inputs held.
+   Then all outputs are read and the exchange of step 2 is repeated at t_{k+1}, so recorded inputs
+   and outputs are consistent.
+4. Recording every m-th macro step; teardown (terminate / free) in all cases.
+
+Stepping order for Gauss-Seidel: the ``order`` given to :class:`Master`, else a topological order of
+the connection graph (source before destination); ties and cycles are broken by the order in which
+the components were added (when no component has all its sources placed, the earliest-added
+remaining one goes next). An algebraic loop (a cycle through direct-feedthrough ports only) is a
+:class:`TopologyError` naming the ports and components.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from .components import Component
+from .errors import CosimError, TopologyError
+from .progress import ProgressBar
+from .recording import Recording
+
+__all__ = ["Master", "Connection", "Scheme"]
+
+Scheme = Literal["jacobi", "gauss-seidel"]
+_RTOL = 1e-9  # relative tolerance on "H / h is an integer" and "T / H is an integer"
+
+
+@dataclass(frozen=True)
+class Connection:
+    """One connection ``src -> dst`` as given, with the scalar channels it resolves to."""
+
+    src: str
+    dst: str
+    src_channels: tuple[str, ...]
+    dst_channels: tuple[str, ...]
+
+    @property
+    def src_component(self) -> str:
+        return self.src.split(".", 1)[0]
+
+    @property
+    def dst_component(self) -> str:
+        return self.dst.split(".", 1)[0]
+
+
+def _a(word: str) -> str:
+    return f"{'an' if word[:1] in 'aeiou' else 'a'} {word}"
+
+
+def _ratio(big: float, small: float) -> int | None:
+    """``big / small`` if it is an integer to relative tolerance _RTOL, else None."""
+    r = big / small
+    n = round(r)
+    if n >= 1 and abs(r - n) <= _RTOL * n:
+        return int(n)
+    return None
+
+
+def _stable_order(nodes: Sequence[str], edges: Iterable[tuple[str, str]], *, break_cycles: bool):
+    """Kahn's algorithm with ties broken by position in ``nodes``.
+
+    Returns (order, stuck): ``stuck`` is the set of nodes left in cycles when ``break_cycles`` is
+    false (then ``order`` is partial), else empty.
+    """
+    succ: dict[str, list[str]] = {n: [] for n in nodes}
+    indeg = dict.fromkeys(nodes, 0)
+    for a, b in set(edges):
+        if a != b:
+            succ[a].append(b)
+            indeg[b] += 1
+    remaining = list(nodes)
+    order = []
+    while remaining:
+        pick = next((n for n in remaining if indeg[n] == 0), None)
+        if pick is None:
+            if not break_cycles:
+                return order, set(remaining)
+            pick = remaining[0]
+        remaining.remove(pick)
+        order.append(pick)
+        for b in succ[pick]:
+            indeg[b] -= 1
+    return order, set()
+
+
+def _find_cycle(succ: dict[tuple[str, str], list[tuple[str, str]]]) -> list[tuple[str, str]] | None:
+    """A cycle in a directed graph (iterative DFS), as a node list, or None."""
+    color: dict = {}
+    for root in succ:
+        if color.get(root):
+            continue
+        stack = [(root, iter(succ.get(root, ())))]
+        path = [root]
+        color[root] = 1
+        while stack:
+            node, it = stack[-1]
+            nxt = next(it, None)
+            if nxt is None:
+                color[node] = 2
+                stack.pop()
+                path.pop()
+                continue
+            c = color.get(nxt, 0)
+            if c == 1:
+                return path[path.index(nxt):] + [nxt]
+            if c == 0:
+                color[nxt] = 1
+                path.append(nxt)
+                stack.append((nxt, iter(succ.get(nxt, ()))))
+    return None
+
+
+@dataclass(frozen=True)
+class _Gather:
+    """Where a component's input vector comes from: parts (source index, source positions, dest positions)."""
+
+    n: int
+    parts: tuple[tuple[int, np.ndarray, np.ndarray], ...]
+    single: bool  # one source filling positions 0..n-1 in order
+
+
+class Master:
+    """Fixed-step co-simulation master over connected components.
+
+    Parameters
+    ----------
+    step : float
+        Macro (communication) step H, s.
+    scheme : {"gauss-seidel", "jacobi"}, default "gauss-seidel"
+    order : sequence of str, optional
+        Gauss-Seidel stepping order (all component names). Default: see the module notes.
+
+    Examples
+    --------
+    >>> m = Master(step=0.01, scheme="gauss-seidel")                       # doctest: +SKIP
+    >>> m.add(FMUComponent("plant", "b76.fmu", step=0.0005))               # doctest: +SKIP
+    >>> m.connect("wind.F", "plant.F")                                     # doctest: +SKIP
+    >>> rec = m.run(600.0, record=["plant.x_76"], every=0.01)              # doctest: +SKIP
+    """
+
+    def __init__(self, step: float, *, scheme: Scheme = "gauss-seidel", order: Sequence[str] | None = None) -> None:
+        if not (isinstance(step, int | float) and math.isfinite(step) and step > 0):
+            raise TopologyError(f"step must be a positive finite float (s), got {step!r}")
+        if scheme not in ("jacobi", "gauss-seidel"):
+            raise TopologyError(f"scheme must be 'jacobi' or 'gauss-seidel', got {scheme!r}")
+        self.step = float(step)
+        self.scheme: Scheme = scheme
+        self.order = None if order is None else tuple(order)
+        self._components: dict[str, Component] = {}
+        self._connections: list[Connection] = []
+        self._driven: dict[tuple[str, str], str] = {}
+
+    # ---- building -------------------------------------------------------------------------------
+    @property
+    def components(self) -> dict[str, Component]:
+        """Components by name, in the order added (a copy)."""
+        return dict(self._components)
+
+    @property
+    def connections(self) -> tuple[Connection, ...]:
+        return tuple(self._connections)
+
+    def add(self, component: Component) -> Component:
+        """Add a component; its step must divide the macro step. Returns the component."""
+        if not isinstance(component, Component):
+            raise TopologyError(f"expected a Component, got {type(component).__name__}")
+        if component.name in self._components:
+            raise TopologyError(f"a component named '{component.name}' was already added", component=component.name)
+        h = self.step if component.step is None else component.step
+        if _ratio(self.step, h) is None:
+            raise TopologyError(
+                f"component step {h:.10g} s does not divide the macro step {self.step:.10g} s "
+                f"(ratio {self.step / h:.10g})", component=component.name)
+        self._components[component.name] = component
+        return component
+
+    def _split(self, signal: str) -> tuple[Component, str]:
+        if not isinstance(signal, str) or "." not in signal:
+            raise TopologyError(f"signal must be 'component.variable', got {signal!r}")
+        cname, var = signal.split(".", 1)
+        comp = self._components.get(cname)
+        if comp is None:
+            raise TopologyError(f"unknown component '{cname}' in {signal!r}; components: "
+                                f"{', '.join(self._components) or 'none'}")
+        return comp, var
+
+    def connect(self, src: str, dst: str) -> Connection:
+        """Connect output signal ``src`` to input signal ``dst`` (``"comp.var"``; vectors allowed).
+
+        Raises
+        ------
+        TopologyError
+            Unknown component or variable, ``src`` not an output or ``dst`` not an input, size,
+            type or unit mismatch, an input already driven.
+        """
+        sc, sv = self._split(src)
+        dc, dv = self._split(dst)
+        s_ch, _ = sc.resolve(sv)
+        d_ch, _ = dc.resolve(dv)
+        if len(s_ch) != len(d_ch):
+            raise TopologyError(f"size mismatch: {src!r} has {len(s_ch)} element(s), {dst!r} has {len(d_ch)}")
+        for a, b in zip(s_ch, d_ch, strict=True):
+            ca, cb = sc.channels[a], dc.channels[b]
+            if ca.causality != "output":
+                raise TopologyError(f"'{sc.name}.{a}' is {_a(ca.causality)}, not an output; cannot drive {dst!r}")
+            if cb.causality != "input":
+                raise TopologyError(f"'{dc.name}.{b}' is {_a(cb.causality)}, not an input; "
+                                    f"cannot be driven by {src!r}")
+            if ca.type != cb.type:
+                raise TopologyError(f"type mismatch: '{sc.name}.{a}' is {ca.type}, '{dc.name}.{b}' is {cb.type}")
+            if ca.unit and cb.unit and ca.unit != cb.unit:
+                raise TopologyError(f"unit mismatch: '{sc.name}.{a}' is in {ca.unit!r}, "
+                                    f"'{dc.name}.{b}' in {cb.unit!r}")
+            prev = self._driven.get((dc.name, b))
+            if prev is not None:
+                raise TopologyError(f"input '{dc.name}.{b}' is already driven by {prev!r}; cannot also connect {src!r}")
+        for b in d_ch:
+            self._driven[(dc.name, b)] = src
+        con = Connection(src, dst, tuple(s_ch), tuple(d_ch))
+        self._connections.append(con)
+        return con
+
+    # ---- analysis -------------------------------------------------------------------------------
+    def _check_algebraic_loops(self) -> None:
+        succ: dict[tuple[str, str], list[tuple[str, str]]] = {}
+        for con in self._connections:
+            for a, b in zip(con.src_channels, con.dst_channels, strict=True):
+                succ.setdefault((con.src_component, a), []).append((con.dst_component, b))
+        for comp in self._components.values():
+            for out, deps in comp.feedthrough.items():
+                for d in deps:
+                    succ.setdefault((comp.name, d), []).append((comp.name, out))
+        cycle = _find_cycle(succ)
+        if cycle:
+            names = list(dict.fromkeys(c for c, _ in cycle))
+            raise TopologyError(
+                "algebraic loop among direct-feedthrough ports: "
+                + " -> ".join(f"{c}.{v}" for c, v in cycle)
+                + f" (components: {', '.join(names)}); break it with a component without feedthrough")
+
+    def exchange_order(self) -> list[str]:
+        """Order of the input exchange: sources with direct feedthrough before their destinations."""
+        names = list(self._components)
+        edges = []
+        for con in self._connections:
+            src = self._components[con.src_component]
+            ft = src.ft_outputs()
+            if any(c in ft for c in con.src_channels):
+                edges.append((con.src_component, con.dst_component))
+        order, stuck = _stable_order(names, edges, break_cycles=False)
+        if stuck:
+            self._check_algebraic_loops()
+            raise TopologyError(
+                f"the components {', '.join(sorted(stuck))} feed each other through direct-feedthrough "
+                "outputs at component level (no port-level algebraic loop); this is not supported: "
+                "split one of them")
+        return order
+
+    def stepping_order(self) -> list[str]:
+        """Gauss-Seidel stepping order (see the module notes)."""
+        names = list(self._components)
+        if self.order is not None:
+            if sorted(self.order) != sorted(names):
+                raise TopologyError(f"order must list every component once: expected {sorted(names)}, "
+                                    f"got {list(self.order)}")
+            return list(self.order)
+        edges = [(c.src_component, c.dst_component) for c in self._connections]
+        return _stable_order(names, edges, break_cycles=True)[0]
+
+    def check(self) -> None:
+        """Validate the whole system (algebraic loops, order); raises TopologyError. Run calls it."""
+        if not self._components:
+            raise TopologyError("the master has no components")
+        self._check_algebraic_loops()
+        self.exchange_order()
+        self.stepping_order()
+
+    # ---- running --------------------------------------------------------------------------------
+    def _resolve_record(self, record: Sequence[str]):
+        """[(name, [(comp, channel), ...], is_vector, type, unit)]; connected inputs map to their sources."""
+        src_of = {}
+        for con in self._connections:
+            for a, b in zip(con.src_channels, con.dst_channels, strict=True):
+                src_of[(con.dst_component, b)] = (con.src_component, a)
+        out = []
+        seen = set()
+        for name in record:
+            if name in seen:
+                raise TopologyError(f"signal {name!r} is listed twice in record")
+            seen.add(name)
+            comp, var = self._split(name)
+            chans, is_vec = comp.resolve(var)
+            types = {comp.channels[c].type for c in chans}
+            if not types <= {"Real", "Integer", "Boolean"}:
+                raise TopologyError(f"cannot record {name!r} of type {sorted(types)}")
+            typ = types.pop() if len(types) == 1 else "Real"
+            refs = [src_of.get((comp.name, c), (comp.name, c)) for c in chans]
+            out.append((name, refs, is_vec, typ, comp.channels[chans[0]].unit))
+        return out
+
+    def run(
+        self,
+        stop_time: float,
+        *,
+        start_time: float = 0.0,
+        record: Sequence[str] = (),
+        every: float | None = None,
+        on_error: Literal["raise", "return"] = "raise",
+        progress: bool = False,
+    ) -> Recording:
+        """Run from ``start_time`` to ``stop_time``.
+
+        Parameters
+        ----------
+        stop_time : float
+            End time, s; ``stop_time - start_time`` must be a multiple of the macro step.
+        start_time : float, default 0.0
+        record : sequence of str
+            Signals to record, ``"component.signal"`` (outputs, inputs, or any FMU variable); a
+            vector name records a (n, size) array. A connected input is recorded as its source.
+        every : float, optional
+            Recording interval, s, a multiple of the macro step; default the macro step.
+        on_error : {"raise", "return"}, default "raise"
+            On a component failure: raise the :class:`CosimError` with the partial recording in its
+            ``recording`` attribute, or return that recording with ``success=False`` and ``error`` set.
+        progress : bool, default False
+            Show a progress bar on stderr (only if stderr is a terminal).
+
+        Returns
+        -------
+        Recording
+            ``time`` shape (n,), signals (n,) or (n, size).
+
+        Raises
+        ------
+        TopologyError
+            Ill-formed system, bad times or names; raised before anything is instantiated.
+        CosimError
+            A component failed (``on_error="raise"``).
+        """
+        H = self.step
+        if on_error not in ("raise", "return"):
+            raise TopologyError(f"on_error must be 'raise' or 'return', got {on_error!r}")
+        span = float(stop_time) - float(start_time)
+        n_macro = _ratio(span, H) if span > 0 else None
+        if n_macro is None:
+            raise TopologyError(f"stop_time - start_time = {span:.10g} s must be a positive multiple of "
+                                f"the macro step {H:.10g} s")
+        m_rec = 1 if every is None else _ratio(float(every), H)
+        if m_rec is None:
+            raise TopologyError(f"every = {every!r} s must be a positive multiple of the macro step {H:.10g} s")
+        self.check()
+        comps = list(self._components.values())
+        index = {c.name: i for i, c in enumerate(comps)}
+        rec_specs = self._resolve_record(record)
+
+        # bound inputs and reads per component
+        inputs: list[list[str]] = [[] for _ in comps]
+        reads: list[dict[str, int]] = [{} for _ in comps]
+        for con in self._connections:
+            i, j = index[con.src_component], index[con.dst_component]
+            for a, b in zip(con.src_channels, con.dst_channels, strict=True):
+                reads[i].setdefault(a, len(reads[i]))
+                inputs[j].append(b)
+        for _, refs, *_ in rec_specs:
+            for cname, ch in refs:
+                reads[index[cname]].setdefault(ch, len(reads[index[cname]]))
+        gathers: list[_Gather | None] = []
+        for j, comp in enumerate(comps):
+            pos = {b: p for p, b in enumerate(inputs[j])}
+            parts: dict[int, tuple[list[int], list[int]]] = {}
+            for con in self._connections:
+                if con.dst_component != comp.name:
+                    continue
+                i = index[con.src_component]
+                sp, dp = parts.setdefault(i, ([], []))
+                for a, b in zip(con.src_channels, con.dst_channels, strict=True):
+                    sp.append(reads[i][a])
+                    dp.append(pos[b])
+            if not inputs[j]:
+                gathers.append(None)
+                continue
+            ps = tuple((i, np.array(sp, dtype=np.intp), np.array(dp, dtype=np.intp)) for i, (sp, dp) in parts.items())
+            single = len(ps) == 1 and np.array_equal(ps[0][2], np.arange(len(inputs[j])))
+            gathers.append(_Gather(len(inputs[j]), ps, single))
+        for c in comps:
+            h = H if c.step is None else c.step
+            c._n_sub = _ratio(H, h)
+            c._h = h
+            c._bind(inputs[comps.index(c)], list(reads[comps.index(c)]))
+
+        exch = [index[n] for n in self.exchange_order()]
+        has_ft = [bool(c.ft_outputs()) for c in comps]
+        readers = [i for i in range(len(comps)) if reads[i]]
+        exch_plan = [(i, gathers[i], has_ft[i] and bool(reads[i])) for i in exch
+                     if gathers[i] is not None or (has_ft[i] and reads[i])]
+        if self.scheme == "gauss-seidel":
+            order = [index[n] for n in self.stepping_order()]
+            placed: set[int] = set()
+            gs_plan = []
+            for i in order:
+                g = gathers[i]
+                early = g is not None and any(p[0] in placed for p in g.parts)
+                gs_plan.append((comps[i], i, g if early else None, bool(reads[i])))
+                placed.add(i)
+        bufs: list[np.ndarray] = [np.zeros(0)] * len(comps)
+
+        # recording layout
+        n_rec = n_macro // m_rec + 1
+        rec_cols = []  # per spec: (comp index, buffer positions)
+        for _, refs, *_ in rec_specs:
+            rec_cols.append([(index[c], reads[index[c]][ch]) for c, ch in refs])
+        widths = [len(r) for r in rec_cols]
+        offsets = np.concatenate([[0], np.cumsum(widths)]).astype(int)
+        data = np.empty((n_rec, int(offsets[-1])))
+        # group recording reads per component for one fancy-index copy each
+        per_comp: dict[int, tuple[list[int], list[int]]] = {}
+        col = 0
+        for r in rec_cols:
+            for ci, bp in r:
+                src, dst = per_comp.setdefault(ci, ([], []))
+                src.append(bp)
+                dst.append(col)
+                col += 1
+        rec_plan = [(ci, np.array(s, dtype=np.intp), np.array(d, dtype=np.intp)) for ci, (s, d) in per_comp.items()]
+        t0 = float(start_time)
+        times = t0 + (m_rec * np.arange(n_rec)) * H  # t = t0 + k H with integer k, as in the loop
+
+        def set_inputs(i: int, g: _Gather) -> None:
+            if g.single:
+                _, sp, _ = g.parts[0]
+                comps[i]._set(bufs[g.parts[0][0]][sp])
+            else:
+                vals = np.empty(g.n)
+                for s, sp, dp in g.parts:
+                    vals[dp] = bufs[s][sp]
+                comps[i]._set(vals)
+
+        def exchange(t: float) -> None:
+            for i, g, reread in exch_plan:
+                if g is not None:
+                    set_inputs(i, g)
+                if reread:
+                    bufs[i] = comps[i]._get(t)
+
+        def sample(row: int) -> None:
+            out = data[row]
+            for ci, s, d in rec_plan:
+                out[d] = bufs[ci][s]
+
+        rows = 0
+        error: CosimError | None = None
+        failed: str | None = None
+        bar = ProgressBar(n_macro, t0 + n_macro * H, enabled=progress)
+        t = t0
+        try:
+            try:
+                for c in comps:
+                    t = t0
+                    c._setup(t0, t0 + n_macro * H)
+                for i in readers:
+                    bufs[i] = comps[i]._get(t0)
+                exchange(t0)
+                for c in comps:
+                    c._exit_init()
+                for i in readers:
+                    bufs[i] = comps[i]._get(t0)
+                exchange(t0)
+                sample(0)
+                rows = 1
+                jacobi = self.scheme == "jacobi"
+                show = bar.enabled
+                for k in range(n_macro):
+                    t = t0 + k * H
+                    t1 = t0 + (k + 1) * H
+                    if jacobi:
+                        for c in comps:
+                            c._advance(t, H)
+                        for i in readers:
+                            bufs[i] = comps[i]._get(t1)
+                    else:
+                        for c, i, g, rd in gs_plan:
+                            if g is not None:
+                                set_inputs(i, g)
+                            c._advance(t, H)
+                            if rd:
+                                bufs[i] = c._get(t1)
+                    if exch_plan:
+                        exchange(t1)
+                    if (k + 1) % m_rec == 0:
+                        sample(rows)
+                        rows += 1
+                    if show:
+                        bar.update(k + 1, t1)
+            except CosimError as exc:
+                if exc.time is None:
+                    exc.time = t
+                    exc.args = (exc._format(),)
+                error = exc
+                failed = exc.component
+        finally:
+            bar.close()
+            teardown_error = None
+            for c in comps:
+                try:
+                    c._teardown(failed=c.name == failed)
+                except Exception as exc:  # noqa: BLE001 -- keep freeing the others
+                    if teardown_error is None:
+                        teardown_error = CosimError(f"teardown failed: {exc}", component=c.name)
+        rec = self._recording(times[:rows], data[:rows], rec_specs, offsets, error)
+        if error is None and teardown_error is not None:
+            error = teardown_error
+            rec = self._recording(times[:rows], data[:rows], rec_specs, offsets, error)
+        if error is not None:
+            if on_error == "raise":
+                error.recording = rec
+                raise error
+        return rec
+
+    @staticmethod
+    def _recording(times, data, rec_specs, offsets, error) -> Recording:
+        signals, units = {}, {}
+        for k, (name, _refs, is_vec, typ, unit) in enumerate(rec_specs):
+            block = data[:, offsets[k]:offsets[k + 1]]
+            if typ == "Integer":
+                block = np.rint(block).astype(np.int64)
+            elif typ == "Boolean":
+                block = block != 0
+            else:
+                block = block.copy()
+            signals[name] = block if is_vec else block[:, 0]
+            units[name] = unit
+        return Recording(time=times.copy(), signals=signals, units=units, success=error is None,
+                         message="" if error is None else str(error), error=error)
+
+    # ---- system files -----------------------------------------------------------------------------
+    @classmethod
+    def from_ssp(cls, path: str | os.PathLike, *, step: float | None = None, scheme: Scheme | None = None,
+                 component_steps: Mapping[str, float] | None = None) -> Master:
+        """Build a master from an SSP 1.0 ``.ssp`` or ``.ssd`` file; see :func:`fmu.ssp.read_ssp`.
+
+        ``step`` (s) and ``scheme`` default to the values stored by :meth:`to_ssd` / :meth:`to_ssp`.
+        """
+        from .ssp import read_ssp
+
+        return read_ssp(path, step=step, scheme=scheme, component_steps=component_steps)
+
+    def to_ssd(self, path: str | os.PathLike) -> None:
+        """Write the system as an SSP 1.0 ``.ssd`` referencing the FMU files (see :mod:`fmu.ssp`)."""
+        from .ssp import write_ssd
+
+        write_ssd(self, path)
+
+    def to_ssp(self, path: str | os.PathLike) -> None:
+        """Write an SSP 1.0 ``.ssp`` archive with the FMUs embedded in ``resources/``."""
+        from .ssp import write_ssp
+
+        write_ssp(self, path)

@@ -1,0 +1,281 @@
+"""SSP 1.0 system structure files: read a system built elsewhere, write the ones we build.
+
+Reading (:func:`read_ssp`) supports one flat ``<ssd:System>`` of FMU components
+(``type="application/x-fmu-sharedlibrary"``, the default), their ``<ssd:Connection>`` elements
+(``startElement``/``startConnector`` -> ``endElement``/``endConnector``) and parameter bindings
+given inline (``<ssd:ParameterValues><ssv:ParameterSet>``) or as ``.ssv`` files, with an optional
+``prefix``. Connections to the system's own connectors, nested systems, signal dictionaries and
+parameter mappings are rejected with a :class:`TopologyError`. A ``source`` is resolved relative to
+the ``.ssd`` (for a ``.ssp``: the archive root, extracted to a temporary directory that lives as long
+as the returned master).
+
+Writing (:func:`write_ssd`, :func:`write_ssp`): FMU components only (a PythonComponent has no SSP
+representation); every scalar connection becomes one ``<ssd:Connection>``; the FMU parameters are
+written inline; the macro step, scheme, order and component steps, which SSP 1.0 cannot express, go
+into an ``<ssc:Annotation type="org.masmpc.cosim">`` that :func:`read_ssp` uses when ``step`` is not
+given.
+"""
+
+from __future__ import annotations
+
+import os
+import pathlib
+import shutil
+import tempfile
+import urllib.parse
+import weakref
+import xml.etree.ElementTree as ET
+import zipfile
+from collections.abc import Mapping
+from typing import Any
+
+from .errors import TopologyError
+
+__all__ = ["read_ssp", "write_ssd", "write_ssp", "SSD_NS", "SSC_NS", "SSV_NS"]
+
+SSD_NS = "http://ssp-standard.org/SSP1/SystemStructureDescription"
+SSC_NS = "http://ssp-standard.org/SSP1/SystemStructureCommon"
+SSV_NS = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
+MASMPC_NS = "urn:masmpc:cosim"
+_ANNOTATION = "org.masmpc.cosim"
+_FMU_TYPE = "application/x-fmu-sharedlibrary"
+
+
+def _q(ns: str, tag: str) -> str:
+    return f"{{{ns}}}{tag}"
+
+
+def _resolve_source(base: pathlib.Path, source: str) -> pathlib.Path:
+    parsed = urllib.parse.urlparse(source)
+    if parsed.scheme == "file":
+        return pathlib.Path(urllib.parse.unquote(parsed.path))
+    if parsed.scheme and len(parsed.scheme) > 1:
+        raise TopologyError(f"component source {source!r}: only relative paths and file: URIs are supported")
+    return (base / urllib.parse.unquote(source)).resolve()
+
+
+def _parameter_set(elem: ET.Element, prefix: str) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for p in elem.iter(_q(SSV_NS, "Parameter")):
+        name = prefix + p.get("name", "")
+        for child in p:
+            tag = child.tag.split("}", 1)[-1]
+            v = child.get("value")
+            if tag == "Real":
+                out[name] = float(v)
+            elif tag in ("Integer", "Enumeration"):
+                out[name] = int(v)
+            elif tag == "Boolean":
+                out[name] = v.strip().lower() in ("true", "1")
+            elif tag == "String":
+                out[name] = v
+            else:
+                raise TopologyError(f"parameter {name!r}: SSV type {tag} is not supported")
+    return out
+
+
+def _bindings(comp: ET.Element, base: pathlib.Path) -> dict[str, Any]:
+    params: dict[str, Any] = {}
+    for b in comp.findall(f"{_q(SSD_NS, 'ParameterBindings')}/{_q(SSD_NS, 'ParameterBinding')}"):
+        if b.find(_q(SSD_NS, "ParameterMapping")) is not None:
+            raise TopologyError(f"component '{comp.get('name')}': parameter mappings are not supported")
+        prefix = b.get("prefix", "")
+        src = b.get("source")
+        if src:
+            tree = ET.parse(_resolve_source(base, src))
+            params.update(_parameter_set(tree.getroot(), prefix))
+        values = b.find(_q(SSD_NS, "ParameterValues"))
+        if values is not None:
+            params.update(_parameter_set(values, prefix))
+    return params
+
+
+def _annotation(root: ET.Element) -> ET.Element | None:
+    for a in root.iter(_q(SSC_NS, "Annotation")):
+        if a.get("type") == _ANNOTATION:
+            return a.find(_q(MASMPC_NS, "Cosim"))
+    return None
+
+
+def read_ssp(path: str | os.PathLike, *, step: float | None = None, scheme: str | None = None,
+             component_steps: Mapping[str, float] | None = None):
+    """Build a :class:`fmu.Master` from an SSP 1.0 ``.ssp`` archive or ``.ssd`` file.
+
+    Parameters
+    ----------
+    path : path-like
+        ``.ssp`` (a zip holding ``SystemStructure.ssd``) or ``.ssd``.
+    step : float, optional
+        Macro step, s. Default: the one in our annotation; required if the file has none.
+    scheme : {"gauss-seidel", "jacobi"}, optional
+        Default: the annotation's, else ``"gauss-seidel"``.
+    component_steps : mapping of str to float, optional
+        Own steps by component name, s; override the annotation's.
+
+    Returns
+    -------
+    fmu.Master
+
+    Raises
+    ------
+    TopologyError
+        Unsupported SSP content, a missing FMU, no step, or any connection error.
+    """
+    from .fmu_component import FMUComponent
+    from .master import Master
+
+    path = pathlib.Path(path)
+    tmp = None
+    if zipfile.is_zipfile(path):
+        tmp = tempfile.mkdtemp(prefix="masmpc_ssp_")
+        try:
+            with zipfile.ZipFile(path) as z:
+                z.extractall(tmp)
+        except Exception:
+            shutil.rmtree(tmp, ignore_errors=True)
+            raise
+        ssd = pathlib.Path(tmp, "SystemStructure.ssd")
+        if not ssd.is_file():
+            shutil.rmtree(tmp, ignore_errors=True)
+            raise TopologyError(f"{path} has no SystemStructure.ssd at its root")
+    else:
+        ssd = path
+    try:
+        root = ET.parse(ssd).getroot()
+        if root.tag != _q(SSD_NS, "SystemStructureDescription"):
+            raise TopologyError(f"{ssd.name}: root element must be ssd:SystemStructureDescription in "
+                                f"namespace {SSD_NS}, got {root.tag}")
+        system = root.find(_q(SSD_NS, "System"))
+        if system is None:
+            raise TopologyError(f"{ssd.name}: no ssd:System element")
+        ann = _annotation(root)
+        steps = {}
+        order = None
+        if ann is not None:
+            step = float(ann.get("step")) if step is None and ann.get("step") else step
+            scheme = scheme or ann.get("scheme")
+            steps = {c.get("name"): float(c.get("step")) for c in ann.findall(_q(MASMPC_NS, "Component"))
+                     if c.get("step")}
+            order = ann.get("order", "").split() or None
+        steps.update(component_steps or {})
+        if step is None:
+            raise TopologyError(f"{ssd.name} does not give a macro step: pass step=")
+        master = Master(step, scheme=scheme or "gauss-seidel", order=order)
+        elements = system.find(_q(SSD_NS, "Elements"))
+        base = ssd.parent
+        for el in ([] if elements is None else list(elements)):
+            tag = el.tag.split("}", 1)[-1]
+            if tag != "Component":
+                raise TopologyError(f"{ssd.name}: element <{tag} name={el.get('name')!r}> is not supported "
+                                    "(only a flat system of FMU components)")
+            name = el.get("name")
+            if el.get("type", _FMU_TYPE) != _FMU_TYPE:
+                raise TopologyError(f"component '{name}': type {el.get('type')!r} is not an FMU", component=name)
+            src = _resolve_source(base, el.get("source", ""))
+            master.add(FMUComponent(name, src, step=steps.get(name), parameters=_bindings(el, base)))
+        conns = system.find(_q(SSD_NS, "Connections"))
+        for c in ([] if conns is None else conns.findall(_q(SSD_NS, "Connection"))):
+            se, sc, ee, ec = (c.get(k) for k in ("startElement", "startConnector", "endElement", "endConnector"))
+            if not se or not ee:
+                raise TopologyError(f"connection {se or '<system>'}.{sc} -> {ee or '<system>'}.{ec}: connections "
+                                    "to the system's own connectors are not supported")
+            master.connect(f"{se}.{sc}", f"{ee}.{ec}")
+    except BaseException:
+        if tmp:
+            shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    if tmp:
+        weakref.finalize(master, shutil.rmtree, tmp, True)
+    return master
+
+
+def _type_elem(typ: str) -> str:
+    return {"Real": "Real", "Integer": "Integer", "Boolean": "Boolean"}.get(typ, "Real")
+
+
+def _ssd_tree(master, sources: Mapping[str, str], name: str) -> ET.ElementTree:
+    from .fmu_component import FMUComponent
+
+    ET.register_namespace("ssd", SSD_NS)
+    ET.register_namespace("ssc", SSC_NS)
+    ET.register_namespace("ssv", SSV_NS)
+    ET.register_namespace("masmpc", MASMPC_NS)
+    root = ET.Element(_q(SSD_NS, "SystemStructureDescription"), {"version": "1.0", "name": name})
+    system = ET.SubElement(root, _q(SSD_NS, "System"), {"name": "root"})
+    elements = ET.SubElement(system, _q(SSD_NS, "Elements"))
+    used: dict[str, list[str]] = {}
+    for con in master.connections:
+        used.setdefault(con.src_component, []).extend(con.src_channels)
+        used.setdefault(con.dst_component, []).extend(con.dst_channels)
+    for comp in master.components.values():
+        if not isinstance(comp, FMUComponent):
+            raise TopologyError(f"component '{comp.name}' is a {type(comp).__name__}; only FMU components can "
+                                "be written to SSP", component=comp.name)
+        el = ET.SubElement(elements, _q(SSD_NS, "Component"),
+                           {"name": comp.name, "type": _FMU_TYPE, "source": sources[comp.name]})
+        chans = list(dict.fromkeys(used.get(comp.name, [])))
+        if chans:
+            cons = ET.SubElement(el, _q(SSD_NS, "Connectors"))
+            for ch in chans:
+                info = comp.channels[ch]
+                c = ET.SubElement(cons, _q(SSD_NS, "Connector"), {"name": ch, "kind": info.causality})
+                ET.SubElement(c, _q(SSC_NS, _type_elem(info.type)))
+        if comp.parameters:
+            pb = ET.SubElement(ET.SubElement(el, _q(SSD_NS, "ParameterBindings")), _q(SSD_NS, "ParameterBinding"))
+            ps = ET.SubElement(ET.SubElement(pb, _q(SSD_NS, "ParameterValues")), _q(SSV_NS, "ParameterSet"),
+                               {"version": "1.0", "name": f"{comp.name}_parameters"})
+            params = ET.SubElement(ps, _q(SSV_NS, "Parameters"))
+            for k, v in comp.parameters.items():
+                v = v[0] if isinstance(v, tuple) else v
+                p = ET.SubElement(params, _q(SSV_NS, "Parameter"), {"name": k})
+                typ = comp.channels[k].type
+                if typ == "Boolean":
+                    ET.SubElement(p, _q(SSV_NS, "Boolean"), {"value": "true" if v else "false"})
+                elif typ == "Integer":
+                    ET.SubElement(p, _q(SSV_NS, "Integer"), {"value": str(int(v))})
+                elif typ == "Real":
+                    ET.SubElement(p, _q(SSV_NS, "Real"), {"value": repr(float(v))})
+                else:
+                    ET.SubElement(p, _q(SSV_NS, "String"), {"value": str(v)})
+    connections = ET.SubElement(system, _q(SSD_NS, "Connections"))
+    for con in master.connections:
+        for a, b in zip(con.src_channels, con.dst_channels, strict=True):
+            ET.SubElement(connections, _q(SSD_NS, "Connection"),
+                          {"startElement": con.src_component, "startConnector": a,
+                           "endElement": con.dst_component, "endConnector": b})
+    anns = ET.SubElement(root, _q(SSC_NS, "Annotations"))
+    ann = ET.SubElement(anns, _q(SSC_NS, "Annotation"), {"type": _ANNOTATION})
+    attrs = {"step": repr(master.step), "scheme": master.scheme}
+    if master.order is not None:
+        attrs["order"] = " ".join(master.order)
+    cosim = ET.SubElement(ann, _q(MASMPC_NS, "Cosim"), attrs)
+    for comp in master.components.values():
+        if comp.step is not None:
+            ET.SubElement(cosim, _q(MASMPC_NS, "Component"), {"name": comp.name, "step": repr(comp.step)})
+    ET.indent(root)
+    return ET.ElementTree(root)
+
+
+def write_ssd(master, path: str | os.PathLike, *, name: str = "system") -> None:
+    """Write ``master`` as an ``.ssd``; FMU sources are paths relative to the file's directory."""
+    path = pathlib.Path(path).absolute()
+    sources = {}
+    for comp in master.components.values():
+        p = getattr(comp, "path", None)
+        if p is not None:
+            sources[comp.name] = urllib.parse.quote(os.path.relpath(p, path.parent).replace(os.sep, "/"))
+    _ssd_tree(master, sources, name).write(path, xml_declaration=True, encoding="UTF-8")
+
+
+def write_ssp(master, path: str | os.PathLike, *, name: str = "system") -> None:
+    """Write ``master`` as an ``.ssp`` archive: ``SystemStructure.ssd`` + ``resources/<component>.fmu``."""
+    path = pathlib.Path(path).absolute()
+    sources = {c.name: f"resources/{c.name}.fmu" for c in master.components.values()}
+    tree = _ssd_tree(master, sources, name)
+    with tempfile.TemporaryDirectory(prefix="masmpc_ssp_") as tmp:
+        ssd = pathlib.Path(tmp, "SystemStructure.ssd")
+        tree.write(ssd, xml_declaration=True, encoding="UTF-8")
+        with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as z:
+            z.write(ssd, "SystemStructure.ssd")
+            for comp in master.components.values():
+                z.write(comp.path, sources[comp.name])
