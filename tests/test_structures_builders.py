@@ -167,3 +167,24 @@ def test_damping_command_is_clipped_and_reported():
     np.testing.assert_array_equal(tmd.clip([-1.0, 12.0, 99.0]), [5.0, 12.0, 20.0])
     with pytest.raises(StructureError, match="must not be NaN"):
         tmd.clip(np.nan)
+
+
+def test_rotary_inertia_lowers_frequencies_and_is_condensed():
+    h = np.full(5, 4.0)
+    base = st.cantilever(h, 1e11, 1e4, np.full(5, 2e5))
+    rot = st.cantilever(h, 1e11, 1e4, np.full(5, 2e5), rotary_inertia=np.full(5, 5e7))
+    assert rot.n_dof == 5
+    # added inertia can only lower every Rayleigh quotient
+    assert np.all(rot.frequencies_hz() < base.frequencies_hz())
+    np.testing.assert_array_equal(rot.K, base.K)  # inertia does not touch the condensed stiffness
+
+
+def test_mode_shape_normalisations(b76):
+    top = b76.mode_shapes(3, normalize="top")
+    np.testing.assert_allclose(top[-1], 1.0, rtol=1e-14)
+    mass = b76.mode_shapes(3)
+    np.testing.assert_allclose(mass.T @ b76.M @ mass, np.eye(3), atol=1e-10)
+    # top-normalised modal mass phi' M phi equals modal_masses()
+    np.testing.assert_allclose(np.einsum("ij,jk,ki->i", top.T, b76.M, top), b76.modal_masses(3), rtol=1e-10)
+    # effective masses sum to the total mass over all modes
+    assert b76.effective_masses().sum() == pytest.approx(b76.total_mass, rel=1e-9)
