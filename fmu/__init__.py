@@ -7,6 +7,7 @@ Public API
   with :class:`Port`; the base :class:`Component`.
 - :class:`Recording` -- recorded signals (``time``, ``rec["plant.x"]``, ``to_csv``, ``to_npz``,
   ``to_pandas``).
+- :func:`export_plant` -- a :class:`structures.Plant` as an FMI 2.0 / 3.0 Co-Simulation FMU (generated C).
 - :func:`build_fmu`, :func:`fmi_headers_dir` -- compile C sources into an FMU with gcc.
 - :func:`read_ssp`, :func:`write_ssd`, :func:`write_ssp` -- SSP 1.0 system structure files.
 - Errors: :class:`CosimError` (root), :class:`FMUBuildError`, :class:`TopologyError`.
@@ -14,7 +15,8 @@ Public API
 
 from .build import build_fmu, fmi_headers_dir
 from .components import Channel, Component, Port, PythonComponent
-from .errors import CosimError, FMUBuildError, TopologyError
+from .errors import CosimError, FMUBuildError, PlantExportError, TopologyError
+from .export import export_plant
 from .fmu_component import FMUComponent
 from .master import Connection, Master
 from .recording import Recording
@@ -23,5 +25,5 @@ from .ssp import read_ssp, write_ssd, write_ssp
 __all__ = [
     "Master", "Connection", "Component", "FMUComponent", "PythonComponent", "Port", "Channel",
     "Recording", "build_fmu", "fmi_headers_dir", "read_ssp", "write_ssd", "write_ssp",
-    "CosimError", "FMUBuildError", "TopologyError",
+    "CosimError", "FMUBuildError", "PlantExportError", "TopologyError", "export_plant",
 ]

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from typing import Any
 
-__all__ = ["CosimError", "FMUBuildError", "TopologyError"]
+__all__ = ["CosimError", "FMUBuildError", "PlantExportError", "TopologyError"]
 
 
 class CosimError(RuntimeError):
@@ -73,3 +73,7 @@ class FMUBuildError(CosimError):
 
 class TopologyError(CosimError, ValueError):
     """The system is ill-formed: bad connection, bad step, algebraic loop. Raised before the run."""
+
+
+class PlantExportError(FMUBuildError, ValueError):
+    """Invalid arguments to :func:`fmu.export_plant` (raised before anything is compiled)."""

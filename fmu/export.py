@@ -1,0 +1,542 @@
+"""Export a :class:`structures.Plant` as a standalone Co-Simulation FMU (FMI 2.0 or 3.0).
+
+:func:`export_plant` generates C source that implements the FMI API with the plant's stepper
+matrices baked in, compiles it with gcc through :func:`fmu.build.build_fmu` and packs a source FMU
+(``fmpy compile`` can rebuild it on another platform). The FMU needs no Python at run time.
+
+The generated FMU
+-----------------
+Internal integrator
+    The scheme of :mod:`structures.stepper` (exact zero-order hold at ``c_nominal``, the damper's
+    rank-one bilinear term coupled implicitly by Sherman-Morrison), at the fixed internal step
+    ``step``. It is stable for any damping in the declared bounds. A ``doStep`` whose
+    communication step is an integer multiple ``n`` of ``step`` (to a relative 1e-9) runs ``n``
+    substeps with the inputs held; any other step size gives ``fmi2Error`` / ``fmi3Error`` with a
+    logged message naming both steps. The step is declared as the constant ``step`` (s), as the
+    default experiment's ``stepSize`` and, for FMI 3.0, as ``fixedInternalStepSize``.
+Variables (value references in this order)
+    ``time`` (s); inputs ``F_<floor>`` (N), ``c_cmd`` (N.s/m, start ``c_nominal``) and ``f_a``
+    (N); tunable parameters ``c_min`` and ``c_max`` (N.s/m); the constant ``step`` (s); outputs
+    exactly :attr:`structures.Plant.output_names` (``damping`` is the applied, clipped damping);
+    the states :attr:`structures.Plant.state_names` as local variables (``q*`` in m, ``qd*`` in
+    m/s for a plant in physical coordinates; no unit for modal coordinates). A plant without a TMD
+    is exported without ``c_cmd``, ``f_a``, ``c_min``, ``c_max`` and the damper outputs.
+Outputs
+    Evaluated at the current time from the state and the inputs set now, as
+    :meth:`structures.Plant.outputs` does; accelerations, ``damping`` and the damper and actuator
+    outputs have direct feedthrough. ``ModelStructure`` lists the exact dependencies, from the
+    nonzero pattern of :meth:`structures.Plant.output_matrices` (``constant`` for the linear
+    force terms, ``dependent`` for the terms through the clipped damping and the powers); the
+    initial unknowns also depend on ``c_min`` and ``c_max`` where ``c_cmd`` enters.
+Parameters ``c_min``, ``c_max``
+    Tunable: settable before, during and after initialisation; a new value applies from the next
+    ``doStep``. A value that is negative, non-finite or that the internal step cannot carry
+    (``1 + (c - c_nominal) h'g1 <= 0``, see :mod:`structures.stepper`) is rejected when set;
+    ``c_min > c_max`` is rejected at ``ExitInitializationMode`` and ``doStep``.
+Errors
+    Every rejected call (NaN or inf value, setting an output, a state or the constant ``step``,
+    a call in the wrong phase, a bad communication step, an unknown value reference) stores
+    nothing, logs the reason (category ``logStatusError``, always sent to the logger) and returns
+    ``fmi2Error`` / ``fmi3Error``. As the standard says, the instance is then in the error state:
+    only getters, ``SetFMUState`` (to a state saved before), ``Reset`` and ``FreeInstance`` are
+    accepted until it is left.
+FMU state
+    Get, set, free, serialise and deserialise (time, state vector, inputs, parameters, phase).
+    Several instances may live in one process: all mutable data is in the instance.
+
+Accuracy and speed (measured on the 77-DOF benchmark plant, 0.01 s)
+    States agree with :meth:`structures.DiscretePlant.simulate` to 3e-13 relative or better over 60 s
+    of white-noise wind with switching damping; the absolute accelerations to 6.5e-10 relative.
+    The accelerations are ill-conditioned sums (about 2e6 times larger terms than the result),
+    so round-off in the states shows there: against an extended-precision run, the FMU's
+    accelerations are off by about 3-4e-10 and numpy's by 3.2e-10. The C sums every matrix
+    row in index order in small groups (neighbouring floors cancel within one running sum) and
+    steps in increment form ``x + ((Phi - I) x + u)``; a plain SIMD dot product doubled the
+    error. One internal step takes about 3 us; fmpy's per-call overhead dominates when a Python
+    master steps it.
+
+The C is split into a core shared by both FMI versions (``plant_core.c``: phases, variables,
+stepper, FMU state), a thin wrapper per version (``plant_fmi2.c`` / ``plant_fmi3.c``), generated
+stubs for the remaining functions of the standard (``plant_stubs.c``, they log and return an
+error) and the generated data (``plant_sizes.h``, ``plant_data.h``).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import os
+import pathlib
+import re
+import uuid
+from collections.abc import Sequence
+from dataclasses import dataclass
+from importlib import resources
+from typing import TYPE_CHECKING, Literal
+from xml.sax.saxutils import quoteattr
+
+import numpy as np
+
+from .build import build_fmu, fmi_headers_dir
+from .errors import PlantExportError
+
+if TYPE_CHECKING:  # pragma: no cover
+    from structures import DiscretePlant, Plant
+
+__all__ = ["export_plant"]
+
+FMIVersion = Literal["2.0", "3.0"]
+
+#: Unit definitions (SI base-unit exponents) of every unit the FMU may declare.
+_UNITS = {
+    "s": {"s": 1}, "m": {"m": 1}, "m/s": {"m": 1, "s": -1}, "m/s2": {"m": 1, "s": -2},
+    "N": {"kg": 1, "m": 1, "s": -2}, "N.s/m": {"kg": 1, "s": -1}, "W": {"kg": 1, "m": 2, "s": -3},
+}
+_CORE_FILES = ("plant_core.h", "plant_core.c")
+_WRAPPER = {"2.0": "plant_fmi2.c", "3.0": "plant_fmi3.c"}
+_CFLAGS = ("-O3", "-Wall", "-std=c99", "-D_POSIX_C_SOURCE=200112L")
+
+
+# ---------------------------------------------------------------------------------------------- variables
+@dataclass(frozen=True)
+class _Var:
+    """One scalar Real / Float64 variable of the generated FMU (value reference = position)."""
+
+    name: str
+    causality: str
+    variability: str
+    initial: str | None = None
+    start: float | None = None
+    unit: str | None = None
+    description: str = ""
+    minimum: float | None = None
+    depends: tuple[tuple[str, str], ...] | None = None  # outputs: (input name, kind)
+    init_depends: tuple[tuple[str, str], ...] | None = None
+
+
+def _output_dependencies(plant: Plant) -> list[tuple[tuple[str, str], ...]]:
+    """Per output: the inputs it depends on directly, with the FMI dependency kind.
+
+    From ``y_lin = Cl x + Dl w + dl (f_a - c h'x)`` (``c`` the clipped command) and the damper
+    outputs ``damping = c``, ``damper_force = c sv``, ``damper_power = c sv^2``,
+    ``actuator_power = f_a sv``.
+    """
+    _, Dl, dl = plant.output_matrices()
+    forces = [f"F_{s}" for s in plant.floor_names]
+    deps = []
+    for i in range(Dl.shape[0]):
+        d = [(forces[j], "constant") for j in np.flatnonzero(Dl[i])]
+        if plant.has_tmd and dl[i] != 0.0:
+            d += [("c_cmd", "dependent"), ("f_a", "constant")]
+        deps.append(tuple(d))
+    if plant.has_tmd:
+        on_c = (("c_cmd", "dependent"),)
+        deps += [on_c, on_c, on_c, (("f_a", "dependent"),)]
+    return deps
+
+
+def _variables(plant: Plant, disc: DiscretePlant) -> list[_Var]:
+    """All variables in value-reference order."""
+    v = [_Var("time", "independent", "continuous", unit="s", description="simulation time")]
+    v += [_Var(f"F_{s}", "input", "continuous", start=0.0, unit="N", description=f"wind force on floor {s}")
+          for s in plant.floor_names]
+    if plant.has_tmd:
+        v += [
+            _Var("c_cmd", "input", "continuous", start=float(disc.c_nominal), unit="N.s/m",
+                 description="damping command of the semi-active damper (clipped to [c_min, c_max])"),
+            _Var("f_a", "input", "continuous", start=0.0, unit="N",
+                 description="active force between TMD and floor (+ pushes the TMD in +x)"),
+            _Var("c_min", "parameter", "tunable", "exact", float(plant.c_min), "N.s/m",
+                 "lower damping bound", minimum=0.0),
+            _Var("c_max", "parameter", "tunable", "exact", float(plant.c_max), "N.s/m",
+                 "upper damping bound", minimum=0.0),
+        ]
+    v.append(_Var("step", "local", "constant", "exact", float(disc.dt), "s",
+                  "internal step; communication steps must be integer multiples of it"))
+    for name, dep in zip(plant.output_names, _output_dependencies(plant), strict=True):
+        init = dep + ((("c_min", "dependent"), ("c_max", "dependent"))
+                      if any(d == "c_cmd" for d, _ in dep) else ())
+        v.append(_Var(name, "output", "continuous", "calculated", unit=plant.output_unit(name),
+                      description=_output_description(name), depends=dep, init_depends=init))
+    physical = plant.modes is None
+    for k, name in enumerate(plant.state_names):
+        unit = ("m" if k < plant.n_q else "m/s") if physical else None
+        v.append(_Var(name, "local", "continuous", "calculated", unit=unit,
+                      description="state (generalised coordinate or its rate)"))
+    return v
+
+
+def _output_description(name: str) -> str:
+    fixed = {
+        "x_tmd": "TMD displacement", "v_tmd": "TMD velocity", "a_tmd": "TMD absolute acceleration",
+        "stroke": "TMD stroke (TMD minus floor)", "stroke_velocity": "stroke rate",
+        "damping": "applied damping (clipped command)", "damper_force": "damper force",
+        "damper_power": "power dissipated by the damper", "actuator_power": "power of the active force",
+    }
+    if name in fixed:
+        return fixed[name]
+    kind, floor = name.split("_", 1)
+    return {"x": "displacement", "v": "velocity", "a": "absolute acceleration"}[kind] + f" of floor {floor}"
+
+
+# ---------------------------------------------------------------------------------------------- XML
+def _num(x: float) -> str:
+    return repr(float(x))
+
+
+def _unit_definitions(variables: Sequence[_Var]) -> str:
+    used = sorted({v.unit for v in variables if v.unit})
+    rows = []
+    for u in used:
+        base = " ".join(f'{k}="{e}"' for k, e in _UNITS[u].items())
+        rows.append(f"    <Unit name={quoteattr(u)}><BaseUnit {base}/></Unit>\n")
+    return "  <UnitDefinitions>\n" + "".join(rows) + "  </UnitDefinitions>\n"
+
+
+_LOG_CATEGORIES = (
+    "  <LogCategories>\n"
+    '    <Category name="logStatusError" description="rejected calls and failed steps"/>\n'
+    '    <Category name="logDebug" description="debug messages (when logging is on)"/>\n'
+    "  </LogCategories>\n"
+)
+
+
+def _var_attrs(v: _Var, vr: int) -> str:
+    a = f"name={quoteattr(v.name)} valueReference=\"{vr}\""
+    if v.description:
+        a += f" description={quoteattr(v.description)}"
+    a += f' causality="{v.causality}" variability="{v.variability}"'
+    if v.initial:
+        a += f' initial="{v.initial}"'
+    return a
+
+
+def _type_attrs(v: _Var) -> str:
+    a = f" unit={quoteattr(v.unit)}" if v.unit else ""
+    if v.minimum is not None:
+        a += f' min="{_num(v.minimum)}"'
+    if v.start is not None:
+        a += f' start="{_num(v.start)}"'
+    return a
+
+
+def _deps_attrs(deps: tuple[tuple[str, str], ...], ref: dict[str, int]) -> str:
+    return (f'dependencies="{" ".join(str(ref[n]) for n, _ in deps)}" '
+            f'dependenciesKind="{" ".join(k for _, k in deps)}"')
+
+
+def _header(fmi_version: str, model_name: str, description: str, token: str) -> str:
+    key = "guid" if fmi_version == "2.0" else "instantiationToken"
+    extra = ' numberOfEventIndicators="0"' if fmi_version == "2.0" else ""
+    return (
+        '<?xml version="1.0" encoding="UTF-8"?>\n'
+        f'<fmiModelDescription fmiVersion="{fmi_version}" modelName={quoteattr(model_name)} '
+        f'{key}="{token}" description={quoteattr(description)} generationTool="masmpc fmu.export" '
+        f'variableNamingConvention="flat"{extra}>\n'
+    )
+
+
+def _md_fmi2(variables: Sequence[_Var], *, model_identifier: str, model_name: str, description: str, token: str,
+             step: float, c_files: Sequence[str]) -> str:
+    index = {v.name: i + 1 for i, v in enumerate(variables)}
+    sources = "".join(f"        <File name={quoteattr(f)}/>\n" for f in c_files)
+    body = []
+    for vr, v in enumerate(variables):
+        body.append(f"    <ScalarVariable {_var_attrs(v, vr)}><Real{_type_attrs(v)}/></ScalarVariable>\n")
+    outs = [v for v in variables if v.causality == "output"]
+    outputs = "".join(f'      <Unknown index="{index[v.name]}" {_deps_attrs(v.depends, index)}/>\n' for v in outs)
+    inits = "".join(f'      <Unknown index="{index[v.name]}" {_deps_attrs(v.init_depends, index)}/>\n'
+                    for v in outs)
+    return (
+        _header("2.0", model_name, description, token)
+        + f"  <CoSimulation modelIdentifier={quoteattr(model_identifier)} needsExecutionTool=\"false\" "
+        'canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" '
+        'maxOutputDerivativeOrder="0" canRunAsynchronuously="false" '
+        'canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="false" '
+        'canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false">\n'
+        f"    <SourceFiles>\n{sources}    </SourceFiles>\n"
+        "  </CoSimulation>\n"
+        + _unit_definitions(variables) + _LOG_CATEGORIES
+        + f'  <DefaultExperiment startTime="0.0" stepSize="{_num(step)}"/>\n'
+        + "  <ModelVariables>\n" + "".join(body) + "  </ModelVariables>\n"
+        + "  <ModelStructure>\n"
+        + f"    <Outputs>\n{outputs}    </Outputs>\n"
+        + f"    <InitialUnknowns>\n{inits}    </InitialUnknowns>\n"
+        + "  </ModelStructure>\n</fmiModelDescription>\n"
+    )
+
+
+def _md_fmi3(variables: Sequence[_Var], *, model_identifier: str, model_name: str, description: str, token: str,
+             step: float, c_files: Sequence[str]) -> str:
+    del c_files  # listed in sources/buildDescription.xml
+    ref = {v.name: i for i, v in enumerate(variables)}
+    body = [f"    <Float64 {_var_attrs(v, vr)}{_type_attrs(v)}/>\n" for vr, v in enumerate(variables)]
+    outs = [v for v in variables if v.causality == "output"]
+    outputs = "".join(f'    <Output valueReference="{ref[v.name]}" {_deps_attrs(v.depends, ref)}/>\n'
+                      for v in outs)
+    inits = "".join(f'    <InitialUnknown valueReference="{ref[v.name]}" {_deps_attrs(v.init_depends, ref)}/>\n'
+                    for v in outs)
+    return (
+        _header("3.0", model_name, description, token)
+        + f"  <CoSimulation modelIdentifier={quoteattr(model_identifier)} needsExecutionTool=\"false\" "
+        'canBeInstantiatedOnlyOncePerProcess="false" canGetAndSetFMUState="true" '
+        'canSerializeFMUState="true" providesDirectionalDerivative="false" '
+        'providesAdjointDerivatives="false" canHandleVariableCommunicationStepSize="true" '
+        f'fixedInternalStepSize="{_num(step)}" maxOutputDerivativeOrder="0" '
+        'providesIntermediateUpdate="false" canReturnEarlyAfterIntermediateUpdate="false" '
+        'hasEventMode="false" providesEvaluateDiscreteStates="false"/>\n'
+        + _unit_definitions(variables) + _LOG_CATEGORIES
+        + f'  <DefaultExperiment startTime="0.0" stepSize="{_num(step)}"/>\n'
+        + "  <ModelVariables>\n" + "".join(body) + "  </ModelVariables>\n"
+        + "  <ModelStructure>\n" + outputs + inits + "  </ModelStructure>\n</fmiModelDescription>\n"
+    )
+
+
+# ---------------------------------------------------------------------------------------------- C data
+def _c_array(ctype: str, name: str, values, *, size: str) -> str:
+    """A ``static const`` C array; padded with one zero so that empty arrays stay valid C."""
+    vals = list(values)
+    if ctype == "double":
+        text = ",".join(repr(float(x)) for x in vals)
+    else:
+        text = ",".join(str(int(x)) for x in vals)
+    pad = "0" if ctype != "double" else "0.0"
+    text = f"{text},{pad}" if text else pad
+    return f"static const {ctype} {name}[{size} + 1] = {{{text}}};\n"
+
+
+def _csr(A: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Row pointers, column indices and values of the nonzeros of ``A`` (row by row)."""
+    rows, cols = np.nonzero(A)
+    ptr = np.zeros(A.shape[0] + 1, dtype=int)
+    np.add.at(ptr, rows + 1, 1)
+    return np.cumsum(ptr), cols, A[rows, cols]
+
+
+def _sizes_h(plant: Plant, disc: DiscretePlant, variables: Sequence[_Var], token: str) -> str:
+    ref = {v.name: i for i, v in enumerate(variables)}
+    nvr = len(variables)
+    absent = f"({nvr + 1}u)"  # never a valid value reference
+    vr = lambda name: f"{ref[name]}u" if name in ref else absent  # noqa: E731
+    n_lin = len(plant.linear_output_names)
+    first_out = ref[plant.output_names[0]]
+    c_min = float(plant.c_min) if plant.has_tmd else 0.0
+    c_max = float(plant.c_max) if plant.has_tmd else 0.0
+    lines = [
+        "/* Generated by masmpc fmu.export: sizes, value references and constants of the plant. */",
+        "#ifndef MASMPC_PLANT_SIZES_H", "#define MASMPC_PLANT_SIZES_H",
+        f'#define PLANT_GUID "{token}"',
+        f"#define PLANT_NX {plant.n_states}", f"#define PLANT_NW {plant.n_floors}",
+        f"#define PLANT_NLIN {n_lin}", f"#define PLANT_NEXTRA {len(plant.output_names) - n_lin}",
+        f"#define PLANT_NVR {nvr}",
+        f"#define VR_TIME {vr('time')}", f"#define VR_F0 {vr('F_' + plant.floor_names[0])}",
+        f"#define VR_C_CMD {vr('c_cmd')}", f"#define VR_F_A {vr('f_a')}",
+        f"#define VR_C_MIN {vr('c_min')}", f"#define VR_C_MAX {vr('c_max')}", f"#define VR_STEP {vr('step')}",
+        f"#define VR_Y0 {first_out}u", f"#define VR_E0 {first_out + n_lin}u",
+        f"#define VR_X0 {vr(plant.state_names[0])}",
+        f"#define PLANT_STEP {disc.dt!r}", f"#define PLANT_C_NOMINAL {float(disc.c_nominal)!r}",
+        f"#define PLANT_HG1 {float(disc.hg1)!r}", f"#define PLANT_C_MIN0 {c_min!r}",
+        f"#define PLANT_C_MAX0 {c_max!r}", f"#define PLANT_C_CMD0 {float(disc.c_nominal)!r}",
+        "#endif",
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def _data_h(plant: Plant, disc: DiscretePlant, variables: Sequence[_Var]) -> str:
+    Cl, Dl, dl = plant.output_matrices()
+    h_idx = np.flatnonzero(disc.h)
+    cl, dw = _csr(Cl), _csr(Dl)
+    names = ",".join(f'"{v.name}"' for v in variables)
+    parts = [
+        "/* Generated by masmpc fmu.export: the plant's stepper and output matrices (included by\n"
+        " * plant_core.c only). PHI_M = Phi - I and GAMMA = Gamma_w are column-major\n * (PHI_M[j*NX + i] = Phi[i][j] - (i == j)); Cl and Dl are stored by rows (CSR). */\n",
+        f"#define H_NNZ {h_idx.size}\n", f"#define CL_NNZ {cl[1].size}\n", f"#define DL_NNZ {dw[1].size}\n",
+        _c_array("double", "PHI_M", (disc.Phi - np.eye(disc.n_states)).T.ravel(), size="PLANT_NX * PLANT_NX"),
+        _c_array("double", "GAMMA", disc.Gamma_w.T.ravel(), size="PLANT_NX * PLANT_NW"),
+        _c_array("double", "G0", disc.g0, size="PLANT_NX"),
+        _c_array("double", "G1", disc.g1, size="PLANT_NX"),
+        _c_array("double", "GD", disc.g0 - disc.g1, size="PLANT_NX"),
+        _c_array("int", "H_IDX", h_idx, size="H_NNZ"),
+        _c_array("double", "H_VAL", disc.h[h_idx], size="H_NNZ"),
+        _c_array("int", "CL_PTR", cl[0], size="PLANT_NLIN + 1"),
+        _c_array("int", "CL_IDX", cl[1], size="CL_NNZ"),
+        _c_array("double", "CL_VAL", cl[2], size="CL_NNZ"),
+        _c_array("int", "DL_PTR", dw[0], size="PLANT_NLIN + 1"),
+        _c_array("int", "DL_IDX", dw[1], size="DL_NNZ"),
+        _c_array("double", "DL_VAL", dw[2], size="DL_NNZ"),
+        _c_array("double", "DL_FORCE", dl, size="PLANT_NLIN"),
+        f"static const char *const VAR_NAMES[PLANT_NVR] = {{{names}}};\n",
+    ]
+    return "".join(parts)
+
+
+# ---------------------------------------------------------------------------------------------- stubs
+_PROTO = re.compile(r"typedef\s+([\w\s\*]+?)\s*(fmi[23]\w+)TYPE\s*\(([^;]*?)\);", re.S)
+_DEFINED = re.compile(r"^[A-Za-z_][\w \t\*]*?\b(fmi[23][A-Z]\w*)\s*\(", re.M)
+_NO_VARS = re.compile(r"^(?:NO_VARIABLES)\((fmi[23]\w+),", re.M)
+_WHY = {
+    "Derivative": "partial derivatives are not provided",
+    "Clock": "this FMU has no clocks", "Interval": "this FMU has no clocks", "Shift": "this FMU has no clocks",
+    "InputDerivatives": "canInterpolateInputs is false", "OutputDerivatives": "maxOutputDerivativeOrder is 0",
+    "CancelStep": "doStep is synchronous", "Binary": "this FMU has no Binary variables",
+    "Status": "this status kind is not provided",
+    "VariableDependencies": "dependencies are declared in modelDescription.xml",
+}
+
+
+def _stub_reason(name: str) -> str:
+    for key, why in _WHY.items():
+        if key in name:
+            return why
+    return "it belongs to an interface other than Co-Simulation (this FMU is Co-Simulation only)"
+
+
+def _stubs_c(fmi_version: str, wrapper: str) -> str:
+    """Definitions of every FMI function the wrapper leaves out: log the reason, return an error."""
+    major = fmi_version[0]
+    header = (fmi_headers_dir(fmi_version) / f"fmi{major}FunctionTypes.h").read_text()
+    defined = set(_DEFINED.findall(wrapper)) | set(_NO_VARS.findall(wrapper))
+    out = [f"/* Generated by masmpc fmu.export: FMI {fmi_version} functions this plant does not provide. */\n",
+           f'#include "fmi{major}Functions.h"\n#include "plant_core.h"\n\n']
+    for ret, name, args in _PROTO.findall(header):
+        if name in defined:
+            continue
+        ret = " ".join(ret.split())
+        params = [" ".join(a.split()) for a in args.split(",") if a.strip() and a.strip() != "void"]
+        names = [re.search(r"(\w+)\s*(?:\[\s*\])?$", p).group(1) for p in params]
+        voids = "".join(f"(void){n}; " for n in names)
+        first_type = params[0].rsplit(names[0], 1)[0].strip() if params else ""
+        if ret.endswith("Status") and first_type in ("fmi2Component", "fmi3Instance"):
+            body = (f"{voids}if (!{names[0]}) return fmi{major}Error;\n"
+                    f'    plant_unsupported((PlantInstance *){names[0]}, "{name}", "{_stub_reason(name)}");\n'
+                    f"    return fmi{major}Error;")
+        elif ret.endswith("Status"):
+            body = f"{voids}return fmi{major}Error;"
+        else:
+            body = f"{voids}return 0;"
+        out.append(f"{ret} {name}({', '.join(params) or 'void'}) {{\n    {body}\n}}\n\n")
+    return "".join(out)
+
+
+# ---------------------------------------------------------------------------------------------- API
+def _check_arguments(plant: object, fmi_version: str, step: object, model_identifier: object) -> float:
+    from structures import Plant
+
+    if not isinstance(plant, Plant):
+        raise PlantExportError(f"plant must be a structures.Plant, got {type(plant).__name__}")
+    if fmi_version not in _WRAPPER:
+        raise PlantExportError(f"fmi_version must be '2.0' or '3.0', got {fmi_version!r}")
+    if isinstance(step, bool) or not isinstance(step, int | float | np.floating) or not math.isfinite(step) \
+            or step <= 0:
+        raise PlantExportError(f"step must be a positive finite number of seconds, got {step!r}")
+    if not isinstance(model_identifier, str) or not re.fullmatch(r"[A-Za-z_]\w*", model_identifier, re.ASCII):
+        raise PlantExportError(f"model_identifier must be a C identifier, got {model_identifier!r}")
+    if plant.has_tmd and not (math.isfinite(plant.c_min) and math.isfinite(plant.c_max)):
+        raise PlantExportError(
+            f"the damping bounds must be finite to be exported, got c_min={plant.c_min}, c_max={plant.c_max}")
+    return float(step)
+
+
+def _discretize(plant: Plant, step: float, c_nominal: float | None) -> DiscretePlant:
+    from structures import StructureError
+
+    if not plant.has_tmd and c_nominal not in (None, 0, 0.0):
+        raise PlantExportError(f"c_nominal must be None for a plant without a TMD, got {c_nominal!r}")
+    try:
+        return plant.discretize(step, c_nominal=c_nominal)
+    except StructureError as exc:
+        raise PlantExportError(f"cannot export the plant at step={step} s: {exc}") from exc
+
+
+def _token(*texts: str) -> str:
+    digest = hashlib.sha256("\0".join(texts).encode()).digest()
+    return "{" + str(uuid.UUID(bytes=digest[:16], version=4)) + "}"
+
+
+def _read_template(name: str) -> str:
+    return resources.files("fmu").joinpath("c", name).read_text()
+
+
+def _default_description(plant: Plant, disc: DiscretePlant) -> str:
+    kind = f"{plant.modes} building modes" if plant.modes is not None else f"{plant.n_q} DOF"
+    tmd = f", semi-active TMD (c in [{plant.c_min:g}, {plant.c_max:g}] N.s/m)" if plant.has_tmd else ""
+    return (f"structural plant, {kind}, {plant.n_states} states{tmd}; internal step {disc.dt:g} s "
+            f"(exact ZOH at c_nominal = {disc.c_nominal:g} N.s/m, implicit damper coupling)")
+
+
+def export_plant(
+    plant: Plant,
+    path: str | os.PathLike,
+    *,
+    fmi_version: FMIVersion = "2.0",
+    step: float = 0.01,
+    c_nominal: float | None = None,
+    model_identifier: str = "plant",
+    model_name: str | None = None,
+    description: str | None = None,
+    include_sources: bool = True,
+) -> pathlib.Path:
+    """Write a Co-Simulation FMU of ``plant`` that runs without Python.
+
+    Parameters
+    ----------
+    plant : structures.Plant
+        The plant (physical or modally truncated; with or without a TMD). A plant without a TMD
+        has only the floor-force inputs and the linear outputs.
+    path : path-like
+        The ``.fmu`` file to write (replaced atomically if it exists).
+    fmi_version : {"2.0", "3.0"}, default "2.0"
+    step : float, default 0.01
+        Internal step of the FMU's stepper, s. Communication steps must be integer multiples.
+    c_nominal : float, optional
+        Damping at which the step is exact, N s/m (default the TMD's nominal damping).
+    model_identifier : str, default "plant"
+        C identifier naming the shared library and the model.
+    model_name, description : str, optional
+        ``modelName`` (default ``model_identifier``) and ``description`` of the model description.
+    include_sources : bool, default True
+        Also pack the C sources (a source FMU that ``fmpy compile`` can rebuild).
+
+    Returns
+    -------
+    pathlib.Path
+        The absolute path of the FMU.
+
+    Raises
+    ------
+    PlantExportError
+        Bad arguments (unknown ``fmi_version``, ``step`` not positive, ``model_identifier`` not a
+        C identifier, infinite damping bounds, bounds the step cannot carry around ``c_nominal``).
+    fmu.errors.FMUBuildError
+        ``gcc`` not found on PATH, or a compile error.
+
+    Examples
+    --------
+    >>> import structures as st
+    >>> from fmu.export import export_plant
+    >>> plant = st.benchmark76.with_tmd().plant(modes=4)
+    >>> export_plant(plant, tmp / "b76.fmu", fmi_version="3.0", step=0.01).name  # doctest: +SKIP
+    'b76.fmu'
+    """
+    step = _check_arguments(plant, fmi_version, step, model_identifier)
+    disc = _discretize(plant, step, c_nominal)
+    variables = _variables(plant, disc)
+    data_h = _data_h(plant, disc, variables)
+    token = _token(fmi_version, model_identifier, data_h)
+    wrapper = _read_template(_WRAPPER[fmi_version])
+    sources = {name: _read_template(name) for name in _CORE_FILES}
+    sources |= {
+        _WRAPPER[fmi_version]: wrapper,
+        "plant_stubs.c": _stubs_c(fmi_version, wrapper),
+        "plant_sizes.h": _sizes_h(plant, disc, variables, token),
+        "plant_data.h": data_h,
+    }
+    c_files = sorted(n for n in sources if n.endswith(".c"))
+    writer = _md_fmi2 if fmi_version == "2.0" else _md_fmi3
+    md = writer(
+        variables, model_identifier=model_identifier, model_name=model_name or model_identifier,
+        description=description if description is not None else _default_description(plant, disc),
+        token=token, step=step, c_files=c_files,
+    )
+    return build_fmu(path, model_identifier=model_identifier, model_description=md, sources=sources,
+                     fmi_version=fmi_version, cflags=_CFLAGS, include_sources=include_sources)
