@@ -209,8 +209,8 @@ def _ssd_tree(master, sources: Mapping[str, str], name: str) -> ET.ElementTree:
         used.setdefault(con.dst_component, []).extend(con.dst_channels)
     for comp in master.components.values():
         if not isinstance(comp, FMUComponent):
-            raise TopologyError(f"component '{comp.name}' is a {type(comp).__name__}; only FMU components can "
-                                "be written to SSP", component=comp.name)
+            raise TopologyError(f"it is a {type(comp).__name__}; only FMU components can be written to SSP",
+                                component=comp.name)
         el = ET.SubElement(elements, _q(SSD_NS, "Component"),
                            {"name": comp.name, "type": _FMU_TYPE, "source": sources[comp.name]})
         chans = list(dict.fromkeys(used.get(comp.name, [])))
