@@ -10,7 +10,8 @@ Identification (issue 4)::
     print(sde)
 """
 
-from . import gibbs, kramers_moyal as _km_module, systems
+from . import gibbs, systems
+from . import kramers_moyal as _km_module
 from .errors import ControlError, IdentificationError
 from .gibbs import SpikeSlabPrior, SpikeSlabResult, SufficientStats, log_marginal_likelihood, spike_slab
 from .identify import IdentifiedSDE, identify_sde

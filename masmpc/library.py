@@ -54,6 +54,12 @@ class Term:
     sgn_pow: tuple[int, ...]
     u_pow: tuple[int, ...]
 
+    @property
+    def degree(self) -> int:
+        """Total degree: powers of |x| and u, plus 1 for each bare sgn(x_i) factor (0 for the constant)."""
+        return int(sum(self.abs_pow) + sum(self.u_pow)
+                   + sum(1 for e, o in zip(self.abs_pow, self.sgn_pow, strict=True) if o and not e))
+
     def to_dict(self) -> dict:
         return {"name": self.name, "abs_pow": list(self.abs_pow), "sgn_pow": list(self.sgn_pow),
                 "u_pow": list(self.u_pow)}
@@ -256,6 +262,12 @@ class Library:
     def names(self) -> tuple[str, ...]:
         self._require_bound()
         return tuple(t.name for t in self.terms)
+
+    @property
+    def degrees(self) -> np.ndarray:
+        """Total degree of every term, shape (K,)."""
+        self._require_bound()
+        return np.array([t.degree for t in self.terms], dtype=int)
 
     @property
     def n_terms(self) -> int:

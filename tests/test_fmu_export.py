@@ -28,8 +28,8 @@ from fmpy.logging import addLoggerProxy
 from fmpy.validation import validate_fmu
 
 import structures as st
-from fmu.errors import FMUBuildError
 from fmu import PlantExportError, export_plant
+from fmu.errors import FMUBuildError
 
 VERSIONS = ("2.0", "3.0")
 DT = 0.01  # s, internal step of the benchmark FMU
