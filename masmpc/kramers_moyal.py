@@ -1,0 +1,340 @@
+"""Kramers-Moyal regression targets from ensembles of sampled paths (paper, Eq. 4-5 and Appendix A).
+
+For ``dX = f dt + g dB`` sampled every ``dt`` the conditional moments of the increment over a lag of
+``L`` steps (``T = L dt``) give, to first order in T::
+
+    E[X(t+T) - X(t) | X(t) = x] / T                    = f(x)
+    E[(X(t+T) - X(t) - f T)_i (X(t+T) - X(t) - f T)_j] / T = Gamma_ij(x) = (g g^T)_ij(x)
+
+The naive second moment ``dX_i dX_j / T`` is biased by ``f_i f_j T``; the drift-corrected form subtracts
+the drift first and is the default.
+
+Measurement noise. If the measured signal is ``x~_k = x_k + e_k`` with independent ``e_k ~ N(0, s^2)``,
+one-step differences are dominated by ``(e_{k+1} - e_k) / dt`` and a library evaluated at ``x~_k`` is
+correlated with the target through ``e_k`` (errors in variables). The noise-aware estimate used by
+``identify_sde``:
+
+* increments over a lag of L steps, ``(x~_{k+L} - x~_k) / (L dt)``, whose noise variance falls as 1/L^2;
+* a library that uses no sample of the increment: evaluated at the state extrapolated to the window
+  centre from the means of the two preceding windows of L samples (smoothing before differencing, done
+  causally). It is uncorrelated with ``e_{k+L} - e_k`` and, by the Ito property, with the process noise of
+  the window. (The symmetric alternative, the trapezoid average of the library over the window, see
+  :func:`window_average`, a weak form in the spirit of weak SINDy, Messenger & Bortz, J. Comput. Phys.
+  443 (2021) 110525, is also uncorrelated with ``e_{k+L} - e_k`` by exchangeability, but correlated with
+  the process noise, ``E[phi_bar dW] / T = 1/2 grad(phi) Gamma``; ``identify_sde`` uses it with that
+  correction for noise-free data at lag > 1);
+* the second moments corrected for measurement noise: ``E[(dx~ - f T)_i (dx~ - f T)_j] / T =
+  Gamma_ij + 2 s_i^2 delta_ij / T``, so ``2 s_i^2 / T`` is subtracted (Boettcher et al., Phys. Rev. Lett.
+  97 (2006) 090603; Lehle, J. Stat. Phys. 152 (2013) 1145; Friedrich et al., Phys. Rep. 506 (2011) 87);
+* ``s_i`` estimated from the high-frequency part of the signal (:func:`estimate_measurement_noise`).
+
+Axis convention: ensembles ``(n_paths, n_steps + 1, m)`` of states, ``(n_paths, n_steps, q)`` of controls
+(``u[:, k]`` held over step k), targets ``(n_paths, n_rows, m)`` and ``(n_paths, n_rows, n_pairs)``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import IdentificationError
+
+__all__ = [
+    "KramersMoyalTargets",
+    "MeasurementNoise",
+    "diffusion_pairs",
+    "estimate_measurement_noise",
+    "kramers_moyal",
+    "second_moments",
+    "window_average",
+]
+
+
+def diffusion_pairs(m: int) -> tuple[tuple[int, int], ...]:
+    """Index pairs ``(i, j)`` with ``i <= j`` of the m(m+1)/2 diffusion regressions, row by row."""
+    return tuple((i, j) for i in range(m) for j in range(i, m))
+
+
+@dataclass(frozen=True)
+class KramersMoyalTargets:
+    """Regression targets at the rows ``k = 0 .. n_rows - 1`` of every path (row k spans steps k..k+lag).
+
+    Attributes
+    ----------
+    drift : ndarray, shape (n_paths, n_rows, m)
+        ``(x_{k+lag} - x_k) / (lag dt)``.
+    diffusion : ndarray, shape (n_paths, n_rows, n_pairs)
+        Second-moment targets for the pairs in ``pairs``.
+    states : ndarray, shape (n_paths, n_rows, m)
+        Left points ``x_k`` (the Ito evaluation point of the library).
+    controls : ndarray or None, shape (n_paths, n_rows, q)
+        ``u_k``.
+    pairs : tuple of (int, int)
+    lag : int
+    dt : float
+    correction : str
+        ``"drift"`` (drift-corrected) or ``"none"`` (naive).
+    """
+
+    drift: np.ndarray
+    diffusion: np.ndarray
+    states: np.ndarray
+    controls: np.ndarray | None
+    pairs: tuple[tuple[int, int], ...]
+    lag: int
+    dt: float
+    correction: str
+
+
+def _check_ensemble(x, name="x") -> np.ndarray:
+    arr = np.asarray(x, dtype=float)
+    if arr.ndim != 3:
+        raise IdentificationError(f"{name}: expected an ensemble of shape (n_paths, n_steps + 1, m), got "
+                                  f"shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        bad = np.argwhere(~np.isfinite(arr))[0]
+        raise IdentificationError(f"{name}: expected finite values, got {arr[tuple(bad)]} at index "
+                                  f"{tuple(int(i) for i in bad)}")
+    return arr
+
+
+def _local_drift_increment(x: np.ndarray, lag: int, half_window: int):
+    """Model-free drift over each row from a wider centred difference, and its variance factor.
+
+    ``f_k T ~ L (x_hi - x_lo) / (hi - lo)`` with ``lo = max(k - w, 0)``, ``hi = min(k + L + w, n)``. The
+    residual ``dX - f T`` then has noise variance ``Gamma T (1 - L / (hi - lo))``; the factor is returned
+    so that the second moment can be divided by it.
+    """
+    n = x.shape[1] - 1
+    k = np.arange(n - lag + 1)
+    lo = np.maximum(k - half_window, 0)
+    hi = np.minimum(k + lag + half_window, n)
+    span = (hi - lo).astype(float)
+    fT = (x[:, hi] - x[:, lo]) * (lag / span)[None, :, None]
+    factor = 1.0 - lag / span
+    return fT, factor
+
+
+def kramers_moyal(x, dt: float, *, u=None, lag: int = 1, drift=None, correction: str = "drift",
+                  noise_std=None, half_window: int = 10) -> KramersMoyalTargets:
+    """Drift and diffusion regression targets of an ensemble of paths.
+
+    Parameters
+    ----------
+    x : array_like, shape (n_paths, n_steps + 1, m)
+        Sampled states.
+    dt : float
+        Sampling interval.
+    u : array_like, shape (n_paths, n_steps, q), optional
+        Control inputs, ``u[:, k]`` held over ``[t_k, t_{k+1})``.
+    lag : int
+        Steps per increment (1 = the paper's one-step targets).
+    drift : array_like, shape (n_paths, n_rows, m), or callable ``f(x, u)``, optional
+        Drift used by the corrected second moment, as the mean drift over each row's window (for lag > 1
+        pass the window average, e.g. ``window_average(f(x), lag)``; the left-point ``f(x_k)`` leaves a
+        bias ``(J Gamma + Gamma J^T) T / 2`` with J the drift Jacobian). A callable is evaluated at the
+        left points. If None,
+        a model-free local estimate (a centred difference over ``lag + 2 * half_window`` steps) is used,
+        with the residual variance it removes put back.
+    correction : {"drift", "none"}
+        ``"drift"`` (default): ``((dX - f T)_i (dX - f T)_j) / T``; ``"none"``: the naive
+        ``dX_i dX_j / T``, biased by ``f_i f_j T``.
+    noise_std : array_like, shape (m,), optional
+        Measurement-noise standard deviation per state; ``2 s_i^2 / T`` is subtracted from the diagonal
+        second moments.
+    half_window : int
+        Half width of the local drift estimate.
+
+    Returns
+    -------
+    KramersMoyalTargets
+    """
+    x = _check_ensemble(x)
+    n_paths, n1, m = x.shape
+    n = n1 - 1
+    if not (np.isscalar(dt) and np.isfinite(dt) and dt > 0):
+        raise IdentificationError(f"dt: expected a finite number > 0, got {dt!r}")
+    if not (isinstance(lag, int | np.integer) and 1 <= lag <= n):
+        raise IdentificationError(f"lag: expected an integer in [1, n_steps={n}], got {lag!r}")
+    if correction not in ("drift", "none"):
+        raise IdentificationError(f"correction: expected 'drift' or 'none', got {correction!r}")
+    n_rows = n - lag + 1
+    if u is not None:
+        u = _check_ensemble(u, "u")
+        if u.shape[:2] != (n_paths, n):
+            raise IdentificationError(f"u: expected shape ({n_paths}, {n}, q) to match x of shape {x.shape}, "
+                                      f"got {u.shape}")
+    T = lag * dt
+    dX = x[:, lag:] - x[:, :n_rows]
+    states = x[:, :n_rows]
+    controls = None if u is None else u[:, :n_rows]
+    factor = None
+    if correction == "drift":
+        if drift is None:
+            fT, factor = _local_drift_increment(x, lag, int(half_window))
+        else:
+            f = drift(states, controls) if callable(drift) else np.asarray(drift, dtype=float)
+            if f.shape != dX.shape:
+                raise IdentificationError(f"drift: expected shape {dX.shape}, got {f.shape}")
+            fT = f * T
+        r = dX - fT
+    else:
+        r = dX
+    pairs = diffusion_pairs(m)
+    if factor is None:
+        diff = second_moments(r, T, noise_std=noise_std)
+    else:
+        diff = second_moments(r, T) / factor[None, :, None]
+        if noise_std is not None:
+            s = _check_noise_std(noise_std, m)
+            ii = np.array([p[0] for p in pairs])
+            jj = np.array([p[1] for p in pairs])
+            corr = np.where(ii == jj, 2 * s[ii] ** 2 / T, 0.0)
+            # residual of the local estimate: noise var 2 s^2 (1 + (L/span)^2) instead of 2 s^2
+            span_ratio = 1.0 - factor
+            diff -= (corr[None, None, :] * (1 + span_ratio[None, :, None] ** 2)) / factor[None, :, None]
+    return KramersMoyalTargets(drift=dX / T, diffusion=diff, states=states, controls=controls, pairs=pairs,
+                               lag=int(lag), dt=float(dt), correction=correction)
+
+
+def _check_noise_std(noise_std, m: int) -> np.ndarray:
+    s = np.asarray(noise_std, dtype=float).reshape(-1)
+    if s.shape != (m,) or not np.all(np.isfinite(s)) or np.any(s < 0):
+        raise IdentificationError(f"noise_std: expected {m} finite values >= 0, got {noise_std!r}")
+    return s
+
+
+def second_moments(residual, T: float, *, noise_std=None) -> np.ndarray:
+    """Diffusion targets ``r_i r_j / T`` for ``i <= j`` from drift-corrected increments.
+
+    Parameters
+    ----------
+    residual : ndarray, shape (..., m)
+        ``x_{k+L} - x_k - (drift integral over the window)``.
+    T : float
+        Window length ``L dt``.
+    noise_std : array_like, shape (m,), optional
+        Measurement-noise std; ``2 s_i^2 / T`` is subtracted from the diagonal targets.
+
+    Returns
+    -------
+    ndarray, shape (..., m (m + 1) / 2)
+    """
+    r = np.asarray(residual, dtype=float)
+    m = r.shape[-1]
+    pairs = diffusion_pairs(m)
+    ii = np.array([p[0] for p in pairs])
+    jj = np.array([p[1] for p in pairs])
+    out = r[..., ii] * r[..., jj] / T
+    if noise_std is not None:
+        s = _check_noise_std(noise_std, m)
+        out -= np.where(ii == jj, 2 * s[ii] ** 2 / T, 0.0)
+    return out
+
+
+def window_average(values: np.ndarray, lag: int) -> np.ndarray:
+    """Trapezoidal average over windows of ``lag`` steps along axis 1.
+
+    Parameters
+    ----------
+    values : ndarray, shape (n_paths, n_steps + 1, ...)
+        A function of the state at the sample times (e.g. the library).
+    lag : int
+
+    Returns
+    -------
+    ndarray, shape (n_paths, n_steps - lag + 1, ...)
+        ``(v_k / 2 + v_{k+1} + ... + v_{k+lag-1} + v_{k+lag} / 2) / lag``.
+    """
+    v = np.asarray(values, dtype=float)
+    n = v.shape[1] - 1
+    n_rows = n - lag + 1
+    if lag == 1:
+        return 0.5 * (v[:, :-1] + v[:, 1:])
+    c = np.cumsum(v, axis=1)
+    zero = np.zeros_like(v[:, :1])
+    c = np.concatenate([zero, c], axis=1)  # c[:, k] = sum of v[:, :k]
+    total = c[:, lag + 1:lag + 1 + n_rows] - c[:, :n_rows]  # sum v_k .. v_{k+lag}
+    return (total - 0.5 * (v[:, :n_rows] + v[:, lag:lag + n_rows])) / lag
+
+
+@dataclass(frozen=True)
+class MeasurementNoise:
+    """Estimated measurement noise of an ensemble.
+
+    Attributes
+    ----------
+    std : ndarray, shape (m,)
+        Measurement-noise standard deviation per state (0 where not detected).
+    std_raw : ndarray, shape (m,)
+        The estimate before the significance test (``sqrt(max(var, 0))``).
+    process_var_dt : ndarray, shape (m,)
+        Estimated ``Gamma_ii dt`` (the process-noise variance of one step).
+    process_cov_dt : ndarray, shape (m, m)
+        Estimated ``Gamma dt`` (pooled over paths), used by the weak-form drift correction; rows and
+        columns of states whose process variance is not significant (3 standard errors) are 0.
+    detected : ndarray of bool, shape (m,)
+        Whether the noise variance is significantly positive (more than 3 standard errors over paths).
+    """
+
+    std: np.ndarray
+    std_raw: np.ndarray
+    process_var_dt: np.ndarray
+    detected: np.ndarray
+    process_cov_dt: np.ndarray
+
+    @property
+    def any(self) -> bool:
+        return bool(self.detected.any())
+
+
+def estimate_measurement_noise(x) -> MeasurementNoise:
+    """Estimate white measurement noise from second differences at lag 1 and 2.
+
+    With ``x~ = x + e``, ``D_L = x~_{k+L} - 2 x~_k + x~_{k-L}`` has variance ``6 s^2 + 2 L Gamma dt`` plus
+    terms of order ``(f' dt^2)^2`` (the drift cancels to first order), so ``s^2 = (2 Var D_1 - Var D_2) / 6``
+    and ``Gamma dt = (Var D_2 - Var D_1) / 2``. Per-path estimates give a standard error; the noise is
+    reported as detected when the mean exceeds three of them.
+
+    Parameters
+    ----------
+    x : array_like, shape (n_paths, n_steps + 1, m), n_steps >= 4
+
+    Returns
+    -------
+    MeasurementNoise
+    """
+    x = _check_ensemble(x)
+    if x.shape[1] < 5:
+        raise IdentificationError(f"x: expected at least 5 samples per path to estimate measurement noise, "
+                                  f"got {x.shape[1]}")
+    d1 = x[:, 3:-1] - 2 * x[:, 2:-2] + x[:, 1:-3]
+    d2 = x[:, 4:] - 2 * x[:, 2:-2] + x[:, :-4]
+    v1 = np.mean(d1 ** 2, axis=1)  # (n_paths, m)
+    v2 = np.mean(d2 ** 2, axis=1)
+    s2_paths = (2 * v1 - v2) / 6
+    s2 = s2_paths.mean(axis=0)
+    n_paths = x.shape[0]
+    if n_paths > 1:
+        sem = s2_paths.std(axis=0, ddof=1) / np.sqrt(n_paths)
+    else:
+        # one path: standard error from the fourth moment of D_2, a rough but conservative value
+        sem = np.sqrt(np.mean(d2 ** 4, axis=1)[0] / d2.shape[1]) / 3
+    detected = s2 > 3 * sem
+    q_paths = (v2 - v1) / 2
+    q = np.maximum(q_paths.mean(axis=0), 0.0)
+    q_sem = q_paths.std(axis=0, ddof=1) / np.sqrt(n_paths) if n_paths > 1 else np.full(q.shape, np.inf)
+    raw = np.sqrt(np.maximum(s2, 0.0))
+    m = x.shape[2]
+    f1 = d1.reshape(-1, m)
+    f2 = d2.reshape(-1, m)
+    cov = (f2.T @ f2 - f1.T @ f1) / (2 * f1.shape[0])
+    cov = 0.5 * (cov + cov.T)
+    cov[np.diag_indices(m)] = q
+    # Under strong measurement noise Gamma dt is a small difference of large variances; keep only the
+    # entries whose diagonal is significant (3 standard errors over paths), zero otherwise.
+    sig = q > 3 * q_sem
+    cov = np.where(np.outer(sig, sig), cov, 0.0)
+    return MeasurementNoise(std=np.where(detected, raw, 0.0), std_raw=raw, process_var_dt=q, detected=detected,
+                            process_cov_dt=cov)
