@@ -33,8 +33,12 @@ def main() -> None:
     disc = plant.discretize(DT)
     t_disc = time.perf_counter() - t0
     t0 = time.perf_counter()
-    disc.simulate(w, c)
+    resp = disc.simulate(w, c)
+    top = resp["x_76"]
     t_ours = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    everything = resp.outputs
+    t_out = time.perf_counter() - t0
 
     red = model.plant(modes=10).discretize(DT)
     t0 = time.perf_counter()
@@ -50,10 +54,13 @@ def main() -> None:
     print(f"plant: {plant.n_states} states, {plant.n_floors} force inputs, {len(plant.output_names)} outputs")
     print(f"{n} steps of {DT} s ({DURATION:.0f} s simulated), damping changing every step")
     print(f"  discretisation (expm, once)           {t_disc * 1e3:8.1f} ms")
-    print(f"  structures stepper, full 77 DOF       {t_ours:8.2f} s   real-time factor {DURATION / t_ours:7.0f}x")
+    print(f"  structures stepper, full 77 DOF       {t_ours:8.2f} s   real-time factor {DURATION / t_ours:7.0f}x"
+          "   (states + x_76)")
+    print(f"  all {len(plant.output_names)} outputs of that run afterwards  {t_out:8.2f} s")
     print(f"  structures stepper, 10 modes + TMD    {t_red:8.2f} s   real-time factor {DURATION / t_red:7.0f}x")
     print(f"  control.forced_response (fixed c)     {t_ctrl:8.2f} s   real-time factor {DURATION / t_ctrl:7.0f}x")
     print(f"  ratio stepper / forced_response time  {t_ours / t_ctrl:8.2f}")
+    print(f"  (RMS roof displacement {top.std():.3e} m; output matrix {everything.shape})")
 
 
 if __name__ == "__main__":

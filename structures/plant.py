@@ -267,8 +267,8 @@ class Plant:
             raise StructureError("damping command c must not be NaN")
         return np.clip(arr, self.c_min, self.c_max)
 
-    def outputs(self, x, w, c, f_a=0.0) -> np.ndarray:
-        """All outputs for states and inputs, vectorised over leading axes.
+    def outputs(self, x, w, c, f_a=0.0, *, names=None) -> np.ndarray:
+        """Outputs for states and inputs, vectorised over leading axes.
 
         Parameters
         ----------
@@ -279,25 +279,34 @@ class Plant:
             Damping command, N s/m (clipped here).
         f_a : array_like, shape (...)
             Active force, N.
+        names : sequence of str, optional
+            Outputs to evaluate (all of :attr:`output_names` by default).
 
         Returns
         -------
-        ndarray, shape (..., n_outputs)
-            In the order of :attr:`output_names`.
+        ndarray, shape (..., n_selected)
+            In the order of ``names`` (of :attr:`output_names` by default).
         """
         x = np.asarray(x, dtype=float)
         w = np.asarray(w, dtype=float)
         c = self.clip_damping(c)
         f_a = np.asarray(f_a, dtype=float)
+        idx = np.arange(len(self.output_names)) if names is None else np.array(
+            [self.output_index(n) for n in names], dtype=int)
+        n_lin = len(self.linear_output_names)
+        lin = idx[idx < n_lin]
         sv = x @ self.h
-        pair = (f_a - c * sv)[..., None]
-        lead = np.broadcast_shapes(x.shape[:-1], w.shape[:-1], pair.shape[:-1])
-        z = np.concatenate([np.broadcast_to(a, (*lead, a.shape[-1])) for a in (x, w, pair)], axis=-1)
-        y = z @ self._lin_out_stacked.T
-        if not self.has_tmd:
-            return y
-        extra = np.stack(np.broadcast_arrays(c, c * sv, c * sv * sv, f_a * sv), axis=-1)
-        return np.concatenate([y, extra], axis=-1)
+        pair = f_a - c * sv
+        W = self._lin_out_stacked[lin]
+        nx, nw = self.n_states, self.n_floors
+        y_lin = x @ W[:, :nx].T + w @ W[:, nx:nx + nw].T + pair[..., None] * W[:, -1]
+        lead = y_lin.shape[:-1]
+        extra = {n_lin: c, n_lin + 1: c * sv, n_lin + 2: c * sv * sv, n_lin + 3: f_a * sv}
+        out = np.empty((*lead, idx.size))
+        out[..., idx < n_lin] = y_lin
+        for j in np.flatnonzero(idx >= n_lin):
+            out[..., j] = np.broadcast_to(extra[int(idx[j])], lead)
+        return out
 
     def output_index(self, name: str) -> int:
         """Position of an output in :attr:`output_names`."""

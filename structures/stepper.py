@@ -26,6 +26,7 @@ few scalars, the same in numpy and in the C of the exported FMU.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import scipy.linalg as sla
@@ -38,32 +39,54 @@ __all__ = ["DiscretePlant", "PlantResponse"]
 
 @dataclass(frozen=True, eq=False)
 class PlantResponse:
-    """Result of :meth:`DiscretePlant.simulate`.
+    """Result of :meth:`DiscretePlant.simulate`; outputs are evaluated on demand.
 
     Attributes
     ----------
+    plant : Plant
     time : ndarray, shape (n_steps + 1,)
         s, ``t_k = k dt``.
     states : ndarray, shape (n_steps + 1, n_states)
-    outputs : ndarray, shape (n_steps + 1, n_outputs)
-        Outputs at ``t_k`` with the inputs of step k (the last row uses the last inputs).
-    output_names : tuple of str
+    forces : ndarray, shape (n_steps, n_floors)
+        Floor forces of each step, N.
     damping : ndarray, shape (n_steps,)
         Damping actually applied in each step (after clipping), N s/m.
+    active_force : ndarray, shape (n_steps,)
+        Active force of each step, N.
+
+    Outputs at ``t_k`` use the state at ``t_k`` and the inputs of step k (the last row uses the last
+    inputs): ``resp["x_76"]`` evaluates one output, shape (n_steps + 1,); :attr:`outputs` all of them.
     """
 
+    plant: Plant
     time: np.ndarray
     states: np.ndarray
-    outputs: np.ndarray
-    output_names: tuple[str, ...]
+    forces: np.ndarray
     damping: np.ndarray
+    active_force: np.ndarray
+
+    @property
+    def output_names(self) -> tuple[str, ...]:
+        return self.plant.output_names
+
+    def _inputs(self):
+        tail = lambda a: np.concatenate([a, a[-1:]], axis=0)  # noqa: E731
+        return tail(self.forces), tail(self.damping), tail(self.active_force)
+
+    def select(self, names) -> np.ndarray:
+        """The named outputs over time, shape (n_steps + 1, len(names))."""
+        w, c, f_a = self._inputs()
+        return self.plant.outputs(self.states, w, c, f_a, names=names)
 
     def __getitem__(self, name: str) -> np.ndarray:
         """One output over time, shape (n_steps + 1,)."""
-        try:
-            return self.outputs[:, self.output_names.index(name)]
-        except ValueError:
-            raise StructureError(f"{name!r} is not an output; outputs are {self.output_names[:3]}...") from None
+        return self.select([name])[:, 0]
+
+    @cached_property
+    def outputs(self) -> np.ndarray:
+        """All outputs, shape (n_steps + 1, n_outputs), in the order of :attr:`output_names`."""
+        w, c, f_a = self._inputs()
+        return self.plant.outputs(self.states, w, c, f_a)
 
 
 @dataclass(frozen=True, eq=False)
@@ -189,7 +212,9 @@ class DiscretePlant:
         # of Xa is [x_k, alpha_k, beta_k] with alpha_k = -dc_k h'x_k and beta_k = -dc_k h'x_{k+1}, so
         # that x_{k+1} = [Phi, g0 - g1, g1] @ Xa[k] + U[k] is one matrix-vector product; h'x_{k+1}
         # is the Sherman-Morrison scalar s of the step, carried to the next step.
-        U = w @ self.Gamma_w.T + np.multiply.outer(f_a, self.g0)
+        U = w @ self.Gamma_w.T
+        if np.any(f_a):
+            U += np.multiply.outer(f_a, self.g0)
         dc = c - self.c_nominal
         den = 1.0 + dc * self.hg1
         nx = self.n_states
@@ -209,7 +234,5 @@ class DiscretePlant:
             nxt = Xa[k + 1, :nx]
             np.dot(Pa, row, out=nxt)
             nxt += U[k]
-        X = np.ascontiguousarray(Xa[:, :nx])
-        tail = lambda a: np.append(a, a[-1:], axis=0)  # noqa: E731
-        Y = p.outputs(X, tail(w), tail(c), tail(f_a))
-        return PlantResponse(np.arange(n + 1) * self.dt, X, Y, p.output_names, c)
+        X = Xa[:, :nx]  # a row-strided view: BLAS-compatible, no 100 MB copy for long runs
+        return PlantResponse(p, np.arange(n + 1) * self.dt, X, w, c, f_a)
