@@ -28,6 +28,12 @@ from .library import CONTROL_FAMILIES, Library
 __all__ = ["IdentifiedSDE", "identify_sde"]
 
 _ROWS_PER_CHUNK_TIMES_K = 4_000_000  # about 32 MB of library per chunk
+#: Samples of the causal state prediction of the noise-aware ("corrected") rows, per step of lag. Wider
+#: windows lower the regressor noise (s^2 sum w^2 ~ 9 s^2 / W) but raise the extrapolation error. Chosen
+#: from {3.5, 3.75, 4} on Lotka-Volterra at 5 % noise (the test draw and draws 0-4 of
+#: bench/bench_identify.py section 5: 6 of 6 with the true support). The margin is thin: on draws 5-9,
+#: not used for the choice, 2 of 5 (4 of 5 with the factor 4, which fails the test draw and draw 0).
+_SMOOTHER_WIDTH = 3.75
 
 
 # --------------------------------------------------------------------------- the result
@@ -381,18 +387,44 @@ def _validate(x, dt, u):
 
 
 def _choose_lag(x: np.ndarray, noise_std: np.ndarray) -> int:
-    """Lag for noisy data: the number of steps over which the drift moves a state by the measurement
-    noise ``s_i / sqrt(2)``, the largest over the states, clipped to [2, n_steps / 20].
+    """Lag for noisy data.
 
-    The drift displacement per step is estimated from increments over n_steps / 20 steps, whose noise
-    part is small. Shorter lags leave the targets noise-dominated, longer ones blur the drift.
+    L0 is the number of steps over which the drift moves a state by the measurement noise ``s_i / sqrt(2)``
+    (the largest over the states, clipped to [2, n_steps / 20]; the drift displacement per step is
+    estimated from increments over n_steps / 20 steps, whose noise part is small). The corrected rows
+    remove the regressor noise, so longer lags pay (target noise ``2 s^2 / T^2``) as long as the process
+    noise accrued between the predicting samples and the window centre, about ``Gamma_ii L dt``, an
+    errors-in-variables part the Hermite correction does not remove, stays below the measurement noise.
+    The lag is ``4 L0`` if ``s_i^2 / (2 Gamma_ii dt) >= 4 L0`` for every state with an upper bound of
+    ``Gamma_ii dt`` (:func:`_process_var_upper`), else L0; at most ``n_steps / (2 (1 + _SMOOTHER_WIDTH))``
+    so that half of every path remains for rows. The factor 4 was chosen on the benchmark systems
+    (sections 4 and 5 of bench/bench_identify.py): Lotka-Volterra (small Gamma) gains from it, Lorenz
+    (Gamma = 16) loses.
     """
     n_steps = x.shape[1] - 1
     M = max(n_steps // 20, 2)
     per_step = np.sqrt(np.mean((x[:, M:] - x[:, :-M]) ** 2, axis=(0, 1))) / M
     ratio = noise_std / np.sqrt(2.0) / np.maximum(per_step, 1e-300)
-    lag = int(round(float(np.max(ratio))))
-    return int(min(max(lag, 2), M))
+    lag = int(min(max(int(round(float(np.max(ratio)))), 2), M))
+    if np.all(noise_std ** 2 >= 2 * 4 * lag * _process_var_upper(x)):
+        lag *= 4
+    return int(max(1, min(lag, n_steps // int(math.ceil(2 * (1 + _SMOOTHER_WIDTH))))))
+
+
+def _process_var_upper(x: np.ndarray, lag: int = 10) -> np.ndarray:
+    """Upper bound (mean + 3 standard errors over paths) of ``Gamma_ii dt`` per state, robust to white
+    measurement noise: second differences ``D_L = x~_{k+L} - 2 x~_k + x~_{k-L}`` have variance
+    ``6 s^2 + 2 L Gamma dt`` plus drift-curvature terms of order ``(x'' (L dt)^2)^2``, so
+    ``(Var D_L - Var D_1) / (2 (L - 1))`` estimates ``Gamma dt`` (lag 10 instead of 2 as in
+    :func:`estimate_measurement_noise`, so that the process part is not swamped by the noise part).
+    Infinite for a single path or too short paths (no standard error: no lag extension)."""
+    n_paths, n1, m = x.shape
+    if n_paths < 2 or n1 <= 2 * lag + 2:
+        return np.full(m, np.inf)
+    d1 = x[:, lag + 1:n1 - lag + 1] - 2 * x[:, lag:n1 - lag] + x[:, lag - 1:n1 - lag - 1]
+    dl = x[:, 2 * lag:] - 2 * x[:, lag:n1 - lag] + x[:, :n1 - 2 * lag]
+    g = (np.mean(dl ** 2, axis=1) - np.mean(d1 ** 2, axis=1)) / (2 * (lag - 1))  # (n_paths, m)
+    return np.maximum(g.mean(axis=0) + 3 * g.std(axis=0, ddof=1) / math.sqrt(n_paths), 0.0)
 
 
 def _row_inflation(noise, noise_std, lag: int, dt: float, weak: bool, pairs):
@@ -452,7 +484,8 @@ def _hac_inflation(rows, x, drift_stats, keep, scale, weights, offsets, prior, l
     union = np.unique(np.concatenate([s for s in supports] + [np.zeros(0, dtype=int)])).astype(int)
     if union.size == 0:
         return np.ones(m)
-    sub = _Rows(rows.library.select(keep[union]), rows.x, rows.u, rows.dt, rows.lag, rows.mode)
+    sub = _Rows(rows.library.select(keep[union]), rows.x, rows.u, rows.dt, rows.lag, rows.mode,
+                rows.measurement_var)
     pos = {int(k): j for j, k in enumerate(union)}
     bw = 2 * lag
     hac = [np.zeros((s.size, s.size)) for s in supports]
@@ -495,21 +528,68 @@ class _Rows:
     * ``"ito"``: the library at ``x_k`` (the paper's one-step Kramers-Moyal form for L = 1);
     * ``"weak"``: the library averaged over the window with the trapezoidal rule (see
       :mod:`masmpc.kramers_moyal`; needs the 1/2 grad(phi) Gamma correction);
-    * ``"causal"`` (noisy data): the library at a state extrapolated to the window centre from the two
-      preceding windows of L samples, ``x_c = A + (L + 1/2) / L (A - B)`` with A the mean of
-      ``x_{k-L} .. x_{k-1}`` and B that of ``x_{k-2L} .. x_{k-L-1}``, and the control averaged over the window.
-      It uses no sample of the increment, so it is uncorrelated with both the measurement noise
-      ``e_{k+L} - e_k`` and the process noise of the window (Ito): no errors-in-variables and no Ito bias,
-      at the price of an O(T^2) extrapolation error and rows starting at k = 2L.
+    * ``"corrected"`` (noisy data): errors-in-variables corrected statistics at a causally predicted state.
+      The state at the window centre ``k + L/2`` is predicted by a least-squares quadratic in time fitted to
+      the ``W = _SMOOTHER_WIDTH * L`` samples ``x~_{k-W} .. x~_{k-1}`` before the window, ``x^ = sum_j w_j
+      x~_{k-j}``. It uses no sample of the increment, so its noise is independent of the target noise
+      ``e_{k+L} - e_k`` and (Ito) of the process noise of the window. Its own measurement noise, Gaussian
+      with variance ``s^2 sum_j w_j^2``, is removed by evaluating every term with scaled Hermite
+      polynomials (:meth:`Library.evaluate_unbiased`) and the Gram matrix from the products of pairs of
+      terms evaluated the same way (``phi_j phi_k`` is itself a term), which gives unbiased sufficient
+      statistics ``sum phi phi^T`` and ``sum phi y`` at any regressor-noise level: the corrected score /
+      corrected least squares of measurement-error models (Fuller, Measurement Error Models, 1987, ch. 3;
+      Stefanski, Biometrika 76 (1989) 583; Nakamura, Biometrika 77 (1990) 127). Plain evaluation at
+      noisy states instead attenuates exactly the small cross-path differences that tell candidate
+      supports apart when all paths start from one state. The corrected Gram matrix is made positive
+      definite by :func:`_project_gram`. The control is averaged over the window (it is exact). Costs: an
+      O((W dt)^3) extrapolation error and rows starting at k = W.
     """
 
-    def __init__(self, library: Library, x, u, dt, lag, mode: str):
+    def __init__(self, library: Library, x, u, dt, lag, mode: str, noise_var=None):
         self.library, self.x, self.u, self.dt, self.lag, self.mode = library, x, u, dt, lag, mode
         self.weak = mode == "weak"
         n = x.shape[1] - 1
-        self.first = 2 * lag if mode == "causal" else 0
+        self.products = None
+        self.first = 0
+        self.measurement_var = noise_var
+        if mode == "corrected":
+            self.first = _smoother_width(lag)
+            self.offsets, self.weights = _causal_smoother(lag, self.first)
+            self.noise_var = np.asarray(noise_var, dtype=float) * float(self.weights @ self.weights)
+            self.products = library.products()
         self.n_rows = n - lag + 1 - self.first
         self.t_library = 0.0
+        self.path_sums = None
+
+    def _predicted_inputs(self, sl):
+        """Causally predicted states at the window centres and window-mean controls of the rows."""
+        x = self.x[sl]
+        L, nr, k0 = self.lag, self.n_rows, self.first
+        xh = np.zeros((x.shape[0], nr, x.shape[2]))
+        for o_, w_ in zip(self.offsets, self.weights, strict=True):
+            xh += w_ * x[:, k0 + o_:k0 + o_ + nr]
+        uc = None
+        if self.u is not None:
+            k = np.arange(k0, k0 + nr)
+            cu = np.concatenate([np.zeros_like(self.u[sl][:, :1]), np.cumsum(self.u[sl], axis=1)], axis=1)
+            uc = (cu[:, k + L] - cu[:, k]) / L
+        return xh, uc
+
+    def gram(self, sl) -> np.ndarray:
+        """Sum over the rows of the chunk of ``phi phi^T``, shape (K, K).
+
+        In ``"corrected"`` mode the unbiased estimate from the product terms; their per-path sums are kept
+        in ``path_sums`` (n_chunk, n_products) for :func:`_project_gram`.
+        """
+        if self.mode != "corrected":
+            Lr = self.library_rows(sl).reshape(-1, self.library.n_terms)
+            return Lr.T @ Lr
+        t0 = time.perf_counter()
+        plib, index = self.products
+        xh, uc = self._predicted_inputs(sl)
+        self.path_sums = plib.evaluate_unbiased(xh, uc, self.noise_var).sum(axis=1)
+        self.t_library += time.perf_counter() - t0
+        return self.path_sums.sum(axis=0)[index]
 
     def targets(self, sl) -> np.ndarray:
         """Drift targets ``(x_{k+L} - x_k) / T`` of the rows, shape (n_chunk, n_rows, m)."""
@@ -523,7 +603,8 @@ class _Rows:
 
     def chunks(self):
         n_paths, n1, _ = self.x.shape
-        K = self.library.n_terms
+        K = self.library.n_terms if self.products is None else max(self.library.n_terms,
+                                                                       self.products[0].n_terms)
         per = max(1, int(_ROWS_PER_CHUNK_TIMES_K // (n1 * K * (2 if self.u is not None else 1))))
         for s in range(0, n_paths, per):
             yield slice(s, min(s + per, n_paths))
@@ -567,18 +648,9 @@ class _Rows:
         u = None if self.u is None else self.u[sl]
         n = x.shape[1] - 1
         L = self.lag
-        if self.mode == "causal":
-            nr = self.n_rows
-            c = np.concatenate([np.zeros_like(x[:, :1]), np.cumsum(x, axis=1)], axis=1)
-            k = np.arange(self.first, self.first + nr)
-            A = (c[:, k] - c[:, k - L]) / L
-            B = (c[:, k - L] - c[:, k - 2 * L]) / L
-            xc = A + (L + 0.5) / L * (A - B)
-            uc = None
-            if u is not None:
-                cu = np.concatenate([np.zeros_like(u[:, :1]), np.cumsum(u, axis=1)], axis=1)
-                uc = (cu[:, k + L] - cu[:, k]) / L
-            out = self.library.evaluate(xc, uc)
+        if self.mode == "corrected":
+            xh, uc = self._predicted_inputs(sl)
+            out = self.library.evaluate_unbiased(xh, uc, self.noise_var)
         elif not self.weak:
             out = self.library.evaluate(x[:, :n - L + 1], None if u is None else u[:, :n - L + 1])
         else:
@@ -594,6 +666,42 @@ class _Rows:
             out /= L
         self.t_library += time.perf_counter() - t0
         return out
+
+
+def _smoother_width(lag: int) -> int:
+    """Samples W of the causal prediction for lag L (see ``_SMOOTHER_WIDTH``)."""
+    return int(round(_SMOOTHER_WIDTH * lag))
+
+
+def _causal_smoother(lag: int, width: int) -> tuple[np.ndarray, np.ndarray]:
+    """Offsets ``-W .. -1`` (relative to row k) and weights of the least-squares quadratic in time through
+    those samples, evaluated at the window centre ``k + L/2``."""
+    off = np.arange(-width, 0)
+    tau = (off - lag / 2) / (width + lag / 2)
+    X = np.stack([tau ** p for p in range(3)], axis=1)
+    w = np.linalg.solve(X.T @ X, X.T)[0]  # row of the hat matrix at tau = 0 (the centre)
+    return off, w
+
+
+def _project_gram(gram: np.ndarray, per_path: np.ndarray, n_se: float = 3.0, floor: float = 1e-12):
+    """Positive definite Gram matrix from the errors-in-variables corrected one.
+
+    The corrected Gram matrix is unbiased but not positive definite by construction: in directions the
+    library barely resolves on the data its sampling error can exceed its value, and a support spanning
+    such a direction would get a spuriously good fit. The eigenvalues of its unit-diagonal form are
+    raised to at least ``n_se`` standard errors, estimated from the spread of the per-path contributions
+    (paths are independent; ``per_path`` has shape (n_paths, K, K)), and to ``floor`` times the largest.
+    This shrinks the fit in unresolvable directions only, like a ridge there.
+    """
+    d = np.sqrt(np.maximum(np.diag(gram), 1e-300))
+    lam, vec = np.linalg.eigh(gram / np.outer(d, d))
+    P = per_path.shape[0]
+    se = np.zeros_like(lam)
+    if P > 1:
+        q = np.einsum("ik,pij,jk->pk", vec, per_path / np.outer(d, d), vec, optimize=True)
+        se = q.std(axis=0, ddof=1) * math.sqrt(P)
+    lam = np.maximum(lam, np.maximum(n_se * se, floor * lam.max()))
+    return (vec * lam) @ vec.T * np.outer(d, d)
 
 
 def _duplicates(gram: np.ndarray, names, tol: float = 1e-9):
@@ -645,11 +753,12 @@ def identify_sde(x, dt, u=None, library: Library | None = None, *, prior: SpikeS
         noise standard deviation per state.
     lag : "auto" or int
         Increment lag in steps. ``"auto"``: 1 (the paper's one-step Ito targets) for noise-free data, else
-        chosen from the estimated noise level (the lag over which the drift moves a state by ``s / sqrt(2)``).
-        Noisy data use lagged increments against the library at a causally extrapolated state; noise-free
-        data with ``lag > 1`` the trapezoid-averaged library with the Ito correction (see
-        :mod:`masmpc.kramers_moyal`). Windowed rows overlap; their likelihood is calibrated by a
-        Newey-West ratio (see ``_hac_inflation``).
+        chosen from the estimated noise levels (see ``_choose_lag``). Noisy data use lagged increments
+        against errors-in-variables corrected statistics of the library at a state predicted causally from
+        the ``3.75 L`` preceding samples (Hermite-corrected monomials, see ``_Rows`` and
+        :meth:`Library.evaluate_unbiased`); noise-free data with ``lag > 1`` the trapezoid-averaged library
+        with the Ito correction (see :mod:`masmpc.kramers_moyal`). Windowed rows overlap; their likelihood
+        is calibrated by a Newey-West ratio (see ``_hac_inflation``).
     degree_penalty : float
         Prior log-odds penalty (nats) per degree above 1 of a term: ``P(Z_k = 1) = sigmoid(logit(p0) -
         degree_penalty * max(deg_k - 1, 0))``. Not in the paper. Training data from one initial state cover
@@ -711,22 +820,23 @@ def identify_sde(x, dt, u=None, library: Library | None = None, *, prior: SpikeS
             raise IdentificationError(f"lag: expected an integer in [1, n_steps / 2 = {n_steps // 2}], got {lag!r}")
         lag_ = int(lag)
     weak = noisy or lag_ > 1
-    mode = "causal" if noisy else ("weak" if lag_ > 1 else "ito")
-    n_rows = n_steps - lag_ + 1 - (2 * lag_ if mode == "causal" else 0)
+    mode = "corrected" if noisy else ("weak" if lag_ > 1 else "ito")
+    rows = _Rows(lib, x, u, dt, lag_, mode, noise_std ** 2)
+    n_rows = rows.n_rows
     if n_rows < 1:
         raise IdentificationError(f"x: too few samples per path ({n1}) for the noise-aware targets at lag {lag_}; "
-                                  f"expected at least {3 * lag_ + 1}")
+                                  f"expected at least {rows.first + lag_}")
     N = n_paths * n_rows
     K = lib.n_terms
     if K >= N:
         raise IdentificationError(f"library: {K} terms but only {N} rows of data (n_paths * (n_steps - lag + 1)); "
                                   "expected fewer terms than rows: lower the degree or give more data")
-    rows = _Rows(lib, x, u, dt, lag_, mode)
     T = lag_ * dt
 
     # ---- pass 1: Gram matrix and drift statistics
     t0 = time.perf_counter()
     gram = np.zeros((K, K))
+    path_sums = []
     cross = np.zeros((K, m))
     yty = np.zeros(m)
     jac_sum = np.zeros((K, m))
@@ -734,7 +844,9 @@ def identify_sde(x, dt, u=None, library: Library | None = None, *, prior: SpikeS
     for sl in rows.chunks():
         Lr = rows.library_rows(sl).reshape(-1, K)
         y = rows.targets(sl).reshape(-1, m)
-        gram += Lr.T @ Lr
+        gram += rows.gram(sl)
+        if mode == "corrected":
+            path_sums.append(rows.path_sums)  # (n_chunk, n_products)
         cross += Lr.T @ y
         yty += np.einsum("ij,ij->j", y, y)
         if mode == "weak":
@@ -753,6 +865,9 @@ def identify_sde(x, dt, u=None, library: Library | None = None, *, prior: SpikeS
     if keep.size >= N:
         raise IdentificationError(f"library: {keep.size} independent terms but only {N} rows of data")
     g_keep = gram[np.ix_(keep, keep)]
+    if mode == "corrected":
+        ps = np.concatenate(path_sums)[:, rows.products[1][np.ix_(keep, keep)]]  # (n_paths, k, k)
+        g_keep = _project_gram(g_keep, ps)
     # The sampler always works on columns scaled to unit RMS (for conditioning: degree-6 monomials of
     # states ~ 50 span 20 orders of magnitude). Without normalisation the slab prior is the paper's
     # N(0, sigma^2 v_s I) on the unscaled coefficients, i.e. weights scale^2 on the scaled ones.

@@ -15,10 +15,12 @@ correlated with the target through ``e_k`` (errors in variables). The noise-awar
 ``identify_sde``:
 
 * increments over a lag of L steps, ``(x~_{k+L} - x~_k) / (L dt)``, whose noise variance falls as 1/L^2;
-* a library that uses no sample of the increment: evaluated at the state extrapolated to the window
-  centre from the means of the two preceding windows of L samples (smoothing before differencing, done
-  causally). It is uncorrelated with ``e_{k+L} - e_k`` and, by the Ito property, with the process noise of
-  the window. (The symmetric alternative, the trapezoid average of the library over the window, see
+* a library that uses no sample of the increment: evaluated at the state predicted for the window centre
+  by a quadratic in time fitted to the preceding samples (smoothing before differencing, done causally).
+  It is uncorrelated with ``e_{k+L} - e_k`` and, by the Ito property, with the process noise of the
+  window; its own noise is removed by errors-in-variables corrected (Hermite) evaluation of the terms and
+  of their pairwise products, which makes the sufficient statistics unbiased (see ``identify._Rows``).
+  (The symmetric alternative, the trapezoid average of the library over the window, see
   :func:`window_average`, a weak form in the spirit of weak SINDy, Messenger & Bortz, J. Comput. Phys.
   443 (2021) 110525, is also uncorrelated with ``e_{k+L} - e_k`` by exchangeability, but correlated with
   the process noise, ``E[phi_bar dW] / T = 1/2 grad(phi) Gamma``; ``identify_sde`` uses it with that

@@ -364,6 +364,86 @@ class Library:
 
     __call__ = evaluate
 
+    def evaluate_unbiased(self, x, u=None, noise_var=None) -> np.ndarray:
+        """Evaluate every term at noisy states, correcting the bias of their polynomial part.
+
+        For ``y = x + e`` with ``e ~ N(0, diag(noise_var))`` independent of x, the scaled Hermite polynomial
+        ``H_p(y; s2)`` (``H_0 = 1``, ``H_1 = y``, ``H_{p+1} = y H_p - p s2 H_{p-1}``) satisfies
+        ``E[H_p(y; s2) | x] = x^p`` (the corrected score of Stefanski, Biometrika 76 (1989) 583; Nakamura,
+        Biometrika 77 (1990) 127; Fuller, Measurement Error Models, 1987). A term
+        ``|x|^e sgn(x)^o = x^e sgn(x)^((e + o) mod 2)`` is evaluated as ``H_e(y; s2) sgn(y)^((e + o) mod 2)``:
+        unbiased for monomials (times exact controls), and for terms with a |x| or sgn(x) kink (which have
+        no unbiased estimator) unbiased where ``sgn(y_i) = sgn(x_i)``, i.e. up to a bias confined to
+        ``|x_i| <~ 3 s_i``.
+
+        Parameters
+        ----------
+        x : array_like, shape (..., m)
+            Noisy states.
+        u : array_like, shape (..., q), optional
+            Controls (exact).
+        noise_var : array_like, shape (m,)
+            Noise variance per state (zeros give :meth:`evaluate`).
+
+        Returns
+        -------
+        ndarray, shape (..., K)
+        """
+        x, u = self._check_inputs(x, u)
+        m = self.n_states
+        s2 = np.asarray(noise_var, dtype=float).reshape(-1)
+        if s2.shape != (m,) or not np.all(np.isfinite(s2)):
+            raise IdentificationError(f"noise_var: expected {m} finite values, got {noise_var!r}")
+        lead = x.shape[:-1]
+        xf = x.reshape(-1, m)
+        uf = None if u is None else u.reshape(-1, self.n_controls)
+        e, o, c = self._arrays()
+        facs = self._factors(xf, uf, e, o, c)
+        for i in range(m):
+            pmax = int(e[:, i].max(initial=0))
+            if s2[i] == 0 or pmax < 2:
+                continue
+            y = xf[:, i]
+            tab = np.empty((y.shape[0], pmax + 1))
+            tab[:, 0] = 1.0
+            tab[:, 1] = y
+            for p in range(1, pmax):
+                tab[:, p + 1] = y * tab[:, p] - p * s2[i] * tab[:, p - 1]
+            f = tab[:, e[:, i]]
+            odd = (e[:, i] + o[:, i]) % 2 == 1
+            if odd.any():
+                f[:, odd] *= np.sign(y)[:, None]
+            facs[i] = f
+        out = np.ones((xf.shape[0], len(self.terms)))
+        for f in facs:
+            out *= f
+        return out.reshape(lead + (len(self.terms),))
+
+    def products(self) -> tuple[Library, np.ndarray]:
+        """The distinct pairwise products of the terms, and for every pair (j, k) the index of theirs.
+
+        Returns
+        -------
+        Library
+            The product terms (a product of two polynomial terms is a polynomial term, so
+            :meth:`evaluate_unbiased` of it estimates ``phi_j phi_k`` without bias).
+        ndarray of int, shape (K, K)
+        """
+        self._require_bound()
+        e, o, c = self._arrays()
+        K = len(self.terms)
+        index = np.empty((K, K), dtype=int)
+        seen: dict[tuple, int] = {}
+        terms: list[Term] = []
+        for j in range(K):
+            for k in range(j, K):
+                key = (tuple(e[j] + e[k]), tuple((o[j] + o[k]) % 2), tuple(c[j] + c[k]))
+                if key not in seen:
+                    seen[key] = len(terms)
+                    terms.append(Term(f"{self.terms[j].name}*{self.terms[k].name}", *key))
+                index[j, k] = index[k, j] = seen[key]
+        return replace(self, families=("custom",), terms=tuple(terms)), index
+
     def jacobian(self, x, u=None) -> tuple[np.ndarray, np.ndarray]:
         """Analytic Jacobians of every term with respect to the states and the controls.
 
