@@ -19,7 +19,7 @@ correlated with the target through ``e_k`` (errors in variables). The noise-awar
   by a quadratic in time fitted to the preceding samples (smoothing before differencing, done causally).
   It is uncorrelated with ``e_{k+L} - e_k`` and, by the Ito property, with the process noise of the
   window; its own noise is removed by errors-in-variables corrected (Hermite) evaluation of the terms and
-  of their pairwise products, which makes the sufficient statistics unbiased (see ``identify._Rows``).
+  of their pairwise products, which makes the sufficient statistics unbiased (see ``masmpc._rows._Rows``).
   (The symmetric alternative, the trapezoid average of the library over the window, see
   :func:`window_average`, a weak form in the spirit of weak SINDy, Messenger & Bortz, J. Comput. Phys.
   443 (2021) 110525, is also uncorrelated with ``e_{k+L} - e_k`` by exchangeability, but correlated with

@@ -134,7 +134,7 @@ def test_lotka_volterra_with_5_percent_measurement_noise(lv_noisy):
     within 10 % (measured errors 0.1-0.2 % on this draw). The data (one initial state) leave little margin:
     over 11 data/noise draws (this one and draws 0-9 of bench/bench_identify.py section 5) the true support
     is found in 8 (6 with the previous extrapolated-state rows), and this draw was among those used to
-    choose the smoother width (see ``masmpc.identify._SMOOTHER_WIDTH``)."""
+    choose the smoother width (see ``masmpc._rows._SMOOTHER_WIDTH``)."""
     s, x = lv_noisy
     sde = _identify(x, rng=0)
     assert sde.lag > 1 and np.all(sde.noise_std > 0)
