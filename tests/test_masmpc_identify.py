@@ -259,3 +259,20 @@ def test_identify_errors(x, kwargs, match):
     dt = args.pop("dt")
     with pytest.raises(IdentificationError, match=match):
         identify_sde(x, dt, **args)
+
+
+@pytest.mark.slow
+def test_lotka_volterra_5_percent_noise_from_spread_initial_states():
+    """Training paths from initial states spread +-20 % around Table 1's widen the thin tube of the
+    paper's design; then 5 % noise leaves a clear margin (measured over 5 draws: true support in 5,
+    worst coefficient error 0.5-2.9 %). Coefficients within the issue's 10 %, no std escape hatch."""
+    s = systems.lotka_volterra()
+    rng = np.random.default_rng(500)
+    x0 = np.asarray(s.x0) * (1 + 0.2 * rng.uniform(-1, 1, (200, 2)))
+    x = systems.add_measurement_noise(s.simulate(n_paths=200, n_steps=1000, dt=1e-3, rng=0, x0=x0), 5, rng=900)
+    sde = _identify(x, rng=0)
+    for i, true in enumerate(_true(s, False)):
+        got = sde.drift_terms[i]
+        assert set(got) == set(true), f"equation {i + 1}: {got}"
+        for name, value in true.items():
+            assert abs(got[name] - value) <= 0.10 * abs(value), (name, got[name], value)
