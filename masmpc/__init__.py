@@ -11,7 +11,6 @@ Identification (issue 4)::
 """
 
 from . import gibbs, systems
-from . import kramers_moyal as _km_module
 from .errors import ControlError, IdentificationError
 from .gibbs import SpikeSlabPrior, SpikeSlabResult, SufficientStats, log_marginal_likelihood, spike_slab
 from .identify import IdentifiedSDE, identify_sde
@@ -38,4 +37,3 @@ __all__ = [
     "window_average",
 ]
 
-del _km_module

@@ -6,7 +6,7 @@ import numpy as np
 
 from .errors import StructureError
 
-__all__ = ["as_positive_vector", "as_matrix", "as_finite_vector"]
+__all__ = ["as_positive_vector", "as_matrix", "as_finite_vector", "clip_damping"]
 
 
 def as_finite_vector(name: str, value, *, length: int | None = None) -> np.ndarray:
@@ -56,3 +56,14 @@ def as_matrix(name: str, value, *, shape: tuple[int, int] | None = None) -> np.n
     if not np.all(np.isfinite(arr)):
         raise StructureError(f"{name} must be finite, it contains NaN or inf")
     return arr
+
+
+def clip_damping(c, c_min: float, c_max: float) -> np.ndarray:
+    """The damping applied for command ``c`` (N s/m): clipped to ``[c_min, c_max]``, NaN rejected.
+
+    Returns an array of the shape of ``c`` (0-d for a scalar).
+    """
+    arr = np.asarray(c, dtype=float)
+    if np.any(np.isnan(arr)):
+        raise StructureError("damping command c must not be NaN")
+    return np.clip(arr, c_min, c_max)

@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import scipy.linalg as sla
 
-from ._checks import as_finite_vector
+from ._checks import as_finite_vector, clip_damping
 from .errors import StructureError
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -87,15 +87,12 @@ class Plant:
             e_phys = np.zeros(n)
             C0 = model.C
             c_min = c_max = c_nom = 0.0
-            Kb, Mb = model.K, model.M
         else:
             floors = np.array([i for i in range(n) if i != att.dof_index])
             e_phys = att.direction_vector(n)
             dev = att.device
             C0 = model.C - dev.damping * np.outer(e_phys, e_phys)
             c_min, c_max, c_nom = dev.c_min, dev.c_max, dev.damping
-            bare = model.without_tmd()
-            Kb, Mb = bare.K, bare.M
         Lw = np.zeros((n, floors.size))
         Lw[floors, np.arange(floors.size)] = 1.0
         if modes is None:
@@ -107,7 +104,8 @@ class Plant:
                 raise StructureError(
                     f"modes must be an integer between 1 and {floors.size}, got {modes!r}"
                 )
-            _, phi = sla.eigh(Kb, Mb, subset_by_index=[0, int(modes) - 1])
+            bare = model.without_tmd()  # modes of the building alone
+            _, phi = sla.eigh(bare.K, bare.M, subset_by_index=[0, int(modes) - 1])
             T = np.zeros((n, int(modes) + (att is not None)))
             T[np.ix_(floors, np.arange(modes))] = phi
             if att is not None:
@@ -115,8 +113,8 @@ class Plant:
         sym = lambda A: 0.5 * (A + A.T)  # noqa: E731
         labels = model.dof_labels
         names = tuple(
-            lab.removeprefix("floor_") if lab.startswith("floor_") else str(k + 1)
-            for k, lab in zip(range(floors.size), (labels[i] for i in floors), strict=True)
+            labels[i].removeprefix("floor_") if labels[i].startswith("floor_") else str(k + 1)
+            for k, i in enumerate(floors)
         )
         return cls(
             M=sym(T.T @ model.M @ T), K=sym(T.T @ model.K @ T), C0=sym(T.T @ C0 @ T), T=T,
@@ -262,10 +260,7 @@ class Plant:
         StructureError
             If the command holds NaN.
         """
-        arr = np.asarray(c, dtype=float)
-        if np.any(np.isnan(arr)):
-            raise StructureError("damping command c must not be NaN")
-        return np.clip(arr, self.c_min, self.c_max)
+        return clip_damping(c, self.c_min, self.c_max)
 
     def outputs(self, x, w, c, f_a=0.0, *, names=None) -> np.ndarray:
         """Outputs for states and inputs, vectorised over leading axes.

@@ -8,6 +8,7 @@ from typing import Literal
 
 import numpy as np
 
+from ._checks import clip_damping
 from .errors import StructureError
 from .model import StructuralModel
 
@@ -152,10 +153,7 @@ class SemiActiveTMD:
         float or ndarray
             The damping actually applied, N s/m, same shape as ``c``.
         """
-        arr = np.asarray(c, dtype=float)
-        if np.any(np.isnan(arr)):
-            raise StructureError("damping command must not be NaN")
-        out = np.clip(arr, self.c_min, self.c_max)
+        out = clip_damping(c, self.c_min, self.c_max)
         return float(out) if out.ndim == 0 else out
 
     @classmethod

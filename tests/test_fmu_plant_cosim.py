@@ -48,7 +48,7 @@ def test_master_runs_exported_benchmark_like_numpy(b76_fmu, b76_plant, rng):
     for name, tol in (("x_76", 1e-11), ("a_75", 1e-9), ("damping", 0.0)):
         got = rec[f"plant.{name}"][:n]
         exp = ref[name][:n]
-        # displacements: two exact implementations of one scheme (FMU vs numpy measured 6e-14);
-        # accelerations cancel terms 2e6 times their size (measured 6.5e-10, issue bound 1e-9)
+        # displacements: two implementations of one exact scheme (measured 4.5e-14 on this draw);
+        # accelerations cancel terms 2e6 times their size (measured 9.8e-11 here; the issue's 1e-9)
         assert np.max(np.abs(got - exp)) <= tol * np.max(np.abs(exp)), name
     assert rec["plant.x"].shape == (n + 1, 76)  # the vector signal x_1..x_76

@@ -65,7 +65,7 @@ def test_switching_damping_against_exact_piecewise_reference(b76_plant, rng):
     ours = b76_plant.discretize(DT).simulate(w, c)["x_76"][:-1]
     ref = _exact_switching(b76_plant, w, c, seg)
     err = np.sqrt(np.mean((ours - ref) ** 2)) / np.sqrt(np.mean(ref**2))
-    # second-order scheme at 0.01 s on a 6.6 s mode: measured 2e-5; the bound is 1e-4
+    # second-order scheme at 0.01 s on a 6.6 s mode: measured 3.4e-5 on this draw; the bound is 1e-4
     assert err < 1e-4
 
 
@@ -78,7 +78,7 @@ def test_switching_damping_against_100x_smaller_steps(b76_plant, rng):
     fine = b76_plant.discretize(DT / 100).simulate(np.repeat(w, 100, axis=0), np.repeat(c, 100))
     ref = fine["x_76"][::100]
     err = np.sqrt(np.mean((ours - ref) ** 2)) / np.sqrt(np.mean(ref**2))
-    assert err < 1e-4  # the bound; measured about 2e-5
+    assert err < 1e-4  # the bound; measured 2.4e-5 on this draw
 
 
 def test_clipped_damping_is_reported(b76_plant, rng):
@@ -143,9 +143,9 @@ def test_modal_truncation_keeps_the_low_modes(b76_tmd, rng):
     a = full.discretize(DT).simulate(w, full.c_nominal)["x_76"]
     b = red.discretize(DT).simulate(w, red.c_nominal)["x_76"]
     err = np.sqrt(np.mean((a - b) ** 2)) / np.sqrt(np.mean(a**2))
-    # the first 10 modes carry 94 % of the effective mass and nearly all the roof displacement;
-    # the static part of the dropped modes is measured at well under 1 %
-    assert err < 1e-2
+    # the first 10 modes carry 96.5 % of the effective mass (modes.csv) and nearly all the roof
+    # displacement: measured 5.1e-4 relative RMS on this draw; 2e-3 leaves 4x for other draws
+    assert err < 2e-3
     assert red.output_names == full.output_names
 
 
