@@ -29,7 +29,7 @@ import numpy as np
 
 from fmu import Port, PythonComponent
 
-from .errors import ScenarioError
+from ..errors import ScenarioError
 
 __all__ = ["GroundhookDamping", "PassiveDamping", "RandomDampingProbe", "SMPCDamping", "Sensors"]
 

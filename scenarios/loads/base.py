@@ -1,0 +1,212 @@
+"""The load layer's common parts: what a load kind is, what it produces, and the registry of kinds.
+
+A *load kind* is a frozen dataclass registered with :func:`register`. It declares the scenario keys of its
+``[load]`` table (:attr:`LoadKind.keys`), parses and validates them (:meth:`LoadKind.from_table`, every
+error a :class:`~scenarios.ScenarioError` naming the key, the expected and the received value), and
+generates a :class:`LoadRecord` on the scenario's time grid (:meth:`LoadKind.generate`). Adding a load
+kind touches one module: the kind's own file (plus one import line in ``scenarios/loads/__init__.py``).
+
+Two families of load:
+
+* floor forces ``force`` (n_steps, n_floors), N: wind (along or across), white noise at the floors,
+  recorded floor forces; applied to the plant's inputs ``F_1..F_n``;
+* a base (ground) acceleration ``ground_acceleration`` (n_steps,), m/s^2: earthquakes; applied to the
+  plant's input ``a_g`` (the structure's relative motion is forced by ``-M r a_g``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, ClassVar
+
+import numpy as np
+
+from ..errors import ScenarioError
+
+__all__ = ["BuildingGeometry", "LoadKind", "LoadRecord", "LOAD_KINDS", "register", "load_kind", "parse_load"]
+
+
+@dataclass(frozen=True)
+class BuildingGeometry:
+    """What a load generator needs to know about the building.
+
+    Attributes
+    ----------
+    elevations : ndarray, shape (n_floors,)
+        Height of each floor above the ground, m, floor 1 first.
+    storey_heights : ndarray, shape (n_floors,)
+        Height of each storey (floor i minus floor i - 1), m.
+    width : float
+        Width of the face the wind loads (across the wind direction for along-wind drag; the side the
+        vortices shed from for across-wind lift), m (the benchmark: 42 m).
+    depth : float
+        Plan dimension along the wind, m (the benchmark: 42 m, square).
+    floor_masses : ndarray, shape (n_floors,) or None
+        Lumped floor masses, kg (for loads given as accelerations of the floors).
+    """
+
+    elevations: np.ndarray
+    storey_heights: np.ndarray
+    width: float = 42.0
+    depth: float = 42.0
+    floor_masses: np.ndarray | None = None
+
+    @property
+    def n_floors(self) -> int:
+        return int(np.shape(self.elevations)[0])
+
+    @classmethod
+    def benchmark76(cls) -> BuildingGeometry:
+        """The 76-storey benchmark: 306.1 m, 42 m x 42 m."""
+        import structures as st
+
+        t = st.benchmark76.floor_table()
+        return cls(elevations=np.asarray(t["elevation"], dtype=float),
+                   storey_heights=np.asarray(t["storey_height"], dtype=float), width=42.0, depth=42.0,
+                   floor_masses=np.asarray(t["floor_mass"], dtype=float))
+
+
+@dataclass(frozen=True)
+class LoadRecord:
+    """A load on a uniform time grid ``t_k = k dt``, k = 0 .. n_steps - 1; arrays read-only.
+
+    Exactly one of ``force`` and ``ground_acceleration`` is set.
+
+    Attributes
+    ----------
+    kind : str
+        The load kind's scenario name (``"across_wind"``, ...).
+    dt : float
+        Time step, s.
+    force : ndarray, shape (n_steps, n_floors), or None
+        Floor forces, N (zero-mean fluctuating part unless the kind says otherwise).
+    ground_acceleration : ndarray, shape (n_steps,), or None
+        Base acceleration, m/s^2.
+    mean_force : ndarray, shape (n_floors,), or None
+        Static part of the floor forces, N, when the kind has one (wind drag); ``force`` never includes it
+        unless ``include_mean`` was asked for.
+    info : dict
+        Descriptive figures of the draw (e.g. ``strouhal_frequency_hz``, ``pga_m_s2``), SI units, for logs.
+    """
+
+    kind: str
+    dt: float
+    force: np.ndarray | None = None
+    ground_acceleration: np.ndarray | None = None
+    mean_force: np.ndarray | None = None
+    info: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if (self.force is None) == (self.ground_acceleration is None):
+            raise ScenarioError(f"load {self.kind!r}: expected exactly one of force and ground_acceleration")
+        for name in ("force", "ground_acceleration", "mean_force"):
+            a = getattr(self, name)
+            if a is not None:
+                a.setflags(write=False)
+
+    @property
+    def n_steps(self) -> int:
+        a = self.force if self.force is not None else self.ground_acceleration
+        return int(a.shape[0])
+
+    @property
+    def is_seismic(self) -> bool:
+        return self.ground_acceleration is not None
+
+    @property
+    def time(self) -> np.ndarray:
+        """``k dt``, s, shape (n_steps,)."""
+        return np.arange(self.n_steps) * self.dt
+
+    def window(self, start: int, stop: int | None = None) -> LoadRecord:
+        """The samples ``start:stop`` as a record of its own (time restarts at 0)."""
+        f = None if self.force is None else np.array(self.force[start:stop])
+        g = None if self.ground_acceleration is None else np.array(self.ground_acceleration[start:stop])
+        return LoadRecord(kind=self.kind, dt=self.dt, force=f, ground_acceleration=g,
+                          mean_force=self.mean_force, info=dict(self.info))
+
+
+class LoadKind:
+    """Base of the load kinds (subclasses are frozen dataclasses registered with :func:`register`).
+
+    Class attributes
+    ----------------
+    name : str
+        The ``[load] kind`` value.
+    keys : tuple of str
+        Every key the kind's ``[load]`` table accepts besides ``kind`` (unknown keys are errors).
+    seismic : bool
+        Whether the kind produces a ground acceleration (else floor forces).
+    """
+
+    name: ClassVar[str] = ""
+    keys: ClassVar[tuple[str, ...]] = ()
+    seismic: ClassVar[bool] = False
+
+    @classmethod
+    def from_table(cls, table: dict[str, Any], *, section: str = "load", base_dir: Path | None = None) -> LoadKind:
+        """Parse and validate the kind's keys (``kind`` already removed); ``base_dir`` resolves relative file
+        paths (the scenario file's folder). Raise :class:`ScenarioError` naming ``section.key``."""
+        raise NotImplementedError
+
+    def generate(self, building: BuildingGeometry, *, duration: float, dt: float,
+                 rng: np.random.Generator) -> LoadRecord:
+        """The load on ``t_k = k dt``, ``k = 0 .. round(duration / dt)`` (so ``round(duration / dt) + 1``
+        samples), drawn from ``rng`` (deterministic kinds ignore it)."""
+        raise NotImplementedError
+
+    def describe(self) -> str:
+        """One line for logs and reports."""
+        return self.name
+
+
+#: Registered load kinds by scenario name.
+LOAD_KINDS: dict[str, type[LoadKind]] = {}
+
+
+def register(cls: type[LoadKind]) -> type[LoadKind]:
+    """Class decorator: add a load kind to :data:`LOAD_KINDS` under ``cls.name``."""
+    if not cls.name or cls.name in LOAD_KINDS:
+        raise ValueError(f"load kind name {cls.name!r} missing or registered twice")
+    LOAD_KINDS[cls.name] = cls
+    return cls
+
+
+def load_kind(name: str) -> type[LoadKind]:
+    """The registered kind ``name``, or a ScenarioError listing the kinds."""
+    if name not in LOAD_KINDS:
+        import difflib
+
+        close = difflib.get_close_matches(str(name), list(LOAD_KINDS), n=1)
+        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        raise ScenarioError(f"load.kind: expected one of {', '.join(sorted(LOAD_KINDS))}, got {name!r}{hint}")
+    return LOAD_KINDS[name]
+
+
+def parse_load(table: dict[str, Any], *, section: str = "load", base_dir: Path | None = None) -> LoadKind:
+    """A ``[load]`` table -> its validated load kind instance."""
+    if not isinstance(table, dict):
+        raise ScenarioError(f"{section}: expected a table, got {type(table).__name__}")
+    if "kind" not in table:
+        raise ScenarioError(f"{section}.kind: required, one of {', '.join(sorted(LOAD_KINDS))}")
+    cls = load_kind(table["kind"])
+    rest = {k: v for k, v in table.items() if k != "kind"}
+    check_keys(section, rest, cls.keys)
+    return cls.from_table(rest, section=section, base_dir=base_dir)
+
+
+def check_keys(section: str, table: dict, allowed) -> None:
+    """Unknown keys are errors, with a "did you mean" hint."""
+    import difflib
+
+    for key in table:
+        if key not in allowed:
+            close = difflib.get_close_matches(key, list(allowed), n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise ScenarioError(f"{section}.{key}: unknown key{hint}; expected one of {', '.join(allowed) or '(none)'}")
+
+
+def n_samples(duration: float, dt: float) -> int:
+    """``round(duration / dt) + 1`` samples on ``t_k = k dt``."""
+    return int(round(duration / dt)) + 1
