@@ -1,4 +1,10 @@
-"""The structural model: M, C, K with labels, validation and modal analysis."""
+"""The structural model: M, C, K with labels, validation and modal analysis.
+
+Dependency direction inside ``structures`` (module-level imports only, no sibling module imported
+inside a function): ``stepper <- plant <- model <- (tmd, builders) <- benchmark76``, with ``errors``,
+``_checks`` and ``damping`` below all of them. The modules further down refer to those above only for type
+annotations (``TYPE_CHECKING``): the plant reads a model it is given, the stepper a plant.
+"""
 
 from __future__ import annotations
 
@@ -10,10 +16,11 @@ import numpy as np
 import scipy.linalg as sla
 
 from ._checks import as_finite_vector, as_matrix
+from .damping import damping_matrix
 from .errors import StructureError
+from .plant import Plant
 
 if TYPE_CHECKING:  # pragma: no cover
-    from .plant import Plant
     from .tmd import AttachedTMD
 
 __all__ = ["StructuralModel", "ModalProperties", "DampedModes"]
@@ -272,8 +279,6 @@ class StructuralModel:
     # ------------------------------------------------------------------ derived models
     def with_damping(self, damping) -> StructuralModel:
         """A copy with C replaced by ``damping`` (a matrix, :class:`ModalDamping` or :class:`RayleighDamping`)."""
-        from .damping import damping_matrix
-
         if self.tmd is not None:
             raise StructureError(
                 "with_damping must be applied before attach_tmd: the TMD damper would be lost"
@@ -306,8 +311,6 @@ class StructuralModel:
         modes : int, optional
             Keep only the first ``modes`` modes of the building (the TMD DOF stays physical).
         """
-        from .plant import Plant
-
         return Plant.from_model(self, modes=modes)
 
     # ------------------------------------------------------------------ helpers

@@ -1,13 +1,30 @@
-"""The first-order plant of a structural model with a semi-active TMD.
+"""The first-order plant of a structural model with a semi-active TMD, forced at its floors and its base.
 
 State ``x = [q, qdot]`` (generalised coordinates: physical DOFs, or the first r building modes plus
-the physical TMD DOF under modal truncation). With ``e' q`` the stroke (TMD minus floor),
+the physical TMD DOF under modal truncation), relative to the ground. With ``e' q`` the stroke (TMD
+minus floor) and ``a_g`` the ground acceleration (m/s^2),
 
-    M q'' + C0 q' + K q = B_w w + e (f_a - c(t) e' q'),
+    M q'' + C0 q' + K q = B_w w - M r a_g + e (f_a - c(t) e' q'),
 
-i.e. ``x' = (A0 + c(t) N) x + B_w w + B_a f_a`` with the rank-one ``N = -b_e h'``,
-``b_e = [0; M^-1 e]`` and ``h = [0; e]`` (``h' x`` is the stroke velocity). ``C0`` is the damping
-without the semi-active damper.
+i.e. ``x' = (A0 + c(t) N) x + B_w w + b_e f_a + b_g a_g`` with the rank-one ``N = -b_e h'``,
+``b_e = [0; M^-1 e]``, ``h = [0; e]`` (``h' x`` is the stroke velocity) and ``b_g = [0; -r]``.
+``C0`` is the damping without the semi-active damper.
+
+Base excitation (e.g. Chopra, Dynamics of Structures, 4th ed., sections 9.4 and 13.1): every DOF of a
+:class:`structures.StructuralModel` is a translation along the one horizontal axis of the model
+(condensed rotations are gone, the TMD moves along the same axis), so a unit ground displacement
+moves every DOF rigidly by 1 m: the influence vector is ``1`` in physical coordinates. The elastic
+and damping forces act on the motion relative to the ground (the usual convention: the damping is
+that of the relative velocities), the inertia on the absolute acceleration, which gives the
+effective force ``-M 1 a_g``. In generalised coordinates (``u = T q``) it is ``-T' M 1 a_g
+= -M_q r a_g`` with ``r = M_q^-1 T' M 1`` the generalised coordinates of the rigid motion: ``r = 1``
+for physical coordinates (exactly, no inverse taken), and under modal truncation (mass-normalised
+building modes ``Phi`` plus the TMD DOF) ``r = [Phi' M 1; 1]``, the modal participation factors and
+the TMD's own row. Displacements and velocities are relative to the ground; accelerations are
+absolute, ``T q'' + 1 a_g``. In physical coordinates ``M^-1 (M 1) = 1`` cancels the ground term of
+``q''``, so absolute accelerations have no direct feedthrough of ``a_g``; under modal truncation they
+keep ``(1 - T r) a_g``, the rigid motion the kept modes do not represent (the truncated modes follow
+the ground quasi-statically).
 """
 
 from __future__ import annotations
@@ -21,12 +38,12 @@ import scipy.linalg as sla
 
 from ._checks import as_finite_vector, clip_damping
 from .errors import StructureError
+from .stepper import DiscretePlant
 
 if TYPE_CHECKING:  # pragma: no cover
     import control
 
     from .model import StructuralModel
-    from .stepper import DiscretePlant
 
 __all__ = ["Plant", "OUTPUT_UNITS"]
 
@@ -43,8 +60,10 @@ class Plant:
     """Plant matrices in generalised coordinates and the map back to physical DOFs.
 
     Use :meth:`StructuralModel.plant` to build one. Inputs: ``w`` (one force per floor, N),
-    ``f_a`` (active force between TMD and floor, N; positive pushes the TMD in +x and the floor in -x)
-    and the damping command ``c`` (N s/m, clipped to ``[c_min, c_max]``).
+    ``f_a`` (active force between TMD and floor, N; positive pushes the TMD in +x and the floor in -x),
+    ``a_g`` (ground acceleration, m/s^2; see the module docstring) and the damping command ``c``
+    (N s/m, clipped to ``[c_min, c_max]``). Displacement and velocity outputs are relative to the
+    ground, acceleration outputs absolute.
 
     Attributes
     ----------
@@ -56,6 +75,10 @@ class Plant:
         Damper direction: ``e' q`` is the stroke (m); zero when there is no TMD.
     Bw : ndarray, shape (n_q, n_floors)
         Generalised force of the floor forces.
+    r : ndarray, shape (n_q,)
+        Influence vector of the ground motion in generalised coordinates (``-M r a_g`` is the
+        effective force): ones in physical coordinates (-), ``[Phi' M 1; 1]`` under modal truncation
+        (participation factors, kg^0.5, and 1 for the TMD DOF).
     c_min, c_max, c_nominal : float
         Damping bounds and nominal damping, N s/m (all zero without a TMD).
     floor_names : tuple of str
@@ -68,6 +91,7 @@ class Plant:
     T: np.ndarray
     e: np.ndarray
     Bw: np.ndarray
+    r: np.ndarray
     c_min: float
     c_max: float
     c_nominal: float
@@ -116,9 +140,13 @@ class Plant:
             labels[i].removeprefix("floor_") if labels[i].startswith("floor_") else str(k + 1)
             for k, i in enumerate(floors)
         )
+        Mq = sym(T.T @ model.M @ T)
+        # influence vector of the ground motion: every DOF is a translation along the excitation
+        ones = np.ones(n)
+        r = ones if modes is None else np.linalg.solve(Mq, T.T @ (model.M @ ones))
         return cls(
-            M=sym(T.T @ model.M @ T), K=sym(T.T @ model.K @ T), C0=sym(T.T @ C0 @ T), T=T,
-            e=T.T @ e_phys, Bw=T.T @ Lw, c_min=c_min, c_max=c_max, c_nominal=c_nom,
+            M=Mq, K=sym(T.T @ model.K @ T), C0=sym(T.T @ C0 @ T), T=T,
+            e=T.T @ e_phys, Bw=T.T @ Lw, r=r, c_min=c_min, c_max=c_max, c_nominal=c_nom,
             floor_names=names,
             floor_index=None if att is None else att.floor_index,
             tmd_index=None if att is None else att.dof_index,
@@ -145,8 +173,13 @@ class Plant:
 
     @property
     def input_names(self) -> tuple[str, ...]:
-        """``F_1..F_n`` (N) then ``f_a`` (N)."""
-        return (*(f"F_{s}" for s in self.floor_names), "f_a")
+        """``F_1..F_n`` (N), ``f_a`` (N), then ``a_g`` (m/s^2): the order of the inputs of :meth:`to_statespace`.
+
+        ``a_g`` comes last: the forces keep their positions (columns of ``B`` and ``D`` of
+        :meth:`to_statespace`) from before the ground input existed, and the one kinematic input in
+        m/s^2 stands apart from the forces in N.
+        """
+        return (*(f"F_{s}" for s in self.floor_names), "f_a", "a_g")
 
     @property
     def state_names(self) -> tuple[str, ...]:
@@ -203,6 +236,29 @@ class Plant:
         """Input matrix of the floor forces, shape (n_states, n_floors)."""
         return np.vstack([np.zeros((self.n_q, self.n_floors)), self._Minv @ self.Bw])
 
+    @cached_property
+    def b_g(self) -> np.ndarray:
+        """State derivative per unit ground acceleration, ``[0; -r]``, shape (n_states,), 1/s and -."""
+        return np.concatenate([np.zeros(self.n_q), -self.r])
+
+    @cached_property
+    def ground_feedthrough(self) -> np.ndarray:
+        """Direct feedthrough of ``a_g`` into the linear outputs, shape (n_linear_outputs,), -.
+
+        ``1 - T r`` on the absolute accelerations (zero in physical coordinates, see the module
+        docstring), zero on displacements, velocities and the stroke: ``y_lin`` of
+        :meth:`output_matrices` gains ``ground_feedthrough * a_g``.
+        """
+        fl = [i for i in range(self.T.shape[0]) if i != self.tmd_index]
+        rest = 1.0 - self.T @ self.r  # exactly zero when T = I and r = 1
+        nf = len(fl)
+        parts = [np.zeros(2 * nf), rest[fl]]
+        if self.has_tmd:
+            parts += [np.zeros(2), rest[[self.tmd_index]], np.zeros(2)]
+        out = np.concatenate(parts)
+        out.setflags(write=False)
+        return out
+
     def A(self, c: float) -> np.ndarray:
         """State matrix at fixed damping ``c`` (N s/m), ``A0 - c b_e h'``."""
         return self.A0 - float(c) * np.outer(self.b_e, self.h)
@@ -216,6 +272,9 @@ class Plant:
         Dl : ndarray, shape (n_linear_outputs, n_floors)
         dl : ndarray, shape (n_linear_outputs,)
             Response to the force pair on the damper (active force plus damper force), per N.
+
+        With a ground acceleration the linear outputs gain ``ground_feedthrough * a_g`` (see
+        :attr:`ground_feedthrough`).
 
         The remaining outputs follow from ``c`` (applied damping), ``sv = h' x`` and ``f_a``:
         ``damping = c``, ``damper_force = c sv``, ``damper_power = c sv^2``, ``actuator_power = f_a sv``.
@@ -262,7 +321,7 @@ class Plant:
         """
         return clip_damping(c, self.c_min, self.c_max)
 
-    def outputs(self, x, w, c, f_a=0.0, *, names=None) -> np.ndarray:
+    def outputs(self, x, w, c, f_a=0.0, a_g=0.0, *, names=None) -> np.ndarray:
         """Outputs for states and inputs, vectorised over leading axes.
 
         Parameters
@@ -274,6 +333,8 @@ class Plant:
             Damping command, N s/m (clipped here).
         f_a : array_like, shape (...)
             Active force, N.
+        a_g : array_like, shape (...)
+            Ground acceleration, m/s^2 (accelerations are absolute, displacements relative).
         names : sequence of str, optional
             Outputs to evaluate (all of :attr:`output_names` by default).
 
@@ -295,6 +356,9 @@ class Plant:
         W = self._lin_out_stacked[lin]
         nx, nw = self.n_states, self.n_floors
         y_lin = x @ W[:, :nx].T + w @ W[:, nx:nx + nw].T + pair[..., None] * W[:, -1]
+        a_g = np.asarray(a_g, dtype=float)
+        if np.any(a_g):
+            y_lin = y_lin + a_g[..., None] * self.ground_feedthrough[lin]
         lead = y_lin.shape[:-1]
         extra = {n_lin: c, n_lin + 1: c * sv, n_lin + 2: c * sv * sv, n_lin + 3: f_a * sv}
         out = np.empty((*lead, idx.size))
@@ -317,8 +381,8 @@ class Plant:
     def to_statespace(self, c: float | None = None) -> control.StateSpace:
         """A python-control ``StateSpace`` at fixed damping ``c`` (N s/m, default the nominal).
 
-        Inputs ``F_<floor>`` and ``f_a``; outputs the linear outputs plus ``damper_force`` (the
-        power outputs are quadratic and left out).
+        Inputs :attr:`input_names` (``F_<floor>``, ``f_a``, ``a_g``); outputs the linear outputs
+        plus ``damper_force`` (the power outputs are quadratic and left out).
         """
         import control
 
@@ -326,9 +390,9 @@ class Plant:
         Cl, Dl, dl = self._lin_out
         hh = np.outer(dl, self.h)
         A = self.A(c)
-        B = np.column_stack([self.B_w, self.b_e])
+        B = np.column_stack([self.B_w, self.b_e, self.b_g])
         C = Cl - c * hh
-        D = np.column_stack([Dl, dl])
+        D = np.column_stack([Dl, dl, self.ground_feedthrough])
         names = list(self.linear_output_names)
         if self.has_tmd:
             C = np.vstack([C, c * self.h])
@@ -341,8 +405,6 @@ class Plant:
 
     def discretize(self, dt: float, *, c_nominal: float | None = None) -> DiscretePlant:
         """The co-simulation stepper at step ``dt`` (s); see :class:`structures.DiscretePlant`."""
-        from .stepper import DiscretePlant
-
         return DiscretePlant.from_plant(self, dt, c_nominal=c_nominal)
 
     def check_forces(self, w, *, n_steps: int | None = None) -> np.ndarray:

@@ -2,37 +2,43 @@
 
 With ``A_n = A0 - c_n b_e h'`` (the state matrix at the nominal damping ``c_n``) the plant is
 
-    x' = A_n x + B_w w + b_e f_a + b_e df,      df = -(c - c_n) h' x,
+    x' = A_n x + B_w w + b_e f_a + b_g a_g + b_e df,      df = -(c - c_n) h' x,
 
-where ``df`` is the part of the damper force that departs from the nominal. Over one step the forces
-``w`` and ``f_a`` and the command ``c`` are held (zero-order hold) and ``df`` is taken linear in time
-(first-order hold) between its values at both ends of the step. With
+where ``df`` is the part of the damper force that departs from the nominal and ``a_g`` the ground
+acceleration (see :mod:`structures.plant`). Over one step the forces ``w`` and ``f_a``, the ground
+acceleration ``a_g`` and the command ``c`` are held (zero-order hold) and ``df`` is taken linear in
+time (first-order hold) between its values at both ends of the step. With
 
     Phi = e^{A_n dt},  Gamma_w = int_0^dt e^{A_n s} ds B_w,  g0 = int_0^dt e^{A_n s} ds b_e,
-    g1 = int_0^dt e^{A_n (dt - s)} (s / dt) ds b_e,
+    g1 = int_0^dt e^{A_n (dt - s)} (s / dt) ds b_e,  Gamma_g = int_0^dt e^{A_n s} ds b_g,
 
 one step is
 
-    y       = Phi x_k + Gamma_w w_k + g0 f_a + (g0 - g1) df_k
+    y       = Phi x_k + Gamma_w w_k + g0 f_a + Gamma_g a_g + (g0 - g1) df_k
     x_{k+1} = y - dc g1 (h' y) / (1 + dc h' g1),        dc = c_k - c_n,
 
 which is the first-order-hold update with ``df_{k+1} = -dc h' x_{k+1}`` solved exactly by
 Sherman-Morrison (a scalar division). It is exact (to round-off) at ``c = c_n`` for any step, and
 second-order accurate in ``dt`` otherwise; the trapezoid-like treatment of the damper keeps it stable
 for any step and any damping in ``[c_min, c_max]``. The arithmetic is matrices times vectors and a
-few scalars, the same in numpy and in the C of the exported FMU.
+few scalars, the same in numpy and in the C of the exported FMU. ``Gamma_g`` comes from its own
+matrix exponential, so that ``Phi``, ``Gamma_w``, ``g0`` and ``g1`` (and every result without a
+ground acceleration) are the same to the bit as before the ground input existed.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
+from typing import TYPE_CHECKING
 
 import numpy as np
 import scipy.linalg as sla
 
 from .errors import StructureError
-from .plant import Plant
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .plant import Plant
 
 __all__ = ["DiscretePlant", "PlantResponse"]
 
@@ -53,6 +59,9 @@ class PlantResponse:
         Damping actually applied in each step (after clipping), N s/m.
     active_force : ndarray, shape (n_steps,)
         Active force of each step, N.
+    ground_acceleration : ndarray, shape (n_steps,)
+        Ground acceleration of each step, m/s^2 (states and displacement outputs are relative to
+        the ground, acceleration outputs absolute).
 
     Outputs at ``t_k`` use the state at ``t_k`` and the inputs of step k (the last row uses the last
     inputs): ``resp["x_76"]`` evaluates one output, shape (n_steps + 1,); :attr:`outputs` all of them.
@@ -64,6 +73,7 @@ class PlantResponse:
     forces: np.ndarray
     damping: np.ndarray
     active_force: np.ndarray
+    ground_acceleration: np.ndarray
 
     @property
     def output_names(self) -> tuple[str, ...]:
@@ -71,12 +81,13 @@ class PlantResponse:
 
     def _inputs(self):
         tail = lambda a: np.concatenate([a, a[-1:]], axis=0)  # noqa: E731
-        return tail(self.forces), tail(self.damping), tail(self.active_force)
+        return (tail(self.forces), tail(self.damping), tail(self.active_force),
+                tail(self.ground_acceleration))
 
     def select(self, names) -> np.ndarray:
         """The named outputs over time, shape (n_steps + 1, len(names))."""
-        w, c, f_a = self._inputs()
-        return self.plant.outputs(self.states, w, c, f_a, names=names)
+        w, c, f_a, a_g = self._inputs()
+        return self.plant.outputs(self.states, w, c, f_a, a_g, names=names)
 
     def __getitem__(self, name: str) -> np.ndarray:
         """One output over time, shape (n_steps + 1,)."""
@@ -85,8 +96,8 @@ class PlantResponse:
     @cached_property
     def outputs(self) -> np.ndarray:
         """All outputs, shape (n_steps + 1, n_outputs), in the order of :attr:`output_names`."""
-        w, c, f_a = self._inputs()
-        return self.plant.outputs(self.states, w, c, f_a)
+        w, c, f_a, a_g = self._inputs()
+        return self.plant.outputs(self.states, w, c, f_a, a_g)
 
 
 @dataclass(frozen=True, eq=False)
@@ -102,6 +113,10 @@ class DiscretePlant:
         Damping at which the step is exact, N s/m.
     Phi : ndarray, shape (n_states, n_states)
     Gamma_w : ndarray, shape (n_states, n_floors)
+        State change per N of floor force held over a step, m/N and m/(N s).
+    Gamma_g : ndarray, shape (n_states,)
+        State change per m/s^2 of ground acceleration held over a step (s^2 and s for physical
+        coordinates).
     g0, g1, h : ndarray, shape (n_states,)
     hg1 : float
         ``h' g1``, s (stroke velocity per unit force pair after one step, m/s per N).
@@ -112,6 +127,7 @@ class DiscretePlant:
     c_nominal: float
     Phi: np.ndarray
     Gamma_w: np.ndarray
+    Gamma_g: np.ndarray
     g0: np.ndarray
     g1: np.ndarray
     h: np.ndarray
@@ -147,16 +163,22 @@ class DiscretePlant:
                     f"(1 + dc h'g1 = {1.0 + (c - c_n) * hg1:.3g} <= 0); use a smaller step or a "
                     "c_nominal inside the bounds"
                 )
-        arrays = [Phi, Gamma[:, :nw], Gamma[:, nw], g1, h]
+        # the ground input in its own exponential: the one above stays as it was, to the bit
+        gbig = np.zeros((nx + 1, nx + 1))
+        gbig[:nx, :nx] = A * dt
+        gbig[:nx, nx] = plant.b_g * dt
+        Gamma_g = sla.expm(gbig)[:nx, nx]
+        arrays = [Phi, Gamma[:, :nw], Gamma_g, Gamma[:, nw], g1, h]
         for a in arrays:
             a.setflags(write=False)
-        return cls(plant, dt, c_n, Phi, Gamma[:, :nw], Gamma[:, nw], g1, h, hg1)
+        return cls(plant=plant, dt=dt, c_nominal=c_n, Phi=Phi, Gamma_w=Gamma[:, :nw], Gamma_g=Gamma_g,
+                   g0=Gamma[:, nw], g1=g1, h=h, hg1=hg1)
 
     @property
     def n_states(self) -> int:
         return self.Phi.shape[0]
 
-    def step(self, x, w, c, f_a=0.0) -> np.ndarray:
+    def step(self, x, w, c, f_a=0.0, a_g=0.0) -> np.ndarray:
         """Advance one step, vectorised over leading axes.
 
         Parameters
@@ -168,21 +190,34 @@ class DiscretePlant:
             Damping command, N s/m (clipped to the bounds).
         f_a : array_like, shape (...)
             Active force, N.
+        a_g : array_like, shape (...)
+            Ground acceleration held over the step, m/s^2.
 
         Returns
         -------
         ndarray, shape (..., n_states)
+
+        Raises
+        ------
+        StructureError
+            If ``c`` holds NaN or ``a_g`` NaN or inf.
         """
         c = self.plant.clip_damping(c)
         x = np.asarray(x, dtype=float)
+        a_g = np.asarray(a_g, dtype=float)
+        if not np.all(np.isfinite(a_g)):
+            bad = float(a_g.ravel()[np.flatnonzero(~np.isfinite(a_g.ravel()))[0]])
+            raise StructureError(f"a_g must be a finite ground acceleration (m/s^2), got {bad!r}")
         dc = c - self.c_nominal
         df = -dc * (x @ self.h)
         y = x @ self.Phi.T + np.asarray(w, dtype=float) @ self.Gamma_w.T
         y = y + np.multiply.outer(np.asarray(f_a, dtype=float), self.g0) + np.multiply.outer(df, self.g0 - self.g1)
+        if np.any(a_g):
+            y = y + np.multiply.outer(a_g, self.Gamma_g)
         s = (y @ self.h) / (1.0 + dc * self.hg1)
         return y - np.multiply.outer(dc * s, self.g1)
 
-    def simulate(self, w, c, *, f_a=0.0, x0=None) -> PlantResponse:
+    def simulate(self, w, c, *, f_a=0.0, a_g=0.0, x0=None) -> PlantResponse:
         """Step through a whole record.
 
         Parameters
@@ -193,18 +228,26 @@ class DiscretePlant:
             Damping command per step, N s/m (clipped).
         f_a : float or array_like, shape (n_steps,)
             Active force per step, N.
+        a_g : float or array_like, shape (n_steps,)
+            Ground acceleration per step, m/s^2.
         x0 : array_like, shape (n_states,), optional
-            Initial state (zero by default).
+            Initial state relative to the ground (zero by default).
 
         Returns
         -------
         PlantResponse
+
+        Raises
+        ------
+        StructureError
+            If a record has the wrong shape or holds NaN or inf (the message names it).
         """
         p = self.plant
         w = p.check_forces(w)
         n = w.shape[0]
         c = p.clip_damping(p.check_series("c", c, n))
         f_a = p.check_series("f_a", f_a, n)
+        a_g = p.check_series("a_g", a_g, n)
         x = np.zeros(self.n_states) if x0 is None else np.array(x0, dtype=float)
         if x.shape != (self.n_states,) or not np.all(np.isfinite(x)):
             raise StructureError(f"x0 must be a finite vector of shape ({self.n_states},), got {x.shape}")
@@ -215,6 +258,8 @@ class DiscretePlant:
         U = w @ self.Gamma_w.T
         if np.any(f_a):
             U += np.multiply.outer(f_a, self.g0)
+        if np.any(a_g):
+            U += np.multiply.outer(a_g, self.Gamma_g)
         dc = c - self.c_nominal
         den = 1.0 + dc * self.hg1
         nx = self.n_states
@@ -235,4 +280,4 @@ class DiscretePlant:
             np.dot(Pa, row, out=nxt)
             nxt += U[k]
         X = Xa[:, :nx]  # a row-strided view: BLAS-compatible, no 100 MB copy for long runs
-        return PlantResponse(p, np.arange(n + 1) * self.dt, X, w, c, f_a)
+        return PlantResponse(p, np.arange(n + 1) * self.dt, X, w, c, f_a, a_g)

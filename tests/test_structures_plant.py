@@ -26,7 +26,7 @@ def test_fixed_damping_matches_control_forced_response(b76_plant, rng):
         disc = b76_plant.discretize(DT, c_nominal=c)
         ours = disc.simulate(w, c)
         sysd = control.c2d(b76_plant.to_statespace(c), DT, method="zoh")
-        u = np.column_stack([w, np.zeros(n)])
+        u = np.column_stack([w, np.zeros((n, 2))])  # inputs F_1..F_76, f_a, a_g
         ref = control.forced_response(sysd, T=np.arange(n) * DT, U=u.T)
         names = list(sysd.output_labels)
         for floor in range(1, 77):
@@ -111,7 +111,7 @@ def test_outputs_agree_with_statespace(b76_plant, rng):
     x = rng.standard_normal(b76_plant.n_states) * 1e-2
     w = _wind_like(rng, 1, 76)[0]
     fa = 3.0e3
-    y_ss = ss.C @ x + ss.D @ np.append(w, fa)
+    y_ss = ss.C @ x + ss.D @ np.concatenate([w, [fa, 0.0]])  # inputs F_1..F_76, f_a, a_g
     y = b76_plant.outputs(x, w, c, fa)
     for name in ("x_5", "v_76", "a_76", "a_30", "x_tmd", "a_tmd", "stroke", "stroke_velocity", "damper_force"):
         got = y[b76_plant.output_index(name)]
@@ -124,7 +124,7 @@ def test_outputs_agree_with_statespace(b76_plant, rng):
 
 def test_static_response_equals_k_inverse(b76_tmd, b76_plant):
     ss = b76_plant.to_statespace()
-    f = np.zeros(77)
+    f = np.zeros(78)  # inputs F_1..F_76, f_a, a_g
     f[75] = 1.0e6  # 1 MN on the roof
     q = np.linalg.solve(b76_tmd.K, np.append(f[:76], 0.0))
     dc = control.dcgain(ss)
@@ -165,7 +165,7 @@ def test_plant_input_validation(b76_plant):
 
 def test_statespace_names(b76_plant):
     ss = b76_plant.to_statespace()
-    assert ss.ninputs == 77 and ss.input_labels[0] == "F_1" and ss.input_labels[-1] == "f_a"
+    assert ss.ninputs == 78 and ss.input_labels[0] == "F_1" and ss.input_labels[-2:] == ["f_a", "a_g"]
     assert "x_76" in ss.output_labels and "stroke" in ss.output_labels
     assert ss.nstates == 154
     # the plant is stable at both bounds of the damping
