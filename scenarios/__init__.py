@@ -1,13 +1,23 @@
-"""scenarios: what an engineer runs: scenarios, wind, controllers as components, criteria, CLI, plots.
+"""scenarios: what an engineer runs: scenarios, loads, controllers as components, criteria, CLI, plots.
 
 Scenario files (:mod:`scenarios.scenario`), the main job (:func:`run_scenario`, :mod:`scenarios.run`),
-synthetic wind loads (:mod:`scenarios.wind`), damping controllers and sensors as co-simulation components
-(:mod:`scenarios.controllers`), the benchmark's evaluation criteria (:mod:`scenarios.criteria`) and the
-``masmpc`` command line (:mod:`scenarios.cli`).
+loads on the building (:mod:`scenarios.loads`: along- and across-wind, white noise at the floors,
+earthquakes, recorded records), training runs and the models they identify (:mod:`scenarios.training`),
+controllers as co-simulation components and their registry (:mod:`scenarios.controllers`), the benchmark's
+evaluation criteria (:mod:`scenarios.criteria`) and the ``masmpc`` command line (:mod:`scenarios.cli`).
 """
 
-from . import controllers, criteria, wind
-from .controllers import GroundhookDamping, PassiveDamping, RandomDampingProbe, Sensors, SMPCDamping
+from . import controllers, criteria, loads, wind
+from .controllers import (
+    CONTROLLER_KINDS,
+    ControllerKind,
+    GroundhookDamping,
+    PassiveDamping,
+    PredictorDamping,
+    RandomDampingProbe,
+    Sensors,
+    SMPCDamping,
+)
 from .criteria import (
     BenchmarkCriteria,
     BenchmarkResponses,
@@ -16,12 +26,19 @@ from .criteria import (
     responses_from,
 )
 from .errors import ScenarioError
+from .loads import LOAD_KINDS, BuildingGeometry, LoadKind, LoadRecord
 from .run import ScenarioResult, run_scenario
-from .scenario import ControllerSpec, Scenario, SensorSpec, TrainingSpec, load, shipped
+from .scenario import Scenario, SensorSpec, TrainingSpec, load, shipped
 from .wind import WindField, WindLoads, along_wind_loads, benchmark76_loads
 
 __all__ = [
-    "ControllerSpec",
+    "CONTROLLER_KINDS",
+    "LOAD_KINDS",
+    "BuildingGeometry",
+    "ControllerKind",
+    "LoadKind",
+    "LoadRecord",
+    "PredictorDamping",
     "Scenario",
     "ScenarioResult",
     "SensorSpec",
@@ -45,6 +62,7 @@ __all__ = [
     "check_constraints",
     "controllers",
     "criteria",
+    "loads",
     "responses_from",
     "wind",
 ]

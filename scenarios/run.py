@@ -1,18 +1,24 @@
-"""The main job: run a wind scenario of the benchmark building through FMUs and the co-simulation master.
+"""The main job: run a scenario of the benchmark building through FMUs and the co-simulation master.
 
-:func:`run_scenario` follows the data flow of ``DESIGN.md``:
+:func:`run_scenario` is a pipeline (``DESIGN.md``'s data flow)::
 
-1. the building (76 DOF) and the building with its semi-active TMD (77 DOF) from
+    scenario -> building -> load -> plant FMUs -> training (models) -> runs through the master
+             -> controllers -> criteria -> report
+
+1. **building**: the benchmark (76 DOF) and the benchmark with its semi-active TMD (77 DOF), from
    :mod:`structures.benchmark76`, each exported as a standard co-simulation FMU (:func:`fmu.export_plant`);
-2. the scenario's wind (:func:`scenarios.wind.benchmark76_loads`) played into the FMU by a Python component;
-3. if an SMPC is listed, a training run: the TMD plant under a random damping probe, the sensors' record
-   cut into windows, :func:`masmpc.identify_sde` on ``[x_76, v_76, x_tmd, v_tmd]`` with the damping
-   departure as the control;
-4. one run per controller (and the uncontrolled building) on the same wind, each stepped by
-   :class:`fmu.Master`: wind -> plant -> sensors -> controller -> plant;
-5. the benchmark's criteria of every controlled run against the uncontrolled one
-   (:func:`scenarios.criteria.benchmark_criteria`), written to the output folder with figures and a rerun
-   recording (:mod:`scenarios.report`).
+2. **load**: the scenario's load kind (:mod:`scenarios.loads`) draws floor forces or a ground acceleration
+   for the stationary warm-up plus the run; a Python component plays it into the FMU (``F`` or ``a_g``);
+3. **training**, if a listed controller needs a model: the TMD plant under a random damping probe on its own
+   load draw; :mod:`scenarios.training` identifies the SDE (``paper_smpc``) and/or the output-only
+   predictor (``lq``, ``smpc``) with its quality gate;
+4. **runs**: the uncontrolled building and one run per controller on the same load, each stepped by
+   :class:`fmu.Master` (load -> plant -> sensors -> controller -> plant). Every run plays the warm-up first
+   (the TMD runs with the passive TMD) and the controllers switch on at its end, so each run is stationary
+   when the evaluation starts;
+5. **criteria**: J1..J12 of every controlled run against the uncontrolled one
+   (:func:`scenarios.criteria.benchmark_criteria`), and for ground motions the seismic criteria;
+6. **report**: criteria, the identified models, figures and a rerun recording (:mod:`scenarios.report`).
 
 A run whose component fails keeps what was recorded up to the failure (its error is in
 ``ScenarioResult.errors``); the other runs go on.
@@ -22,26 +28,25 @@ from __future__ import annotations
 
 import json
 import time
-import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 import structures as st
 from fmu import FMUComponent, Master, Port, PythonComponent, export_plant
-from masmpc import SMPC, IdentifiedSDE, identify_sde
-from masmpc.library import Library
 
-from .controllers import GroundhookDamping, PassiveDamping, RandomDampingProbe, Sensors, SMPCDamping
+from .controllers import BuildContext, RandomDampingProbe, Sensors
 from .criteria import BenchmarkCriteria, BenchmarkResponses, benchmark_criteria
 from .errors import ScenarioError
+from .loads import BuildingGeometry, LoadRecord
 from .report import RunRecord, write_figures, write_rrd
-from .scenario import SMPC_STATES, ControllerSpec, Scenario
-from .wind import benchmark76_loads
+from .scenario import Scenario
+from .training import train_predictor, train_sde
 
-__all__ = ["ScenarioResult", "run_scenario"]
+__all__ = ["Building", "ScenarioResult", "run_scenario", "warmup_time"]
 
 
 @dataclass(frozen=True)
@@ -52,15 +57,22 @@ class ScenarioResult:
     ----------
     scenario : Scenario
     responses : dict of str to BenchmarkResponses
-        Per run label (``"uncontrolled"`` and the controllers' labels) the recorded floor responses.
+        Per run label (``"uncontrolled"`` and the controllers' labels) the recorded floor responses from
+        t = 0 (the end of the warm-up).
     criteria : dict of str to BenchmarkCriteria
         Per controlled run, J1..J12 against the uncontrolled run.
     damping : dict of str to ndarray
         Per controlled run, the applied damping (N s/m) at every step.
     time : ndarray, shape (n,)
-        Time of the recorded samples, s.
-    sde : IdentifiedSDE or None
-        The SMPC's identified model.
+        Time of the recorded samples, s (0 at the end of the warm-up).
+    models : dict
+        The identified models (``"sde"``: IdentifiedSDE, ``"predictor"``: PredictorModel).
+    info : dict of str to dict
+        Per controller, what its build reported (e.g. a quality-gate fallback to the passive TMD).
+    seismic : dict of str to object
+        Per controlled run, the seismic criteria (ground motions only).
+    warmup : float
+        Seconds of load played before t = 0.
     errors : dict of str to str
         Runs that failed, with the reason (their responses hold what was recorded before).
     timings : dict of str to float
@@ -74,10 +86,18 @@ class ScenarioResult:
     criteria: dict[str, BenchmarkCriteria]
     damping: dict[str, np.ndarray]
     time: np.ndarray
-    sde: IdentifiedSDE | None = None
+    models: dict[str, Any] = field(default_factory=dict)
+    info: dict[str, dict] = field(default_factory=dict)
+    seismic: dict[str, Any] = field(default_factory=dict)
+    warmup: float = 0.0
     errors: dict[str, str] = field(default_factory=dict)
     timings: dict[str, float] = field(default_factory=dict)
     files: dict[str, Path] = field(default_factory=dict)
+
+    @property
+    def sde(self):
+        """The paper's identified SDE, if a ``paper_smpc`` was run."""
+        return self.models.get("sde")
 
     def table(self) -> str:
         """J1..J12 of every controlled run side by side."""
@@ -91,102 +111,169 @@ class ScenarioResult:
             cells = "".join(f"{'-':>14s}" if v is None else
                             (f"{v / 1e3:14.4g}" if unit else f"{v:14.4f}") for v in vals)
             rows.append(f"{key + unit:6s}" + cells)
+        notes = [f"  {lab}: {inf['fallback']}" for lab, inf in self.info.items() if "fallback" in inf]
+        if notes:
+            rows += ["fell back to the passive TMD (quality gate):", *notes]
         return "\n".join(rows)
 
 
-class _WindPlayback(PythonComponent):
-    """Plays the floor forces ``force[k]`` (N) at t_k = k dt on the vector port ``F``."""
+# --------------------------------------------------------------------------- building
+@dataclass(frozen=True, eq=False)
+class Building:
+    """The scenario's structures: the bare building, the building with its TMD, their plants."""
 
-    def __init__(self, name: str, force: np.ndarray, dt: float):
-        self.force, self.dt = force, dt
-        super().__init__(name, outputs=(Port("F", size=force.shape[1], unit="N"),))
+    bare_model: Any
+    model: Any
+    plant: Any
+    bare_plant: Any
+    geometry: BuildingGeometry
+    tmd_floor: int
+
+
+def build_building(sc: Scenario) -> Building:
+    bare_model = st.benchmark76.building(sc.source)
+    tmd = st.SemiActiveTMD.tuned(bare_model, mass=sc.tmd_mass, rule=sc.tmd_rule)
+    model = st.attach_tmd(bare_model, tmd, dof=sc.tmd_floor)
+    return Building(bare_model=bare_model, model=model, plant=model.plant(), bare_plant=bare_model.plant(),
+                    geometry=BuildingGeometry.benchmark76(), tmd_floor=sc.tmd_floor)
+
+
+def warmup_time(sc: Scenario, building: Building) -> float:
+    """The scenario's warm-up, s: ``simulation.warmup`` or three first-mode decay times of the bare building
+    (``3 / (zeta_1 omega_1)``, rounded up to a whole second) and 0 for ground motions."""
+    if sc.warmup is not None:
+        return float(sc.warmup)
+    if sc.load.seismic:
+        return 0.0
+    f1 = float(building.bare_model.frequencies_hz(1)[0])
+    z1 = float(building.bare_model.damping_ratios(1)[0])
+    return float(np.ceil(3.0 / (z1 * 2 * np.pi * f1)))
+
+
+# --------------------------------------------------------------------------- master wiring
+class _LoadPlayback(PythonComponent):
+    """Plays a load record: floor forces ``force[k]`` (N) on the vector port ``F``, or the ground
+    acceleration ``a_g[k]`` (m/s^2) on ``a_g``, at t_k = k dt."""
+
+    def __init__(self, name: str, load: LoadRecord):
+        self.dt = load.dt
+        if load.is_seismic:
+            self.data, self.port = np.asarray(load.ground_acceleration), "a_g"
+            out = (Port("a_g", unit="m/s2"),)
+        else:
+            self.data, self.port = np.asarray(load.force), "F"
+            out = (Port("F", size=load.force.shape[1], unit="N"),)
+        super().__init__(name, outputs=out)
 
     def initialize(self, t):
-        self.y["F"] = self.force[0]
+        self.y[self.port] = self.data[0]
 
     def do_step(self, t, h):
-        k = min(int(round((t + h) / self.dt)), self.force.shape[0] - 1)
-        self.y["F"] = self.force[k]
+        k = min(int(round((t + h) / self.dt)), self.data.shape[0] - 1)
+        self.y[self.port] = self.data[k]
+
+
+def _master(sc: Scenario, plant_fmu: Path, load: LoadRecord) -> Master:
+    m = Master(step=sc.dt, scheme="jacobi")
+    m.add(FMUComponent("plant", plant_fmu))
+    m.add(_LoadPlayback("load", load))
+    if load.is_seismic:
+        m.connect("load.a_g", "plant.a_g")
+    else:
+        m.connect("load.F", "plant.F")
+    return m
+
+
+def _add_sensors(sc: Scenario, m: Master, seed) -> None:
+    names = sc.sensor_names
+    m.add(Sensors("sensors", len(names), noise_std=sc.sensors.noise_std, delay=sc.sensors.delay,
+                  seed=np.random.default_rng(seed)))
+    for i, s in enumerate(names, start=1):
+        m.connect(f"plant.{s}", f"sensors.x[{i}]")
+
+
+def _connect_measurements(sc: Scenario, m: Master, ctrl: str, ports) -> None:
+    for port in ports:
+        m.connect(f"sensors.y[{sc.sensor_names.index(port) + 1}]", f"{ctrl}.{port}")
+
+
+_TMD_RECORD = ["plant.x", "plant.a", "plant.stroke", "plant.damping", "plant.damper_force", "plant.damper_power",
+               "plant.a_tmd"]
 
 
 def _generators(seed: int) -> dict[str, np.random.SeedSequence]:
     # the sensors' generator restarts for every run: all controllers see the same sensor noise draws
-    names = ("wind", "training_wind", "probe", "sensors", "identify", "smpc")
+    names = ("load", "training_load", "probe", "sensors", "identify", "controllers")
     return dict(zip(names, np.random.SeedSequence(seed).spawn(len(names)), strict=True))
 
 
-def _wind_forces(sc: Scenario, duration: float, seed) -> np.ndarray:
-    loads = benchmark76_loads(sc.wind, duration=duration + 2 * sc.dt, dt=sc.dt, rng=np.random.default_rng(seed))
-    return np.asarray(loads.force if sc.include_mean else loads.force - loads.mean_force)
+def draw_load(sc: Scenario, building: Building, duration: float, seed) -> LoadRecord:
+    """The scenario's load over ``duration`` s (plus two steps of margin for the playback)."""
+    return sc.load.generate(building.geometry, duration=duration + 2 * sc.dt, dt=sc.dt,
+                            rng=np.random.default_rng(seed))
 
 
-def _master(sc: Scenario, plant_fmu: Path, wind: np.ndarray) -> Master:
-    m = Master(step=sc.dt, scheme="jacobi")
-    m.add(FMUComponent("plant", plant_fmu))
-    m.add(_WindPlayback("wind", wind, sc.dt))
-    m.connect("wind.F", "plant.F")
-    return m
+# --------------------------------------------------------------------------- stages
+def _export(sc: Scenario, b: Building, out: Path) -> dict[str, Path]:
+    fmus = out / "fmu"
+    return {"tmd": export_plant(b.plant, fmus / "b76_tmd.fmu", fmi_version=sc.fmi_version, step=sc.dt,
+                                model_identifier="b76_tmd"),
+            "bare": export_plant(b.bare_plant, fmus / "b76_bare.fmu", fmi_version=sc.fmi_version, step=sc.dt,
+                                 model_identifier="b76_bare")}
 
 
-def _sensors(sc: Scenario, m: Master, seed) -> None:
-    m.add(Sensors("sensors", len(SMPC_STATES), noise_std=sc.sensors.noise_std, delay=sc.sensors.delay,
-                  seed=np.random.default_rng(seed)))
-    for i, s in enumerate(SMPC_STATES, start=1):
-        m.connect(f"plant.{s}", f"sensors.x[{i}]")
-
-
-def _connect_measurements(m: Master, ctrl: str, ports) -> None:
-    for port in ports:
-        m.connect(f"sensors.y[{SMPC_STATES.index(port) + 1}]", f"{ctrl}.{port}")
-
-
-_TMD_RECORD = ["plant.x", "plant.a", "plant.stroke", "plant.damping", "plant.damper_force", "plant.damper_power"]
-
-
-def _responses(rec, n: int, dt: float, with_tmd: bool) -> tuple[BenchmarkResponses, np.ndarray | None]:
-    k = min(n, rec.time.shape[0])
-    if k < 2:
-        raise ScenarioError("the run recorded fewer than 2 samples")
-    resp = BenchmarkResponses(displacement=rec["plant.x"][:k], acceleration=rec["plant.a"][:k],
-                              stroke=rec["plant.stroke"][:k] if with_tmd else None,
-                              force=rec["plant.damper_force"][:k] if with_tmd else None,
-                              power=rec["plant.damper_power"][:k] if with_tmd else None, dt=dt)
-    return resp, (rec["plant.damping"][:k] if with_tmd else None)
-
-
-def _train(sc: Scenario, tmd_fmu: Path, plant: st.Plant, seeds, log) -> IdentifiedSDE:
+def _train(sc: Scenario, b: Building, fmus, warmup: float, seeds, log) -> tuple[dict[str, Any], LoadRecord]:
     tr = sc.training
-    wind = _wind_forces(sc, tr.duration, seeds["training_wind"])
-    m = _master(sc, tmd_fmu, wind)
-    m.add(RandomDampingProbe("probe", c_min=plant.c_min, c_max=plant.c_max, hold=tr.probe_hold,
-                             seed=np.random.default_rng(seeds["probe"])))
+    load = draw_load(sc, b, warmup + tr.duration, seeds["training_load"])
+    plant = b.plant
+    m = _master(sc, fmus["tmd"], load)
+    probe = RandomDampingProbe("probe", c_min=plant.c_min, c_max=plant.c_max, hold=tr.probe_hold,
+                               seed=np.random.default_rng(seeds["probe"]))
+    probe.switch_on(warmup, plant.c_nominal)
+    m.add(probe)
     m.connect("probe.c_cmd", "plant.c_cmd")
-    _sensors(sc, m, seeds["sensors"])
-    rec = m.run(stop_time=tr.duration, record=["sensors.y", "plant.damping"], every=sc.dt)
-    y, c = rec["sensors.y"], rec["plant.damping"]
-    L = int(round(tr.window / sc.dt))
-    first = int(round(tr.skip / sc.dt))
-    n_win = (y.shape[0] - 1 - first) // L
-    idx = first + np.arange(n_win)[:, None] * L + np.arange(L + 1)[None, :]
-    x = y[idx]  # (n_windows, L + 1, 4): consecutive windows share their end sample
-    u = (c[idx[:, :-1]] - plant.c_nominal)[..., None]  # damping departure held over each step, N s/m
-    log(f"  training: {tr.duration:g} s under a random damping probe, {n_win} windows of {tr.window:g} s")
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", UserWarning)  # duplicate library columns are dropped
-        sde = identify_sde(x, sc.dt, u=u, library=Library.polynomial(degree=1),
-                           rng=np.random.default_rng(seeds["identify"]))
-    return sde
+    _add_sensors(sc, m, seeds["sensors"])
+    rec = m.run(stop_time=warmup + tr.duration, record=["sensors.y", "plant.damping"], every=sc.dt)
+    k0 = int(round(warmup / sc.dt))
+    y, c = rec["sensors.y"][k0:], rec["plant.damping"][k0:]
+    log(f"  training: {tr.duration:g} s under a random damping probe (after {warmup:g} s warm-up)")
+    models: dict[str, Any] = {}
+    id_seeds = seeds["identify"].spawn(2)
+    if "sde" in sc.needs:
+        models["sde"] = train_sde(y, c, dt=sc.dt, spec=tr, c_nominal=plant.c_nominal,
+                                  rng=np.random.default_rng(id_seeds[0]), log=log)
+    if "predictor" in sc.needs:
+        models["predictor"] = train_predictor(y, c, dt=sc.dt, spec=tr, plant=plant, sensors=sc.sensor_names,
+                                              rng=np.random.default_rng(id_seeds[1]), log=log)
+    return models, load
 
 
-def _controller(spec: ControllerSpec, plant: st.Plant, sde, seeds):
-    if spec.kind == "passive":
-        return PassiveDamping("ctrl", plant.c_nominal if spec.c is None else spec.c), ()
-    if spec.kind == "groundhook":
-        return GroundhookDamping("ctrl", c_min=plant.c_min, c_max=plant.c_max), ("v_76", "v_tmd")
-    smpc = SMPC(sde, dt=spec.dt, horizon=spec.horizon, n_paths=spec.n_paths, Q=list(spec.Q), R_u=spec.R_u,
-                R_du=spec.R_du, u_bounds=(plant.c_min - plant.c_nominal, plant.c_max - plant.c_nominal),
-                rng=np.random.default_rng(seeds["smpc"]))
-    return SMPCDamping("ctrl", smpc, states=SMPC_STATES, c_nominal=plant.c_nominal), SMPC_STATES
+def _responses(rec, k0: int, n: int, dt: float, with_tmd: bool):
+    k = min(n, rec.time.shape[0] - k0)
+    if k < 2:
+        raise ScenarioError("the run recorded fewer than 2 samples after its warm-up")
+    s = slice(k0, k0 + k)
+    resp = BenchmarkResponses(displacement=rec["plant.x"][s], acceleration=rec["plant.a"][s],
+                              stroke=rec["plant.stroke"][s] if with_tmd else None,
+                              force=rec["plant.damper_force"][s] if with_tmd else None,
+                              power=rec["plant.damper_power"][s] if with_tmd else None, dt=dt)
+    extra = {"damping": rec["plant.damping"][s], "a_tmd": rec["plant.a_tmd"][s]} if with_tmd else {}
+    return resp, extra
+
+
+def _run_controller(sc: Scenario, b: Building, fmus, load: LoadRecord, kind, ctx: BuildContext, warmup: float,
+                    seeds) -> tuple[Any, dict, Any]:
+    built = kind.build(ctx)
+    m = _master(sc, fmus["tmd"], load)
+    comp = built.component
+    comp.switch_on(warmup, b.plant.c_nominal)
+    m.add(comp)
+    if built.ports:
+        _add_sensors(sc, m, seeds["sensors"])
+        _connect_measurements(sc, m, comp.name, built.ports)
+    m.connect(f"{comp.name}.c_cmd", "plant.c_cmd")
+    rec = m.run(stop_time=warmup + sc.duration, record=_TMD_RECORD, every=sc.dt, on_error="return")
+    return rec, built.info, comp
 
 
 def run_scenario(sc: Scenario, out_dir, *, log: Callable[[str], None] | None = None, write: bool = True,
@@ -197,8 +284,8 @@ def run_scenario(sc: Scenario, out_dir, *, log: Callable[[str], None] | None = N
     ----------
     sc : Scenario
     out_dir : path-like
-        Folder for the FMUs, the identified SDE (``sde.json``), the criteria (``criteria.txt``,
-        ``results.json``), the figures (``figures/*.png``) and the rerun recording (``<name>.rrd``).
+        Folder for the FMUs, the identified models, the criteria (``criteria.txt``, ``results.json``), the
+        figures (``figures/*.png``) and the rerun recording (``<name>.rrd``).
     log : callable, optional
         Receives progress lines (default: silent).
     write : bool
@@ -222,67 +309,89 @@ def run_scenario(sc: Scenario, out_dir, *, log: Callable[[str], None] | None = N
     timings: dict[str, float] = {}
     seeds = _generators(sc.seed)
 
-    t0 = time.perf_counter()
-    bare_model = st.benchmark76.building(sc.source)
-    tmd = st.SemiActiveTMD.tuned(bare_model, mass=sc.tmd_mass, rule=sc.tmd_rule)
-    model = st.attach_tmd(bare_model, tmd, dof=76)
-    plant, bare = model.plant(), bare_model.plant()
-    fmus = out / "fmu"
-    tmd_fmu = export_plant(plant, fmus / "b76_tmd.fmu", fmi_version=sc.fmi_version, step=sc.dt,
-                           model_identifier="b76_tmd")
-    bare_fmu = export_plant(bare, fmus / "b76_bare.fmu", fmi_version=sc.fmi_version, step=sc.dt,
-                            model_identifier="b76_bare")
-    timings["models and FMUs"] = time.perf_counter() - t0
-    log(f"scenario {sc.name}: {model.n_dof} DOF, TMD {sc.tmd_mass / 1e3:g} t, c in [{plant.c_min:.4g}, "
-        f"{plant.c_max:.4g}] N s/m (tuned {plant.c_nominal:.4g}); FMI {sc.fmi_version} FMUs in {fmus}")
+    def stage(name):
+        timings[name] = time.perf_counter()
 
-    t0 = time.perf_counter()
-    wind = _wind_forces(sc, sc.duration, seeds["wind"])
-    timings["wind"] = time.perf_counter() - t0
+    def done(name):
+        timings[name] = time.perf_counter() - timings[name]
+        return timings[name]
+
+    stage("models and FMUs")
+    b = build_building(sc)
+    fmus = _export(sc, b, out)
+    done("models and FMUs")
+    plant = b.plant
+    warmup = warmup_time(sc, b)
+    log(f"scenario {sc.name}: {b.model.n_dof} DOF, TMD {sc.tmd_mass / 1e3:g} t on floor {sc.tmd_floor}, c in "
+        f"[{plant.c_min:.4g}, {plant.c_max:.4g}] N s/m (tuned {plant.c_nominal:.4g}); FMI {sc.fmi_version} FMUs "
+        f"in {out / 'fmu'}")
+
+    stage("load")
+    load = draw_load(sc, b, warmup + sc.duration, seeds["load"])
+    done("load")
+    log(f"  load: {sc.load.describe()}; {warmup:g} s warm-up + {sc.duration:g} s")
+
+    models: dict[str, Any] = {}
+    training_load = None
+    if sc.needs:
+        stage("training and identification")
+        models, training_load = _train(sc, b, fmus, warmup, seeds, log)
+        done("training and identification")
+        if "sde" in models:
+            log("  identified SDE:\n    " + str(models["sde"]).replace("\n", "\n    "))
+
     n = int(round(sc.duration / sc.dt)) + 1
-
-    sde = None
-    if any(c.kind == "smpc" for c in sc.controllers):
-        t0 = time.perf_counter()
-        sde = _train(sc, tmd_fmu, plant, seeds, log)
-        timings["training and identification"] = time.perf_counter() - t0
-        log(f"  identified in {timings['training and identification']:.1f} s:\n    "
-            + str(sde).replace("\n", "\n    "))
-
+    k0 = int(round(warmup / sc.dt))
     responses: dict[str, BenchmarkResponses] = {}
-    damping: dict[str, np.ndarray] = {}
+    extras: dict[str, dict] = {}
+    info: dict[str, dict] = {}
     errors: dict[str, str] = {}
-    rec_time = None
 
-    t0 = time.perf_counter()
-    m = _master(sc, bare_fmu, wind)
-    rec = m.run(stop_time=sc.duration, record=["plant.x", "plant.a"], every=sc.dt)
-    responses["uncontrolled"], _ = _responses(rec, n, sc.dt, with_tmd=False)
-    rec_time = rec.time[:n]
-    timings["run uncontrolled"] = time.perf_counter() - t0
-    log(f"  uncontrolled: {sc.duration:g} s in {timings['run uncontrolled']:.1f} s")
+    stage("run uncontrolled")
+    m = _master(sc, fmus["bare"], load)
+    rec = m.run(stop_time=warmup + sc.duration, record=["plant.x", "plant.a"], every=sc.dt)
+    responses["uncontrolled"], _ = _responses(rec, k0, n, sc.dt, with_tmd=False)
+    rec_time = rec.time[k0:k0 + n] - warmup
+    log(f"  uncontrolled: {warmup + sc.duration:g} s in {done('run uncontrolled'):.1f} s")
 
-    for spec in sc.controllers:
-        t0 = time.perf_counter()
-        m = _master(sc, tmd_fmu, wind)
-        ctrl, ports = _controller(spec, plant, sde, seeds)
-        m.add(ctrl)
-        if ports:
-            _sensors(sc, m, seeds["sensors"])
-            _connect_measurements(m, "ctrl", ports)
-        m.connect("ctrl.c_cmd", "plant.c_cmd")
-        rec = m.run(stop_time=sc.duration, record=_TMD_RECORD, every=sc.dt, on_error="return")
-        if getattr(rec, "error", None) is not None:
-            errors[spec.label] = str(rec.error)
+    ctrl_seeds = seeds["controllers"].spawn(len(sc.controllers))
+    sample = None if training_load is None else (training_load.ground_acceleration if training_load.is_seismic
+                                                  else training_load.force)
+    for kind, cseed in zip(sc.controllers, ctrl_seeds, strict=True):
+        stage(f"run {kind.label}")
+        ctx = BuildContext(plant=plant, sensors=sc.sensor_names, noise_std=sc.sensors.noise_std, dt=sc.dt,
+                           models=models, load_sample=sample, ground_motion=sc.load.seismic,
+                           rng=np.random.default_rng(cseed))
         try:
-            responses[spec.label], damping[spec.label] = _responses(rec, n, sc.dt, with_tmd=True)
+            rec, info[kind.label], _comp = _run_controller(sc, b, fmus, load, kind, ctx, warmup, seeds)
         except ScenarioError as exc:
-            errors[spec.label] = f"{errors.get(spec.label, '')} {exc}".strip()
-        timings[f"run {spec.label}"] = time.perf_counter() - t0
-        log(f"  {spec.label}: {sc.duration:g} s in {timings[f'run {spec.label}']:.1f} s"
-            + (f" (FAILED: {errors[spec.label]})" if spec.label in errors else ""))
+            errors[kind.label] = str(exc)
+            done(f"run {kind.label}")
+            log(f"  {kind.label}: FAILED to build: {exc}")
+            continue
+        if getattr(rec, "error", None) is not None:
+            errors[kind.label] = str(rec.error)
+        try:
+            responses[kind.label], extras[kind.label] = _responses(rec, k0, n, sc.dt, with_tmd=True)
+        except ScenarioError as exc:
+            errors[kind.label] = f"{errors.get(kind.label, '')} {exc}".strip()
+        t_run = done(f"run {kind.label}")
+        note = f" (FAILED: {errors[kind.label]})" if kind.label in errors else ""
+        if "fallback" in info[kind.label]:
+            note += f" [quality gate: passive TMD deployed; {info[kind.label]['fallback']}]"
+        log(f"  {kind.label}: {warmup + sc.duration:g} s in {t_run:.1f} s{note}")
 
-    criteria = {}
+    criteria, seismic = _criteria(sc, b, responses, extras)
+    result = ScenarioResult(scenario=sc, responses=responses, criteria=criteria,
+                            damping={k: v["damping"] for k, v in extras.items()}, time=rec_time, models=models,
+                            info=info, seismic=seismic, warmup=warmup, errors=errors, timings=timings)
+    if write:
+        result = _write(result, out, figures=figures, rrd=rrd, rrd_every=rrd_every)
+    return result
+
+
+def _criteria(sc: Scenario, b: Building, responses, extras):
+    criteria, seismic = {}, {}
     ref = responses["uncontrolled"]
     for label, resp in responses.items():
         if label == "uncontrolled":
@@ -291,11 +400,18 @@ def run_scenario(sc: Scenario, out_dir, *, log: Callable[[str], None] | None = N
         if k * sc.dt <= sc.skip + 10 * sc.dt:
             continue  # a run that failed before the evaluation window has no criteria
         criteria[label] = benchmark_criteria(_head(resp, k), _head(ref, k), skip=sc.skip)
-    result = ScenarioResult(scenario=sc, responses=responses, criteria=criteria, damping=damping,
-                            time=rec_time, sde=sde, errors=errors, timings=timings)
-    if write:
-        result = _write(result, out, figures=figures, rrd=rrd, rrd_every=rrd_every)
-    return result
+        if sc.load.seismic:
+            seismic[label] = _seismic(sc, b, _head(resp, k), _head(ref, k), extras[label]["a_tmd"][:k])
+    return criteria, seismic
+
+
+def _seismic(sc: Scenario, b: Building, resp, ref, a_tmd):
+    from .seismic_criteria import seismic_criteria
+
+    g = b.geometry
+    return seismic_criteria(resp.displacement, resp.acceleration, ref.displacement, ref.acceleration,
+                            storey_heights=g.storey_heights, floor_masses=g.floor_masses, stroke=resp.stroke,
+                            tmd_mass=sc.tmd_mass, tmd_acceleration=a_tmd, dt=sc.dt, skip=sc.skip)
 
 
 def _head(r: BenchmarkResponses, k: int) -> BenchmarkResponses:
@@ -306,24 +422,45 @@ def _head(r: BenchmarkResponses, k: int) -> BenchmarkResponses:
                               force=cut(r.force), power=cut(r.power), dt=r.dt)
 
 
+def _jsonable(v):
+    if isinstance(v, dict):
+        return {str(k): _jsonable(x) for k, x in v.items()}
+    if isinstance(v, list | tuple):
+        return [_jsonable(x) for x in v]
+    if isinstance(v, np.ndarray):
+        return v.tolist()
+    if isinstance(v, np.floating | np.integer):
+        return v.item()
+    return v if isinstance(v, str | int | float | bool | type(None)) else str(v)
+
+
 def _write(result: ScenarioResult, out: Path, *, figures: bool, rrd: bool, rrd_every: float) -> ScenarioResult:
     files = {"fmu_tmd": out / "fmu" / "b76_tmd.fmu", "fmu_bare": out / "fmu" / "b76_bare.fmu"}
     sc = result.scenario
-    text = [f"scenario {sc.name}: {sc.description}", "", result.table(), ""]
+    text = [f"scenario {sc.name}: {sc.description}", f"load: {sc.load.describe()}",
+            f"warm-up {result.warmup:g} s, evaluated {sc.duration:g} s from t = {sc.skip:g} s", "",
+            result.table(), ""]
     for label, crit in result.criteria.items():
         text += [f"== {label}", str(crit), ""]
+        if label in result.seismic:
+            text += [str(result.seismic[label]), ""]
     for label, err in result.errors.items():
         text.append(f"run {label} failed: {err}")
     files["criteria"] = out / "criteria.txt"
     files["criteria"].write_text("\n".join(text) + "\n")
-    summary = {"scenario": sc.name, "seed": sc.seed, "duration_s": sc.duration, "skip_s": sc.skip,
-               "criteria": {k: c.to_dict() for k, c in result.criteria.items()}, "errors": result.errors,
-               "timings_s": result.timings}
+    summary = {"scenario": sc.name, "seed": sc.seed, "load": sc.load.describe(), "warmup_s": result.warmup,
+               "duration_s": sc.duration, "skip_s": sc.skip,
+               "criteria": {k: c.to_dict() for k, c in result.criteria.items()},
+               "seismic": {k: c.to_dict() for k, c in result.seismic.items()},
+               "controllers": _jsonable(result.info), "errors": result.errors, "timings_s": result.timings}
     files["results"] = out / "results.json"
     files["results"].write_text(json.dumps(summary, indent=1, default=float))
     if result.sde is not None:
         files["sde"] = out / "sde.json"
         result.sde.save(files["sde"])
+    if "predictor" in result.models:
+        files["predictor"] = out / "predictor.json"
+        files["predictor"].write_text(json.dumps(_jsonable(result.models["predictor"].predictor.to_dict())))
     if figures or rrd:
         heights = st.benchmark76.floor_table()["elevation"]
 

@@ -1,29 +1,40 @@
-"""Scenario files: a TOML description of a wind run of the benchmark building, loaded into a frozen,
-validated :class:`Scenario`.
+"""Scenario files: a TOML description of a run of the benchmark building, loaded into a frozen, validated
+:class:`Scenario`.
 
-A scenario names the building and its TMD, the wind, the time step, the sensors, the controllers to
-compare (each run against the uncontrolled building on the same wind) and, for the SMPC, the training
-run that identifies its SDE. Shipped scenarios live in ``scenarios/data`` (``masmpc run NAME``); any
-other file is loaded by path. Every value is in SI units. Unknown keys are errors (a typo must not be
-ignored silently), and each error names the key, the expected and the received value.
+A scenario names the building and its TMD, the load (any registered kind of :mod:`scenarios.loads`), the
+time step and run length, the sensors, the controllers to compare (any registered kind of
+:mod:`scenarios.controllers`; each run against the uncontrolled building on the same load) and the training
+run that identifies the models the controllers need. Shipped scenarios live in ``scenarios/data``
+(``masmpc run NAME``); any other file is loaded by path. Every value is in SI units. Unknown keys are errors
+(a typo must not be ignored silently), and each error names the key, the expected and the received value.
 
-Example (the shipped ``benchmark76-wind``)::
+Example (the shipped ``benchmark76-acrosswind``, shortened)::
 
-    name = "benchmark76-wind"
+    name = "benchmark76-acrosswind"
     seed = 2026
     [building]
     source = "rebuilt"          # or "published"
-    [wind]
-    mean_speed = 15.0           # m/s at reference_height
-    duration = 300.0            # s
-    skip = 30.0                 # s left out of the criteria (start from rest)
+    tmd_mass = 500e3            # kg, on floor tmd_floor (default 76)
+    [load]
+    kind = "across_wind"        # along_wind, across_wind, white_noise, kanai_tajimi, clough_penzien, ...
+    mean_speed = 24.0           # m/s at 10 m; the other keys are the kind's own
+    [simulation]
+    dt = 0.01                   # s
+    duration = 180.0            # s of each evaluated run, after the warm-up
+    warmup = "auto"             # s of the same load played before t = 0 (stationary start)
     [[controllers]]
     kind = "passive"
     [[controllers]]
-    kind = "groundhook"
-    [[controllers]]
-    kind = "smpc"
-    dt = 0.05
+    kind = "lq"
+
+Stationary runs: every run plays ``warmup`` seconds of its load before t = 0, the uncontrolled building on
+its own and every TMD run with the passive TMD, so that the criteria, taken from t = 0 (``skip`` = 0 by
+default), are not biased by a start from rest. ``"auto"`` is three decay times ``3 / (zeta_1 omega_1)`` of
+the bare building's first mode (300 s for the benchmark), and 0 for ground motions (an earthquake starts
+from rest).
+
+Until version 0.1 the load was a ``[wind]`` table with ``duration`` and ``skip``; it is now ``[load] kind =
+"along_wind"`` with the run keys in ``[simulation]`` (a ``[wind]`` table is an error that says so).
 """
 
 from __future__ import annotations
@@ -36,15 +47,16 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from .controllers.registry import CONTROLLER_KINDS, ControllerKind, parse_controller
 from .errors import ScenarioError
-from .wind import SPECTRA, WindField
+from .loads import LoadKind, parse_load
 
-__all__ = ["CONTROLLER_KINDS", "ControllerSpec", "Scenario", "SensorSpec", "TrainingSpec", "load", "shipped"]
+__all__ = ["Scenario", "SensorSpec", "TrainingSpec", "load", "parse", "shipped", "sensor_names"]
 
-#: Controller kinds a scenario can list.
-CONTROLLER_KINDS = ("passive", "groundhook", "smpc")
-#: The SDE states of the SMPC: plant outputs measured by the sensors, in this order.
-SMPC_STATES = ("x_76", "v_76", "x_tmd", "v_tmd")
+
+def sensor_names(floor: int) -> tuple[str, str, str, str]:
+    """The four measured signals of a TMD on ``floor``: its floor's displacement and velocity, the TMD's."""
+    return (f"x_{floor}", f"v_{floor}", "x_tmd", "v_tmd")
 
 
 def _where(section: str, key: str) -> str:
@@ -76,14 +88,14 @@ def _check_keys(section: str, table: dict, allowed) -> None:
 
 @dataclass(frozen=True)
 class SensorSpec:
-    """What the controllers measure.
+    """What the controllers measure: the TMD floor's displacement and velocity, the TMD's.
 
     Attributes
     ----------
-    noise_std : tuple of float
-        White-noise standard deviation of ``x_76`` (m), ``v_76`` (m/s), ``x_tmd`` (m), ``v_tmd`` (m/s).
+    noise_std : tuple of 4 float
+        White-noise standard deviation of ``x_<floor>`` (m), ``v_<floor>`` (m/s), ``x_tmd`` (m), ``v_tmd`` (m/s).
     delay : int
-        Dead time in time steps.
+        Dead time in master steps.
     """
 
     noise_std: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
@@ -92,99 +104,90 @@ class SensorSpec:
 
 @dataclass(frozen=True)
 class TrainingSpec:
-    """The identification run of the SMPC's SDE: the plant under a random damping probe.
+    """The identification run: the plant under a random damping probe, on its own draw of the load.
 
     Attributes
     ----------
     duration : float
-        Length of the training run, s (its own wind draw).
+        Length of the training run after its warm-up, s.
     probe_hold : float
         Holding time of each random damping level, s.
     window : float
-        Length of the windows the record is cut into (the SDE ensemble's paths), s.
+        ``paper_smpc``: length of the windows the record is cut into (the SDE ensemble's paths), s.
     skip : float
-        Start of the record left out (transient from rest), s.
+        ``paper_smpc``: start of the record left out, s.
+    sample_dt : float
+        ``lq`` / ``smpc``: sample interval of the output-only predictor, s (their control interval).
+    min_order, max_order : int
+        ``lq`` / ``smpc``: range of predictor orders (lags) searched.
+    criterion : {"validation", "bic", "aic"}
+        How the order is chosen.
+    validation : float
+        Fraction of the training record held out (the end) for the order choice and the quality gate.
+    gate : float
+        Quality gate: the deployed controller must be predicted to keep at least this fraction of its
+        own predicted gain on every cross-fitted model (see :mod:`scenarios.training`); else the passive
+        TMD is deployed and the fallback is reported. 0 disables the gate.
     """
 
     duration: float = 300.0
     probe_hold: float = 0.5
     window: float = 5.0
     skip: float = 20.0
-
-
-@dataclass(frozen=True)
-class ControllerSpec:
-    """One controller to run.
-
-    Attributes
-    ----------
-    kind : {"passive", "groundhook", "smpc"}
-    label : str
-        Name of the run in tables, figures and recordings (default: ``kind``).
-    c : float or None
-        ``passive``: the damping, N s/m (default the TMD's tuned damping).
-    dt : float
-        ``smpc``: control interval, s (a multiple of the scenario's ``dt``).
-    horizon, n_paths : int
-        ``smpc``: prediction horizon (control steps) and rollouts.
-    Q : tuple of 4 float
-        ``smpc``: weights of ``x_76, v_76, x_tmd, v_tmd`` (the paper's diag(1, 1, 0, 0)).
-    R_u, R_du : float
-        ``smpc``: weights of the damping departure and its increments, (N s/m)^-2.
-    """
-
-    kind: str
-    label: str
-    c: float | None = None
-    dt: float = 0.05
-    horizon: int = 10
-    n_paths: int = 20
-    Q: tuple[float, float, float, float] = (1.0, 1.0, 0.0, 0.0)
-    R_u: float = 0.0
-    R_du: float = 0.0
+    sample_dt: float = 0.1
+    min_order: int = 10
+    max_order: int = 60
+    criterion: str = "validation"
+    validation: float = 0.25
+    gate: float = 0.5
 
 
 @dataclass(frozen=True)
 class Scenario:
-    """A validated wind scenario of the benchmark building (SI units; see the module docstring).
+    """A validated scenario of the benchmark building (SI units; see the module docstring).
 
     Attributes
     ----------
     name, description : str
+    load : scenarios.loads.LoadKind
+        The load kind with its parameters.
+    controllers : tuple of ControllerKind
     seed : int
-        Fixes every random draw (wind, probe, sensors, SMPC).
+        Fixes every random draw (loads, probe, sensors, identification, controllers).
     source : {"rebuilt", "published"}
         Benchmark matrices (see :func:`structures.benchmark76.building`).
     tmd_mass : float
         TMD mass, kg.
     tmd_rule : {"den_hartog", "warburton"}
-    wind : WindField
-    duration, skip : float
-        Length of each run and the start left out of the criteria, s.
-    include_mean : bool
-        Apply the mean wind force too (False: the fluctuating part only; the static offset is no control
-        target and would dominate RMS values taken about zero).
+    tmd_floor : int
+        Floor the TMD acts on (1..76); the sensors follow it.
+    duration : float
+        Length of each evaluated run, s (after the warm-up).
+    skip : float
+        Start of each run left out of the criteria, s (0: the runs start stationary).
+    warmup : float or None
+        Load played before t = 0, s; None: automatic (see the module docstring).
     dt : float
         Master and FMU step, s.
     fmi_version : {"2.0", "3.0"}
     sensors : SensorSpec
     training : TrainingSpec
-    controllers : tuple of ControllerSpec
     path : Path or None
         The file it was read from.
     """
 
     name: str
-    wind: WindField
-    controllers: tuple[ControllerSpec, ...]
+    load: LoadKind
+    controllers: tuple[ControllerKind, ...]
     description: str = ""
     seed: int = 0
     source: str = "rebuilt"
     tmd_mass: float = 500e3
     tmd_rule: str = "den_hartog"
+    tmd_floor: int = 76
     duration: float = 300.0
-    skip: float = 30.0
-    include_mean: bool = False
+    skip: float = 0.0
+    warmup: float | None = None
     dt: float = 0.01
     fmi_version: str = "2.0"
     sensors: SensorSpec = field(default_factory=SensorSpec)
@@ -194,6 +197,19 @@ class Scenario:
     @property
     def labels(self) -> tuple[str, ...]:
         return tuple(c.label for c in self.controllers)
+
+    @property
+    def sensor_names(self) -> tuple[str, str, str, str]:
+        """The measured plant outputs, in the sensors' order."""
+        return sensor_names(self.tmd_floor)
+
+    @property
+    def needs(self) -> tuple[str, ...]:
+        """The identified models the listed controllers need (``"sde"``, ``"predictor"``)."""
+        out: list[str] = []
+        for c in self.controllers:
+            out += [n for n in c.needs if n not in out]
+        return tuple(out)
 
     def replace(self, **changes) -> Scenario:
         """A copy with some fields changed (e.g. a shorter ``duration`` for a quick look), re-validated."""
@@ -205,12 +221,11 @@ class Scenario:
 
 
 # --------------------------------------------------------------------------- parsing
-_TOP = ("name", "description", "seed", "building", "wind", "simulation", "sensors", "training", "controllers")
-_WIND_FIELDS = tuple(f.name for f in fields(WindField))
+_TOP = ("name", "description", "seed", "building", "load", "simulation", "sensors", "training", "controllers")
 
 
 def _parse_building(t: dict) -> dict:
-    _check_keys("building", t, ("source", "tmd_mass", "tmd_rule"))
+    _check_keys("building", t, ("source", "tmd_mass", "tmd_rule", "tmd_floor"))
     out = {}
     if "source" in t:
         if t["source"] not in ("rebuilt", "published"):
@@ -222,34 +237,29 @@ def _parse_building(t: dict) -> dict:
         if t["tmd_rule"] not in ("den_hartog", "warburton"):
             raise ScenarioError(f"building.tmd_rule: expected 'den_hartog' or 'warburton', got {t['tmd_rule']!r}")
         out["tmd_rule"] = t["tmd_rule"]
+    if "tmd_floor" in t:
+        out["tmd_floor"] = _number("building", "tmd_floor", t["tmd_floor"], integer=True, positive=False,
+                                   minimum=1)
     return out
 
 
-def _parse_wind(t: dict) -> tuple[WindField, dict]:
-    _check_keys("wind", t, _WIND_FIELDS + ("duration", "skip", "include_mean"))
-    if "mean_speed" not in t:
-        raise ScenarioError("wind.mean_speed: required (mean wind speed at the reference height, m/s)")
-    if "spectrum" in t and t["spectrum"] not in SPECTRA:
-        raise ScenarioError(f"wind.spectrum: expected one of {', '.join(SPECTRA)}, got {t['spectrum']!r}")
-    field_args = {k: v for k, v in t.items() if k in _WIND_FIELDS}
-    wind = WindField(**field_args)  # validates each field (ScenarioError naming it)
-    run = {}
-    if "duration" in t:
-        run["duration"] = _number("wind", "duration", t["duration"], unit="s")
-    if "skip" in t:
-        run["skip"] = _number("wind", "skip", t["skip"], unit="s", positive=False, minimum=0.0)
-    if "include_mean" in t:
-        if not isinstance(t["include_mean"], bool):
-            raise ScenarioError(f"wind.include_mean: expected true or false, got {t['include_mean']!r}")
-        run["include_mean"] = t["include_mean"]
-    return wind, run
-
-
 def _parse_simulation(t: dict) -> dict:
-    _check_keys("simulation", t, ("dt", "fmi_version"))
-    out = {}
-    if "dt" in t:
-        out["dt"] = _number("simulation", "dt", t["dt"], unit="s")
+    _check_keys("simulation", t, ("dt", "duration", "skip", "warmup", "fmi_version"))
+    out: dict[str, Any] = {}
+    for k in ("dt", "duration"):
+        if k in t:
+            out[k] = _number("simulation", k, t[k], unit="s")
+    if "skip" in t:
+        out["skip"] = _number("simulation", "skip", t["skip"], unit="s", positive=False, minimum=0.0)
+    if "warmup" in t:
+        if t["warmup"] == "auto":
+            out["warmup"] = None
+        else:
+            try:
+                out["warmup"] = _number("simulation", "warmup", t["warmup"], unit="s", positive=False, minimum=0.0)
+            except ScenarioError:
+                raise ScenarioError(f"simulation.warmup: expected 'auto' or a number of seconds >= 0, got "
+                                    f"{t['warmup']!r}") from None
     if "fmi_version" in t:
         if t["fmi_version"] not in ("2.0", "3.0"):
             raise ScenarioError(f"simulation.fmi_version: expected '2.0' or '3.0', got {t['fmi_version']!r}")
@@ -261,8 +271,8 @@ def _four(section, key, value, unit):
     if isinstance(value, int | float) and not isinstance(value, bool):
         value = [value] * 4
     if not isinstance(value, list) or len(value) != 4:
-        raise ScenarioError(f"{section}.{key}: expected a number or 4 numbers (x_76, v_76, x_tmd, v_tmd), got "
-                            f"{value!r}")
+        raise ScenarioError(f"{section}.{key}: expected a number or 4 numbers (x_floor, v_floor, x_tmd, v_tmd), "
+                            f"got {value!r}")
     return tuple(_number(section, f"{key}[{i}]", v, unit=unit, positive=False, minimum=0.0)
                  for i, v in enumerate(value))
 
@@ -278,71 +288,90 @@ def _parse_sensors(t: dict) -> SensorSpec:
     return SensorSpec(**args)
 
 
+_TRAINING_INT = ("min_order", "max_order")
+
+
 def _parse_training(t: dict) -> TrainingSpec:
     names = tuple(f.name for f in fields(TrainingSpec))
     _check_keys("training", t, names)
-    args = {k: _number("training", k, v, unit="s", positive=(k != "skip"), minimum=0.0) for k, v in t.items()}
-    return TrainingSpec(**args)
+    args: dict[str, Any] = {}
+    for k, v in t.items():
+        if k in _TRAINING_INT:
+            args[k] = _number("training", k, v, integer=True, positive=False, minimum=1)
+        elif k == "criterion":
+            if v not in ("validation", "bic", "aic"):
+                raise ScenarioError(f"training.criterion: expected 'validation', 'bic' or 'aic', got {v!r}")
+            args[k] = v
+        elif k in ("validation",):
+            args[k] = _number("training", k, v)
+            if not args[k] < 0.9:
+                raise ScenarioError(f"training.validation: expected a fraction in (0, 0.9), got {v!r}")
+        elif k == "gate":
+            args[k] = _number("training", k, v, positive=False, minimum=0.0)
+        else:
+            args[k] = _number("training", k, v, unit="s", positive=(k != "skip"), minimum=0.0)
+    out = TrainingSpec(**args)
+    if out.min_order > out.max_order:
+        raise ScenarioError(f"training.max_order: expected >= min_order = {out.min_order}, got {out.max_order}")
+    return out
 
 
-def _parse_controller(i: int, t: dict) -> ControllerSpec:
-    section = f"controllers[{i}]"
-    if not isinstance(t, dict) or "kind" not in t:
-        raise ScenarioError(f"{section}: expected a table with a 'kind' ({', '.join(CONTROLLER_KINDS)})")
-    kind = t["kind"]
-    if kind not in CONTROLLER_KINDS:
-        raise ScenarioError(f"{section}.kind: expected one of {', '.join(CONTROLLER_KINDS)}, got {kind!r}")
-    allowed = {"passive": ("kind", "label", "c"), "groundhook": ("kind", "label"),
-               "smpc": ("kind", "label", "dt", "horizon", "n_paths", "Q", "R_u", "R_du")}[kind]
-    _check_keys(section, t, allowed)
-    label = t.get("label", kind)
-    if not isinstance(label, str) or not label.isidentifier():
-        raise ScenarioError(f"{section}.label: expected a name of letters, digits and _, got {label!r}")
-    args: dict[str, Any] = {"kind": kind, "label": label}
-    if "c" in t:
-        args["c"] = _number(section, "c", t["c"], unit="N s/m", positive=False, minimum=0.0)
-    for key in ("dt",):
-        if key in t:
-            args[key] = _number(section, key, t[key], unit="s")
-    for key in ("horizon", "n_paths"):
-        if key in t:
-            args[key] = _number(section, key, t[key], integer=True, positive=False, minimum=1)
-    if "Q" in t:
-        args["Q"] = _four(section, "Q", t["Q"], "")
-    for key in ("R_u", "R_du"):
-        if key in t:
-            args[key] = _number(section, key, t[key], positive=False, minimum=0.0)
-    return ControllerSpec(**args)
+def _multiple(where: str, value: float, dt: float, what: str) -> None:
+    k = value / dt
+    if abs(k - round(k)) > 1e-9 * max(1.0, k) or round(k) < 1:
+        raise ScenarioError(f"{where}: expected a multiple of {what} = {dt:g} s, got {value:g}")
 
 
 def _check_consistency(sc: Scenario) -> None:
     if sc.skip >= sc.duration:
-        raise ScenarioError(f"wind.skip: expected less than wind.duration = {sc.duration:g} s, got {sc.skip:g}")
+        raise ScenarioError(f"simulation.skip: expected less than simulation.duration = {sc.duration:g} s, got "
+                            f"{sc.skip:g}")
+    if sc.dt > sc.duration / 10:
+        raise ScenarioError(f"simulation.dt: expected at most a tenth of simulation.duration = {sc.duration:g} s, "
+                            f"got {sc.dt:g}")
+    _multiple("simulation.duration", sc.duration, sc.dt, "simulation.dt")
+    if sc.warmup:
+        _multiple("simulation.warmup", sc.warmup, sc.dt, "simulation.dt")
+    if not 1 <= sc.tmd_floor <= 76:
+        raise ScenarioError(f"building.tmd_floor: expected a floor 1..76, got {sc.tmd_floor}")
     labels = [c.label for c in sc.controllers]
     dup = {x for x in labels if labels.count(x) > 1}
     if dup:
         raise ScenarioError(f"controllers: labels must be distinct, got {sorted(dup)} twice (set 'label')")
     if "uncontrolled" in labels:
         raise ScenarioError("controllers: 'uncontrolled' is reserved for the building without its TMD")
-    for c in sc.controllers:
-        if c.kind == "smpc":
-            k = c.dt / sc.dt
-            if abs(k - round(k)) > 1e-9 or round(k) < 1:
-                raise ScenarioError(f"controllers.{c.label}.dt: expected a multiple of simulation.dt = {sc.dt:g} s, "
-                                    f"got {c.dt:g}")
     t = sc.training
-    if any(c.kind == "smpc" for c in sc.controllers) and t.skip + 2 * t.window > t.duration:
-        raise ScenarioError(f"training.duration: expected room for at least 2 windows of {t.window:g} s after "
-                            f"{t.skip:g} s, got {t.duration:g} s")
+    for c in sc.controllers:
+        if c.control_dt is not None:
+            _multiple(f"controllers.{c.label}.dt", c.control_dt, sc.dt, "simulation.dt")
+    if "predictor" in sc.needs:
+        _multiple("training.sample_dt", t.sample_dt, sc.dt, "simulation.dt")
+        _multiple("training.probe_hold", t.probe_hold, sc.dt, "simulation.dt")
+        n = t.duration * (1 - t.validation) / t.sample_dt
+        need = 10 * t.max_order
+        if n < need:
+            raise ScenarioError(f"training.duration: expected at least {need * t.sample_dt / (1 - t.validation):g} s "
+                                f"(10 samples per lag of max_order = {t.max_order} in the fitted part), got "
+                                f"{t.duration:g} s")
+    if "sde" in sc.needs:
+        if t.window < 2 * sc.dt or t.probe_hold < sc.dt:
+            raise ScenarioError(f"training.window: expected at least 2 steps of {sc.dt:g} s (and probe_hold at least "
+                                f"one), got window {t.window:g} s, probe_hold {t.probe_hold:g} s")
+        if t.skip + 2 * t.window > t.duration:
+            raise ScenarioError(f"training.duration: expected room for at least 2 windows of {t.window:g} s after "
+                                f"{t.skip:g} s, got {t.duration:g} s")
 
 
 def parse(text: str, *, path: Path | None = None) -> Scenario:
-    """A :class:`Scenario` from TOML text."""
+    """A :class:`Scenario` from TOML text (``path``: where it was read, for messages and relative files)."""
     where = f" in {path}" if path else ""
     try:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"scenario{where}: not valid TOML ({exc})") from None
+    if "wind" in doc:
+        raise ScenarioError(f"wind: the [wind] table is now [load] with kind = \"along_wind\" (its keys are the "
+                            f"same) and duration / skip in [simulation]{where}")
     _check_keys("", doc, _TOP)
     if not isinstance(doc.get("name"), str) or not doc["name"]:
         raise ScenarioError(f"name: expected a non-empty string{where}, got {doc.get('name')!r}")
@@ -354,20 +383,26 @@ def parse(text: str, *, path: Path | None = None) -> Scenario:
     if "seed" in doc:
         args["seed"] = _number("", "seed", doc["seed"], integer=True, positive=False, minimum=0)
     args.update(_parse_building(doc.get("building", {})))
-    if "wind" not in doc:
-        raise ScenarioError("wind: required table (at least mean_speed, m/s)")
-    args["wind"], run = _parse_wind(doc["wind"])
-    args.update(run)
+    if "load" not in doc:
+        raise ScenarioError(f"load: required table with a kind ({', '.join(_load_kinds())}){where}")
+    args["load"] = parse_load(doc["load"], base_dir=None if path is None else Path(path).parent)
     args.update(_parse_simulation(doc.get("simulation", {})))
     args["sensors"] = _parse_sensors(doc.get("sensors", {}))
     args["training"] = _parse_training(doc.get("training", {}))
     ctrl = doc.get("controllers", [])
     if not isinstance(ctrl, list) or not ctrl:
-        raise ScenarioError("controllers: expected at least one [[controllers]] table")
-    args["controllers"] = tuple(_parse_controller(i, c) for i, c in enumerate(ctrl))
+        raise ScenarioError(f"controllers: expected at least one [[controllers]] table (kinds: "
+                            f"{', '.join(CONTROLLER_KINDS)})")
+    args["controllers"] = tuple(parse_controller(i, c, n_sensors=4) for i, c in enumerate(ctrl))
     sc = Scenario(**args)
     _check_consistency(sc)
     return sc
+
+
+def _load_kinds() -> list[str]:
+    from .loads import LOAD_KINDS
+
+    return sorted(LOAD_KINDS)
 
 
 def shipped() -> tuple[str, ...]:

@@ -67,12 +67,35 @@ class _OncePerInstant(PythonComponent):
         ft = {"c_cmd": tuple(p.name for p in inputs)} if inputs else {}
         super().__init__(name, step=step, inputs=tuple(inputs), feedthrough=ft)
         self._t_done = None
+        self._t_on = -math.inf
+        self._c_before = 0.0
+
+    def switch_on(self, t_on: float, c_before: float) -> None:
+        """Command ``c_before`` (N s/m, e.g. the passive TMD's damping) until ``t_on`` (s), then this law.
+
+        Before ``t_on`` the controller still receives its inputs through :meth:`observe`, so a controller
+        with memory starts with a full history (the main job's stationary warm-up).
+        """
+        self._t_on = float(t_on)
+        self._c_before = _finite(c_before, "c_before", minimum=0.0)
+
+    def is_on(self, t: float) -> bool:
+        return t >= self._t_on - 1e-9
 
     def initialize(self, t):
         self._t_done = None
         self.reset(t)
         if not self.inputs:
-            self.y["c_cmd"] = self.command(t)
+            self.y["c_cmd"] = self._command(t)
+
+    def observe(self, t: float) -> None:  # noqa: B027 -- optional hook
+        """See the inputs of instant ``t`` before the switch-on (the same instant may come again)."""
+
+    def _command(self, t: float) -> float:
+        if self.is_on(t):
+            return self.command(t)
+        self.observe(t)
+        return self._c_before
 
     def reset(self, t):  # noqa: B027 -- optional hook
         """Restore the initial state before a run."""
@@ -88,7 +111,7 @@ class _OncePerInstant(PythonComponent):
         if self._t_done != key:
             if self._t_done is not None and self._t_done[0] == t:
                 self.undo(t)  # the same instant with new inputs: forget the previous solve
-            self.y["c_cmd"] = self.command(t)
+            self.y["c_cmd"] = self._command(t)
             self._t_done = key
 
     def undo(self, t):  # noqa: B027 -- optional hook
@@ -96,7 +119,7 @@ class _OncePerInstant(PythonComponent):
 
     def do_step(self, t, h):
         if not self.inputs:
-            self.y["c_cmd"] = self.command(t + h)
+            self.y["c_cmd"] = self._command(t + h)
 
 
 class PassiveDamping(_OncePerInstant):

@@ -1,0 +1,215 @@
+"""Model-agnostic controllers on an output-only predictor with memory: ``lq`` and ``smpc``.
+
+Both use the :class:`masmpc.varx.LinearPredictor` identified from a training run under a random damping
+probe (:mod:`scenarios.training`): its state is made of the last ``p`` measured outputs ``y = [x_floor,
+v_floor, x_tmd, v_tmd]`` and the last ``p - 1`` known inputs, where the input is the damper force's
+departure from the tuned damper, ``u_k = -(c_k - c_nominal) sv_k`` (N), ``sv = v_tmd - v_floor`` the
+measured stroke velocity. So the controllers need no observer: the state is measured.
+
+* ``lq``: the LQ regulator of the predictor (:func:`masmpc.lq.lq_gain`) gives the desired force departure
+  ``u* = -K z``; the damper realises it as well as a passive device can,
+  ``c = clip(c_nominal - u* / sv, c_min, c_max)`` (the clipped-optimal idea of Dyke et al. 1996 applied to
+  a force departure). The weights are unit-free: outputs scaled by their training RMS, the force by
+  ``(c_max - c_min) / 2 * RMS(sv)``.
+* ``smpc``: :class:`masmpc.predictor_smpc.PredictorSMPC` over a horizon of 3 s or more, with the
+  bilinear damper force per rollout, the damping bounds as decision bounds and a stroke limit
+  ``|E stroke| + back_off std(stroke) <= stroke_limit``.
+
+When the training's quality gate rejects the model (:mod:`scenarios.training`), the kind deploys the
+passive TMD instead and reports the fallback in :attr:`Built.info`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import ScenarioError
+from .damping import PassiveDamping, _OncePerInstant
+from .registry import BuildContext, Built, ControllerKind, key, register
+
+__all__ = ["PredictorDamping", "LQ", "PredictorSMPCKind"]
+
+
+class PredictorDamping(_OncePerInstant):
+    """A damping law on an output-only linear predictor whose state is made of measurements.
+
+    Every ``predictor.dt`` (a multiple of the master's step) it appends the measured outputs to its history,
+    builds the predictor's state from the last ``p`` outputs and ``p - 1`` applied inputs, asks ``law`` for
+    the damping and holds it until the next sample. The applied input is recorded as
+    ``u = -(c - c_nominal) * (w' y)`` (the force departure the damper makes with the measured stroke
+    velocity ``w' y``). Until ``p`` samples exist it commands ``c_nominal``.
+
+    Parameters
+    ----------
+    name : str
+    predictor : masmpc.varx.LinearPredictor
+    law : callable ``(z, y) -> c``
+        The damping (N s/m) from the predictor's state z (n_states,) and the measured outputs y (ny,).
+    sensors : sequence of str
+        Input port names, one per predictor output, in its order.
+    c_nominal, c_min, c_max : float
+        Tuned damping and bounds, N s/m.
+    sv_weights : array_like, shape (ny,)
+        ``w``: the stroke velocity (m/s) is ``w' y``.
+    """
+
+    def __init__(self, name: str, predictor, law, *, sensors, c_nominal: float, c_min: float, c_max: float,
+                 sv_weights):
+        self.predictor, self.law = predictor, law
+        self._sensors = tuple(sensors)
+        ny = int(predictor.n_outputs)
+        if len(self._sensors) != ny:
+            raise ScenarioError(f"sensors: expected {ny} port names (the predictor's outputs), got {self._sensors!r}")
+        self.c_nominal, self.c_min, self.c_max = float(c_nominal), float(c_min), float(c_max)
+        self.w = np.asarray(sv_weights, dtype=float)
+        self.period = float(predictor.dt)
+        self.p = int(predictor.order)
+        super().__init__(name, inputs=tuple(_port(s) for s in self._sensors))
+
+    def reset(self, t):
+        self._t0 = t
+        self._Y: list[np.ndarray] = []
+        self._U: list[float] = []
+        self._t_last = None
+        self._held = self.c_nominal
+        self.commands: list[float] = []
+
+    def _is_sample(self, t) -> bool:
+        k = (t - self._t0) / self.period
+        return abs(k - round(k)) < 1e-6
+
+    def _sample(self, t, c_of):
+        if not self._is_sample(t):
+            return self._held
+        y = np.array([self.u[s] for s in self._sensors])
+        if self._t_last == t:  # the same instant again with new inputs: forget its sample
+            self._Y.pop()
+            self._U.pop()
+            self.commands.pop()
+        self._Y.append(y)
+        if len(self._Y) > self.p:
+            self._Y.pop(0)
+        c = c_of(y)
+        c = float(min(max(c, self.c_min), self.c_max))
+        self._U.append(-(c - self.c_nominal) * float(self.w @ y))
+        if len(self._U) > self.p:
+            self._U.pop(0)
+        self._t_last = t
+        self._held = c
+        self.commands.append(c)
+        return c
+
+    def _state(self):
+        Y = np.asarray(self._Y)
+        U = np.asarray(self._U[-self.p:-1] if self.p > 1 else [], dtype=float).reshape(self.p - 1, 1)
+        return self.predictor.state(Y, U)
+
+    def _law(self, y):
+        if len(self._Y) < self.p or len(self._U) < self.p - 1:
+            return self.c_nominal
+        return self.law(self._state(), y)
+
+    def observe(self, t):
+        self._sample(t, lambda y: self._c_before)
+
+    def command(self, t):
+        return self._sample(t, self._law)
+
+
+def _port(name):
+    from fmu import Port
+
+    return Port(name)
+
+
+def _model(ctx: BuildContext, label: str):
+    model = ctx.models.get("predictor")
+    if model is None:
+        raise ScenarioError(f"controllers.{label}: no identified predictor (the training run did not run)")
+    return model
+
+
+def _fallback(ctx: BuildContext, reason: str) -> Built:
+    return Built(PassiveDamping("ctrl", ctx.plant.c_nominal), info={"fallback": reason, "deployed": "passive"})
+
+
+@register
+class LQ(ControllerKind):
+    """Clipped LQ on the identified output-only predictor (model-agnostic)."""
+
+    name = "lq"
+    needs = ("predictor",)
+    summary = "clipped LQ on the output-only predictor identified from a probe run (model-agnostic)"
+    Q: tuple[float, ...] = key((1.0, 0.0, 0.0, 0.0), minimum=0.0, length="sensors",
+                               doc="output weights on outputs scaled by their training RMS")
+    rho: float = key(1.0, positive=True, doc="force weight, force scaled by half-range x RMS stroke velocity")
+
+    def design(self, model, rho: float):
+        from masmpc.lq import lq_gain
+
+        return lq_gain(model.predictor, Q_outputs=np.asarray(self.Q), R=np.array([rho]), y_scale=model.y_scale,
+                       u_scale=np.array([model.u_scale]))
+
+    def build(self, ctx: BuildContext) -> Built:
+        model = _model(ctx, self.label)
+        p = ctx.plant
+        decision = model.gate_lq(self, ctx)
+        if decision.rho is None:
+            return _fallback(ctx, decision.reason)
+        K = np.asarray(self.design(model, decision.rho).K)[0]
+        w = model.sv_weights
+
+        def law(z, y):
+            u_star = -float(K @ z)
+            sv = float(w @ y)
+            if abs(sv) < 1e-9:
+                return p.c_nominal
+            return p.c_nominal - u_star / sv
+
+        comp = PredictorDamping("ctrl", model.predictor, law, sensors=ctx.sensors, c_nominal=p.c_nominal,
+                                c_min=p.c_min, c_max=p.c_max, sv_weights=w)
+        return Built(comp, tuple(ctx.sensors), info={"rho": decision.rho, "gate": decision.reason,
+                                                     "order": model.predictor.order})
+
+
+@register
+class PredictorSMPCKind(ControllerKind):
+    """Stochastic MPC on the identified output-only predictor with the bilinear damper and a stroke limit."""
+
+    name = "smpc"
+    needs = ("predictor",)
+    summary = "stochastic MPC on the output-only predictor: damper bounds, bilinear force, stroke limit"
+    horizon: int = key(30, minimum=1, doc="prediction horizon, predictor steps")
+    control_horizon: int = key(6, minimum=1, doc="free moves (move blocking) over the horizon")
+    n_paths: int = key(20, minimum=2, doc="rollouts per solve")
+    Q: tuple[float, ...] = key((1.0, 0.0, 0.0, 0.0), minimum=0.0, length="sensors",
+                               doc="output weights on outputs scaled by their training RMS")
+    R_u: float = key(0.0, minimum=0.0, doc="weight of the damping departure scaled by the half-range")
+    R_du: float = key(0.0, minimum=0.0, doc="weight of its increments, same scaling")
+    stroke_limit: float | None = key(None, unit="m", positive=True, doc="limit of |stroke| (none: unlimited)")
+    back_off: float = key(1.0, minimum=0.0, doc="stroke standard deviations kept from the limit")
+
+    def build(self, ctx: BuildContext) -> Built:
+        from masmpc.predictor_smpc import PredictorSMPC
+
+        model = _model(ctx, self.label)
+        if not model.deploy:
+            return _fallback(ctx, model.reason)
+        p = ctx.plant
+        limits = [] if self.stroke_limit is None else [(model.stroke_weights, self.stroke_limit)]
+        smpc = PredictorSMPC(model.predictor, horizon=self.horizon, control_horizon=self.control_horizon,
+                             n_paths=self.n_paths, Q=np.asarray(self.Q), R_u=self.R_u, R_du=self.R_du,
+                             decision_bounds=(p.c_min - p.c_nominal, p.c_max - p.c_nominal),
+                             bilinear=-model.sv_weights, output_limits=limits, back_off=self.back_off,
+                             y_scale=model.y_scale, rng=ctx.rng)
+        steps: list = []
+
+        def law(z, y):
+            out = smpc.step(z)
+            steps.append(out)
+            return p.c_nominal + float(np.asarray(out.v).ravel()[0])
+
+        comp = PredictorDamping("ctrl", model.predictor, law, sensors=ctx.sensors, c_nominal=p.c_nominal,
+                                c_min=p.c_min, c_max=p.c_max, sv_weights=model.sv_weights)
+        comp.steps = steps
+        return Built(comp, tuple(ctx.sensors), info={"order": model.predictor.order, "gate": model.reason})
