@@ -217,22 +217,63 @@ def _solve_qp(Hm: np.ndarray, g: np.ndarray, A: np.ndarray, b: np.ndarray, *, to
         if np.abs(rd).max() <= tol * gscale and np.abs(rp).max() <= tol * bscale and mu <= tol * gscale:
             ok = True
             break
-        d = lam / s
-        fac = sla.cho_factor(Hm + A.T @ (d[:, None] * A))
-
-        def direction(rc):
-            dx = sla.cho_solve(fac, -rd + A.T @ ((rc - lam * rp) / s))
-            ds = -rp - A @ dx
-            return dx, ds, -(rc + lam * ds) / s
-
-        dx, ds, dl = direction(s * lam)
+        fac = sla.cho_factor(Hm + A.T @ ((lam / s)[:, None] * A))
+        dx, ds, dl = _ipm_direction(fac, A, rd, rp, s, lam, s * lam)
         a_aff = _max_step(s, ds, lam, dl)
         mu_aff = float((s + a_aff * ds) @ (lam + a_aff * dl)) / m
         sigma = (mu_aff / mu) ** 3 if mu > 0 else 0.0
-        dx, ds, dl = direction(s * lam + ds * dl - sigma * mu)
+        dx, ds, dl = _ipm_direction(fac, A, rd, rp, s, lam, s * lam + ds * dl - sigma * mu)
         alpha = min(1.0, 0.99 * _max_step(s, ds, lam, dl, cap=np.inf))
         x, s, lam = x + alpha * dx, s + alpha * ds, lam + alpha * dl
     return x, lam, ok
+
+
+def _ipm_direction(fac, A, rd, rp, s, lam, rc):
+    """Newton direction (dx, ds, dlam) of the interior-point method for the complementarity residual rc."""
+    dx = sla.cho_solve(fac, -rd + A.T @ ((rc - lam * rp) / s))
+    ds = -rp - A @ dx
+    return dx, ds, -(rc + lam * ds) / s
+
+
+def _active_set_qp(Hm: np.ndarray, g: np.ndarray, A: np.ndarray, b: np.ndarray, x: np.ndarray,
+                   working: np.ndarray, *, max_iter: int) -> tuple[np.ndarray, bool]:
+    """min 1/2 x'Hx + g'x s.t. A x <= b from a feasible x: primal active set (Nocedal & Wright 2006, Alg. 16.3).
+
+    ``working`` (n_rows,) bool marks rows active at ``x`` to start from (linearly independent); warm starts
+    from the previous iterate's active bounds make it a few equality-constrained solves. Returns the solution
+    and whether it converged within ``max_iter`` iterations.
+    """
+    n = g.size
+    W = working.copy()
+    for _ in range(max_iter):
+        rows = np.flatnonzero(W)
+        q = rows.size
+        kkt = np.zeros((n + q, n + q))
+        kkt[:n, :n] = Hm
+        kkt[:n, n:] = A[rows].T
+        kkt[n:, :n] = A[rows]
+        try:
+            sol = np.linalg.solve(kkt, np.concatenate([-(Hm @ x + g), np.zeros(q)]))
+        except np.linalg.LinAlgError:
+            return x, False
+        p, lam = sol[:n], sol[n:]
+        if np.abs(p).max() <= 1e-11 * (1.0 + np.abs(x).max()):
+            if q == 0 or lam.min() >= -1e-10 * (1.0 + np.abs(lam).max()):
+                return x, True
+            W[rows[np.argmin(lam)]] = False
+            continue
+        Ap = A @ p
+        cand = (~W) & (Ap > 1e-14 * (1.0 + np.abs(p).max()))
+        alpha, block = 1.0, -1
+        if cand.any():
+            ratios = np.maximum(b[cand] - A[cand] @ x, 0.0) / Ap[cand]
+            j = int(np.argmin(ratios))
+            if ratios[j] < 1.0:
+                alpha, block = float(ratios[j]), int(np.flatnonzero(cand)[j])
+        x = x + alpha * p
+        if block >= 0:
+            W[block] = True
+    return x, False
 
 
 def _max_step(s, ds, lam, dl, *, cap: float = 1.0) -> float:
@@ -285,6 +326,10 @@ class PredictorSMPC:
     antithetic : bool
         Pair every path with its negative (P even; an odd last path is drawn plainly).
     solver : {"sqp", "slsqp"}
+    qp : {"active-set", "interior-point"}
+        Solver of the SQP's quadratic subproblems: a primal active-set method warm-started from the active
+        bounds (falling back to the interior-point method if it does not converge), or the interior-point
+        method alone.
     max_iter : int
         Solver iterations per step.
     tol : float
@@ -295,8 +340,8 @@ class PredictorSMPC:
 
     def __init__(self, model, *, horizon: int, control_horizon=None, n_paths: int = 20, Q=1.0, R_u=0.0,
                  R_du=0.0, decision_bounds=None, bilinear=None, output_limits=(), back_off: float = 2.0,
-                 y_scale=1.0, antithetic: bool = True, solver: str = "sqp", max_iter: int = 30,
-                 tol: float = 1e-7, rng=None):
+                 y_scale=1.0, antithetic: bool = True, solver: str = "sqp", qp: str = "active-set",
+                 max_iter: int = 30, tol: float = 1e-7, rng=None):
         needed = ("dt", "n_outputs", "n_controls", "n_states", "F", "G", "E", "H", "noise_cov")
         missing = [a for a in needed if not hasattr(model, a)]
         if missing:
@@ -323,7 +368,7 @@ class PredictorSMPC:
         self.model, self.dt, self.ny, self.nu, self.nz = model, float(dt), ny, nu, nz
         N = self.horizon = _count(horizon, "horizon")
         self.blocks = _blocks(control_horizon, N)
-        self.n_paths = P = _count(n_paths, "n_paths")
+        self.n_paths = _count(n_paths, "n_paths")
         self.Q = _nonneg(Q, "Q", ny)
         self.R_u = _nonneg(R_u, "R_u", nu)
         self.R_du = _nonneg(R_du, "R_du", nu)
@@ -341,6 +386,9 @@ class PredictorSMPC:
         if solver not in ("sqp", "slsqp"):
             raise ControlError(f"solver: expected 'sqp' or 'slsqp', got {solver!r}")
         self.solver = solver
+        if qp not in ("active-set", "interior-point"):
+            raise ControlError(f"qp: expected 'active-set' or 'interior-point', got {qp!r}")
+        self.qp = qp
         self.max_iter = _count(max_iter, "max_iter")
         if not (isinstance(tol, int | float) and not isinstance(tol, bool) and 0 < tol < 1):
             raise ControlError(f"tol: expected a number in (0, 1), got {tol!r}")
@@ -434,6 +482,8 @@ class PredictorSMPC:
         ny = self.ny
         try:
             pairs = list(value)
+            if not pairs:
+                return np.zeros((0, ny)), np.zeros(0)
             S = np.array([np.asarray(s, dtype=float).reshape(-1) for s, _ in pairs]).reshape(len(pairs), -1)
             L = np.array([float(lim) for _, lim in pairs])
         except (TypeError, ValueError):
@@ -641,7 +691,7 @@ class PredictorSMPC:
         return PredictorSMPCEvaluation(
             cost=ev["cost"], gradient=ev["grad"] * scale,
             limits=ev["lim"].reshape(2, nl, N).transpose(1, 0, 2),
-            limits_jacobian=(ev["jac"] * scale).reshape(2, nl, N, -1).transpose(1, 0, 2, 3),
+            limits_jacobian=(ev["jac"] * scale).reshape(2, nl, N, scale.size).transpose(1, 0, 2, 3),
             mean=mean, std=std)
 
     # ------------------------------------------------------------------ one control instant
@@ -689,7 +739,8 @@ class PredictorSMPC:
             return e["cost"] / scale + rho * self._violation(e["lim"])
 
         best = dict(ev, x=x)
-        for it in range(1, self.max_iter + 1):
+        while it < self.max_iter:
+            it += 1
             Hm = ev["hess"] / scale
             Hm = Hm + (1e-10 * max(np.trace(Hm) / n, 1e-12)) * np.eye(n)
             g = ev["grad"] / scale
@@ -702,6 +753,7 @@ class PredictorSMPC:
                 viol0 = float(max(0.0, c.max()))
             else:
                 viol0 = 0.0
+            at_bound = np.concatenate([box_lo[fin_lo] == 0.0, box_hi[fin_hi] == 0.0])
             while True:
                 if has_lim:  # variables [d, t]: c + Jc d <= t, t >= 0, penalty rho t
                     A = np.vstack([np.hstack([np.vstack(rows), np.zeros((sum(r.shape[0] for r in rows), 1))]),
@@ -710,8 +762,10 @@ class PredictorSMPC:
                     b = np.concatenate(rhs + [-c, [0.0]])
                     He = np.zeros((n + 1, n + 1))
                     He[:n, :n] = Hm
-                    He[n, n] = 1e-8
-                    sol, _, _ = _solve_qp(He, np.append(g, rho), A, b)
+                    He[n, n] = 1e-8 * max(np.trace(Hm) / n, 1e-12)
+                    start = np.append(np.zeros(n), viol0)
+                    work = np.concatenate([at_bound, np.zeros(c.size, dtype=bool), [viol0 == 0.0]])
+                    sol, ok = self._qp(He, np.append(g, rho), A, b, start, work)
                     d, t = sol[:n], float(max(sol[n], 0.0))
                     lin_viol = float(max(0.0, (c + Jc @ d).max()))
                     if t > 1e-6 * max(1.0, viol0) and lin_viol > _FEAS_TOL and rho < _RHO_MAX:
@@ -719,7 +773,7 @@ class PredictorSMPC:
                         continue
                 else:
                     A, b = np.vstack(rows), np.concatenate(rhs)
-                    d, _, _ = _solve_qp(Hm, g, A, b)
+                    d, ok = self._qp(Hm, g, A, b, np.zeros(n), at_bound)
                     lin_viol = 0.0
                 break
             pred = -(g @ d + 0.5 * d @ Hm @ d) + rho * (viol0 - lin_viol)
@@ -744,6 +798,15 @@ class PredictorSMPC:
             n_eval += 1
             best = dict(ev, x=x)
         return best, converged, message, it, n_eval
+
+    def _qp(self, Hm, g, A, b, start, work):
+        """The SQP subproblem: warm-started active set, the interior-point method if that does not converge."""
+        if self.qp == "active-set":
+            x, ok = _active_set_qp(Hm, g, A, b, start, work, max_iter=3 * (g.size + b.size))
+            if ok:
+                return x, True
+        x, _, ok = _solve_qp(Hm, g, A, b)
+        return x, ok
 
     def _slsqp(self, ev, x0, prob, scale, x_lo, x_hi):
         """scipy's SLSQP on the same problem with the same analytic derivatives (for comparison)."""
