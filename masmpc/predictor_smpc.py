@@ -42,8 +42,10 @@ the outputs equals the exact mean.
 Solvers: ``"sqp"`` (default): sequential quadratic programming with the Gauss-Newton Hessian, linearised
 output limits in elastic mode (an l-infinity penalty variable, so every subproblem is feasible and an
 infeasible limit gives the plan of least violation), a backtracking line search on the exact-penalty merit
-function, and a small dense primal-dual interior-point QP solver (Mehrotra predictor-corrector; Nocedal &
-Wright, *Numerical Optimization*, 2nd ed., 2006, sec. 16.6 and 18.5). ``"slsqp"``: scipy's SLSQP with the same
+function, and small dense QP solvers of our own: a primal active-set method warm-started from the bounds
+active at the current plan (a few equality-constrained solves per subproblem), with a primal-dual
+interior-point method (Mehrotra predictor-corrector) as its fallback (Nocedal & Wright, *Numerical
+Optimization*, 2nd ed., 2006, Alg. 16.3, sec. 16.6 and 18.5). ``"slsqp"``: scipy's SLSQP with the same
 analytic gradients (for comparison, ``bench/bench_predictor_smpc.py``). Both warm start from the previous
 plan shifted by one step.
 """
