@@ -418,8 +418,7 @@ class Plant:
         return arr
 
     def check_series(self, name: str, value, n_steps: int) -> np.ndarray:
-        """Broadcast a scalar or a (n_steps,) series and check it is finite."""
-        arr = np.asarray(value, dtype=float)
-        if arr.ndim == 0:
-            arr = np.full(n_steps, float(arr))
-        return as_finite_vector(name, arr, length=n_steps)
+        """Broadcast a scalar or a (n_steps,) series and check it is finite (StructureError naming ``name``)."""
+        if np.ndim(value) == 0:
+            return np.full(n_steps, as_finite_vector(name, value)[0])
+        return as_finite_vector(name, value, length=n_steps)
