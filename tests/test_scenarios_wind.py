@@ -1,4 +1,4 @@
-"""The synthetic along-wind load generator (scenarios/wind.py): spectra, ergodicity, PSD, coherence, loads."""
+"""The along-wind load generator (scenarios/loads/along_wind.py): spectra, line powers, PSD, coherence, loads."""
 
 import math
 
@@ -8,7 +8,7 @@ import scipy.integrate as si
 import scipy.signal as ss
 
 from scenarios.errors import ScenarioError
-from scenarios.wind import (
+from scenarios.loads.along_wind import (
     AX_POINT,
     AX_TIME,
     WindField,
@@ -17,11 +17,12 @@ from scenarios.wind import (
     benchmark76_loads,
     tributary_heights,
 )
+from scenarios.loads.spectral import frequency_grid, line_amplitudes, synthesize
 from structures import benchmark76
 
 Z6 = np.array([10.0, 50.0, 100.0, 150.0, 200.0, 300.0])  # m
 TRIB6 = np.full(6, 4.0)  # m
-# One full period: 6 points, df = 6 / 3600 Hz -> T0 = 3600 s = the record; 20 Hz sampling, 5 Hz cutoff.
+# A one-hour record of 6 points: 20 Hz sampling, 5 Hz cutoff, lines 1/3600 Hz apart (the default grid).
 PERIOD, DT, FCUT = 3600.0, 0.05, 5.0
 
 
@@ -29,7 +30,7 @@ PERIOD, DT, FCUT = 3600.0, 0.05, 5.0
 def period_record(request) -> WindLoads:
     wf = WindField(mean_speed=15.0, spectrum=request.param)
     return along_wind_loads(wf, heights=Z6, tributary_heights=TRIB6, duration=PERIOD, dt=DT, rng=7,
-                            cutoff_frequency=FCUT, frequency_step=Z6.size / PERIOD)
+                            cutoff_frequency=FCUT)
 
 
 def _cell_power(wf, z, df, n_cells):
@@ -102,33 +103,57 @@ def test_benchmark76_heights_and_tributaries():
     np.testing.assert_allclose(loads.tributary_heights, trib)
 
 
-# --------------------------------------------------------------------------- ergodicity over one period
-def test_mean_and_variance_over_one_period(period_record):
+# --------------------------------------------------------------------------- the grid and the line powers
+def test_grid_is_tied_to_the_record_length(period_record):
     r = period_record
-    wf = r.field
-    u = r.fluctuation
-    assert r.period == pytest.approx(PERIOD)
-    # no line at f = 0 and the lines are orthogonal over a period: the mean is exact to round-off
-    np.testing.assert_allclose(u.mean(axis=0), 0.0, atol=1e-12 * wf.sigma_u)
-    np.testing.assert_allclose(r.speed.mean(axis=0), wf.mean_profile(Z6), rtol=1e-12)
-    # the variance over one period is the integral of the target spectrum up to the cutoff, to round-off
-    target = wf.cumulative_variance([FCUT], Z6)[0]
-    np.testing.assert_allclose(u.var(axis=0), target, rtol=1e-10)
-    # and that is sigma_u^2 less the tail above 5 Hz, which the closed form gives (< 3.5 % here)
-    assert np.all(target < wf.sigma_u**2) and np.all(target > 0.965 * wf.sigma_u**2)
+    n = int(round(PERIOD / DT))
+    grid = frequency_grid(n_samples=n, dt=DT, cutoff=FCUT)
+    # df = 1 / (n_fft dt) with n_fft >= n the next fast FFT length: at most 1 / T, resolved by the record
+    assert r.frequency_step == pytest.approx(grid.df) and r.frequency_step <= 1 / PERIOD
+    assert grid.n_fft >= n and grid.n_fft < 1.01 * n  # fast lengths are dense at this size
+    assert r.period == pytest.approx(2 / r.frequency_step) and r.period >= 2 * PERIOD
+    np.testing.assert_allclose(grid.frequencies, (np.arange(grid.n_lines) + 0.5) * grid.df, rtol=1e-14)
+    assert r.cutoff_frequency == pytest.approx(grid.cutoff) and FCUT - grid.df < grid.cutoff <= FCUT
 
 
-def test_cross_covariance_over_one_period_is_the_discretised_target(period_record):
-    r = period_record
-    wf = r.field
-    u = r.fluctuation
-    df = r.frequency_step
-    n_cells = int(round(FCUT / df))
-    cell = _cell_power(wf, Z6, df, n_cells)  # (N, n)
-    gam = wf.coherence((np.arange(n_cells) + 0.5) * df, Z6)  # (N, n, n)
-    target = np.einsum("li,lj,lij->ij", np.sqrt(cell), np.sqrt(cell), gam)
-    # over one period each sample has exactly the discretised covariance (Deodatis' ergodicity)
-    np.testing.assert_allclose(u.T @ u / u.shape[0], target, rtol=1e-9, atol=1e-12)
+def test_expected_line_powers_are_the_cell_integrals():
+    # E[|A_jl|^2] / 2 = P_jl sum_m L_jm^2 = P_jl: the expected variance in every cell is the exact integral;
+    # the sample mean over 4000 independent draws of the amplitudes has a relative standard error
+    # 1/sqrt(4000) = 0.016 per line (|xi|^2 is exponential), and the sum over 30 lines 0.003: 5 sigma tolerance.
+    wf = WindField(mean_speed=15.0)
+    df, n_lines = 0.01, 30
+    freqs = (np.arange(n_lines) + 0.5) * df
+    cell = _cell_power(wf, Z6, df, n_lines)
+    draws = 4000  # 4000 independent copies of the 30 lines in one call (lines are drawn independently)
+    a = line_amplitudes(np.tile(cell, (draws, 1)), lambda f: wf.coherence(f, Z6), np.tile(freqs, draws),
+                        np.random.default_rng(3)).reshape(draws, n_lines, Z6.size)
+    power = (np.abs(a) ** 2 / 2).mean(axis=0)
+    np.testing.assert_allclose(power.sum(axis=0) / cell.sum(axis=0), 1.0, atol=0.015)
+    # cross power: E[Re A_j conj(A_k)] / 2 = sqrt(P_j P_k) gamma_jk(f_l), the discretised target
+    cross = (a[:, :, 2] * a[:, :, 3].conj()).real.mean(axis=0).sum() / 2
+    target = (np.sqrt(cell[:, 2] * cell[:, 3]) * wf.coherence(freqs, Z6)[:, 2, 3]).sum()
+    assert cross == pytest.approx(target, rel=0.05)  # coherence ~0.6 here: standard error ~0.012 relative
+
+
+def test_lines_in_a_group_share_the_factor_within_the_stated_bound():
+    # the along-wind field shares one Cholesky factor over lines within 5 % of a frequency; every line's
+    # coherence departs from its own by at most rho / (2 e) = 0.0092 (stated in spectral.line_amplitudes)
+    from scenarios.loads.spectral import _group_starts
+
+    wf = WindField(mean_speed=15.0)
+    z = benchmark76.floor_table()["elevation"]
+    f = (np.arange(9000) + 0.5) / 900.0
+    starts = _group_starts(f, 0.05)
+    assert 100 < starts.size - 1 < 200  # ~145 factors for 9,000 lines (10 Hz at df = 1/900 Hz)
+    worst = 0.0
+    for g in range(0, starts.size - 1, 7):
+        sl = slice(starts[g], starts[g + 1])
+        centre = 0.5 * (f[sl.start] + f[sl.stop - 1])
+        assert f[sl.stop - 1] - f[sl.start] <= 0.05 * f[sl.start] + 1e-12
+        own = wf.coherence(f[sl][[0, -1]], z)
+        shared = wf.coherence([centre], z)
+        worst = max(worst, float(np.abs(own - shared).max()))
+    assert worst <= 0.05 / (2 * math.e) + 1e-12
 
 
 # --------------------------------------------------------------------------- PSD and coherence estimates
@@ -146,7 +171,7 @@ def test_welch_psd_matches_target_in_bands(period_record):
         # (K segments, Welch 1967); averaging B bins (adjacent Hann bins correlated, ~B/1.5 independent)
         # divides it by B/1.5. 4 standard deviations of that, plus 2 % for leakage at the low band (the
         # Kaimal spectrum falls as f^-5/3 there): 0.2 for the 5-bin band, 0.05-0.1 for the others.
-        # Measured: within 0.037 in every band (random phases with fixed amplitudes vary less than that).
+        # (Gaussian random amplitudes: the record scatters as a Gaussian record does.)
         tol = 4 * math.sqrt(1.06 / n_seg / (sel.sum() / 1.5)) + 0.02
         np.testing.assert_allclose(ratio, 1.0, atol=tol, err_msg=f"band {lo}-{hi} Hz")
 
@@ -171,46 +196,31 @@ def test_coherence_matches_target(period_record):
             assert abs(est - g2.mean()) < tol, (a, b, f0, est, g2.mean())
 
 
-def test_band_coherence_of_the_76_floor_field_is_the_target():
-    # deterministic (no estimation noise): the cross power of the lines in a band over the auto powers
-    wf = WindField(mean_speed=15.0)
-    z = benchmark76.floor_table()["elevation"]
-    df, n_cells = 0.005, 200  # the default df; bands up to 1 Hz
-    cell = _cell_power(wf, z, df, n_cells)
-    L = np.linalg.cholesky(wf.coherence((np.arange(n_cells) + 0.5) * df, z))  # (N, j, m)
-    for i, j in [(49, 59), (74, 75)]:
-        amp_i = np.sqrt(cell[:, i, None]) * L[:, i, :]
-        amp_j = np.sqrt(cell[:, j, None]) * L[:, j, :]
-        for lo, hi in [(0.0, 0.02), (0.05, 0.1), (0.2, 0.5)]:
-            sl = slice(int(round(lo / df)), int(round(hi / df)))
-            sim = (amp_i[sl] * amp_j[sl]).sum() / np.sqrt((amp_i[sl] ** 2).sum() * (amp_j[sl] ** 2).sum())
-            ff = np.linspace(max(lo, 1e-6), hi, 4001)
-            g = wf.cross_psd(ff, z[[i, j]])
-            tgt = si.trapezoid(g[:, 0, 1], ff) / np.sqrt(si.trapezoid(g[:, 0, 0], ff) * si.trapezoid(g[:, 1, 1], ff))
-            # the Cholesky factor is taken at cell midpoints: a second-order error, measured <= 0.007
-            assert sim == pytest.approx(tgt, abs=0.015), (i, j, lo, hi)
-
-
 # --------------------------------------------------------------------------- the synthesis itself
-def test_chirp_z_synthesis_equals_the_direct_double_sum():
+def test_fft_synthesis_equals_the_direct_sum_of_harmonics():
     wf = WindField(mean_speed=15.0)
     z = np.array([20.0, 60.0, 120.0])
-    df, fcut, dt, dur, seed = 0.05, 2.0, 0.05, 30.0, 11
+    fcut, dt, dur, seed = 2.0, 0.05, 30.0, 11
     r = along_wind_loads(wf, heights=z, tributary_heights=[4.0] * 3, duration=dur, dt=dt, rng=seed,
-                         cutoff_frequency=fcut, frequency_step=df)
-    n, n_cells = z.size, int(round(fcut / df))
-    phi = np.random.default_rng(seed).uniform(0.0, 2 * np.pi, size=(n_cells, n))  # the generator's only draw
-    cell = _cell_power(wf, z, df, n_cells)
-    L = np.linalg.cholesky(wf.coherence((np.arange(n_cells) + 0.5) * df, z))
+                         cutoff_frequency=fcut)
+    grid = frequency_grid(n_samples=r.n_steps, dt=dt, cutoff=fcut)
+    cell = _cell_power(wf, z, grid.df, grid.n_lines)
+    # the generator's only draw: xi (2, N, n); one Cholesky factor per line here (group_width 0): the
+    # along-wind field shares factors over groups of lines, so its record differs in that only
+    amp = line_amplitudes(cell, lambda f: wf.coherence(f, z), grid.frequencies, np.random.default_rng(seed))
+    xi = np.random.default_rng(seed).standard_normal((2, grid.n_lines, z.size))
+    xi = (xi[0] + 1j * xi[1]) / math.sqrt(2)
+    L = np.linalg.cholesky(wf.coherence(grid.frequencies, z))
+    np.testing.assert_allclose(amp, np.sqrt(2 * cell) * np.einsum("ljm,lm->lj", L, xi), rtol=1e-13)
     t = r.t
-    direct = np.zeros((t.size, n))
-    for j in range(n):  # u_j = sum_m<=j sum_l sqrt(2 P_jl) L_jm cos(2 pi f_lm t + phi_lm)
-        for m in range(j + 1):
-            for l in range(n_cells):
-                f_lm = l * df + (m + 1) * df / n
-                direct[:, j] += math.sqrt(2 * cell[l, j]) * L[l, j, m] * np.cos(2 * np.pi * f_lm * t + phi[l, m])
-    # Bluestein's convolution in double precision: round-off of order 1e-13 of the signal
-    np.testing.assert_allclose(r.fluctuation, direct, rtol=0, atol=1e-11 * wf.sigma_u)
+    direct = np.zeros((t.size, z.size))
+    for l, f_l in enumerate(grid.frequencies):  # u_j = Re sum_l A_jl exp(2 pi i f_l t)
+        direct += (amp[l][None, :] * np.exp(2j * np.pi * f_l * t)[:, None]).real
+    # one FFT of length n_fft in double precision: round-off of order 1e-14 of the signal
+    np.testing.assert_allclose(synthesize(amp, grid, t.size), direct, rtol=0, atol=1e-11 * wf.sigma_u)
+    # and the record is that field with the factors shared over groups of lines: close, not equal
+    diff = np.abs(r.fluctuation - direct).max()
+    assert 0 < diff < 0.1 * np.abs(direct).max()
 
 
 def test_reproducible_with_seed_and_generator():
@@ -251,7 +261,7 @@ def test_benchmark_field_generates_in_seconds():
     loads = benchmark76_loads(WindField(mean_speed=15.0), duration=900.0, dt=0.01, rng=0)
     elapsed = time.perf_counter() - t0
     assert loads.speed.shape == (90_000, 76)
-    assert elapsed < 10.0  # measured 1.0-1.7 s on this machine (bench/bench_wind.py); generous for CI
+    assert elapsed < 10.0  # measured 0.9-1.8 s on this machine (bench/bench_loads_wind.py); generous for CI
 
 
 # --------------------------------------------------------------------------- bad inputs
@@ -290,7 +300,7 @@ def test_bad_field(kwargs, match):
     (dict(heights=[[10.0, 20.0]], tributary_heights=[1.0, 1.0]), r"heights: expected a non-empty 1-D array"),
     (dict(heights=[10.0, 10.0], tributary_heights=[1.0, 1.0]), r"heights: expected distinct heights"),
     (dict(cutoff_frequency=6.0), r"cutoff_frequency: expected at most the Nyquist frequency .* = 5 Hz, received 6.0"),
-    (dict(frequency_step=0.2), r"frequency_step: expected at most n_points / duration = 0.1 Hz .* received 0.2"),
+    (dict(frequency_step=0.2), r"frequency_step: expected at most 1 / record length = 0.0166667 Hz .* received 0.2"),
     (dict(frequency_step=0.0), r"frequency_step: expected a finite number in \(0, inf\) Hz, received 0.0"),
     (dict(rng=1.5), r"rng: expected a numpy.random.Generator or a non-negative int seed, received 1.5"),
     (dict(rng=None), r"rng: .* received None"),
