@@ -15,7 +15,8 @@ to measured outputs ``y`` and known inputs ``u`` (``u_k`` held over ``[t_k, t_{k
 Why a VARX: the steady-state Kalman predictor of a linear system driven by white noise and measured with
 white noise is an innovations model (Ljung, *System Identification*, 2nd ed., 1999, section 4.3); its
 predictor ``y_{k+1|k}`` is a linear filter of the past outputs and inputs whose weights decay like the
-powers of ``A - K C``, so a long enough VARX approximates it (Ljung, section 4.2 and 16.x on high-order ARX).
+powers of ``A - K C``, so a long enough VARX approximates it (high-order ARX models converge to the true
+system and noise model as the order grows with the data: Ljung & Wahlberg, Adv. Appl. Prob. 24 (1992) 412).
 A coloured load is one more linear filter in the loop: its poles become the predictor's, so the model
 "knows" the load and a controller on it anticipates it.
 
@@ -88,7 +89,7 @@ class PredictionErrors:
 
     def __str__(self) -> str:
         head = "h     " + " ".join(f"{n:>10s}" for n in self.output_names)
-        rows = [f"{h:<5d} " + " ".join(f"{r:10.4f}" for r in row) for h, row in zip(self.horizons, self.ratio,
+        rows = [f"{h:<5d} " + " ".join(f"{r:10.2e}" for r in row) for h, row in zip(self.horizons, self.ratio,
                                                                                         strict=True)]
         return "\n".join([head, *rows])
 
@@ -140,6 +141,17 @@ class VARXFit:
     pip: np.ndarray | None = None
     n_rows: int = 0
     timings: dict = field(default_factory=dict)
+
+    def describe(self) -> str:
+        """A short text summary: method, order, shrinkage, size, stability and held-out errors."""
+        m = self.predictor
+        ridge = "slab" if self.ridge is None else f"{self.ridge:.0e}"
+        lines = [f"VARX({self.order}) by {self.method} ({self.criterion}), ridge {ridge}: {m.n_outputs} outputs, "
+                 f"{m.n_controls} inputs, {self.n_active} nonzero coefficients on {len(self.active_lags)} lags, "
+                 f"nz = {m.n_states}, spectral radius {m.spectral_radius:.4f}, {self.n_rows} rows"]
+        if self.validation_error is not None:
+            lines += ["held-out prediction error / variance:", str(self.validation_error)]
+        return "\n".join(lines)
 
 
 # --------------------------------------------------------------------------- validation of inputs

@@ -157,6 +157,7 @@ def test_order_selection_on_an_arx2_system(arx2):
     np.testing.assert_allclose(bic.predictor.B, B2, atol=0.05)
     np.testing.assert_allclose(bic.predictor.noise_cov, true.noise_cov, rtol=0.1, atol=1e-3)
     assert bic.validation_error.horizons == (1, 10, 30)
+    assert bic.describe().startswith("VARX(2) by ridge (bic)") and "held-out" in bic.describe()
     # the one-step held-out error of the true model is noise_cov / var(y); the fitted one within 10 %
     ref = validate(true, y[3000:], u[3000:], horizons=(1,))
     np.testing.assert_allclose(bic.validation_error.ratio[0], ref.ratio[0], rtol=0.1)
