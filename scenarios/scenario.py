@@ -125,9 +125,10 @@ class TrainingSpec:
     validation : float
         Fraction of the training record held out (the end) for the order choice and the quality gate.
     gate : float
-        Quality gate: the deployed controller must be predicted to keep at least this fraction of its
-        own predicted gain on every cross-fitted model (see :mod:`scenarios.training`); else the passive
-        TMD is deployed and the fallback is reported. 0 disables the gate.
+        Quality gate: the deployed controller must be predicted to beat the passive TMD by at least this
+        fraction on each half-model of the training record (see :mod:`scenarios.training`); else the passive
+        TMD is deployed and the fallback is reported. 0 still requires a predicted gain; a negative value is
+        rejected; ``gate = -1`` is not offered (use ``passive`` instead).
     """
 
     duration: float = 300.0
@@ -139,7 +140,7 @@ class TrainingSpec:
     max_order: int = 60
     criterion: str = "validation"
     validation: float = 0.25
-    gate: float = 0.5
+    gate: float = 0.01
 
 
 @dataclass(frozen=True)

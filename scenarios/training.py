@@ -13,14 +13,16 @@ every run. Its sensor record gives
 
 Quality gate (never worse than passive because of a bad fit). A model identified from one probe run can be
 wrong in ways its own statistics do not show (a study found spectral radii that did not tell the bad fits
-apart). So the predictor is also fitted, at the chosen order, on each half of the training record; the two
-half-models disagree with the full-record model about as much as the full-record model disagrees with
-the truth (each half has half the data). A controller is deployed only if, simulated in closed loop with
-its clipping and the bilinear damper force on each half-model and on the full model (the same innovation
-draws as a passive run of the same model), it is predicted to beat the passive TMD on every one of them and
-to keep at least ``gate`` of the gain it promises on the full model. For ``lq`` the gate walks a ladder of
-force weights ``rho, 4 rho, 16 rho, 64 rho`` (less aggressive each) and deploys the first that passes; when
-none passes, the passive TMD is deployed and the run's report says why.
+apart), and a controller evaluated on the model it was designed on always looks good. So the predictor is
+also fitted, at the chosen order, on each half of the training record: the two half-models differ from the
+full-record model about as much as the full-record model differs from the truth (each half has half the
+data), and they did not see the other half. A controller designed on the full model is simulated in closed
+loop, with its clipping and the bilinear damper force, on each half-model, against a passive run of the
+same model on the same innovation draws. For ``lq`` the gate walks a ladder of force weights
+``rho x (0.1, 1, 10, 100)`` and deploys the one whose worst predicted ratio to passive over the two
+half-models is lowest, provided that worst ratio is below ``1 - gate`` (``training.gate``, default 0.01:
+a predicted gain of at least 1 % on both halves); when none passes, the passive TMD is deployed and the
+run's report says why. The ``smpc`` kind deploys when the default ``lq`` passes.
 """
 
 from __future__ import annotations
@@ -31,13 +33,15 @@ from typing import Any
 
 import numpy as np
 
+from masmpc import ControlError
+
 from .errors import ScenarioError
 
 __all__ = ["PredictorModel", "GateDecision", "train_sde", "train_predictor", "predictor_data"]
 
 _GATE_STEPS = 3000  # closed-loop simulation length on each model, predictor steps (300 s at 0.1 s)
 _GATE_PATHS = 2
-_RHO_LADDER = (1.0, 4.0, 16.0, 64.0)
+_RHO_LADDER = (0.1, 1.0, 10.0, 100.0)
 
 
 @dataclass(frozen=True)
@@ -78,7 +82,7 @@ class PredictorModel:
     c_nominal, c_min, c_max : float
         Damping, N s/m.
     gate : float
-        Fraction of the promised gain that every half-model must confirm.
+        Predicted gain (fraction) the deployed controller must show on both half-models.
     deploy : bool
         Whether a clipped LQ with the default weights passes the gate (the ``smpc`` kind's condition).
     reason : str
@@ -104,22 +108,28 @@ class PredictorModel:
 
     def gate_lq(self, kind, ctx=None) -> GateDecision:
         """Walk the ``rho`` ladder of an ``lq`` kind (see the module docstring)."""
-        if self.gate <= 0:
-            return GateDecision(kind.rho, "gate disabled (training.gate = 0)")
         ratios: dict[float, tuple[float, ...]] = {}
         models = (self.predictor, *self.halves)
         passive = [_closed_loop_rms(m, None, self, seed=i) for i, m in enumerate(models)]
+        best, best_worst = None, np.inf
         for mult in _RHO_LADDER:
             rho = kind.rho * mult
-            K = np.asarray(kind.design(self, rho).K)[0]
+            try:
+                K = np.asarray(kind.design(self, rho).K)[0]
+            except ControlError:  # no stabilising LQ at this weight: the gate rejects it
+                ratios[rho] = (np.inf,) * len(models)
+                continue
             r = tuple(_closed_loop_rms(m, K, self, seed=i) / passive[i] for i, m in enumerate(models))
             ratios[rho] = r
-            promised = 1.0 - r[0]
-            if promised > 0 and all(ri < 1.0 and 1.0 - ri >= self.gate * promised for ri in r[1:]):
-                txt = ", ".join(f"{x:.3f}" for x in r)
-                return GateDecision(rho, f"rho {rho:g}: predicted ratio to passive {txt} (full, halves)", ratios)
+            worst = max(r[1:])
+            if worst < best_worst:
+                best, best_worst = rho, worst
         txt = "; ".join(f"rho {k:g}: " + ", ".join(f"{x:.3f}" for x in v) for k, v in ratios.items())
-        return GateDecision(None, f"no force weight passed the quality gate ({txt})", ratios)
+        if best is not None and best_worst < 1.0 - self.gate:
+            return GateDecision(best, f"rho {best:g} (worst half-model ratio to passive {best_worst:.3f}; full, "
+                                      f"halves per rho: {txt})", ratios)
+        return GateDecision(None, f"no force weight is predicted to beat passive by {100 * self.gate:g} % on both "
+                                  f"half-models (full, halves per rho: {txt})", ratios)
 
 
 def _closed_loop_rms(model, K, pm: PredictorModel, *, seed: int) -> float:

@@ -63,7 +63,7 @@ class PredictorDamping(_OncePerInstant):
         self.c_nominal, self.c_min, self.c_max = float(c_nominal), float(c_min), float(c_max)
         self.w = np.asarray(sv_weights, dtype=float)
         self.period = float(predictor.dt)
-        self.p = int(predictor.order)
+        self._order = int(predictor.order)
         super().__init__(name, inputs=tuple(_port(s) for s in self._sensors))
 
     def reset(self, t):
@@ -87,12 +87,12 @@ class PredictorDamping(_OncePerInstant):
             self._U.pop()
             self.commands.pop()
         self._Y.append(y)
-        if len(self._Y) > self.p:
+        if len(self._Y) > self._order:
             self._Y.pop(0)
         c = c_of(y)
         c = float(min(max(c, self.c_min), self.c_max))
         self._U.append(-(c - self.c_nominal) * float(self.w @ y))
-        if len(self._U) > self.p:
+        if len(self._U) > self._order:
             self._U.pop(0)
         self._t_last = t
         self._held = c
@@ -101,11 +101,12 @@ class PredictorDamping(_OncePerInstant):
 
     def _state(self):
         Y = np.asarray(self._Y)
-        U = np.asarray(self._U[-self.p:-1] if self.p > 1 else [], dtype=float).reshape(self.p - 1, 1)
+        n_u = self._order - 1  # u_{k-p+1} .. u_{k-1}: u_k is appended after the law has chosen it
+        U = np.asarray(self._U[len(self._U) - n_u:] if n_u else [], dtype=float).reshape(n_u, 1)
         return self.predictor.state(Y, U)
 
     def _law(self, y):
-        if len(self._Y) < self.p or len(self._U) < self.p - 1:
+        if len(self._Y) < self._order or len(self._U) < self._order - 1:
             return self.c_nominal
         return self.law(self._state(), y)
 
