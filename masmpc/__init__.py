@@ -9,6 +9,13 @@ Identification (Algorithm 1)::
     sde = identify_sde(x, 1e-3, library=Library.paper(degree=6), rng=0)
     print(sde)
 
+Output-only predictors with memory (VARX in innovations form; the state is made of measurements)::
+
+    from masmpc import identify_varx, lq_gain, PredictorSMPC
+    fit = identify_varx(y, u, 0.1, orders=range(10, 61, 5))    # y (n, ny) outputs, u (n, nu) known inputs
+    lq = lq_gain(fit.predictor, Q_outputs=[1, 0, 0, 0], R=1.0)  # weights on RMS-scaled signals
+    u_k = lq.command(fit.predictor.state(y_past, u_past))
+
 Control (Algorithm 2)::
 
     from masmpc import SMPC, run_closed_loop
@@ -16,16 +23,33 @@ Control (Algorithm 2)::
     step = ctrl.step(x_measured, reference)       # step.u: the command to apply now
 """
 
-from . import gibbs, systems
+from . import gibbs, lq, predictor, systems, varx
 from .closed_loop import ClosedLoopResult, run_closed_loop
 from .errors import ControlError, IdentificationError
 from .gibbs import SpikeSlabPrior, SpikeSlabResult, SufficientStats, log_marginal_likelihood, spike_slab
 from .identify import IdentifiedSDE, identify_sde
 from .kramers_moyal import KramersMoyalTargets, estimate_measurement_noise, kramers_moyal, window_average
 from .library import Library, Term
+from .lq import LQDesign, lq_gain
+from .predictor import LinearPredictor
+from .predictor_smpc import PredictorSMPC, PredictorSMPCEvaluation, PredictorSMPCStep
 from .smpc import SMPC, SMPCStep
+from .varx import PredictionErrors, VARXFit, identify_varx, validate
 
 __all__ = [
+    "LQDesign",
+    "LinearPredictor",
+    "PredictionErrors",
+    "PredictorSMPC",
+    "PredictorSMPCEvaluation",
+    "PredictorSMPCStep",
+    "VARXFit",
+    "identify_varx",
+    "lq",
+    "lq_gain",
+    "predictor",
+    "validate",
+    "varx",
     "SMPC",
     "ClosedLoopResult",
     "ControlError",

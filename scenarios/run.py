@@ -224,7 +224,9 @@ def _export(sc: Scenario, b: Building, out: Path) -> dict[str, Path]:
 
 def _train(sc: Scenario, b: Building, fmus, warmup: float, seeds, log) -> tuple[dict[str, Any], LoadRecord]:
     tr = sc.training
-    load = draw_load(sc, b, warmup + tr.duration, seeds["training_load"])
+    kind = sc.load.training_variant()
+    load = kind.generate(b.geometry, duration=warmup + tr.duration + 2 * sc.dt, dt=sc.dt,
+                         rng=np.random.default_rng(seeds["training_load"]))
     plant = b.plant
     m = _master(sc, fmus["tmd"], load)
     probe = RandomDampingProbe("probe", c_min=plant.c_min, c_max=plant.c_max, hold=tr.probe_hold,

@@ -1,8 +1,21 @@
 """Loads on the building: each kind produces floor forces or a base acceleration on the scenario's grid.
 
-See :mod:`scenarios.loads.base` for the interface and the registry (:data:`LOAD_KINDS`).
+See :mod:`scenarios.loads.base` for the interface and the registry (:data:`LOAD_KINDS`). The kinds:
+
+=====================  ======================================================  ==================================
+kind                   what                                                    module
+=====================  ======================================================  ==================================
+``along_wind``         turbulent along-wind drag (Kaimal / Davenport)          :mod:`~scenarios.loads.along_wind`
+``across_wind``        vortex-shedding lift, narrow band at ``St U_H / B``     :mod:`~scenarios.loads.across_wind`
+``white_noise``        independent white noise at every floor (the paper)      :mod:`~scenarios.loads.white_noise`
+``kanai_tajimi``       filtered white-noise ground acceleration, enveloped     :mod:`~scenarios.loads.ground_motion`
+``clough_penzien``     the same with the high-pass second filter               :mod:`~scenarios.loads.ground_motion`
+``accelerogram``       a recorded ground acceleration (CSV, PEER ``.AT2``)     :mod:`~scenarios.loads.records`
+``recorded_forces``    recorded floor forces (CSV, ``.npz``, MATLAB ``.mat``)  :mod:`~scenarios.loads.records`
+=====================  ======================================================  ==================================
 """
 
+from . import across_wind, along_wind, ground_motion, records, white_noise  # noqa: F401 -- registers the kinds
 from .base import LOAD_KINDS, BuildingGeometry, LoadKind, LoadRecord, load_kind, parse_load, register
 
 __all__ = ["LOAD_KINDS", "BuildingGeometry", "LoadKind", "LoadRecord", "load_kind", "parse_load", "register"]

@@ -160,6 +160,11 @@ class LoadKind:
         """One line for logs and reports."""
         return self.name
 
+    def training_variant(self) -> LoadKind:
+        """The load of a training run, which must be stationary and as long as the training asks: the kind
+        itself by default; a transient kind (an enveloped earthquake) returns its stationary version."""
+        return self
+
 
 #: Registered load kinds by scenario name.
 LOAD_KINDS: dict[str, type[LoadKind]] = {}
