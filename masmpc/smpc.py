@@ -41,12 +41,16 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import minimize
 
+from ._rollout import Predictor
+from ._smpc_checks import _bounds, _positive_int, _weight
+from ._sqp import Evaluation, Rejected, gauss_newton_sqp
 from .errors import ControlError
 
 __all__ = ["SMPC", "SMPCStep"]
 
 _SUBSTEP_STIFFNESS = 0.2  # "auto" substeps: h * spectral radius of df/dx <= this at the measured state
-_FD_STEP = 1e-6  # relative finite-difference step of a state-dependent diffusion factor
+_FEASIBLE = 1e-7  # constraint violation (units of A X, resp. of u) counted as met
+SOLVERS = ("sqp", "slsqp")
 
 
 @dataclass(frozen=True)
@@ -96,54 +100,6 @@ class SMPCStep:
     solve_time: float
 
 
-# --------------------------------------------------------------------------- argument checks
-def _weight(value, n: int, name: str, *, positive: bool = False) -> np.ndarray:
-    """A symmetric PSD (PD if ``positive``) weight of shape (n, n) from a scalar, (n,) diagonal or (n, n)."""
-    if value is None:
-        return np.zeros((n, n))
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ControlError(f"{name}: expected a number, {n} diagonal entries or an ({n}, {n}) matrix, "
-                           f"got {value!r}") from None
-    if arr.ndim == 0:
-        arr = arr * np.eye(n)
-    elif arr.shape == (n,):
-        arr = np.diag(arr)
-    if arr.shape != (n, n) or not np.all(np.isfinite(arr)):
-        raise ControlError(f"{name}: expected a finite number, {n} diagonal entries or an ({n}, {n}) matrix, "
-                           f"got shape {np.shape(value)}")
-    if not np.allclose(arr, arr.T, rtol=1e-10, atol=1e-12 * max(np.abs(arr).max(), 1e-300)):
-        raise ControlError(f"{name}: expected a symmetric matrix")
-    lam = np.linalg.eigvalsh(0.5 * (arr + arr.T))
-    if lam.min() < -1e-12 * max(abs(lam).max(), 1e-300) or (positive and lam.min() <= 0):
-        kind = "positive definite" if positive else "positive semi-definite"
-        raise ControlError(f"{name}: expected a {kind} weight, got smallest eigenvalue {lam.min():.3g}")
-    return 0.5 * (arr + arr.T)
-
-
-def _bounds(value, n: int, name: str) -> tuple[np.ndarray, np.ndarray]:
-    """(lo, hi) of shape (n,) each from None, (lo, hi) scalars or arrays; +-inf allowed."""
-    if value is None:
-        return np.full(n, -np.inf), np.full(n, np.inf)
-    try:
-        lo, hi = value
-        lo = np.broadcast_to(np.asarray(lo, dtype=float), (n,)).copy()
-        hi = np.broadcast_to(np.asarray(hi, dtype=float), (n,)).copy()
-    except (TypeError, ValueError):
-        raise ControlError(f"{name}: expected a pair (lo, hi) of numbers or arrays of length {n}, "
-                           f"got {value!r}") from None
-    if np.any(np.isnan(lo)) or np.any(np.isnan(hi)) or np.any(lo > hi):
-        raise ControlError(f"{name}: expected lo <= hi without NaN, got lo={lo.tolist()}, hi={hi.tolist()}")
-    return lo, hi
-
-
-def _positive_int(value, name: str, *, minimum: int = 1) -> int:
-    if not (isinstance(value, int | np.integer) and not isinstance(value, bool) and value >= minimum):
-        raise ControlError(f"{name}: expected an integer >= {minimum}, got {value!r}")
-    return int(value)
-
-
 # --------------------------------------------------------------------------- the controller
 class SMPC:
     """Stochastic MPC on an SDE model by sample-average Euler-Maruyama rollouts (Algorithm 2).
@@ -190,9 +146,14 @@ class SMPC:
         The command before the first step (for the first increment and the commands in flight); default 0
         clipped into ``u_bounds``.
     max_iter : int
-        SLSQP iterations per step.
+        Optimiser iterations per step.
     tol : float
-        SLSQP tolerance on the scaled problem.
+        Optimiser tolerance on the scaled problem (the cost is 1 at the warm start): the SQP stops when the
+        predicted decrease of its merit function is below it, SLSQP when the decrease of the cost is.
+    solver : {"sqp", "slsqp"}
+        ``"sqp"`` (default): a Gauss-Newton SQP on the sum-of-squares structure of the problem (its Hessian
+        comes from the rollout's sensitivities), with elastic QP subproblems (:mod:`masmpc._sqp`).
+        ``"slsqp"``: scipy's SLSQP (quasi-Newton) on the same exact gradients, the former default.
     rng : numpy.random.Generator or int, optional
         Source of the rollouts' Brownian increments.
     """
@@ -201,7 +162,7 @@ class SMPC:
                  n_paths: int = 100, substeps="auto", Q=1.0, Q_terminal=None, R_u=0.0, R_du=0.0,
                  u_bounds=None, du_bounds=None, state_bounds=None, state_matrix=None, delay: int = 0,
                  back_off: float = 0.0, antithetic: bool = True, u0=None, max_iter: int = 100,
-                 tol: float = 1e-6, rng=None):
+                 tol: float = 1e-6, solver: str = "sqp", rng=None):
         needed = ("n_states", "n_controls", "drift", "drift_jacobian", "diffusion")
         missing = [a for a in needed if not hasattr(model, a)]
         if missing:
@@ -252,10 +213,18 @@ class SMPC:
         self.tol = float(tol)
         self.rng = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
         self._u0 = self._initial_command(u0)
-        self._const_diffusion = bool(getattr(model, "constant_diffusion", False))
-        self._fused = hasattr(model, "drift_and_jacobian")
-        self._noise_factor_const = self._factor(np.zeros((1, m)), np.zeros((1, q)))[0] \
-            if self._const_diffusion else None
+        if solver not in SOLVERS:
+            raise ControlError(f"solver: expected one of {', '.join(SOLVERS)}, got {solver!r}")
+        self.solver = solver
+        self._predictor = Predictor(model)
+        self._const_diffusion = self._predictor.constant_diffusion
+        self._noise_factor_const = self._predictor.noise_factor_const
+        # decision acting at each control step: -1 for the commands in flight, then held after mc
+        self._decision_index = np.minimum(np.arange(self.horizon) - self.delay, mc - 1)
+        self._decision_index[:self.delay] = -1
+        # Gauss-Newton Hessian of the command and increment penalties (exact: they are quadratic), plan units
+        D = np.eye(mc * q) - np.eye(mc * q, k=-q)
+        self._hess_u = 2.0 * (np.kron(np.eye(mc), self.R_u) + D.T @ np.kron(np.eye(mc), self.R_du) @ D)
         span = self.u_hi - self.u_lo
         self._u_scale = np.where(np.isfinite(span) & (span > 0), 0.5 * span, 1.0)
         both = np.isfinite(self.u_lo) & np.isfinite(self.u_hi)
@@ -306,25 +275,12 @@ class SMPC:
     # ------------------------------------------------------------------ model pieces
     def _factor(self, x, u) -> np.ndarray:
         """S with S S^T = Gamma(x, u) (Cholesky with a jitter, eigen-decomposition fallback), (P, m, m)."""
-        gam = np.asarray(self.model.diffusion(x, u), dtype=float)
-        gam = np.broadcast_to(gam, x.shape[:-1] + (self.m, self.m))
-        jitter = 1e-12 * max(float(np.abs(gam).max()), 1e-300)
-        try:
-            return np.linalg.cholesky(gam + jitter * np.eye(self.m))
-        except np.linalg.LinAlgError:
-            lam, vec = np.linalg.eigh(gam)
-            return vec * np.sqrt(np.maximum(lam, 0.0))[..., None, :]
-
-    def _drift_and_jacobian(self, X, uk):
-        if self._fused:
-            return self.model.drift_and_jacobian(X, uk)
-        jx, ju = self.model.drift_jacobian(X, uk)
-        return np.asarray(self.model.drift(X, uk)), jx, ju
+        return self._predictor.factor(x, u)
 
     def _auto_substeps(self, x0: np.ndarray) -> int:
         if self.substeps != "auto":
             return int(self.substeps)
-        jx, _ = self.model.drift_jacobian(x0[None], self._last[None])
+        jx, _ = self._predictor.drift_jacobian(x0[None], self._last[None])
         rho = float(np.max(np.abs(np.linalg.eigvals(np.asarray(jx)[0]))))
         if not math.isfinite(rho):
             raise ControlError(f"x: the model's drift Jacobian is not finite at the measured state {x0.tolist()}")
@@ -333,77 +289,23 @@ class SMPC:
     # ------------------------------------------------------------------ rollout with sensitivities
     def _applied(self, plan: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Controls at the mp steps (mp, q) and the decision index acting at each step (-1: in flight)."""
-        mp, d, mc = self.horizon, self.delay, self.control_horizon
-        idx = np.array([k - d if k >= d else -1 for k in range(mp)])
-        idx = np.where(idx >= mc, mc - 1, idx)
-        applied = np.empty((mp, self.q))
-        for k in range(mp):
-            applied[k] = self._in_flight[k] if idx[k] < 0 else plan[idx[k]]
+        idx = self._decision_index
+        applied = plan[np.maximum(idx, 0)]
+        if self.delay:
+            applied[:self.delay] = self._in_flight
         return applied, idx
 
     def _rollout(self, x0, plan, xi, n_sub, *, gradients: bool = True):
-        """States at the control instants (mp + 1, P, m) and their sensitivities (mp + 1, P, m, mc * q).
+        """States at the control instants (mp + 1, P, m), their sensitivities (mp + 1, P, m, mc * q) (None
+        without ``gradients``) and the applied controls (mp, q).
 
         ``xi`` are the increments (n, P, m) from :meth:`_brownian`: for a constant diffusion already the noise
         terms ``G xi``, else standard normal (the factor is then evaluated along the paths).
         """
-        P, m, q, mp = x0.shape[0], self.m, self.q, self.horizon
-        n_dec = self.control_horizon * q
-        h = self.dt / n_sub
-        sq = math.sqrt(h)
         applied, idx = self._applied(plan)
-        X = x0.copy()
-        S = np.zeros((P, m, n_dec))
-        xs = np.empty((mp + 1, P, m))
-        ss = np.empty((mp + 1, P, m, n_dec)) if gradients else None
-        xs[0] = X
-        if gradients:
-            ss[0] = S
-        n = 0
-        for k in range(mp):
-            uk = np.broadcast_to(applied[k], (P, q))
-            cols = slice(idx[k] * q, (idx[k] + 1) * q) if idx[k] >= 0 else None
-            for _ in range(n_sub):
-                if gradients:
-                    f, jx, ju = self._drift_and_jacobian(X, uk)
-                else:
-                    f = np.asarray(self.model.drift(X, uk))
-                if self._const_diffusion:
-                    noise = xi[n]  # already multiplied by the constant factor (see _brownian)
-                else:
-                    G = self._factor(X, uk)
-                    noise = np.einsum("pij,pj->pi", G, xi[n])
-                if gradients:
-                    dS = h * np.matmul(jx, S)
-                    if cols is not None:
-                        dS[:, :, cols] += h * np.asarray(ju)
-                    if not self._const_diffusion:
-                        dS += sq * self._noise_sensitivity(X, uk, xi[n], noise, S, cols)
-                    S = S + dS
-                X = X + h * f + sq * noise
-                n += 1
-            xs[k + 1] = X
-            if gradients:
-                ss[k + 1] = S
+        xs, ss = self._predictor.rollout(x0, applied, idx, xi, n_sub, self.dt, self.control_horizon * self.q,
+                                         gradients=gradients)
         return xs, ss, applied
-
-    def _noise_sensitivity(self, X, uk, xi, noise, S, cols):
-        """d(G(x, u) xi)/dU along the sensitivities, by forward differences of the factor, (P, m, n_dec)."""
-        out = np.zeros_like(S)
-        for j in range(self.m):
-            e = _FD_STEP * max(1.0, float(np.abs(X[:, j]).max()))
-            Xp = X.copy()
-            Xp[:, j] += e
-            dn = (np.einsum("pij,pj->pi", self._factor(Xp, uk), xi) - noise) / e  # (P, m)
-            out += dn[:, :, None] * S[:, j, None, :]
-        if cols is not None:
-            for r in range(self.q):
-                e = _FD_STEP * max(1.0, float(np.abs(uk[:, r]).max()))
-                up = np.array(uk)
-                up[:, r] += e
-                dn = (np.einsum("pij,pj->pi", self._factor(X, up), xi) - noise) / e
-                out[:, :, cols.start + r] += dn
-        return out
 
     # ------------------------------------------------------------------ the optimisation problem
     def _reference(self, reference) -> np.ndarray:
@@ -436,6 +338,14 @@ class SMPC:
         g_u += g_du
         grad = grad + g_u.reshape(-1)
         return cost, grad
+
+    def _gauss_newton(self, ss):
+        """Gauss-Newton Hessian of the cost w.r.t. the flattened plan, (n_dec, n_dec): exact for the command
+        terms, ``2/P sum_k,p S' Q_k S`` for the tracking terms (their second-order part is dropped)."""
+        n = ss.shape[-1]
+        P = ss.shape[1]
+        ws = np.matmul(self._stage_weights[:, None], ss)  # (mp + 1, P, m, n)
+        return (2.0 / P) * (ss.reshape(-1, n).T @ ws.reshape(-1, n)) + self._hess_u
 
     def _state_constraints(self, xs, ss):
         """Values (>= 0 when met) and Jacobians of the finite expectation bounds over k = 1..mp."""
@@ -518,6 +428,8 @@ class SMPC:
         warm = np.concatenate([self._plan[1:], self._plan[-1:]]) if self.control_horizon > 1 else self._plan
         warm = np.clip(warm, self.u_lo, self.u_hi)
         mc = self.control_horizon
+        us = np.tile(self._u_scale, mc)
+        sqp = self.solver == "sqp"
         cache: dict = {}
         n_eval = [0]
 
@@ -535,17 +447,12 @@ class SMPC:
                     raise _Diverged(plan)
                 cost, grad = self._objective(xs, ss, plan, ref)
                 cs, cj = self._state_constraints(xs, ss)
-                cache.update(key=key, plan=plan, xs=xs, cost=cost, grad=grad * np.tile(self._u_scale, mc),
-                             cs=cs, cj=cj * np.tile(self._u_scale, mc), applied=applied)
+                hess = us[:, None] * self._gauss_newton(ss) * us[None, :] if sqp else None
+                cache.update(key=key, plan=plan, xs=xs, cost=cost, grad=grad * us, hess=hess, cs=cs,
+                             cj=cj * us, applied=applied)
+                remember(cache)
             return cache
 
-        z0 = ((warm - self._u_centre) / self._u_scale).reshape(-1)
-        try:
-            first = evaluate(z0)
-        except _Diverged:
-            raise ControlError(f"model: the predicted paths diverge (NaN or inf) from x = {x0[0].tolist()} with "
-                               f"the warm-start controls {warm.tolist()}; check the model or shorten dt") from None
-        scale = max(first["cost"], 1e-12)
         best = {"cost": np.inf}
 
         def remember(c):
@@ -554,39 +461,28 @@ class SMPC:
             viol = float(max(0.0, -c["cs"].min())) if c["cs"].size else 0.0
             inc = self._increment_constraints(c["plan"])[0]
             inc_viol = float(max(0.0, -inc.min())) if inc.size else 0.0
-            tol = 1e-7
-            score = (viol > tol or inc_viol > tol, inc_viol > tol, viol if viol > tol else 0.0, c["cost"])
+            score = (viol > _FEASIBLE or inc_viol > _FEASIBLE, inc_viol > _FEASIBLE,
+                     viol if viol > _FEASIBLE else 0.0, c["cost"])
             if score < best.get("score", (True, True, np.inf, np.inf)):
                 best.update(score=score, plan=c["plan"].copy(), xs=c["xs"], cost=c["cost"], viol=viol,
                             applied=c["applied"])
 
-        remember(first)
-
-        def fun(z):
-            c = evaluate(z)
-            remember(c)
-            return c["cost"] / scale, c["grad"] / scale
-
-        constraints = []
-        if self.x_lo.size and (np.isfinite(self.x_lo).any() or np.isfinite(self.x_hi).any()):
-            constraints.append({"type": "ineq", "fun": lambda z: evaluate(z)["cs"],
-                                "jac": lambda z: evaluate(z)["cj"]})
-        if np.isfinite(self.du_lo).any() or np.isfinite(self.du_hi).any():
-            us = np.tile(self._u_scale, mc)
-            constraints.append({"type": "ineq", "fun": lambda z: self._increment_constraints(to_plan(z))[0],
-                                "jac": lambda z: self._increment_constraints(to_plan(z))[1] * us})
+        z0 = ((warm - self._u_centre) / self._u_scale).reshape(-1)
+        try:
+            first = evaluate(z0)
+        except _Diverged:
+            raise ControlError(f"model: the predicted paths diverge (NaN or inf) from x = {x0[0].tolist()} with "
+                               f"the warm-start controls {warm.tolist()}; check the model or shorten dt") from None
+        scale = max(first["cost"], 1e-12)
         lo = np.tile((self.u_lo - self._u_centre) / self._u_scale, mc)
         hi = np.tile((self.u_hi - self._u_centre) / self._u_scale, mc)
-        bounds = list(zip(np.where(np.isfinite(lo), lo, None), np.where(np.isfinite(hi), hi, None), strict=True))
-        try:
-            res = minimize(fun, z0, jac=True, method="SLSQP", bounds=bounds, constraints=constraints,
-                           options={"maxiter": self.max_iter, "ftol": self.tol})
-            success, message, n_iter = bool(res.success), str(res.message), int(res.nit)
-            final = evaluate(np.clip(res.x, lo, hi))
-            remember(final)
-        except _Diverged as exc:
-            success, message, n_iter = False, f"a trial plan {exc.plan.tolist()} made the prediction diverge; " \
-                                              "kept the best plan found before", -1
+        inc_vals, inc_jac = self._increment_constraints(to_plan(z0))
+        A_inc = inc_jac * us  # the increment bounds are linear in z: vals(z) = A z - b
+        b_inc = A_inc @ z0 - inc_vals
+        if sqp:
+            success, message, n_iter = self._solve_sqp(evaluate, z0, lo, hi, A_inc, b_inc, scale)
+        else:
+            success, message, n_iter = self._solve_slsqp(evaluate, z0, lo, hi, A_inc, b_inc, scale)
         plan = best["plan"]
         xs = best["xs"]
         self._plan = plan.copy()
@@ -596,6 +492,44 @@ class SMPC:
                         mean=xs.mean(axis=1), std=xs.std(axis=1, ddof=1) if P > 1 else np.zeros((self.horizon + 1, m)),
                         max_violation=float(best["viol"]), success=success, message=message, n_iter=n_iter,
                         n_evaluations=n_eval[0], substeps=n_sub, solve_time=time.perf_counter() - t0)
+
+    def _solve_sqp(self, evaluate, z0, lo, hi, A_inc, b_inc, scale):
+        """The Gauss-Newton SQP on the scaled problem: (success, message, iterations)."""
+
+        def scaled(z):
+            try:
+                c = evaluate(z)
+            except _Diverged:
+                raise Rejected() from None
+            return Evaluation(F=c["cost"] / scale, g=c["grad"] / scale, H=c["hess"] / scale, c=c["cs"],
+                              Jc=c["cj"])
+
+        res = gauss_newton_sqp(scaled, z0, lo, hi, A_inc, b_inc, max_iter=self.max_iter, tol=self.tol,
+                               ctol=_FEASIBLE)
+        return res.success, res.message, res.n_iter
+
+    def _solve_slsqp(self, evaluate, z0, lo, hi, A_inc, b_inc, scale):
+        """scipy's SLSQP on the scaled problem: (success, message, iterations)."""
+
+        def fun(z):
+            c = evaluate(z)
+            return c["cost"] / scale, c["grad"] / scale
+
+        constraints = []
+        if self.x_lo.size and (np.isfinite(self.x_lo).any() or np.isfinite(self.x_hi).any()):
+            constraints.append({"type": "ineq", "fun": lambda z: evaluate(z)["cs"],
+                                "jac": lambda z: evaluate(z)["cj"]})
+        if b_inc.size:
+            constraints.append({"type": "ineq", "fun": lambda z: A_inc @ z - b_inc, "jac": lambda z: A_inc})
+        bounds = list(zip(np.where(np.isfinite(lo), lo, None), np.where(np.isfinite(hi), hi, None), strict=True))
+        try:
+            res = minimize(fun, z0, jac=True, method="SLSQP", bounds=bounds, constraints=constraints,
+                           options={"maxiter": self.max_iter, "ftol": self.tol})
+            evaluate(np.clip(res.x, lo, hi))
+            return bool(res.success), str(res.message), int(res.nit)
+        except _Diverged as exc:
+            return False, f"a trial plan {exc.plan.tolist()} made the prediction diverge; kept the best plan " \
+                          "found before", -1
 
     def _brownian(self, gen: np.random.Generator, n: int, P: int) -> np.ndarray:
         """Increments (n, P, m) for :meth:`_rollout`, drawn once per control instant: standard normal, antithetic

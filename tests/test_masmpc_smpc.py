@@ -143,7 +143,11 @@ def test_bounds_and_expectation_constraints_are_met():
     assert free.mean[1:, 1].min() < -0.5
     # -0.1 cannot be met (the increment bound lets u rise by only 0.4 per step): reported, not hidden
     bad = SMPC(model, state_bounds=([-np.inf, -0.1], [np.inf, np.inf]), **kw).step([0.3, 0.0], [0.0, 0.0])
-    assert not bad.success and bad.max_violation > 0.05
+    assert not bad.success and bad.max_violation > 0.01
+    # the least violation: the fastest rise (0.4, 0.8) still lets E[v] reach -0.1165 at k = 2 (the plan
+    # does that); the QP solves to ~1e-10, so 1e-7 is ample
+    np.testing.assert_allclose(bad.plan[:2, 0], [0.4, 0.8], atol=1e-7)
+    assert bad.max_violation == pytest.approx(-0.1 - bad.mean[2, 1], abs=1e-9)
     assert np.all(np.abs(np.diff(np.concatenate([[[0.0]], bad.plan]), axis=0)) <= 0.4 + 1e-7)
 
 

@@ -1,0 +1,325 @@
+"""Euler-Maruyama rollouts of an SDE model with forward sensitivities, for :class:`masmpc.SMPC` (internal).
+
+The controller's prediction ``X_{n+1} = X_n + h f(X_n, u_n) + sqrt(h) G(X_n, u_n) xi_n`` over ``P`` paths,
+with ``G G^T = Gamma`` (Cholesky), carries the tangent-linear sensitivities ``S = dX/dU`` to the decisions::
+
+    S_{n+1} = S_n + h (df/dx S_n + df/du dU_n) + sqrt(h) (d(G xi_n)/dx S_n + d(G xi_n)/du dU_n)
+
+vectorised over paths (Griewank & Walther, *Evaluating Derivatives*, 2008, ch. 3: forward mode).
+
+Two model paths:
+
+* :class:`masmpc.IdentifiedSDE` is evaluated here from its library terms and coefficients in one vectorised
+  pass that gives the drift, ``Gamma`` and the derivatives of both (:class:`_TermModel`); a state- or
+  control-dependent ``Gamma`` then gets the exact derivative of its Cholesky factor,
+  ``dL = L Phi(L^-1 dGamma L^-T)`` with ``Phi`` the lower triangle and half the diagonal (Murray, "Differentiation
+  of the Cholesky decomposition", arXiv:1602.07527, 2016, Eq. 8), where the regression's ``Gamma`` is positive
+  definite (everywhere else the factor of the projected ``Gamma`` is differentiated numerically).
+* Any other model (``drift``, ``drift_jacobian`` or ``drift_and_jacobian``, ``diffusion``) is called as it is;
+  its factor's derivative is a forward difference, all ``m + q`` perturbations in ONE call of ``diffusion``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .sde import IdentifiedSDE
+
+_FD_STEP = 1e-6  # relative finite-difference step of a diffusion factor (models without term structure)
+_JITTER = 1e-12  # relative diagonal jitter of the Cholesky factor (keeps a semi-definite Gamma factorable)
+
+
+class _TermModel:
+    """Drift, diffusion entries and their derivatives of an IdentifiedSDE as one generated numpy function.
+
+    Every library term is ``prod_v |z_v|^e_v sgn(z_v)^o_v`` over ``z = [x, u]`` (a control power ``u^c`` is
+    ``|u|^c sgn(u)^(c mod 2)``). The selected terms are few, and a generic evaluation costs dozens of numpy
+    calls on tiny arrays per Euler-Maruyama step; so the model's drift, its Jacobians and the entries of
+    ``Gamma`` with their derivatives are written out once as straight-line numpy source (products of the
+    factors each term needs, derivatives by the product rule, the coefficients as literals) and compiled.
+    """
+
+    def __init__(self, sde: IdentifiedSDE):
+        lib = sde.library
+        m, q = sde.n_states, sde.n_controls
+        self.m, self.q, self.nz = m, q, m + q
+        self.n_pairs = len(sde.pairs)
+        self.has_diffusion_terms = bool(np.any(sde.diffusion_coef != 0))
+        cols = np.flatnonzero(np.any(sde.drift_coef != 0, axis=0) | np.any(sde.diffusion_coef != 0, axis=0))
+        e, o, c = lib._arrays()
+        E = np.concatenate([e, c], axis=1)  # (K, nz)
+        O = np.concatenate([o, c % 2], axis=1)
+        pair_of = np.full((m, m), self.n_pairs)
+        for p, (i, j) in enumerate(sde.pairs):
+            pair_of[i, j] = pair_of[j, i] = p
+        self.pair_of = pair_of
+        self._fn = self._compile(cols, E, O, sde.drift_coef, sde.diffusion_coef)
+
+    def _compile(self, cols, E, O, Cf, Cg):
+        m, nz = self.m, self.nz
+        src = ["def _model(X, U, derivatives, diffusion):", "    P = X.shape[0]"]
+        src += [f"    z{v} = X[:, {v}]" if v < m else f"    z{v} = U[:, {v - m}]" for v in range(nz)]
+        need_abs = set()
+        factors: dict[tuple[int, int, int], tuple[str, str | None]] = {}  # (v, e, o) -> (value, derivative)
+
+        def power(base, e):
+            return base if e == 1 else f"{base}**{e}"
+
+        for k in cols:
+            for v in range(nz):
+                ev, ov = int(E[k, v]), int(O[k, v])
+                if (ev, ov) == (0, 0) or (v, ev, ov) in factors:
+                    continue
+                z = f"z{v}"
+                if ov == ev % 2:  # a plain power z^e
+                    val = power(z, ev)  # e >= 1 here
+                    der = "1" if ev == 1 else f"{ev}.0*{power(z, ev - 1)}"
+                else:  # |z|^e sgn(z)^o with o != e mod 2
+                    need_abs.add(v)
+                    val = "*".join(([power(f"a{v}", ev)] if ev else []) + ([f"s{v}"] if ov else []))
+                    # d/dz |z|^e sgn^o = e |z|^(e-1) sgn^((o + 1) mod 2) (0 for a bare sign)
+                    if ev == 0:
+                        der = "0"
+                    else:
+                        parts = ([f"{ev}.0"] if ev > 1 else []) + ([power(f"a{v}", ev - 1)] if ev > 1 else [])
+                        parts += [] if ov else [f"s{v}"]
+                        der = "*".join(parts) if parts else "1"
+                factors[(v, ev, ov)] = (val, der)
+        for v in sorted(need_abs):
+            src += [f"    a{v} = np.abs(z{v})", f"    s{v} = np.sign(z{v})"]
+        names = {}
+        for n_, (key, (val, _)) in enumerate(factors.items()):
+            names[key] = f"F{n_}"
+            src.append(f"    F{n_} = {val}")
+        term_val, term_der = {}, {}
+        src_der = []
+        for k in cols:
+            fs = [(v, names[(v, int(E[k, v]), int(O[k, v]))]) for v in range(nz) if (E[k, v], O[k, v]) != (0, 0)]
+            term_val[k] = "*".join(f for _, f in fs) if fs else "1.0"
+            src.append(f"    T{k} = {term_val[k]}" if fs else f"    T{k} = 1.0")
+            for v, _ in fs:
+                der = factors[(v, int(E[k, v]), int(O[k, v]))][1]
+                if der == "0":
+                    continue
+                others = [g for w, g in fs if w != v]
+                prod = "*".join(([] if der == "1" else [f"({der})"]) + others)
+                term_der[(k, v)] = f"D{k}_{v}"
+                src_der.append(f"        D{k}_{v} = {prod if prod else '1.0'}")
+
+        def lincomb(coefs, exprs):
+            parts = [f"{float(c)!r}*{x}" for c, x in zip(coefs, exprs, strict=True) if c != 0]
+            return " + ".join(parts) if parts else "0.0"
+
+        src.append(f"    f = np.empty((P, {m}))")
+        for i in range(m):
+            src.append(f"    f[:, {i}] = {lincomb(Cf[i, cols], [f'T{k}' for k in cols])}")
+        n_pairs = self.n_pairs
+        src.append("    g = None")
+        src.append("    if diffusion:")
+        src.append(f"        g = np.empty((P, {n_pairs + 1}))")
+        src.append(f"        g[:, {n_pairs}] = 0.0")
+        for p in range(n_pairs):
+            src.append(f"        g[:, {p}] = {lincomb(Cg[p, cols], [f'T{k}' for k in cols])}")
+        src.append("    if not derivatives:")
+        src.append("        return f, None, None, g, None")
+        src += src_der
+        src.append(f"    J = np.zeros((P, {m}, {nz}))")
+        for i in range(m):
+            for v in range(nz):
+                ks = [k for k in cols if (k, v) in term_der and Cf[i, k] != 0]
+                if ks:
+                    src.append(f"    J[:, {i}, {v}] = {lincomb(Cf[i, ks], [term_der[(k, v)] for k in ks])}")
+        src.append("    dg = None")
+        src.append("    if diffusion:")
+        src.append(f"        dg = np.zeros((P, {n_pairs + 1}, {nz}))")
+        for p in range(n_pairs):
+            for v in range(nz):
+                ks = [k for k in cols if (k, v) in term_der and Cg[p, k] != 0]
+                if ks:
+                    src.append(f"        dg[:, {p}, {v}] = {lincomb(Cg[p, ks], [term_der[(k, v)] for k in ks])}")
+        src.append(f"    return f, J[:, :, :{m}], J[:, :, {m}:], g, dg")
+        # the derivative lines are indented for the derivative branch; put them at function level
+        text = "\n".join(line if not line.startswith("        D") else line[4:] for line in src)
+        namespace = {"np": np}
+        exec(compile(text, "<masmpc generated model>", "exec"), namespace)  # noqa: S102 - our generated code
+        self.source = text
+        return namespace["_model"]
+
+    def evaluate(self, X, U, *, derivatives: bool, diffusion: bool):
+        """Drift (P, m), its Jacobians (P, m, m), (P, m, q), Gamma's entries (P, n_pairs + 1) and theirs
+        (P, n_pairs + 1, nz) (the last entry is a zero for pairs the model does not carry).
+
+        Without ``derivatives`` the Jacobians are None, without ``diffusion`` Gamma's entries.
+        """
+        return self._fn(X, U, derivatives, diffusion and self.has_diffusion_terms)
+
+    def gamma(self, g, dg):
+        """Gamma (P, m, m) and dGamma/dz (P, nz, m, m) from the entries."""
+        gam = g[:, self.pair_of]
+        if dg is None:
+            return gam, None
+        return gam, np.moveaxis(dg[:, self.pair_of], 3, 1)
+
+
+def cholesky_factor(gam: np.ndarray) -> np.ndarray:
+    """L with L L^T = Gamma (Cholesky with a relative jitter, eigen-decomposition fallback), (P, m, m)."""
+    m = gam.shape[-1]
+    jitter = _JITTER * max(float(np.abs(gam).max()), 1e-300)
+    try:
+        return np.linalg.cholesky(gam + jitter * np.eye(m))
+    except np.linalg.LinAlgError:
+        lam, vec = np.linalg.eigh(gam)
+        return vec * np.sqrt(np.maximum(lam, 0.0))[..., None, :]
+
+
+_PHI_CACHE: dict[int, np.ndarray] = {}
+
+
+def _phi_mask(m: int) -> np.ndarray:
+    mask = _PHI_CACHE.get(m)
+    if mask is None:
+        mask = np.tril(np.ones((m, m))) - 0.5 * np.eye(m)
+        _PHI_CACHE[m] = mask
+    return mask
+
+
+class Predictor:
+    """The SMPC's view of a model: Euler-Maruyama rollouts with sensitivities, for any model of the protocol.
+
+    Parameters
+    ----------
+    model : IdentifiedSDE or compatible
+    """
+
+    def __init__(self, model):
+        self.model = model
+        self.m, self.q = int(model.n_states), int(model.n_controls)
+        self.terms = _TermModel(model) if isinstance(model, IdentifiedSDE) else None
+        self.constant_diffusion = bool(getattr(model, "constant_diffusion", False))
+        self._fused = hasattr(model, "drift_and_jacobian")
+        self.noise_factor_const = self.factor(np.zeros((1, self.m)), np.zeros((1, self.q)))[0] \
+            if self.constant_diffusion else None
+
+    # ------------------------------------------------------------------ model pieces
+    def factor(self, X, U) -> np.ndarray:
+        """Cholesky factor of the model's (projected) diffusion, (P, m, m)."""
+        gam = np.asarray(self.model.diffusion(X, U), dtype=float)
+        return cholesky_factor(np.broadcast_to(gam, X.shape[:-1] + (self.m, self.m)))
+
+    def _drift(self, X, U, derivatives: bool):
+        """f, df/dx, df/du (the last two None without derivatives) and, for term models, Gamma's entries."""
+        if self.terms is not None:
+            return self.terms.evaluate(X, U, derivatives=derivatives, diffusion=not self.constant_diffusion)
+        if not derivatives:
+            return np.asarray(self.model.drift(X, U)), None, None, None, None
+        if self._fused:
+            f, jx, ju = self.model.drift_and_jacobian(X, U)
+        else:
+            jx, ju = self.model.drift_jacobian(X, U)
+            f = self.model.drift(X, U)
+        return np.asarray(f), np.asarray(jx), np.asarray(ju), None, None
+
+    def _factor_and_derivative(self, X, U, g, dg, derivatives: bool):
+        """The factor L (P, m, m) and, if asked, dL/dz (P, m + q, m, m) at the states and controls."""
+        if self.terms is not None:
+            gam, dgam = self.terms.gamma(g, dg)
+            m = self.m
+            jitter = _JITTER * max(float(np.abs(gam).max()), 1e-300)
+            try:
+                L = np.linalg.cholesky(gam + jitter * np.eye(m))
+            except np.linalg.LinAlgError:
+                L = None  # the regression's Gamma is indefinite somewhere: differentiate the projection
+            if L is not None:
+                if not derivatives:
+                    return L, None
+                Li = np.linalg.inv(L)
+                M = Li[:, None] @ dgam @ np.swapaxes(Li, -1, -2)[:, None]
+                return L, L[:, None] @ (M * _phi_mask(m))
+        if not derivatives:
+            return self.factor(X, U), None
+        return self._factor_fd(X, U)
+
+    def _factor_fd(self, X, U):
+        """Factor and its forward-difference derivative, every perturbation in one call of ``diffusion``."""
+        P, m, q = X.shape[0], self.m, self.q
+        nz = m + q
+        Z = np.concatenate([X, U], axis=1)
+        steps = _FD_STEP * np.maximum(1.0, np.abs(Z).max(axis=0))  # (nz,)
+        Zs = np.broadcast_to(Z, (nz + 1, P, nz)).copy()
+        Zs[1 + np.arange(nz), :, np.arange(nz)] += steps[:, None]
+        Zs = Zs.reshape(-1, nz)
+        L = self.factor(Zs[:, :m], Zs[:, m:]).reshape(nz + 1, P, m, m)
+        dL = (L[1:] - L[0]) / steps[:, None, None, None]  # (nz, P, m, m)
+        return L[0], np.swapaxes(dL, 0, 1)
+
+    def drift_jacobian(self, x, u):
+        """df/dx, df/du at one state (for the substep choice): (1, m, m), (1, m, q)."""
+        return self._drift(x, u, True)[1:3]
+
+    # ------------------------------------------------------------------ the rollout
+    def rollout(self, x0, applied, idx, xi, n_sub: int, dt: float, n_dec: int, *, gradients: bool = True):
+        """States at the control instants (mp + 1, P, m) and their sensitivities (mp + 1, P, m, n_dec).
+
+        Parameters
+        ----------
+        x0 : ndarray, shape (P, m)
+        applied : ndarray, shape (mp, q)
+            Control at every control step.
+        idx : ndarray of int, shape (mp,)
+            Decision acting at every step (-1: a command in flight, no sensitivity).
+        xi : ndarray, shape (mp * n_sub, P, m)
+            Increments: for a constant diffusion already the noise terms ``G xi``, else standard normal.
+        n_sub : int
+            Euler-Maruyama steps per control step.
+        dt : float
+            Control interval.
+        n_dec : int
+            Number of decisions (``control_horizon * q``).
+        gradients : bool
+            Without, ``ss`` is None.
+        """
+        P, m = x0.shape
+        q = self.q
+        mp = applied.shape[0]
+        h = dt / n_sub
+        sq = math.sqrt(h)
+        const = self.constant_diffusion
+        X = x0.copy()
+        xs = np.empty((mp + 1, P, m))
+        xs[0] = X
+        if gradients:
+            S = np.zeros((P, m, n_dec))
+            ss = np.empty((mp + 1, P, m, n_dec))
+            ss[0] = S
+        else:
+            ss = None
+        n = 0
+        for k in range(mp):
+            uk = np.broadcast_to(applied[k], (P, q))
+            cols = slice(idx[k] * q, (idx[k] + 1) * q) if idx[k] >= 0 else None
+            for _ in range(n_sub):
+                f, jx, ju, g, dg = self._drift(X, uk, gradients)
+                if const:
+                    noise = xi[n]  # already multiplied by the constant factor
+                else:
+                    L, dL = self._factor_and_derivative(X, uk, g, dg, gradients)
+                    noise = np.einsum("pij,pj->pi", L, xi[n])
+                if gradients:
+                    dS = np.matmul(jx, S)
+                    if cols is not None:
+                        dS[:, :, cols] += ju
+                    dS *= h
+                    if not const:
+                        dn = np.einsum("pzij,pj->pzi", dL, xi[n])  # d(L xi)/dz, (P, nz, m)
+                        dS += sq * np.einsum("pzi,pzn->pin", dn[:, :m], S)
+                        if cols is not None:
+                            dS[:, :, cols] += sq * np.swapaxes(dn[:, m:], 1, 2)
+                    S = S + dS
+                X = X + h * f + sq * noise
+                n += 1
+            xs[k + 1] = X
+            if gradients:
+                ss[k + 1] = S
+        return xs, ss

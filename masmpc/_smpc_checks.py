@@ -1,0 +1,56 @@
+"""Argument normalisers of :class:`masmpc.SMPC` (weights, bounds, counts); each raises ControlError (internal)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .errors import ControlError
+
+
+def _weight(value, n: int, name: str, *, positive: bool = False) -> np.ndarray:
+    """A symmetric PSD (PD if ``positive``) weight of shape (n, n) from a scalar, (n,) diagonal or (n, n)."""
+    if value is None:
+        return np.zeros((n, n))
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ControlError(f"{name}: expected a number, {n} diagonal entries or an ({n}, {n}) matrix, "
+                           f"got {value!r}") from None
+    if arr.ndim == 0:
+        arr = arr * np.eye(n)
+    elif arr.shape == (n,):
+        arr = np.diag(arr)
+    if arr.shape != (n, n) or not np.all(np.isfinite(arr)):
+        raise ControlError(f"{name}: expected a finite number, {n} diagonal entries or an ({n}, {n}) matrix, "
+                           f"got shape {np.shape(value)}")
+    if not np.allclose(arr, arr.T, rtol=1e-10, atol=1e-12 * max(np.abs(arr).max(), 1e-300)):
+        raise ControlError(f"{name}: expected a symmetric matrix")
+    lam = np.linalg.eigvalsh(0.5 * (arr + arr.T))
+    if lam.min() < -1e-12 * max(abs(lam).max(), 1e-300) or (positive and lam.min() <= 0):
+        kind = "positive definite" if positive else "positive semi-definite"
+        raise ControlError(f"{name}: expected a {kind} weight, got smallest eigenvalue {lam.min():.3g}")
+    return 0.5 * (arr + arr.T)
+
+
+def _bounds(value, n: int, name: str) -> tuple[np.ndarray, np.ndarray]:
+    """(lo, hi) of shape (n,) each from None, (lo, hi) scalars or arrays; +-inf allowed."""
+    if value is None:
+        return np.full(n, -np.inf), np.full(n, np.inf)
+    try:
+        lo, hi = value
+        lo = np.broadcast_to(np.asarray(lo, dtype=float), (n,)).copy()
+        hi = np.broadcast_to(np.asarray(hi, dtype=float), (n,)).copy()
+    except (TypeError, ValueError):
+        raise ControlError(f"{name}: expected a pair (lo, hi) of numbers or arrays of length {n}, "
+                           f"got {value!r}") from None
+    if np.any(np.isnan(lo)) or np.any(np.isnan(hi)) or np.any(lo > hi):
+        raise ControlError(f"{name}: expected lo <= hi without NaN, got lo={lo.tolist()}, hi={hi.tolist()}")
+    return lo, hi
+
+
+def _positive_int(value, name: str, *, minimum: int = 1) -> int:
+    if not (isinstance(value, int | np.integer) and not isinstance(value, bool) and value >= minimum):
+        raise ControlError(f"{name}: expected an integer >= {minimum}, got {value!r}")
+    return int(value)
+
+
