@@ -333,8 +333,11 @@ def design_clipped_lqg(plant: st.Plant, *, load_sample=None, dt_load: float | No
         if np.any(Dl[i]) or dl[i] != 0:
             raise ScenarioError(f"sensors: expected outputs without direct feedthrough (displacements, velocities), "
                                 f"got {s!r}")
-    std = np.broadcast_to(np.asarray(noise_std, dtype=float), (len(sensors),)) if np.ndim(noise_std) <= 1 else None
-    if std is None or std.shape != (len(sensors),) or not np.all(np.isfinite(std)) or np.any(std < 0):
+    try:
+        std = np.broadcast_to(np.asarray(noise_std, dtype=float), (len(sensors),))
+    except (TypeError, ValueError):
+        std = None
+    if std is None or not np.all(np.isfinite(std)) or np.any(std < 0):
         raise ScenarioError(f"noise_std: expected {len(sensors)} finite values >= 0, got {noise_std!r}")
     fl_name = red.floor_names[red.floor_index]
     w_map = dict(weights) if weights is not None else {f"x_{fl_name}": 1.0, f"a_{fl_name}": 1.0}
@@ -415,6 +418,7 @@ def design_clipped_lqg(plant: st.Plant, *, load_sample=None, dt_load: float | No
     W = np.diag([w_map[k] / out_rms[k] ** 2 for k in w_map])
     Cc, dc = Cy[widx], dl[widx]
     Q_lqr = Cc.T @ W @ Cc
+    Q_lqr = 0.5 * (Q_lqr + Q_lqr.T)
     N_lqr = Cc.T @ W @ dc
     R_lqr = float(dc @ W @ dc) + rho / u_ref**2
     S = sla.solve_discrete_are(Phi, g0[:, None], Q_lqr, np.array([[R_lqr]]), s=N_lqr[:, None])

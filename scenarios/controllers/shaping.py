@@ -11,7 +11,8 @@ load ``p(t)`` (shape ``(n, m)``; for the building the modal forces of the retain
    variance (``G = diag(1 / weights) V``).
 2. **One model per component.** The one-sided PSD ``G_j(f)`` of each of the first ``n_filters``
    components (Welch, Hann window; or ``v_j' S(f) v_j`` from a given cross-spectral matrix) is averaged in
-   logarithmically spaced frequency bins over ``band`` and fitted in log scale by the second-order filter
+   logarithmically spaced frequency bins (40 per decade) over ``band`` and fitted in log scale by the
+   second-order filter
 
        H(s) = g (s + a) / (s^2 + 2 zeta omega_0 s + omega_0^2),     G_model(f) = 2 |H(i 2 pi f)|^2,
 
@@ -50,7 +51,7 @@ from ..errors import ScenarioError
 
 __all__ = ["ComponentFit", "LoadShaping", "fit_load_shaping"]
 
-_BINS = 60  # logarithmic frequency bins of the fitted spectrum
+_BINS_PER_DECADE = 40  # logarithmic frequency bins of the fitted spectrum (6 % wide)
 
 
 @dataclass(frozen=True)
@@ -167,13 +168,14 @@ def _log_bins(f: np.ndarray, G: np.ndarray, band: tuple[float, float]):
     """Average ``G`` (n_f, n_c) over log-spaced bins inside ``band``; returns centres (n_b,), means (n_b, n_c)."""
     inside = (f >= band[0]) & (f <= band[1])
     f, G = f[inside], G[inside]
-    edges = np.geomspace(band[0], band[1] * (1 + 1e-12), _BINS + 1)
+    nb = max(8, int(math.ceil(_BINS_PER_DECADE * math.log10(band[1] / band[0]))))
+    edges = np.geomspace(band[0], band[1] * (1 + 1e-12), nb + 1)
     idx = np.searchsorted(edges, f, side="right") - 1
-    counts = np.bincount(idx, minlength=_BINS)
+    counts = np.bincount(idx, minlength=nb)
     keep = counts > 0
-    sums = np.zeros((_BINS, G.shape[1]))
+    sums = np.zeros((nb, G.shape[1]))
     np.add.at(sums, idx, G)
-    fc = np.bincount(idx, weights=f, minlength=_BINS)
+    fc = np.bincount(idx, weights=f, minlength=nb)
     return fc[keep] / counts[keep], sums[keep] / counts[keep][:, None], f, G
 
 

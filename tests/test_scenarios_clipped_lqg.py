@@ -1,0 +1,259 @@
+"""The full-knowledge clipped-LQG reference (scenarios.controllers.clipped_lqg) and its load-shaping filters."""
+
+import control
+import numpy as np
+import pytest
+import scipy.signal as ssig
+
+import structures as st
+from fmu import FMUComponent, Master, Port, PythonComponent, export_plant
+from scenarios import ScenarioError
+from scenarios.controllers.clipped_lqg import ClippedLQGDamping, design_clipped_lqg, reduce_plant
+from scenarios.controllers.damping import PassiveDamping, Sensors
+from scenarios.controllers.shaping import fit_load_shaping
+
+SENSORS = ("x_76", "v_76", "x_tmd", "v_tmd")
+NOISE = 1e-4  # sensor noise std, m and m/s
+# Master step of the true-plant runs. The FMU integrates at 0.01 s inside (5 internal steps per exchange); the
+# loads are held over 0.05 s, so the "white" noise is flat up to 10 Hz (the first five building modes) and the
+# runs cost a fifth of the master's per-exchange overhead of a 0.01 s exchange.
+H = 0.05
+WARM, T = 300.0, 150.0  # s: stationary warm-up under the passive TMD, evaluated run from t = 0
+
+
+def across_wind(n, rng, *, amplitude=6e4, f0=0.15, zeta=0.1, coherence_length=100.0):
+    """Narrow-band across-wind-like floor forces (N), shape (n, 76), every H s.
+
+    A second-order band-pass ``2 zeta w0 s / (s^2 + 2 zeta w0 s + w0^2)`` at f0 = 0.15 Hz = 0.94 f1 (the
+    Strouhal peak of the benchmark's across-wind load) filters white noise whose vertical coherence is
+    exp(-dz / 100 m) (Cholesky factor of the floors' correlation). The amplitude gives a bare-building RMS
+    roof displacement of 0.07-0.23 m over 150 s windows (checked in test_the_test_loads_meet_their_spec).
+    """
+    z = np.asarray(st.benchmark76.floor_table()["elevation"], dtype=float)
+    chol = np.linalg.cholesky(np.exp(-np.abs(z[:, None] - z[None, :]) / coherence_length))
+    w0 = 2 * np.pi * f0
+    b, a = ssig.bilinear([2 * zeta * w0, 0.0], [1.0, 2 * zeta * w0, w0 * w0], fs=1 / H)
+    return amplitude * ssig.lfilter(b, a, rng.standard_normal((n, z.size)) @ chol.T / np.sqrt(H), axis=0)
+
+
+def white_floors(n, rng, *, sigma=1e6):
+    """Independent white-noise forces at every floor (N), shape (n, 76), held over H."""
+    return sigma * rng.standard_normal((n, 76))
+
+
+LOADS = {"across_wind": across_wind, "white_noise": white_floors}
+
+
+@pytest.fixture(scope="module")
+def designs(b76_plant):
+    """One design per load, from a 600 s sample drawn independently of the evaluation runs."""
+    out = {}
+    for name, gen in LOADS.items():
+        sample = gen(int(600 / H), np.random.default_rng(1000))
+        out[name] = design_clipped_lqg(b76_plant, load_sample=sample, dt_load=H, control_dt=0.1, sensors=SENSORS,
+                                       noise_std=NOISE, weights={"x_76": 1.0, "a_75": 1.0})
+    return out
+
+
+# --------------------------------------------------------------------------- design (fast)
+def test_gains_equal_python_control_on_the_same_matrices(designs):
+    for d in designs.values():
+        # python-control's dlqe returns the predictor gain Phi L and the same a-priori covariance; both solve
+        # the same discrete Riccati equations: agreement to the DARE solvers' round-off, conditioning of a
+        # 24-state problem with states spanning 1e-6..1 m: 1e-6 relative
+        Lp, P, _ = control.dlqe(d.Phi, np.eye(d.n_states), d.C, d.Qd, d.R)
+        np.testing.assert_allclose(Lp, d.Phi @ d.L, rtol=1e-6, atol=1e-6 * np.abs(Lp).max())
+        np.testing.assert_allclose(P, d.P, rtol=1e-6, atol=1e-6 * np.abs(P).max())
+        K, _, E = control.dlqr(d.Phi, d.g0[:, None], d.Q_lqr, d.R_lqr, d.N_lqr[:, None])
+        np.testing.assert_allclose(K, d.K, rtol=1e-6, atol=1e-6 * np.abs(K).max())
+        np.testing.assert_allclose(np.sort_complex(E), np.sort_complex(d.eig_regulator), atol=1e-8)
+        assert np.max(np.abs(d.eig_regulator)) < 1 and np.max(np.abs(d.eig_estimator)) < 1
+
+
+def test_reduced_model_keeps_the_first_frequencies(b76_plant, b76_tmd):
+    red = reduce_plant(b76_plant, 8)
+    freq = lambda p: np.sort(np.abs(np.linalg.eigvals(p.A(p.c_nominal))))[::2] / (2 * np.pi)  # noqa: E731
+    f_red, f_full = freq(red), freq(b76_plant)[:9]
+    # modal truncation keeps the TMD pair and modes 2..8 almost exactly (the truncated modes couple only
+    # through the TMD's spring at the roof): measured 5e-7 relative on the TMD pair, 1e-9 above
+    np.testing.assert_allclose(f_red, f_full, rtol=2e-6)
+    # the same reduced model as the structural model's own truncation (same matrices up to round-off)
+    np.testing.assert_allclose(f_red, freq(b76_tmd.plant(modes=8)), rtol=1e-10)
+    # the ground-motion participation factors too (up to the sign of each mode shape)
+    np.testing.assert_allclose(np.abs(red.r), np.abs(b76_tmd.plant(modes=8).r), rtol=1e-8)
+
+
+def test_load_model_is_a_filter_for_across_wind_and_white_for_white_floors(designs):
+    aw, wn = designs["across_wind"].load, designs["white_noise"].load
+    first = aw.components[0]
+    assert first.kind == "filter"
+    # the fitted peak lies on the generator's 0.15 Hz: a 600 s sample resolves 0.006 Hz, the fit's scatter is a
+    # few per cent of the 0.03 Hz half-power bandwidth
+    assert first.peak_hz == pytest.approx(0.15, rel=0.03)
+    assert first.zeta == pytest.approx(0.1, rel=0.35)  # bandwidth: the estimate's scatter is larger there
+    assert wn.white and all(c.kind == "white" for c in wn.components) and wn.n_states == 0
+    assert designs["white_noise"].n_states == 18 and designs["across_wind"].n_states > 18
+    assert "filter at 0.15" in designs["across_wind"].describe()
+
+
+def test_shaping_from_an_analytic_spectrum_recovers_the_filter():
+    f = np.linspace(0.005, 5.0, 4000)
+    w0, zeta, g, a = 2 * np.pi * 0.3, 0.05, 2.0, 0.0
+    h2 = g**2 * ((2 * np.pi * f) ** 2 + a**2) / ((w0**2 - (2 * np.pi * f) ** 2) ** 2 + (2 * zeta * w0 * 2 * np.pi * f) ** 2)
+    S = (2 * h2)[:, None, None] * np.array([[1.0, 0.5], [0.5, 0.25]])  # one coherent component on two channels
+    sh = fit_load_shaping(psd=(f, S), n_filters=2)
+    c = sh.components[0]
+    # an exact spectrum: the fit is exact up to the optimiser's tolerance and the bins' averaging of a peak
+    # (60 log bins over three decades: 2 % wide), so 1 %
+    assert c.kind == "filter" and c.peak_hz == pytest.approx(0.3, rel=0.01) and c.zeta == pytest.approx(0.05, rel=0.05)
+    assert sh.components[1].variance < 1e-12 * c.variance  # the second channel is the first one scaled
+
+
+def test_the_component_equals_a_numpy_replica_of_the_filter_and_the_clipped_rule(designs, rng):
+    d = designs["across_wind"]
+    n = 400  # 4 s at the 0.01 s master step, control every 0.1 s
+    y = np.column_stack([0.1 * np.sin(0.9 * np.arange(n + 1) * 0.01 + k) for k in range(4)])
+    y += 1e-3 * rng.standard_normal(y.shape)
+
+    class Meas(PythonComponent):
+        outputs = tuple(Port(s) for s in SENSORS)
+
+        def initialize(self, t):
+            self._write(0)
+
+        def _write(self, k):
+            for j, s in enumerate(SENSORS):
+                self.y[s] = y[min(k, n), j]
+
+        def do_step(self, t, h):
+            self._write(int(round((t + h) / 0.01)))
+
+    for scheme in ("jacobi", "gauss-seidel"):
+        m = Master(step=0.01, scheme=scheme)
+        m.add(Meas("meas"))
+        ctrl = m.add(ClippedLQGDamping("ctrl", d))
+        for s in SENSORS:
+            m.connect(f"meas.{s}", f"ctrl.{s}")
+        c = m.run(stop_time=n * 0.01, record=["ctrl.c_cmd"])["ctrl.c_cmd"]
+        x, expect = np.zeros(d.n_states), np.empty(n + 1)
+        for k in range(0, n + 1, 10):
+            xp = x + d.L @ (y[k] - d.C @ x)
+            sv, u = d.h @ xp, -(d.K @ xp)[0]
+            ck = np.clip(d.c_nominal - u / sv, d.c_min, d.c_max)
+            dc = ck - d.c_nominal
+            yy = d.Phi @ xp - dc * sv * (d.g0 - d.g1)
+            x = yy - dc * (d.h @ yy) / (1 + dc * (d.h @ d.g1)) * d.g1
+            expect[k:k + 10] = ck
+        # the same arithmetic in the same order up to numpy's summation: round-off only; a doubled update at
+        # a re-evaluated instant would change the command by orders of magnitude more
+        np.testing.assert_allclose(c, expect, rtol=1e-9)
+        assert len(ctrl.estimates) == n // 10 + 1
+        assert np.all((c >= d.c_min) & (c <= d.c_max)) and np.ptp(c) > 0
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"control_dt": 0.0}, "control_dt: expected a finite number > 0"),
+    ({"sensors": ("a_75",)}, "sensors: expected outputs without direct feedthrough"),
+    ({"sensors": ("x_99",)}, "sensors: expected linear outputs"),
+    ({"noise_std": [1e-4, 1e-4]}, "noise_std: expected 4 finite values >= 0"),
+    ({"weights": {"v_999": 1.0}}, "weights: expected linear output names"),
+    ({"rho": -1.0}, "rho: expected a finite number > 0"),
+    ({"modes": 0}, r"modes: expected an integer in \[1, 76\]"),
+    ({"load_sample": None}, "load_sample, load_psd: expected a load sample"),
+    ({"dt_load": None}, "dt_load: expected a finite number > 0"),
+])
+def test_bad_design_arguments(b76_plant, kwargs, match):
+    base = dict(load_sample=white_floors(2000, np.random.default_rng(0)), dt_load=H, control_dt=0.1,
+                sensors=SENSORS, noise_std=NOISE)
+    with pytest.raises(ScenarioError, match=match):
+        design_clipped_lqg(b76_plant, **{**base, **kwargs})
+
+
+def test_bad_component_arguments(designs):
+    d = designs["white_noise"]
+    with pytest.raises(ScenarioError, match="design: expected a ClippedLQGDesign"):
+        ClippedLQGDamping("c", object())
+    with pytest.raises(ScenarioError, match="c_nominal: expected the design's linearisation damping"):
+        ClippedLQGDamping("c", d, c_nominal=1.0)
+    with pytest.raises(ScenarioError, match="c_min, c_max: expected c_min <= c_nominal"):
+        ClippedLQGDamping("c", d, c_max=1.0)
+    with pytest.raises(ScenarioError, match="sample: expected a load record of shape"):
+        fit_load_shaping(np.zeros(10), 0.1)
+
+
+def test_the_test_loads_meet_their_spec(b76):
+    bare = b76.plant().discretize(H)
+    n = int((WARM + T) / H)
+    f = across_wind(n, np.random.default_rng(1))
+    roof = bare.simulate(f, 0.0)["x_76"][int(WARM / H):]
+    assert 0.05 < roof.std() < 0.25  # the spec's 0.1-0.2 m, with the 150 s window's scatter (0.07-0.23 measured)
+    fr, G = ssig.welch(f[:, -1], fs=1 / H, nperseg=2048)
+    assert fr[np.argmax(G)] == pytest.approx(0.15, abs=0.02)  # the peak, to the estimate's resolution and scatter
+
+
+# --------------------------------------------------------------------------- on the true plant (slow)
+class _Playback(PythonComponent):
+    """Plays ``force[k]`` (N) at t = t0 + k H on the vector port ``F``."""
+
+    def __init__(self, name, force, t0):
+        self.force, self.t0 = force, t0
+        super().__init__(name, outputs=(Port("F", size=force.shape[1], unit="N"),))
+
+    def initialize(self, t):
+        self.y["F"] = self.force[0]
+
+    def do_step(self, t, h):
+        self.y["F"] = self.force[min(int(round((t + h - self.t0) / H)), self.force.shape[0] - 1)]
+
+
+@pytest.fixture(scope="module")
+def tmd_fmu(tmp_path_factory, b76_plant):
+    return export_plant(b76_plant, tmp_path_factory.mktemp("fmu") / "b76.fmu", step=0.01, model_identifier="b76lqg")
+
+
+def _run(fmu_path, ctrl, force, c_nominal):
+    """One run from t = -WARM (passive TMD until t = 0) to T; the responses from t = 0."""
+    m = Master(step=H, scheme="jacobi")
+    m.add(FMUComponent("plant", fmu_path))
+    m.add(_Playback("wind", force, -WARM))
+    m.connect("wind.F", "plant.F")
+    m.add(ctrl)
+    m.connect("ctrl.c_cmd", "plant.c_cmd")
+    if ctrl.inputs:
+        ctrl.switch_on(0.0, c_nominal)
+        m.add(Sensors("sensors", len(SENSORS), noise_std=NOISE, seed=7))
+        for i, s in enumerate(SENSORS, start=1):
+            m.connect(f"plant.{s}", f"sensors.x[{i}]")
+            m.connect(f"sensors.y[{i}]", f"ctrl.{s}")
+    rec = m.run(start_time=-WARM, stop_time=T, record=["plant.x_76", "plant.a_75", "plant.damping"], every=H)
+    k = rec.time >= -1e-9
+    return {s: rec[f"plant.{s}"][k] for s in ("x_76", "a_75", "damping")}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("load", list(LOADS))
+def test_clipped_lqg_beats_the_passive_tmd_on_the_true_plant(load, tmd_fmu, b76_plant, designs):
+    """RMS roof displacement and floor-75 acceleration below the passive TMD's on 3 fixed seeds.
+
+    Each run starts stationary: 300 s of the same load under the passive TMD before t = 0 (the slowest mode
+    with the TMD, 4 % at 0.15 Hz, decays in 1 / (zeta omega) = 27 s and the 1 % second mode in 21 s, so 300 s
+    is more than 10 decay times; the load's own filter, 11 s); the controller's filter follows the plant during
+    the warm-up and switches on at t = 0; the criteria are taken over 150 s from t = 0.
+    """
+    d = designs[load]
+    ratios = []
+    for seed in (1, 2, 3):
+        force = LOADS[load](int((WARM + T) / H) + 2, np.random.default_rng(seed))
+        rp = _run(tmd_fmu, PassiveDamping("ctrl", b76_plant.c_nominal), force, b76_plant.c_nominal)
+        rl = _run(tmd_fmu, ClippedLQGDamping("ctrl", d), force, b76_plant.c_nominal)
+        rms = lambda r, s: np.sqrt(np.mean(r[s] ** 2))  # noqa: E731
+        ratios.append((rms(rl, "x_76") / rms(rp, "x_76"), rms(rl, "a_75") / rms(rp, "a_75")))
+        assert np.all(rp["damping"] == b76_plant.c_nominal) and np.ptp(rl["damping"]) > 0
+    r = np.array(ratios)
+    print(f"\n{load}: clipped LQG / passive TMD, RMS x_76 {np.round(r[:, 0], 3)}, RMS a_75 {np.round(r[:, 1], 3)}")
+    # deterministic runs (fixed seeds). Measured: across-wind x_76 0.77-0.80, a_75 0.76-0.80; white noise
+    # x_76 0.84-0.87 but a_75 0.996-0.999: under white floor forces the floor acceleration is dominated by the
+    # forces' direct feedthrough and the modes above the first, which a roof TMD cannot touch
+    assert np.all(r < 1.0), r
+    if load == "across_wind":
+        assert np.all(r < 0.9), r
