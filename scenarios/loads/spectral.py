@@ -197,8 +197,11 @@ def line_amplitudes(line_variance: np.ndarray, coherence: CoherenceSpec, frequen
         step = max(1, _CHUNK_ELEMENTS // (n * n))
         for g0 in range(0, centres.size, step):
             L = chol(coherence(centres[g0:g0 + step]))  # (k, n, n)
-            for g in range(L.shape[0]):
-                sl = slice(starts[g0 + g], starts[g0 + g + 1])
+            first, stop = starts[g0:g0 + L.shape[0]], starts[g0 + 1:g0 + L.shape[0] + 1]
+            single = stop - first == 1  # groups of one line: one batched product
+            amp[first[single]] = np.einsum("ljm,lm->lj", L[single], xi[first[single]])
+            for g in np.flatnonzero(~single):
+                sl = slice(first[g], stop[g])
                 amp[sl] = xi[sl] @ L[g].T
     amp *= np.sqrt(2.0 * line_variance)
     return amp
