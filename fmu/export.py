@@ -15,19 +15,25 @@ Internal integrator
     logged message naming both steps. The step is declared as the constant ``step`` (s), as the
     default experiment's ``stepSize`` and, for FMI 3.0, as ``fixedInternalStepSize``.
 Variables (value references in this order)
-    ``time`` (s); inputs ``F_<floor>`` (N), ``c_cmd`` (N.s/m, start ``c_nominal``) and ``f_a``
-    (N); tunable parameters ``c_min`` and ``c_max`` (N.s/m); the constant ``step`` (s); outputs
-    exactly :attr:`structures.Plant.output_names` (``damping`` is the applied, clipped damping);
-    the states :attr:`structures.Plant.state_names` as local variables (``q*`` in m, ``qd*`` in
-    m/s for a plant in physical coordinates; no unit for modal coordinates). A plant without a TMD
-    is exported without ``c_cmd``, ``f_a``, ``c_min``, ``c_max`` and the damper outputs.
+    ``time`` (s); inputs ``F_<floor>`` (N), ``c_cmd`` (N.s/m, start ``c_nominal``), ``f_a``
+    (N) and ``a_g`` (ground acceleration, m/s2, start 0); tunable parameters ``c_min`` and
+    ``c_max`` (N.s/m); the constant ``step`` (s); outputs exactly
+    :attr:`structures.Plant.output_names` (``damping`` is the applied, clipped damping); the
+    states :attr:`structures.Plant.state_names` as local variables (``q*`` in m, ``qd*`` in m/s
+    for a plant in physical coordinates; no unit for modal coordinates). A plant without a TMD is
+    exported without ``c_cmd``, ``f_a``, ``c_min``, ``c_max`` and the damper outputs (``a_g``
+    follows the floor forces there).
 Outputs
     Evaluated at the current time from the state and the inputs set now, as
-    :meth:`structures.Plant.outputs` does; accelerations, ``damping`` and the damper and actuator
-    outputs have direct feedthrough. ``ModelStructure`` lists the exact dependencies, from the
-    nonzero pattern of :meth:`structures.Plant.output_matrices` (``constant`` for the linear
-    force terms, ``dependent`` for the terms through the clipped damping and the powers); the
-    initial unknowns also depend on ``c_min`` and ``c_max`` where ``c_cmd`` enters.
+    :meth:`structures.Plant.outputs` does; displacements and velocities are relative to the
+    ground, accelerations absolute. Accelerations, ``damping`` and the damper and actuator outputs
+    have direct feedthrough. ``ModelStructure`` lists the exact dependencies, from the nonzero
+    pattern of :meth:`structures.Plant.output_matrices` and
+    :attr:`structures.Plant.ground_feedthrough` (``constant`` for the linear force and ground
+    terms, ``dependent`` for the terms through the clipped damping and the powers); the initial
+    unknowns also depend on ``c_min`` and ``c_max`` where ``c_cmd`` enters. ``a_g`` reaches the
+    absolute accelerations directly only under modal truncation (``1 - T r``, the rigid motion the
+    kept modes miss); in physical coordinates its direct term is exactly zero and is not declared.
 Parameters ``c_min``, ``c_max``
     Tunable: settable before, during and after initialisation; a new value applies from the next
     ``doStep``. A value that is negative, non-finite or that the internal step cannot carry
@@ -117,17 +123,20 @@ class _Var:
 def _output_dependencies(plant: Plant) -> list[tuple[tuple[str, str], ...]]:
     """Per output: the inputs it depends on directly, with the FMI dependency kind.
 
-    From ``y_lin = Cl x + Dl w + dl (f_a - c h'x)`` (``c`` the clipped command) and the damper
-    outputs ``damping = c``, ``damper_force = c sv``, ``damper_power = c sv^2``,
-    ``actuator_power = f_a sv``.
+    From ``y_lin = Cl x + Dl w + dl (f_a - c h'x) + dg a_g`` (``c`` the clipped command, ``dg``
+    the ground feedthrough) and the damper outputs ``damping = c``, ``damper_force = c sv``,
+    ``damper_power = c sv^2``, ``actuator_power = f_a sv``.
     """
     _, Dl, dl = plant.output_matrices()
+    dg = plant.ground_feedthrough
     forces = [f"F_{s}" for s in plant.floor_names]
     deps = []
     for i in range(Dl.shape[0]):
         d = [(forces[j], "constant") for j in np.flatnonzero(Dl[i])]
         if plant.has_tmd and dl[i] != 0.0:
             d += [("c_cmd", "dependent"), ("f_a", "constant")]
+        if dg[i] != 0.0:
+            d.append(("a_g", "constant"))
         deps.append(tuple(d))
     if plant.has_tmd:
         on_c = (("c_cmd", "dependent"),)
@@ -146,6 +155,12 @@ def _variables(plant: Plant, disc: DiscretePlant) -> list[_Var]:
                  description="damping command of the semi-active damper (clipped to [c_min, c_max])"),
             _Var("f_a", "input", "continuous", start=0.0, unit="N",
                  description="active force between TMD and floor (+ pushes the TMD in +x)"),
+        ]
+    v.append(_Var("a_g", "input", "continuous", start=0.0, unit="m/s2",
+                  description="ground (base) acceleration; displacements and velocities are relative to the "
+                              "ground, accelerations absolute"))
+    if plant.has_tmd:
+        v += [
             _Var("c_min", "parameter", "tunable", "exact", float(plant.c_min), "N.s/m",
                  "lower damping bound", minimum=0.0),
             _Var("c_max", "parameter", "tunable", "exact", float(plant.c_max), "N.s/m",
@@ -330,7 +345,7 @@ def _sizes_h(plant: Plant, disc: DiscretePlant, variables: Sequence[_Var], token
         f"#define PLANT_NLIN {n_lin}", f"#define PLANT_NEXTRA {len(plant.output_names) - n_lin}",
         f"#define PLANT_NVR {nvr}",
         f"#define VR_TIME {vr('time')}", f"#define VR_F0 {vr('F_' + plant.floor_names[0])}",
-        f"#define VR_C_CMD {vr('c_cmd')}", f"#define VR_F_A {vr('f_a')}",
+        f"#define VR_C_CMD {vr('c_cmd')}", f"#define VR_F_A {vr('f_a')}", f"#define VR_A_G {vr('a_g')}",
         f"#define VR_C_MIN {vr('c_min')}", f"#define VR_C_MAX {vr('c_max')}", f"#define VR_STEP {vr('step')}",
         f"#define VR_Y0 {first_out}u", f"#define VR_E0 {first_out + n_lin}u",
         f"#define VR_X0 {vr(plant.state_names[0])}",
@@ -349,7 +364,8 @@ def _data_h(plant: Plant, disc: DiscretePlant, variables: Sequence[_Var]) -> str
     names = ",".join(f'"{v.name}"' for v in variables)
     parts = [
         "/* Generated by masmpc fmu.export: the plant's stepper and output matrices (included by\n"
-        " * plant_core.c only). PHI_M = Phi - I and GAMMA = Gamma_w are column-major\n * (PHI_M[j*NX + i] = Phi[i][j] - (i == j)); Cl and Dl are stored by rows (CSR). */\n",
+        " * plant_core.c only). PHI_M = Phi - I and GAMMA = Gamma_w are column-major\n * (PHI_M[j*NX + i] = Phi[i][j] - (i == j)); Cl and Dl are stored by rows (CSR); GG = Gamma_g and\n"
+        " * DL_AG (the ground feedthrough of the linear outputs) are the ground acceleration's. */\n",
         f"#define H_NNZ {h_idx.size}\n", f"#define CL_NNZ {cl[1].size}\n", f"#define DL_NNZ {dw[1].size}\n",
         _c_array("double", "PHI_M", (disc.Phi - np.eye(disc.n_states)).T.ravel(), size="PLANT_NX * PLANT_NX"),
         _c_array("double", "GAMMA", disc.Gamma_w.T.ravel(), size="PLANT_NX * PLANT_NW"),
@@ -365,6 +381,8 @@ def _data_h(plant: Plant, disc: DiscretePlant, variables: Sequence[_Var]) -> str
         _c_array("int", "DL_IDX", dw[1], size="DL_NNZ"),
         _c_array("double", "DL_VAL", dw[2], size="DL_NNZ"),
         _c_array("double", "DL_FORCE", dl, size="PLANT_NLIN"),
+        _c_array("double", "GG", disc.Gamma_g, size="PLANT_NX"),
+        _c_array("double", "DL_AG", plant.ground_feedthrough, size="PLANT_NLIN"),
         f"static const char *const VAR_NAMES[PLANT_NVR] = {{{names}}};\n",
     ]
     return "".join(parts)

@@ -185,7 +185,7 @@ def test_variables_and_units(fmu, plant):
     outputs = [x.name for x in fmu.md.modelVariables if x.causality == "output"]
     assert outputs == list(plant.output_names)
     assert [x.name for x in fmu.md.modelVariables if x.causality == "input"] == [
-        *plant.input_names[:-1], "c_cmd", "f_a"]
+        *(f"F_{s}" for s in plant.floor_names), "c_cmd", "f_a", "a_g"]
     assert all(v[s].causality == "local" for s in plant.state_names)
     assert v["step"].variability == "constant" and float(v["step"].start) == DT
     assert v["c_min"].variability == "tunable" and float(v["c_max"].start) == plant.c_max
@@ -223,7 +223,7 @@ def test_matches_structures_stepper(fmu, plant, disc, rng):
     resp = disc.simulate(w, c, f_a=f_a)
 
     rows = np.repeat(np.arange(n), 2)  # a piecewise-constant signal: every time point repeated
-    names = [*plant.input_names[:-1], "c_cmd", "f_a"]
+    names = [*(f"F_{s}" for s in plant.floor_names), "c_cmd", "f_a"]
     sig = np.zeros(2 * n, dtype=[("time", float)] + [(nm, float) for nm in names])
     sig["time"] = np.repeat(np.arange(n + 1) * DT, 2)[1:-1]
     for j, nm in enumerate(names[:-2]):

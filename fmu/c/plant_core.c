@@ -9,7 +9,7 @@
 #include "plant_data.h"
 
 #define STEP_RTOL 1e-9        /* communication step / internal step: integer to this tolerance */
-#define SERIAL_MAGIC 0x31544e414c50534dULL /* "MSPLANT1" */
+#define SERIAL_MAGIC 0x32544e414c50534dULL /* "MSPLANT2": the state holds a_g */
 
 /* ------------------------------------------------------------------ logging and phases */
 
@@ -68,6 +68,7 @@ void plant_defaults(PlantInstance *p) {
     p->s.time = 0.0;
     p->s.c_cmd = PLANT_C_CMD0;
     p->s.f_a = 0.0;
+    p->s.a_g = 0.0;
     p->s.c_min = PLANT_C_MIN0;
     p->s.c_max = PLANT_C_MAX0;
     p->s.phase = PHASE_INSTANTIATED;
@@ -150,12 +151,12 @@ static double sparse_dot4(const double *val, const int *idx, int n, const double
     return (s0 + s1) + (s2 + s3);
 }
 
-/* Linear output i: Cl[i] x + Dl[i] w + dl[i] (f_a - c sv). */
+/* Linear output i: Cl[i] x + Dl[i] w + dl[i] (f_a - c sv) + dg[i] a_g. */
 static double linear_output(const PlantState *s, int i, double c, double sv) {
     const int a = CL_PTR[i], b = DL_PTR[i];
     const double y = sparse_dot4(CL_VAL + a, CL_IDX + a, CL_PTR[i + 1] - a, s->x);
     const double yw = sparse_dot4(DL_VAL + b, DL_IDX + b, DL_PTR[i + 1] - b, s->w);
-    return y + yw + DL_FORCE[i] * (s->f_a - c * sv);
+    return y + yw + DL_FORCE[i] * (s->f_a - c * sv) + DL_AG[i] * s->a_g;
 }
 
 static double extra_output(const PlantState *s, int i, double c, double sv) {
@@ -172,6 +173,7 @@ static double read_var(const PlantState *s, unsigned int vr, double c, double sv
     if (vr >= VR_F0 && vr < VR_F0 + PLANT_NW) return s->w[vr - VR_F0];
     if (vr == VR_C_CMD) return s->c_cmd;
     if (vr == VR_F_A) return s->f_a;
+    if (vr == VR_A_G) return s->a_g;
     if (vr == VR_C_MIN) return s->c_min;
     if (vr == VR_C_MAX) return s->c_max;
     if (vr == VR_STEP) return PLANT_STEP;
@@ -197,7 +199,7 @@ int plant_get_real(PlantInstance *p, const char *fn, const unsigned int vr[], si
 /* ------------------------------------------------------------------ inputs and parameters */
 
 static int is_input(unsigned int vr) {
-    return (vr >= VR_F0 && vr < VR_F0 + PLANT_NW) || vr == VR_C_CMD || vr == VR_F_A;
+    return (vr >= VR_F0 && vr < VR_F0 + PLANT_NW) || vr == VR_C_CMD || vr == VR_F_A || vr == VR_A_G;
 }
 
 static int is_parameter(unsigned int vr) { return vr == VR_C_MIN || vr == VR_C_MAX; }
@@ -258,6 +260,7 @@ int plant_set_real(PlantInstance *p, const char *fn, const unsigned int vr[], si
         if (r >= VR_F0 && r < VR_F0 + PLANT_NW) p->s.w[r - VR_F0] = v[k];
         else if (r == VR_C_CMD) p->s.c_cmd = v[k];
         else if (r == VR_F_A) p->s.f_a = v[k];
+        else if (r == VR_A_G) p->s.a_g = v[k];
         else if (r == VR_C_MIN) p->s.c_min = v[k];
         else if (r == VR_C_MAX) p->s.c_max = v[k];
     }
@@ -307,12 +310,14 @@ static void phi_times(const double *x, const double *u, double dcsv, double *y) 
         for (i = 0; i < PLANT_NX; i++) y[i] -= dcsv * GD[i];
 }
 
-/* u = Gamma_w w + g0 f_a: the part of a step that the held inputs give. */
+/* u = Gamma_w w + g0 f_a + Gamma_g a_g: the part of a step that the held inputs give. */
 static void input_part(const PlantState *s, double *u) {
     int i;
     gemv_cols(GAMMA, s->w, PLANT_NX, PLANT_NW, u);
     if (s->f_a != 0.0)
         for (i = 0; i < PLANT_NX; i++) u[i] += s->f_a * G0[i];
+    if (s->a_g != 0.0)
+        for (i = 0; i < PLANT_NX; i++) u[i] += s->a_g * GG[i];
 }
 
 int plant_do_step(PlantInstance *p, const char *fn, double t, double h) {

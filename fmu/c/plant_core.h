@@ -31,6 +31,7 @@ typedef struct {
     double w[PLANT_NW];       /* floor forces, N */
     double c_cmd;             /* damping command, N s/m (unclipped) */
     double f_a;               /* active force, N */
+    double a_g;               /* ground acceleration, m/s2 */
     double c_min, c_max;      /* damping bounds, N s/m */
     int phase;
 } PlantState;
