@@ -50,6 +50,7 @@ from __future__ import annotations
 
 import math
 import re
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar
@@ -296,8 +297,8 @@ def _read_arrays(p: Path, source: str, time_variable: str, force_variable: str) 
         try:
             with np.load(p, allow_pickle=False) as z:
                 arrays = {k: z[k] for k in z.files}
-        except (OSError, ValueError) as e:
-            raise ScenarioError(f"{source}: not a readable .npz file ({e})") from None
+        except (OSError, ValueError, EOFError, zipfile.BadZipFile) as e:
+            raise ScenarioError(f"{source}: not a readable .npz file ({type(e).__name__}: {e})") from None
     else:
         import scipy.io
 
@@ -467,7 +468,7 @@ def _shared_args(cls, table: dict[str, Any], section: str, base_dir: Path | None
 def _reraise(section: str, key: str, err: ScenarioError) -> ScenarioError:
     """Prefix a reader's error with the scenario key it belongs to (``load.file`` / ``load.units``)."""
     msg = str(err)
-    if msg.startswith("load"):
+    if msg.startswith(("load.", "load:")):
         return ScenarioError(section + msg[len("load"):])
     if msg.startswith("units:") or msg.startswith("file:"):
         k, rest = msg.split(":", 1)
