@@ -58,7 +58,9 @@ Accuracy and speed (measured on the 77-DOF benchmark plant, 0.01 s)
     accelerations are off by about 3-4e-10 and numpy's by 3.2e-10. The C sums every matrix
     row in index order in small groups (neighbouring floors cancel within one running sum) and
     steps in increment form ``x + ((Phi - I) x + u)``; a plain SIMD dot product doubled the
-    error. One internal step takes about 3 us; fmpy's per-call overhead dominates when a Python
+    error. Under a 1 m/s^2 white-noise ground acceleration the absolute accelerations are worse
+    conditioned: numpy 1.8e-9 and the FMU 1.3e-9 off an extended-precision run, up to 3e-9 apart
+    (tests/test_fmu_base_excitation.py); displacements and velocities stay within 1e-12. One internal step takes about 3 us; fmpy's per-call overhead dominates when a Python
     master steps it.
 
 The C is split into a core shared by both FMI versions (``plant_core.c``: phases, variables,
