@@ -363,7 +363,7 @@ def run_scenario(sc: Scenario, out_dir, *, log: Callable[[str], None] | None = N
         stage(f"run {kind.label}")
         ctx = BuildContext(plant=plant, sensors=sc.sensor_names, noise_std=sc.sensors.noise_std, dt=sc.dt,
                            models=models, load_sample=sample, ground_motion=sc.load.seismic,
-                           rng=np.random.default_rng(cseed))
+                           floor_masses=b.geometry.floor_masses, rng=np.random.default_rng(cseed))
         try:
             rec, info[kind.label], _comp = _run_controller(sc, b, fmus, load, kind, ctx, warmup, seeds)
         except ScenarioError as exc:

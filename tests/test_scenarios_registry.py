@@ -18,8 +18,8 @@ from scenarios.controllers import (
 from scenarios.controllers.registry import key, kind_keys
 
 
-def test_the_six_kinds_are_registered_in_order():
-    assert list(CONTROLLER_KINDS)[:5] == ["passive", "groundhook", "paper_smpc", "lq", "smpc"]
+def test_the_six_kinds_are_registered():
+    assert set(CONTROLLER_KINDS) >= {"passive", "groundhook", "paper_smpc", "lq", "smpc", "clipped_lqg"}
     assert "clipped_lqg" in CONTROLLER_KINDS
     assert CONTROLLER_KINDS["clipped_lqg"].reference
     assert not CONTROLLER_KINDS["lq"].reference

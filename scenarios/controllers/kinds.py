@@ -1,9 +1,12 @@
-"""The baseline controller kinds: ``passive``, ``groundhook`` and the paper's ``paper_smpc``.
+"""The baseline controller kinds: ``passive``, ``groundhook``, the paper's ``paper_smpc`` and the
+full-knowledge reference ``clipped_lqg``.
 
 Each kind is a registry entry (:mod:`scenarios.controllers.registry`): its fields are its scenario keys.
 """
 
 from __future__ import annotations
+
+import numpy as np
 
 from masmpc import SMPC
 
@@ -11,7 +14,7 @@ from ..errors import ScenarioError
 from .damping import GroundhookDamping, PassiveDamping, SMPCDamping
 from .registry import BuildContext, Built, ControllerKind, key, register
 
-__all__ = ["Passive", "Groundhook", "PaperSMPC"]
+__all__ = ["Passive", "Groundhook", "PaperSMPC", "ClippedLQG"]
 
 
 @register
@@ -74,3 +77,31 @@ class PaperSMPC(ControllerKind):
         return Built(SMPCDamping("ctrl", smpc, states=ctx.sensors, c_nominal=p.c_nominal), tuple(ctx.sensors),
                      info={"R_u_physical": self.R_u / half**2, "R_du_physical": self.R_du / half**2})
 
+
+
+@register
+class ClippedLQG(ControllerKind):
+    """The full-knowledge clipped-LQG reference (:mod:`scenarios.controllers.clipped_lqg`): it reads the true
+    model and a sample of the load process (the training run's record), so it is a reference, not a
+    competitor."""
+
+    name = "clipped_lqg"
+    reference = True
+    needs = ("load_sample",)
+    summary = "full-knowledge reference: reduced true model, load-shaping filters, Kalman filter, clipped LQR"
+    dt: float = key(0.1, unit="s", positive=True, doc="control interval")
+    modes: int = key(8, minimum=1, doc="building modes of the reduced model")
+    rho: float = key(0.03, positive=True, doc="force weight (force scaled by the passive damper's RMS force)")
+
+    def build(self, ctx: BuildContext) -> Built:
+        from .clipped_lqg import ClippedLQGDamping, design_clipped_lqg
+
+        if ctx.load_sample is None:
+            raise ScenarioError(f"controllers.{self.label}: no load sample (the training run did not run)")
+        sample = np.asarray(ctx.load_sample)
+        if ctx.ground_motion:  # the equivalent floor forces -m_i a_g of a ground acceleration
+            masses = np.asarray(ctx.floor_masses, dtype=float)
+            sample = -np.outer(sample, masses)
+        design = design_clipped_lqg(ctx.plant, load_sample=sample, dt_load=ctx.dt, control_dt=self.dt,
+                                    sensors=ctx.sensors, noise_std=ctx.noise_std, modes=self.modes, rho=self.rho)
+        return Built(ClippedLQGDamping("ctrl", design), tuple(ctx.sensors), info={"reference": True})

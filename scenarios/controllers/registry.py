@@ -53,6 +53,8 @@ class BuildContext:
         load), shape (n, n_floors) N, at ``dt``; for full-knowledge references.
     ground_motion : bool
         Whether the load is a base acceleration (``load_sample`` is then (n,) m/s^2).
+    floor_masses : ndarray or None
+        Lumped floor masses, kg (for the equivalent floor forces of a ground acceleration).
     rng : numpy.random.Generator
         The controller's own generator.
     """
@@ -64,6 +66,7 @@ class BuildContext:
     models: dict[str, Any] = field(default_factory=dict)
     load_sample: np.ndarray | None = None
     ground_motion: bool = False
+    floor_masses: np.ndarray | None = None
     rng: np.random.Generator | None = None
 
     def sensor_index(self, name: str) -> int:
