@@ -297,3 +297,22 @@ def test_seismic_criteria_errors():
     with pytest.raises(ScenarioError, match=r"uncontrolled peak_drift_ratio is 0\.0: cannot normalise"):
         z = SeismicResponses(displacement=np.zeros((3, 3)), acceleration=np.zeros((3, 3)))
         seismic_criteria(con, z, storey_heights=h, floor_masses=m)
+
+
+def test_seismic_responses_from_a_plant_response(b76_plant):
+    rng = np.random.default_rng(0)
+    disc = b76_plant.discretize(DT)
+    resp = disc.simulate(1e5 * rng.standard_normal((50, 76)), b76_plant.c_nominal)
+    from scenarios.seismic_criteria import seismic_responses_from
+
+    r = seismic_responses_from(resp)
+    assert r.displacement.shape == (51, 76) and r.n_floors == 76
+    # select() of many outputs and resp[name] of one evaluate the output matrices in a different order;
+    # accelerations are sums of terms ~2e6 times the result (docs/architecture.md), so the two agree to
+    # ~1e-10 relative, not bit for bit; 1e-8 of each signal's peak still tells one floor from another
+    for got, name in ((r.displacement[:, 75], "x_76"), (r.acceleration[:, 74], "a_75"), (r.stroke, "stroke"),
+                      (r.tmd_acceleration, "a_tmd")):
+        ref = resp[name]
+        np.testing.assert_allclose(got, ref, rtol=0, atol=1e-8 * np.max(np.abs(ref)), err_msg=name)
+    with pytest.raises(ScenarioError, match=r"resp must be a structures\.PlantResponse, got dict"):
+        seismic_responses_from({})
