@@ -37,8 +37,14 @@ fitted to wind-tunnel data of a square building (e.g. Liang et al., J. Wind Eng.
 1757, or the NatHaz aerodynamic loads database, whose coefficients were not available); the
 benchmark's own across-wind loads (wind-tunnel records of the University of Sydney) are not public, so the
 responses this load gives are **not calibrated** against the benchmark's published uncontrolled responses
-(Yang et al., J. Eng. Mech. 130 (2004) 404). Measured responses of the benchmark under the defaults are in
-``bench/bench_loads_wind.py``.
+(Yang et al., J. Eng. Mech. 130 (2004) 404).
+
+Measured under the defaults (``bench/bench_loads_wind.py``: seed 7, 0.01 s, 900 s after a 300 s warm-up):
+the bare benchmark (1 % damping) has an RMS roof displacement of 0.375 m and an RMS floor-75 acceleration of
+0.370 m/s^2; with the passive 500 t TMD at its nominal damping 0.168 m and 0.162 m/s^2 (ratios 0.45 and
+0.44), with an RMS stroke of 0.97 m. The response is linear in ``lift_coefficient``. An earlier study of the
+team (NOTES.md) reported about 0.15 m uncontrolled for nominally the same setting (St 0.11, U_H 57 m/s);
+its force model is not recorded, so the factor 2.5 between them is not explained.
 """
 
 from __future__ import annotations

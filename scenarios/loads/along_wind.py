@@ -57,8 +57,10 @@ Implementation notes:
   hour or less the Kaimal roof spectrum has 10-15 % of its variance below ``1 / T``: that is how real
   records behave (the hourly mean absorbs it), so the variance *about the record's own mean* is less than
   ``sigma_u^2`` by that part.
-* Cost (``python bench/bench_loads_wind.py``): 76 floors, 900 s at 0.01 s, cutoff 10 Hz: about 9,000
-  lines, 9,000 Cholesky factors of 76 x 76 and 76 inverse FFTs of length 90,000.
+* Cost (``python bench/bench_loads_wind.py``, one core of a shared machine): 76 floors, 900 s at 0.01 s,
+  cutoff 10 Hz: 9,000 lines sharing 145 Cholesky factors of 76 x 76 (lines within 5 % of a frequency share
+  one, see ``_GROUP_WIDTH``), and 76 inverse FFTs of length 90,000: 0.5-1.7 s, against 2.4-5 s with one
+  factor per line (``bench/bench_wind.py``).
 """
 
 from __future__ import annotations
