@@ -478,9 +478,14 @@ class ClippedLQGDamping(_OncePerInstant):
         self.design, self.c_nominal, self.c_min, self.c_max = design, cn, lo, hi
         self.period = design.control_dt
         d = design
-        self._Phi, self._g0, self._gd, self._g1, self._hsv = d.Phi, d.g0, d.g0 - d.g1, d.g1, d.h
-        self._hg1 = float(d.h @ d.g1)
-        self._L, self._C, self._K = d.L, d.C, d.K[0]
+        n = d.n_states
+        # the update in few matrix-vector products: x_post = A1 x + L y; [Phi x; K x; h'x; h'Phi x] = Mv x_post
+        self._A1 = np.eye(n) - d.L @ d.C
+        self._Lg = np.array(d.L)
+        self._Mv = np.vstack([d.Phi, d.K, d.h[None, :], (d.h @ d.Phi)[None, :]])
+        self._G2 = np.column_stack([d.g0 - d.g1, d.g1])
+        self._hgd, self._hg1 = float(d.h @ (d.g0 - d.g1)), float(d.h @ d.g1)
+        self._n = n
         self._sensors = d.sensors
         self.estimates: list[np.ndarray] = []
         super().__init__(name, inputs=tuple(Port(s) for s in d.sensors))
@@ -507,18 +512,20 @@ class ClippedLQGDamping(_OncePerInstant):
         """Filter update at a control instant; command the clipped-optimal damping unless ``c_applied``."""
         self._snapshot, self._solved_at = (self._x, self._held), t
         y = np.array([self.u[s] for s in self._sensors])
-        x = self._x + self._L @ (y - self._C @ self._x)
+        x = self._A1 @ self._x + self._Lg @ y
         self.estimates.append(x)
-        sv = float(self._hsv @ x)
+        v = self._Mv @ x
+        n = self._n
+        kx, sv, hphix = float(v[n]), float(v[n + 1]), float(v[n + 2])
         if c_applied is not None:
             c = c_applied
-        else:
-            u = -float(self._K @ x)
-            c = self.c_nominal if sv == 0.0 else min(max(self.c_nominal - u / sv, self.c_min), self.c_max)
+        else:  # u* = -K x, c = clip(c_nominal - u*/sv)
+            c = self.c_nominal if sv == 0.0 else min(max(self.c_nominal + kx / sv, self.c_min), self.c_max)
         dc = c - self.c_nominal
-        yy = self._Phi @ x + (-dc * sv) * self._gd
-        s = float(self._hsv @ yy) / (1.0 + dc * self._hg1)
-        self._x = yy - (dc * s) * self._g1
+        # time update of the stepper form: y = Phi x + (g0 - g1) df, df = -dc sv; x' = y - dc g1 h'y / (1 + dc h'g1)
+        a = -dc * sv
+        s = (hphix + a * self._hgd) / (1.0 + dc * self._hg1)
+        self._x = v[:n] + self._G2 @ np.array([a, -dc * s])
         self._held = c
         return c
 
