@@ -35,10 +35,11 @@ STUDY = {"kind": "clough_penzien", "omega_g": 15.6, "zeta_g": 0.6, "omega_f": 1.
 
 
 # ------------------------------------------------------------------------------------ spectra
-def _folded_one_sided(load, f, dt, terms=2000):
+def _folded_one_sided(load, f, dt, terms=400):
     """One-sided PSD of the samples at step dt: the analytic G(f) = 4 pi S(2 pi f) folded about Nyquist,
-    sum_j G(f + j / dt) over j in Z. G falls as f^-2, so the sum left after 2000 terms is ~1/2000 of the
-    folded part, below 1e-3 of the target even at 0.05 Hz under CP (where the folded part is 2x G)."""
+    sum_j G(f + j / dt) over j in Z. G falls as f^-2, so the terms left after j = 400 are ~1/400 of the
+    folded part; the folded part is 37 % of CP's lowest 0.1 Hz band, so that band's target is 0.05 % low
+    (measured against 20000 terms), the others less."""
     fs = 1.0 / dt
     out = 4 * math.pi * load.psd(2 * math.pi * f)
     j = np.arange(1, terms + 1)[:, None]
