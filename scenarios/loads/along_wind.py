@@ -545,15 +545,7 @@ def benchmark76_loads(
 _FIELD_KEYS = tuple(f.name for f in fields(WindField))
 
 
-def parse_number(section: str, table: dict[str, Any], key: str, default: float | None, *, unit: str,
-                 lower: float = 0.0, strict: bool = True, upper: float | None = None) -> float | None:
-    """``table[key]`` checked as :func:`_number` with the message naming ``section.key``, or ``default``."""
-    if key not in table:
-        return default
-    return _number(section, key, table[key], unit=unit, lower=lower, strict=strict, upper=upper)
-
-
-def parse_bool(section: str, table: dict[str, Any], key: str, default: bool) -> bool:
+def _parse_bool(section: str, table: dict[str, Any], key: str, default: bool) -> bool:
     """``table[key]`` as a bool (TOML true / false), or ``default``."""
     value = table.get(key, default)
     if not isinstance(value, bool):
@@ -613,7 +605,7 @@ class AlongWind(LoadKind):
                 raise ScenarioError(f"{section}.spectrum: expected one of {', '.join(SPECTRA)}, "
                                     f"received {table['spectrum']!r}")
             args["spectrum"] = table["spectrum"]
-        return cls(field=WindField(**args), include_mean=parse_bool(section, table, "include_mean", False),
+        return cls(field=WindField(**args), include_mean=_parse_bool(section, table, "include_mean", False),
                    own_width="width" in table)
 
     def field_for(self, building: BuildingGeometry) -> WindField:
