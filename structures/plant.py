@@ -10,7 +10,7 @@ i.e. ``x' = (A0 + c(t) N) x + B_w w + b_e f_a + b_g a_g`` with the rank-one ``N 
 ``b_e = [0; M^-1 e]``, ``h = [0; e]`` (``h' x`` is the stroke velocity) and ``b_g = [0; -r]``.
 ``C0`` is the damping without the semi-active damper.
 
-Base excitation (e.g. Chopra, Dynamics of Structures, 4th ed., sections 9.4 and 13.1): every DOF of a
+Base excitation (e.g. Chopra, Dynamics of Structures, 4th ed., chapters 9 and 13): every DOF of a
 :class:`structures.StructuralModel` is a translation along the one horizontal axis of the model
 (condensed rotations are gone, the TMD moves along the same axis), so a unit ground displacement
 moves every DOF rigidly by 1 m: the influence vector is ``1`` in physical coordinates. The elastic
@@ -238,7 +238,11 @@ class Plant:
 
     @cached_property
     def b_g(self) -> np.ndarray:
-        """State derivative per unit ground acceleration, ``[0; -r]``, shape (n_states,), 1/s and -."""
+        """State derivative per unit ground acceleration, ``[0; -r]``, shape (n_states,).
+
+        Zero in the displacement rows, ``-r`` in the velocity rows (m/s^2 of relative acceleration per
+        m/s^2 of ground acceleration in physical coordinates).
+        """
         return np.concatenate([np.zeros(self.n_q), -self.r])
 
     @cached_property
