@@ -66,7 +66,7 @@ def test_floors_are_independent(record):
 
 def test_std_key_is_the_std_at_the_step(b76):
     rec = WhiteNoise(std=2e5).generate(b76, duration=300.0, dt=0.02, rng=1)
-    # 15001 samples: relative std of the variance 1.2 %; 5 % over 76 floors is 4 of those
+    # 15001 samples: the sample std has relative std 1 / sqrt(2 N) = 0.58 %; 5 % is 8.6 of those
     np.testing.assert_allclose(rec.force.std(axis=0) / 2e5, 1.0, atol=0.05)
     # and the intensity it stands for: sigma = std sqrt(dt)
     assert rec.info["intensity_n_per_sqrt_hz"][0] == pytest.approx(2e5 * math.sqrt(0.02), rel=1e-12)
