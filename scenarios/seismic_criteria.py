@@ -1,4 +1,4 @@
-"""Seismic response criteria of a controlled run against the uncontrolled building under the same ground motion.
+"""Seismic response criteria: a controlled run against the uncontrolled building under the same ground motion.
 
 Definitions (``x_i`` floor displacement relative to the ground, m; ``a_i`` absolute floor acceleration,
 m/s^2; ``h_i`` storey height, m; ``m_i`` floor mass, kg; floor 0 is the ground, ``x_0 = 0``; maxima over
@@ -66,7 +66,8 @@ class SeismicResponses:
             raise ScenarioError(f"displacement must have shape (n_steps, n_floors) (m), got {x.shape}")
         a = float_array("acceleration", self.acceleration)
         if a.shape != x.shape:
-            raise ScenarioError(f"acceleration must have the displacement's shape {x.shape} (m/s^2), got {a.shape}")
+            raise ScenarioError(f"acceleration must have the displacement's shape {x.shape} (m/s^2), got "
+                                f"{a.shape}")
         check_finite("displacement", x, row="step")
         check_finite("acceleration", a, row="step")
         object.__setattr__(self, "displacement", _ro(x))
@@ -165,7 +166,8 @@ class SeismicCriteria:
         ]
         lines = [f"Seismic criteria ({self.n_steps} samples): controlled / uncontrolled"]
         for text, key, unit, f in rows:
-            lines.append(f"  {text:<34}{getattr(self, key):8.4f}   ({c[key] * f:.4g} / {u[key] * f:.4g} {unit})")
+            lines.append(f"  {text:<34}{getattr(self, key):8.4f}   ({c[key] * f:.4g} / {u[key] * f:.4g} "
+                         f"{unit})")
         if self.peak_stroke is not None:
             lines.append(f"  TMD stroke: peak {self.peak_stroke:.4g} m, RMS {self.rms_stroke:.4g} m")
         return "\n".join(lines)
@@ -232,11 +234,13 @@ def seismic_criteria(controlled: SeismicResponses, uncontrolled: SeismicResponse
             raise ScenarioError(f"{name} must have shape ({nf},) ({unit}, one per floor), got {v.shape}")
         if not np.all(np.isfinite(v) & (v > 0)):
             i = int(np.flatnonzero(~(np.isfinite(v) & (v > 0)))[0])
-            raise ScenarioError(f"{name} must be positive and finite ({unit}), got {float(v[i])!r} at floor {i + 1}")
+            raise ScenarioError(f"{name} must be positive and finite ({unit}), got {float(v[i])!r} at floor "
+                                f"{i + 1}")
         vecs[name] = v
     if tmd_mass is not None:
-        if isinstance(tmd_mass, bool) or not isinstance(tmd_mass, int | float | np.integer | np.floating) or not (
-                np.isfinite(tmd_mass) and tmd_mass > 0):
+        real = int | float | np.integer | np.floating
+        number = not isinstance(tmd_mass, bool) and isinstance(tmd_mass, real)
+        if not number or not (np.isfinite(tmd_mass) and tmd_mass > 0):
             raise ScenarioError(f"tmd_mass must be a positive finite number (kg) or None, got {tmd_mass!r}")
         tmd_mass = float(tmd_mass)
     c = _run_values(controlled, vecs["storey_heights"], vecs["floor_masses"], tmd_mass, "controlled")
@@ -244,7 +248,8 @@ def seismic_criteria(controlled: SeismicResponses, uncontrolled: SeismicResponse
     ratios = {}
     for k in SeismicCriteria.ratios:
         if not u[k] > 0:
-            raise ScenarioError(f"uncontrolled {k} is {u[k]!r}: cannot normalise (is the ground motion zero?)")
+            raise ScenarioError(f"uncontrolled {k} is {u[k]!r}: cannot normalise (is the ground motion "
+                                "zero?)")
         ratios[k] = c[k] / u[k]
     d = controlled.stroke
     return SeismicCriteria(

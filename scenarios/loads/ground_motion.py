@@ -25,7 +25,7 @@ The one-sided PSD in Hz is ``G(f) = 4 pi S(2 pi f)``. Defaults: ``omega_g = 15.6
 Exact discrete generation. Both filters are one linear system ``z' = A z + b w``, ``a = c z`` (states
 ``[x_g, x_g', x_f, x_f']``, no feedthrough of ``w``). Sampled at ``t_k = k dt`` it is exactly
 
-    z_{k+1} = Phi z_k + eta_k,   Phi = exp(A dt),   eta_k ~ N(0, Q),   Q = int_0^dt e^{A s} b q b' e^{A' s} ds,
+    z_{k+1} = Phi z_k + eta_k,  Phi = exp(A dt),  eta_k ~ N(0, Q),  Q = int_0^dt e^{A s} b q b' e^{A' s} ds,
 
 ``q = 2 pi S0``, with ``Phi`` and ``Q`` from one matrix exponential (Van Loan, IEEE TAC 23 (1978) 395), and
 ``z_0`` drawn from the stationary covariance ``P`` (``A P + P A' + b q b' = 0``), so the samples ``a_k``
@@ -33,11 +33,12 @@ are those of the stationary continuous process: no discretisation error, no star
 spectrum is therefore the analytic one folded about the Nyquist frequency, ``sum_j G(f + j / dt)``: the
 KT spectrum falls only as ``omega^-2``, so at ``dt = 0.01`` s the folded part is 0.2-0.3 % of the KT PSD
 from 0 to 2 Hz and 3 % at 10 Hz; under CP's vanishing low-frequency spectrum it is 11 % at 0.1 Hz,
-0.8 % at 0.2 Hz (near the benchmark's first mode) and 190 % at 0.05 Hz (measured from the sums). ``eta_k = L xi_k`` with ``L L' = Q`` from an eigenvalue
-square root (Q is nearly singular at small ``dt``). The recursion runs as linear filters of the
-independent normal sequences ``xi`` through ``c (zI - Phi)^-1 L = num(z) / den(z)`` (the moving-average
-parts per input with ``numpy.convolve``, then one ``scipy.signal.lfilter`` with the common denominator),
-not as a Python loop; it equals the state recursion to 1e-10 relative (test).
+0.8 % at 0.2 Hz (near the benchmark's first mode) and 190 % at 0.05 Hz (measured from the sums).
+``eta_k = L xi_k`` with ``L L' = Q`` from an eigenvalue square root (Q is nearly singular at small ``dt``).
+The recursion runs as linear filters of the independent normal sequences ``xi`` through
+``c (zI - Phi)^-1 L = num(z) / den(z)`` (the moving-average parts per input with ``numpy.convolve``, then
+one ``scipy.signal.lfilter`` with the common denominator), not as a Python loop; it equals the state
+recursion to 1e-10 of the stationary std (test).
 
 Time envelope ``e(t)`` (key ``envelope``) multiplying the stationary process (a uniformly modulated
 process): ``a(t_k) = scale e(t_k) s(t_k)``:
@@ -116,7 +117,8 @@ def kanai_tajimi_psd(omega, *, omega_g: float, zeta_g: float, s0: float = 1.0) -
 def clough_penzien_psd(omega, *, omega_g: float, zeta_g: float, omega_f: float, zeta_f: float,
                        s0: float = 1.0) -> np.ndarray:
     """Two-sided Clough-Penzien PSD, (m/s^2)^2 per rad/s: :func:`kanai_tajimi_psd` times the high-pass
-    ``omega^4 / ((omega_f^2 - omega^2)^2 + 4 zeta_f^2 omega_f^2 omega^2)`` (``omega_f`` rad/s, ``zeta_f`` -)."""
+    ``omega^4 / ((omega_f^2 - omega^2)^2 + 4 zeta_f^2 omega_f^2 omega^2)`` (``omega_f`` rad/s,
+    ``zeta_f`` -)."""
     w2 = np.square(np.asarray(omega, dtype=float))
     f2 = omega_f**2
     hp = w2**2 / ((f2 - w2) ** 2 + 4.0 * zeta_f**2 * f2 * w2)
@@ -125,7 +127,8 @@ def clough_penzien_psd(omega, *, omega_g: float, zeta_g: float, omega_f: float, 
 
 def jennings_envelope(t, *, rise_time: float, strong_duration: float, decay_rate: float) -> np.ndarray:
     """Jennings, Housner & Tsai (1968) envelope: ``(t/t1)^2``, then 1 for ``strong_duration`` s, then
-    ``exp(-decay_rate (t - t2))``; ``t`` in s (any shape), ``rise_time`` s, ``decay_rate`` 1/s; 0 for t < 0."""
+    ``exp(-decay_rate (t - t2))``; ``t`` in s (any shape), ``rise_time`` s, ``decay_rate`` 1/s;
+    0 for t < 0."""
     t = np.asarray(t, dtype=float)
     t2 = rise_time + strong_duration
     rise = np.square(np.clip(t, 0.0, None) / rise_time) if rise_time > 0 else np.ones_like(t)
@@ -175,7 +178,7 @@ def _sqrt_psd(S: np.ndarray) -> np.ndarray:
 
 
 def _stationary_samples(A, b, c, *, dt: float, n: int, q: float, gen: np.random.Generator) -> np.ndarray:
-    """``n`` samples at step ``dt`` of the stationary output ``c z`` of ``z' = A z + b w`` (``w`` intensity q)."""
+    """``n`` samples at step ``dt`` of the stationary output ``c z`` of ``z' = A z + b w`` (intensity q)."""
     m = A.shape[0]
     bqb = q * np.outer(b, b)
     vl = np.zeros((2 * m, 2 * m))
@@ -233,7 +236,8 @@ class _FilteredNoise(LoadKind):
             object.__setattr__(self, k, _number(s, k, getattr(self, k), unit="rad/s" if "omega" in k else ""))
         table = {k: getattr(self, k) for k in ("pga", "s0") if getattr(self, k) is not None}
         key = _one_of(s, table, ("pga", "s0"), required=True)
-        object.__setattr__(self, key, _number(s, key, table[key], unit="m/s^2" if key == "pga" else "m^2/s^3"))
+        unit = "m/s^2" if key == "pga" else "m^2/s^3"
+        object.__setattr__(self, key, _number(s, key, table[key], unit=unit))
         _choice(s, "envelope", self.envelope, ENVELOPES)
         for k, unit, strict in (("rise_time", "s", False), ("strong_duration", "s", False),
                                 ("decay_rate", "1/s", False), ("envelope_duration", "s", True)):
@@ -285,8 +289,8 @@ class _FilteredNoise(LoadKind):
             return jennings_envelope(t, rise_time=self.rise_time, strong_duration=self.strong_duration,
                                      decay_rate=self.decay_rate)
         if self.envelope == "saragoni_hart":
-            return saragoni_hart_envelope(t, duration=self.envelope_duration, peak_fraction=self.peak_fraction,
-                                          end_amplitude=self.end_amplitude)
+            return saragoni_hart_envelope(t, duration=self.envelope_duration,
+                                          peak_fraction=self.peak_fraction, end_amplitude=self.end_amplitude)
         return np.ones_like(t)
 
     def generate(self, building: BuildingGeometry, *, duration: float, dt: float,
@@ -305,7 +309,8 @@ class _FilteredNoise(LoadKind):
         if self.pga is not None:
             peak = float(np.max(np.abs(acc)))
             if not peak > 0.0:
-                raise ScenarioError(f"load.pga: the envelope is zero over the {duration:g} s record; cannot scale")
+                raise ScenarioError(f"load.pga: the envelope is zero over the {duration:g} s record; cannot "
+                                    "scale")
             scale = self.pga / peak
         else:
             scale = math.sqrt(self.s0)
@@ -340,7 +345,8 @@ class _FilteredNoise(LoadKind):
             env = (f"Jennings envelope: {self.rise_time:g} s rise, {self.strong_duration:g} s strong, "
                    f"decay {self.decay_rate:g}/s")
         elif self.envelope == "saragoni_hart":
-            env = (f"Saragoni-Hart envelope: t_n {self.envelope_duration:g} s, peak at {self.peak_fraction:g} t_n, "
+            env = (f"Saragoni-Hart envelope: t_n {self.envelope_duration:g} s, peak at "
+                   f"{self.peak_fraction:g} t_n, "
                    f"{self.end_amplitude:g} at t_n")
         else:
             env = "stationary (no envelope)"
@@ -375,7 +381,8 @@ class KanaiTajimi(_FilteredNoise):
 
     name: ClassVar[str] = "kanai_tajimi"
     keys: ClassVar[tuple[str, ...]] = (
-        "omega_g", "zeta_g", "pga", "pga_g", "s0", "envelope", *(k for v in _ENVELOPE_KEYS.values() for k in v))
+        "omega_g", "zeta_g", "pga", "pga_g", "s0", "envelope",
+        *(k for v in _ENVELOPE_KEYS.values() for k in v))
 
 
 @register
@@ -403,7 +410,8 @@ class CloughPenzien(_FilteredNoise):
     zeta_f: float = 0.6
 
     def system(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        return filter_system(omega_g=self.omega_g, zeta_g=self.zeta_g, omega_f=self.omega_f, zeta_f=self.zeta_f)
+        return filter_system(omega_g=self.omega_g, zeta_g=self.zeta_g, omega_f=self.omega_f,
+                             zeta_f=self.zeta_f)
 
     def psd(self, omega, *, s0: float = 1.0) -> np.ndarray:
         return clough_penzien_psd(omega, omega_g=self.omega_g, zeta_g=self.zeta_g, omega_f=self.omega_f,

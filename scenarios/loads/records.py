@@ -169,10 +169,12 @@ def _read_csv(path: Path, source: str, *, min_columns: int) -> tuple[np.ndarray,
             raise _err(source, f"line {no}",
                        f"expected {len(rows[0])} values like line {lines_no[0]}, got {len(vals)}")
         if len(vals) < min_columns:
-            raise _err(source, f"line {no}", f"expected at least {min_columns} columns (time first), got {len(vals)}")
+            raise _err(source, f"line {no}", f"expected at least {min_columns} columns (time first), got "
+                                             f"{len(vals)}")
         for j, v in enumerate(vals):
             if not math.isfinite(v):
-                raise _err(source, f"line {no}, column {j + 1}", f"expected a finite number, got {fields[j]!r}")
+                raise _err(source, f"line {no}, column {j + 1}", f"expected a finite number, got "
+                                                                 f"{fields[j]!r}")
         rows.append(vals)
         lines_no.append(no)
     if not rows:
@@ -212,10 +214,12 @@ def _read_at2(path: Path, source: str) -> tuple[np.ndarray, np.ndarray]:
     if not any(line.strip() for line in lines):
         raise ScenarioError(f"{source}: empty file (expected a PEER NGA .AT2 record)")
     if len(lines) < 4:
-        raise _err(source, "", f"expected 4 header lines then the values (PEER NGA .AT2), got {len(lines)} lines")
+        raise _err(source, "", f"expected 4 header lines then the values (PEER NGA .AT2), got {len(lines)} "
+                               "lines")
     units = lines[2].upper()
     if "VELOCITY" in units or "DISPLACEMENT" in units or ("UNITS OF G" not in units and "IN G" not in units):
-        raise _err(source, "line 3", f"expected an acceleration time series in units of g, got {lines[2].strip()!r}")
+        raise _err(source, "line 3", f"expected an acceleration time series in units of g, got "
+                                     f"{lines[2].strip()!r}")
     head = lines[3]
     m_n, m_dt = _NPTS.search(head), _DT.search(head)
     if m_n and m_dt:
@@ -229,7 +233,8 @@ def _read_at2(path: Path, source: str) -> tuple[np.ndarray, np.ndarray]:
     try:
         npts, dt = int(npts_s), float(dt_s)
     except ValueError:
-        raise _err(source, "line 4", f"expected an integer NPTS and a number DT, got {head.strip()!r}") from None
+        raise _err(source, "line 4",
+                   f"expected an integer NPTS and a number DT, got {head.strip()!r}") from None
     if npts < 2 or not (math.isfinite(dt) and dt > 0):
         raise _err(source, "line 4", f"expected NPTS >= 2 and DT > 0 s, got NPTS={npts}, DT={dt!r}")
     values: list[float] = []
@@ -238,7 +243,8 @@ def _read_at2(path: Path, source: str) -> tuple[np.ndarray, np.ndarray]:
             try:
                 v = float(tok)
             except ValueError:
-                raise _err(source, f"line {no}", f"expected numbers (acceleration in g), got {tok!r}") from None
+                raise _err(source, f"line {no}",
+                           f"expected numbers (acceleration in g), got {tok!r}") from None
             if not math.isfinite(v):
                 raise _err(source, f"line {no}", f"expected a finite number, got {tok!r}")
             values.append(v)
@@ -290,7 +296,8 @@ def read_accelerogram(path: str | Path, *, units: str | None = None) -> Recorded
     return RecordedSeries(time=t, values=v * _ACC_UNITS[units], source=source)
 
 
-def _read_arrays(p: Path, source: str, time_variable: str, force_variable: str) -> tuple[np.ndarray, np.ndarray]:
+def _read_arrays(p: Path, source: str, time_variable: str,
+                 force_variable: str) -> tuple[np.ndarray, np.ndarray]:
     if not p.is_file():
         raise ScenarioError(f"{source}: no such file")
     if p.suffix.lower() == ".npz":
@@ -318,13 +325,15 @@ def _read_arrays(p: Path, source: str, time_variable: str, force_variable: str) 
         t = np.asarray(arrays[time_variable], dtype=float)
         f = np.asarray(arrays[force_variable], dtype=float)
     except (TypeError, ValueError):
-        raise ScenarioError(f"{source}: arrays {time_variable!r} and {force_variable!r} must be numeric") from None
+        raise ScenarioError(
+            f"{source}: arrays {time_variable!r} and {force_variable!r} must be numeric") from None
     if t.ndim == 2 and 1 in t.shape:
         t = t.reshape(-1)
     if t.ndim != 1:
         raise ScenarioError(f"{source}: array {time_variable!r}: expected shape (n,), got {t.shape}")
     if t.size == 0 or f.size == 0:
-        raise ScenarioError(f"{source}: empty arrays ({time_variable!r} {t.shape}, {force_variable!r} {f.shape})")
+        raise ScenarioError(f"{source}: empty arrays ({time_variable!r} {t.shape}, {force_variable!r} "
+                            f"{f.shape})")
     if f.ndim == 1:
         f = f[:, None]
     if f.ndim != 2 or f.shape[0] != t.size:
@@ -335,7 +344,8 @@ def _read_arrays(p: Path, source: str, time_variable: str, force_variable: str) 
         bad = np.argwhere(~np.isfinite(a))
         if bad.size:
             idx = tuple(int(i) for i in bad[0])
-            raise ScenarioError(f"{source}: array {name!r}: expected finite values, got {float(a[idx])} at index {idx}")
+            raise ScenarioError(f"{source}: array {name!r}: expected finite values, got {float(a[idx])} at "
+                                f"index {idx}")
     _check_time(t, source, lambda i: f"array {time_variable!r} index {i}")
     return t, f
 
@@ -403,7 +413,8 @@ def resample(series: RecordedSeries, *, dt: float, n_steps: int, delay: float = 
     t = np.asarray(series.time, dtype=float) + delay
     v = np.asarray(series.values, dtype=float)
     if t[0] < -1e-9 * dt:
-        raise ScenarioError(f"{series.source}: the record starts at {t[0]:g} s after the delay of {delay:g} s; "
+        raise ScenarioError(f"{series.source}: the record starts at {t[0]:g} s after the delay of {delay:g} "
+                            "s; "
                             "expected >= 0 (increase delay)")
     steps = np.diff(t)
     h = float(np.median(steps))
@@ -552,7 +563,8 @@ class Accelerogram(LoadKind):
         if self.pga is not None:
             peak = float(np.max(np.abs(acc)))
             if not peak > 0:
-                raise ScenarioError(f"load.pga: {self.series.source} is zero on the {duration:g} s grid; cannot scale")
+                raise ScenarioError(f"load.pga: {self.series.source} is zero on the {duration:g} s grid; "
+                                    "cannot scale")
             scale = self.pga / peak
         acc *= scale
         pga = float(np.max(np.abs(acc)))
@@ -620,7 +632,8 @@ class RecordedForces(LoadKind):
         _number("load", "delay", self.delay, unit="s", strict=False)
         _boolean("load", "include_mean", self.include_mean)
         object.__setattr__(self, "series", read_floor_forces(
-            self.file, units=self.units, time_variable=self.time_variable, force_variable=self.force_variable))
+            self.file, units=self.units, time_variable=self.time_variable,
+            force_variable=self.force_variable))
 
     @classmethod
     def from_table(cls, table: dict[str, Any], *, section: str = "load",
@@ -653,14 +666,15 @@ class RecordedForces(LoadKind):
         n = _grid(duration, dt)
         nf = building.n_floors
         if self.series.n_channels != nf:
-            raise ScenarioError(f"load.file {self.series.source}: expected {nf} force columns (one per floor of "
+            raise ScenarioError(f"load.file {self.series.source}: expected {nf} force columns (one per "
+                                "floor of "
                                 f"the building), got {self.series.n_channels}")
         scale = 1.0 if self.scale is None else self.scale
         mean = np.mean(self.series.values, axis=0) * scale
         series = self.series
         if not self.include_mean:
-            series = RecordedSeries(time=np.array(series.time), values=series.values - np.mean(series.values, axis=0),
-                                    source=series.source)
+            fluct = series.values - np.mean(series.values, axis=0)
+            series = RecordedSeries(time=np.array(series.time), values=fluct, source=series.source)
         rs = resample(series, dt=float(dt), n_steps=n, delay=self.delay)
         force = rs.values * scale
         info = {

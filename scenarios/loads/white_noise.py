@@ -79,14 +79,16 @@ def _numbers(section: str, key: str, value, *, unit: str) -> tuple[float, ...]:
     """One positive number or a non-empty list of them, as a tuple."""
     if isinstance(value, list | tuple | np.ndarray):
         if len(value) == 0:
-            raise ScenarioError(f"{_where(section, key)}: expected a number or a non-empty list ({unit}), got []")
+            raise ScenarioError(f"{_where(section, key)}: expected a number or a non-empty list ({unit}), "
+                                "got []")
         return tuple(_number(section, f"{key}[{i}]", v, unit=unit) for i, v in enumerate(value))
     return (_number(section, key, value, unit=unit),)
 
 
 def _choice(section: str, key: str, value, choices: tuple[str, ...]) -> str:
     if not isinstance(value, str) or value not in choices:
-        raise ScenarioError(f"{_where(section, key)}: expected one of {', '.join(map(repr, choices))}, got {value!r}")
+        raise ScenarioError(f"{_where(section, key)}: expected one of {', '.join(map(repr, choices))}, got "
+                            f"{value!r}")
     return value
 
 
@@ -218,7 +220,8 @@ class WhiteNoise(LoadKind):
         nyquist = 0.5 / dt
         if self.cutoff is not None and self.cutoff >= nyquist:
             raise ScenarioError(
-                f"load.cutoff: expected a band limit below the Nyquist frequency {nyquist:g} Hz of dt = {dt:g} s, "
+                f"load.cutoff: expected a band limit below the Nyquist frequency {nyquist:g} Hz of "
+                f"dt = {dt:g} s, "
                 f"got {self.cutoff:g} Hz"
             )
         n_draw = n if self.cutoff is None else scipy.fft.next_fast_len(n, real=True)
