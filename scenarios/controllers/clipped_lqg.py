@@ -16,7 +16,9 @@ Design (:func:`design_clipped_lqg`, all in SI units)
       weighted by the modal flexibility ``1 / omega_j^2``, a second-order shaping filter for each of the
       first ``n_filters`` components whose spectrum is not white by the BIC, white noise for the rest. White
       floor forces thus get no filter state (every component is white); a narrow-band across-wind load gets
-      band-pass states at its peak, which is how the regulator anticipates the load.
+      band-pass states at its peak, which is how the regulator anticipates the load. A base acceleration
+      (``ground_motion=True``) is one channel entering through the plant's ``b_g`` (the effective forces
+      ``-M r a_g`` of every mass, the TMD's included), with its feedthrough into the absolute accelerations.
     * **Augmented model.** States ``[x; z]`` (plant, filters):
       ``d/dt [x; z] = [[A_n, B_p C], [0, A_z]] [x; z] + [[B_p D], [B_z]] xi + [b_e; 0] u`` with ``xi`` white of
       unit intensity. Discretised exactly at ``control_dt`` (zero-order hold of ``u``; the process-noise
@@ -257,7 +259,7 @@ def _discretize(A, b, BW, dt):
 
 
 def design_clipped_lqg(plant: st.Plant, *, load_sample=None, dt_load: float | None = None, load_psd=None,
-                       control_dt: float, sensors: Sequence[str], noise_std, modes: int | None = 8,
+                       ground_motion: bool = False, control_dt: float, sensors: Sequence[str], noise_std, modes: int | None = 8,
                        weights: Mapping[str, float] | None = None, rho: float = 0.03,
                        model_error: float = 0.01, n_filters: int | None = 3,
                        band: tuple[float, float] | None = None) -> ClippedLQGDesign:
@@ -268,14 +270,18 @@ def design_clipped_lqg(plant: st.Plant, *, load_sample=None, dt_load: float | No
     plant : structures.Plant
         The true plant (physical coordinates; it is truncated to ``modes``) or an already reduced one
         (``modes`` None or equal to ``plant.modes``).
-    load_sample : array_like, shape (n, n_floors), optional
+    load_sample : array_like, shape (n, n_floors), or (n,) with ``ground_motion``, optional
         Floor forces (N) every ``dt_load`` s: a record of the load process (independent of the evaluation
-        runs) from which the shaping filters are fitted.
+        runs) from which the shaping filters are fitted; with ``ground_motion`` the base acceleration
+        (m/s^2).
     dt_load : float, optional
         Sample interval of ``load_sample``, s.
     load_psd : tuple (freq, S), optional
         Instead of a sample: the one-sided cross-spectral matrix of the floor forces, ``freq`` (n_f,) Hz and
         ``S`` (n_f, n_floors, n_floors) N^2/Hz.
+    ground_motion : bool
+        The load is a base acceleration ``a_g`` (the plant's ``b_g`` input; absolute accelerations gain its
+        feedthrough) instead of floor forces.
     control_dt : float
         Control interval, s.
     sensors : sequence of str
@@ -350,37 +356,56 @@ def design_clipped_lqg(plant: st.Plant, *, load_sample=None, dt_load: float | No
     rho = _number(rho, "rho", positive=True)
     model_error = _number(model_error, "model_error", minimum=0.0)
 
-    # ---- load model of the generalised forces of the loaded coordinates
+    # ---- load model: of the generalised forces of the loaded coordinates, or of the base acceleration
     rows = np.flatnonzero(np.linalg.norm(red.Bw, axis=1) > 0)
     Pw = red.Bw[rows]  # p = Pw w, (n_loaded, n_floors)
     omega2 = np.diag(red.K)[rows] / np.diag(red.M)[rows]
     f_top = math.sqrt(omega2.max()) / (2 * np.pi)
-    if load_sample is not None:
-        w = red.check_forces(load_sample) if np.ndim(load_sample) == 2 else np.asarray(load_sample)
-        if w.ndim != 2 or w.shape[1] != red.n_floors:
-            raise ScenarioError(f"load_sample: expected floor forces of shape (n, {red.n_floors}), got {w.shape}")
+    if ground_motion:
+        if not hasattr(red, "b_g"):
+            raise ScenarioError("ground_motion: expected a plant with a ground-acceleration input, got one without")
+        if load_sample is None:
+            raise ScenarioError("load_sample: expected a base-acceleration record (n,) m/s^2, got None")
+        ag = np.asarray(load_sample, dtype=float)
+        ag = ag[:, None] if ag.ndim == 1 else ag
+        if ag.ndim != 2 or ag.shape[1] != 1 or not np.all(np.isfinite(ag)):
+            raise ScenarioError(f"load_sample: expected a finite base acceleration of shape (n,), got "
+                                f"{np.shape(load_sample)}")
         dtl = _number(dt_load, "dt_load", positive=True)
-        bd = band if band is not None else (16.0 / (w.shape[0] * dtl), min(0.9 * 0.5 / dtl, 1.5 * f_top))
-        load = fit_load_shaping(w @ Pw.T, dtl, weights=1.0 / omega2, n_filters=n_filters, band=bd)
-    elif load_psd is not None:
-        try:
-            freq, S = (np.asarray(a, dtype=float) for a in load_psd)
-        except (TypeError, ValueError):
-            raise ScenarioError("load_psd: expected a pair (freq (n_f,), S (n_f, n_floors, n_floors))") from None
-        if S.ndim != 3 or S.shape[1:] != (red.n_floors, red.n_floors):
-            raise ScenarioError(f"load_psd: expected S of shape (n_f, {red.n_floors}, {red.n_floors}), got {S.shape}")
-        Sp = np.einsum("ia,fab,jb->fij", Pw, S, Pw)
-        bd = band if band is not None else (max(freq[0], freq[1]), min(freq[-1], 1.5 * f_top))
-        load = fit_load_shaping(psd=(freq, Sp), weights=1.0 / omega2, n_filters=n_filters, band=bd)
+        bd = band if band is not None else (16.0 / (ag.shape[0] * dtl), min(0.9 * 0.5 / dtl, 1.5 * f_top))
+        load = fit_load_shaping(ag, dtl, n_filters=1 if n_filters is None else min(n_filters, 1), band=bd)
+        Bp = np.asarray(red.b_g)[:, None]  # state derivative per m/s^2
+        Xp = np.asarray(red.ground_feedthrough)[:, None]  # absolute accelerations
     else:
-        raise ScenarioError("load_sample, load_psd: expected a load sample (with dt_load) or a cross-spectrum, "
-                            "got neither")
+        if load_sample is not None:
+            w = np.asarray(load_sample, dtype=float)
+            if w.ndim != 2 or w.shape[1] != red.n_floors or not np.all(np.isfinite(w)):
+                raise ScenarioError(f"load_sample: expected finite floor forces of shape (n, {red.n_floors}), got "
+                                    f"{w.shape}")
+            dtl = _number(dt_load, "dt_load", positive=True)
+            bd = band if band is not None else (16.0 / (w.shape[0] * dtl), min(0.9 * 0.5 / dtl, 1.5 * f_top))
+            load = fit_load_shaping(w @ Pw.T, dtl, weights=1.0 / omega2, n_filters=n_filters, band=bd)
+        elif load_psd is not None:
+            try:
+                freq, S = (np.asarray(a, dtype=float) for a in load_psd)
+            except (TypeError, ValueError):
+                raise ScenarioError("load_psd: expected a pair (freq (n_f,), S (n_f, n_floors, n_floors))") from None
+            if S.ndim != 3 or S.shape[1:] != (red.n_floors, red.n_floors) or freq.ndim != 1 or freq.size < 2:
+                raise ScenarioError(f"load_psd: expected freq (n_f,) and S (n_f, {red.n_floors}, {red.n_floors}), "
+                                    f"got {freq.shape} and {S.shape}")
+            Sp = np.einsum("ia,fab,jb->fij", Pw, S, Pw)
+            bd = band if band is not None else (max(freq[0], freq[1]), min(freq[-1], 1.5 * f_top))
+            load = fit_load_shaping(psd=(freq, Sp), weights=1.0 / omega2, n_filters=n_filters, band=bd)
+        else:
+            raise ScenarioError("load_sample, load_psd: expected a load sample (with dt_load) or a cross-spectrum, "
+                                "got neither")
+        Minv = np.linalg.inv(red.M)
+        Bp = np.vstack([np.zeros((red.n_q, rows.size)), Minv[:, rows]])
+        Xp = (Dl @ np.linalg.pinv(red.Bw))[:, rows]  # output feedthrough of the generalised forces: Dl w = Xp p
 
     # ---- augmented continuous model [x; z]
     nx, nz = red.n_states, load.n_states
     n = nx + nz
-    Minv = np.linalg.inv(red.M)
-    Bp = np.vstack([np.zeros((red.n_q, rows.size)), Minv[:, rows]])
     A = np.zeros((n, n))
     A[:nx, :nx] = red.A(red.c_nominal)
     A[:nx, nx:] = Bp @ load.C
@@ -388,8 +413,7 @@ def design_clipped_lqg(plant: st.Plant, *, load_sample=None, dt_load: float | No
     B_xi = np.vstack([Bp @ load.D, load.B])
     b_u = np.concatenate([red.b_e, np.zeros(nz)])
     h = np.concatenate([red.h, np.zeros(nz)])
-    X = Dl @ np.linalg.pinv(red.Bw)  # output feedthrough of the generalised forces: Dl w = X p
-    Cy = np.hstack([Cl - red.c_nominal * np.outer(dl, red.h), X[:, rows] @ load.C])  # y = Cy [x; z] + dl u
+    Cy = np.hstack([Cl - red.c_nominal * np.outer(dl, red.h), Xp @ load.C])  # y = Cy [x; z] + dl u
     Sigma = sla.solve_continuous_lyapunov(A, -B_xi @ B_xi.T)
     rms = lambda c: math.sqrt(max(float(c @ Sigma @ c), 0.0))  # noqa: E731
     out_rms = {k: rms(Cy[names.index(k)]) for k in (*w_map, *sensors)}
