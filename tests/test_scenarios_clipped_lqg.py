@@ -27,7 +27,8 @@ def across_wind(n, rng, *, amplitude=6e4, f0=0.15, zeta=0.1, coherence_length=10
     A second-order band-pass ``2 zeta w0 s / (s^2 + 2 zeta w0 s + w0^2)`` at f0 = 0.15 Hz = 0.94 f1 (the
     Strouhal peak of the benchmark's across-wind load) filters white noise whose vertical coherence is
     exp(-dz / 100 m) (Cholesky factor of the floors' correlation). The amplitude gives a bare-building RMS
-    roof displacement of 0.07-0.23 m over 150 s windows (checked in test_the_test_loads_meet_their_spec).
+    roof displacement of 0.14 m on average over the three evaluation draws (0.07-0.23 m per 150 s window;
+    checked in test_the_test_loads_meet_their_spec).
     """
     z = np.asarray(st.benchmark76.floor_table()["elevation"], dtype=float)
     chol = np.linalg.cholesky(np.exp(-np.abs(z[:, None] - z[None, :]) / coherence_length))
@@ -41,6 +42,19 @@ def white_floors(n, rng, *, sigma=1e6):
     return sigma * rng.standard_normal((n, 76))
 
 
+def ground_motion(n, rng, *, omega_g=15.6, zeta_g=0.6, omega_f=1.6, zeta_f=0.6, rms=1.0):
+    """Stationary Clough-Penzien base acceleration (m/s^2), shape (n,), every H s.
+
+    Kanai-Tajimi filter (omega_g 15.6 rad/s, zeta_g 0.6) followed by the Clough-Penzien high-pass (corner
+    1.6 rad/s, 0.6) on white noise, scaled to an RMS of ``rms``; no envelope (a stationary record).
+    """
+    num = np.polymul([2 * zeta_g * omega_g, omega_g**2], [1.0, 0.0, 0.0])
+    den = np.polymul([1.0, 2 * zeta_g * omega_g, omega_g**2], [1.0, 2 * zeta_f * omega_f, omega_f**2])
+    b, a = ssig.bilinear(num, den, fs=1 / H)
+    x = ssig.lfilter(b, a, rng.standard_normal(n))
+    return rms * x / x.std()
+
+
 LOADS = {"across_wind": across_wind, "white_noise": white_floors}
 
 
@@ -48,10 +62,11 @@ LOADS = {"across_wind": across_wind, "white_noise": white_floors}
 def designs(b76_plant):
     """One design per load, from a 600 s sample drawn independently of the evaluation runs."""
     out = {}
-    for name, gen in LOADS.items():
+    for name, gen in [*LOADS.items(), ("ground_motion", ground_motion)]:
         sample = gen(int(600 / H), np.random.default_rng(1000))
         out[name] = design_clipped_lqg(b76_plant, load_sample=sample, dt_load=H, control_dt=0.1, sensors=SENSORS,
-                                       noise_std=NOISE, weights={"x_76": 1.0, "a_75": 1.0})
+                                       noise_std=NOISE, weights={"x_76": 1.0, "a_75": 1.0},
+                                       ground_motion=name == "ground_motion")
     return out
 
 
@@ -94,6 +109,10 @@ def test_load_model_is_a_filter_for_across_wind_and_white_for_white_floors(desig
     assert wn.white and all(c.kind == "white" for c in wn.components) and wn.n_states == 0
     assert designs["white_noise"].n_states == 18 and designs["across_wind"].n_states > 18
     assert "filter at 0.15" in designs["across_wind"].describe()
+    # a base acceleration: one channel, a broad filter between the high-pass corner and the Kanai-Tajimi peak
+    # (0.25-2.5 Hz), entering through b_g (the effective forces of all masses)
+    gm = designs["ground_motion"].load
+    assert len(gm.components) == 1 and gm.components[0].kind == "filter" and 0.25 < gm.components[0].peak_hz < 2.5
 
 
 def test_shaping_from_an_analytic_spectrum_recovers_the_filter():
@@ -184,26 +203,33 @@ def test_bad_component_arguments(designs):
 def test_the_test_loads_meet_their_spec(b76):
     bare = b76.plant().discretize(H)
     n = int((WARM + T) / H)
-    f = across_wind(n, np.random.default_rng(1))
-    roof = bare.simulate(f, 0.0)["x_76"][int(WARM / H):]
-    assert 0.05 < roof.std() < 0.25  # the spec's 0.1-0.2 m, with the 150 s window's scatter (0.07-0.23 measured)
+    roof = []
+    for seed in (1, 2, 3):  # the evaluation runs' draws, stationary (300 s = 3 decay times of the bare building)
+        f = across_wind(n, np.random.default_rng(seed))
+        roof.append(bare.simulate(f, 0.0)["x_76"][int(WARM / H):].std())
+    # the spec: a bare-building RMS roof displacement of 0.1-0.2 m (single 150 s windows of a 1 %-damped
+    # narrow-band response scatter by a factor of 2 about it: measured 0.07, 0.23, 0.12 m)
+    assert 0.1 < np.mean(roof) < 0.2 and all(0.05 < r < 0.3 for r in roof), roof
     fr, G = ssig.welch(f[:, -1], fs=1 / H, nperseg=2048)
     assert fr[np.argmax(G)] == pytest.approx(0.15, abs=0.02)  # the peak, to the estimate's resolution and scatter
 
 
 # --------------------------------------------------------------------------- on the true plant (slow)
 class _Playback(PythonComponent):
-    """Plays ``force[k]`` (N) at t = t0 + k H on the vector port ``F``."""
+    """Plays ``load[k]`` at t = t0 + k H: floor forces (N) on the vector port ``F``, or a base acceleration
+    (m/s^2, a 1-D record) on ``a_g``."""
 
-    def __init__(self, name, force, t0):
-        self.force, self.t0 = force, t0
-        super().__init__(name, outputs=(Port("F", size=force.shape[1], unit="N"),))
+    def __init__(self, name, load, t0):
+        self.load, self.t0 = load, t0
+        self.port = "a_g" if load.ndim == 1 else "F"
+        port = Port("a_g", unit="m/s2") if load.ndim == 1 else Port("F", size=load.shape[1], unit="N")
+        super().__init__(name, outputs=(port,))
 
     def initialize(self, t):
-        self.y["F"] = self.force[0]
+        self.y[self.port] = self.load[0]
 
     def do_step(self, t, h):
-        self.y["F"] = self.force[min(int(round((t + h - self.t0) / H)), self.force.shape[0] - 1)]
+        self.y[self.port] = self.load[min(int(round((t + h - self.t0) / H)), self.load.shape[0] - 1)]
 
 
 @pytest.fixture(scope="module")
@@ -211,12 +237,12 @@ def tmd_fmu(tmp_path_factory, b76_plant):
     return export_plant(b76_plant, tmp_path_factory.mktemp("fmu") / "b76.fmu", step=0.01, model_identifier="b76lqg")
 
 
-def _run(fmu_path, ctrl, force, c_nominal):
+def _run(fmu_path, ctrl, load, c_nominal):
     """One run from t = -WARM (passive TMD until t = 0) to T; the responses from t = 0."""
     m = Master(step=H, scheme="jacobi")
     m.add(FMUComponent("plant", fmu_path))
-    m.add(_Playback("wind", force, -WARM))
-    m.connect("wind.F", "plant.F")
+    play = m.add(_Playback("load", load, -WARM))
+    m.connect(f"load.{play.port}", f"plant.{play.port}")
     m.add(ctrl)
     m.connect("ctrl.c_cmd", "plant.c_cmd")
     if ctrl.inputs:
@@ -230,6 +256,15 @@ def _run(fmu_path, ctrl, force, c_nominal):
     return {s: rec[f"plant.{s}"][k] for s in ("x_76", "a_75", "damping")}
 
 
+def _ratios(fmu_path, plant, design, load):
+    """RMS of x_76 and a_75 under the clipped LQG over the passive TMD's, on the same load record."""
+    rp = _run(fmu_path, PassiveDamping("ctrl", plant.c_nominal), load, plant.c_nominal)
+    rl = _run(fmu_path, ClippedLQGDamping("ctrl", design), load, plant.c_nominal)
+    assert np.all(rp["damping"] == plant.c_nominal) and np.ptp(rl["damping"]) > 0
+    rms = lambda r, s: np.sqrt(np.mean(r[s] ** 2))  # noqa: E731
+    return rms(rl, "x_76") / rms(rp, "x_76"), rms(rl, "a_75") / rms(rp, "a_75")
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("load", list(LOADS))
 def test_clipped_lqg_beats_the_passive_tmd_on_the_true_plant(load, tmd_fmu, b76_plant, designs):
@@ -240,20 +275,24 @@ def test_clipped_lqg_beats_the_passive_tmd_on_the_true_plant(load, tmd_fmu, b76_
     is more than 10 decay times; the load's own filter, 11 s); the controller's filter follows the plant during
     the warm-up and switches on at t = 0; the criteria are taken over 150 s from t = 0.
     """
-    d = designs[load]
-    ratios = []
-    for seed in (1, 2, 3):
-        force = LOADS[load](int((WARM + T) / H) + 2, np.random.default_rng(seed))
-        rp = _run(tmd_fmu, PassiveDamping("ctrl", b76_plant.c_nominal), force, b76_plant.c_nominal)
-        rl = _run(tmd_fmu, ClippedLQGDamping("ctrl", d), force, b76_plant.c_nominal)
-        rms = lambda r, s: np.sqrt(np.mean(r[s] ** 2))  # noqa: E731
-        ratios.append((rms(rl, "x_76") / rms(rp, "x_76"), rms(rl, "a_75") / rms(rp, "a_75")))
-        assert np.all(rp["damping"] == b76_plant.c_nominal) and np.ptp(rl["damping"]) > 0
-    r = np.array(ratios)
+    r = np.array([_ratios(tmd_fmu, b76_plant, designs[load], LOADS[load](int((WARM + T) / H) + 2,
+                                                                        np.random.default_rng(seed)))
+                  for seed in (1, 2, 3)])
     print(f"\n{load}: clipped LQG / passive TMD, RMS x_76 {np.round(r[:, 0], 3)}, RMS a_75 {np.round(r[:, 1], 3)}")
     # deterministic runs (fixed seeds). Measured: across-wind x_76 0.77-0.80, a_75 0.76-0.80; white noise
-    # x_76 0.84-0.87 but a_75 0.996-0.999: under white floor forces the floor acceleration is dominated by the
+    # x_76 0.84-0.88 but a_75 0.999: under white floor forces the floor acceleration is dominated by the
     # forces' direct feedthrough and the modes above the first, which a roof TMD cannot touch
     assert np.all(r < 1.0), r
     if load == "across_wind":
         assert np.all(r < 0.9), r
+
+
+@pytest.mark.slow
+def test_clipped_lqg_on_a_stationary_ground_motion(tmd_fmu, b76_plant, designs):
+    """The base-acceleration variant through the FMU's a_g input, one seed (the option is secondary)."""
+    a_g = ground_motion(int((WARM + T) / H) + 2, np.random.default_rng(1))
+    rx, ra = _ratios(tmd_fmu, b76_plant, designs["ground_motion"], a_g)
+    print(f"\nground motion: clipped LQG / passive TMD, RMS x_76 {rx:.3f}, RMS a_75 {ra:.3f}")
+    # measured 0.91 and 0.995 (3 seeds: x_76 0.88-0.92): the roof TMD acts on the first mode only, which
+    # holds most of the roof displacement and little of the absolute floor acceleration
+    assert rx < 0.97 and ra < 1.0
