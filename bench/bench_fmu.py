@@ -59,7 +59,7 @@ def main(duration: float = 900.0, *, event_table: bool = False) -> None:
     plant = st.benchmark76.with_tmd().plant()
     w = 1e5 * rng.standard_normal((n, plant.n_floors))
     c = rng.uniform(plant.c_min, plant.c_max, n)
-    inputs = [*plant.input_names[:-1], "c_cmd"]  # no active force: f_a stays at its start value 0
+    inputs = [*plant.input_names[:-2], "c_cmd"]  # no active force: f_a stays at its start value 0
     u = np.column_stack([w, c])
 
     with tempfile.TemporaryDirectory(prefix="bench_fmu_") as tmp:

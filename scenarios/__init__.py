@@ -7,7 +7,7 @@ controllers as co-simulation components and their registry (:mod:`scenarios.cont
 evaluation criteria (:mod:`scenarios.criteria`) and the ``masmpc`` command line (:mod:`scenarios.cli`).
 """
 
-from . import controllers, criteria, loads, wind
+from . import controllers, criteria, loads, training
 from .controllers import (
     CONTROLLER_KINDS,
     ControllerKind,
@@ -27,9 +27,14 @@ from .criteria import (
 )
 from .errors import ScenarioError
 from .loads import LOAD_KINDS, BuildingGeometry, LoadKind, LoadRecord
+from .loads.across_wind import AcrossWind
+from .loads.along_wind import AlongWind, WindField, WindLoads, along_wind_loads, benchmark76_loads
+from .loads.ground_motion import CloughPenzien, KanaiTajimi
+from .loads.records import Accelerogram, RecordedForces, read_accelerogram, read_floor_forces
+from .loads.white_noise import WhiteNoise
 from .run import ScenarioResult, run_scenario
 from .scenario import Scenario, SensorSpec, TrainingSpec, load, shipped
-from .wind import WindField, WindLoads, along_wind_loads, benchmark76_loads
+from .seismic_criteria import SeismicCriteria, SeismicResponses, seismic_criteria, seismic_responses_from
 
 __all__ = [
     "CONTROLLER_KINDS",
@@ -64,5 +69,18 @@ __all__ = [
     "criteria",
     "loads",
     "responses_from",
-    "wind",
+    "seismic_criteria",
+    "training",
+    "AcrossWind",
+    "AlongWind",
+    "Accelerogram",
+    "CloughPenzien",
+    "KanaiTajimi",
+    "RecordedForces",
+    "SeismicCriteria",
+    "SeismicResponses",
+    "WhiteNoise",
+    "read_accelerogram",
+    "read_floor_forces",
+    "seismic_responses_from",
 ]

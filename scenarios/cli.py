@@ -105,7 +105,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     out = args.out or f"masmpc-{sc.name}"
     result = run_scenario(sc, out, log=print, figures=not args.no_figures, rrd=not args.no_rrd)
     print()
-    print(f"criteria against the uncontrolled building (evaluated after {sc.skip:g} s of {sc.duration:g} s):")
+    print(f"criteria against the uncontrolled building (evaluated from t = {sc.skip:g} s to {sc.duration:g} s, "
+          f"after a {result.warmup:g} s warm-up):")
     print(result.table())
     print()
     for key, path in result.files.items():
@@ -120,7 +121,35 @@ def _cmd_scenarios(args: argparse.Namespace) -> int:
 
     for name in shipped():
         print(f"{name:<24s} {load(name).description}")
+    if args.kinds:
+        print(kinds_text())
     return 0
+
+
+def kinds_text() -> str:
+    """The registered load and controller kinds with their scenario keys."""
+    from dataclasses import MISSING, fields
+
+    from .controllers import CONTROLLER_KINDS
+    from .loads import LOAD_KINDS
+
+    lines = ["", "load kinds ([load] kind = ...):"]
+    for name, cls in LOAD_KINDS.items():
+        doc = (cls.__doc__ or "").strip().splitlines()[0] if cls.__doc__ else ""
+        lines.append(f"  {name:<16s} {doc}")
+        lines.append(f"  {'':<16s} keys: {', '.join(cls.keys)}")
+    lines += ["", "controller kinds ([[controllers]] kind = ...):"]
+    for name, cls in CONTROLLER_KINDS.items():
+        ref = " [full-knowledge reference]" if cls.reference else ""
+        lines.append(f"  {name:<16s} {cls.summary}{ref}")
+        for f in fields(cls):
+            if f.name == "label":
+                continue
+            meta = f.metadata
+            default = "" if f.default is MISSING else f" = {f.default!r}"
+            unit = f" [{meta['unit']}]" if meta.get("unit") else ""
+            lines.append(f"  {'':<16s}   {f.name}{default}{unit}  {meta.get('doc', '')}")
+    return "\n".join(lines)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -131,7 +160,7 @@ def build_parser() -> argparse.ArgumentParser:
     p_model.add_argument("name", help=f"model name ({', '.join(sorted(MODELS))})")
     p_model.add_argument("--modes", type=int, default=10, help="number of modes to list (default 10)")
     p_model.set_defaults(func=_cmd_model)
-    p_run = sub.add_parser("run", help="run a wind scenario: uncontrolled building and each controller")
+    p_run = sub.add_parser("run", help="run a scenario: the uncontrolled building and each controller")
     p_run.add_argument("scenario", help="a shipped scenario name (see 'masmpc scenarios') or a TOML file")
     p_run.add_argument("--out", help="output folder (default ./masmpc-<scenario name>)")
     p_run.add_argument("--duration", type=float, help="override the length of each run, s")
@@ -139,7 +168,9 @@ def build_parser() -> argparse.ArgumentParser:
     p_run.add_argument("--no-figures", action="store_true", help="do not write the figures")
     p_run.add_argument("--no-rrd", action="store_true", help="do not write the rerun recording")
     p_run.set_defaults(func=_cmd_run)
-    p_sc = sub.add_parser("scenarios", help="list the shipped scenarios")
+    p_sc = sub.add_parser("scenarios", help="list the shipped scenarios (and with --kinds the load and controller "
+                          "kinds with their keys)")
+    p_sc.add_argument("--kinds", action="store_true", help="also list the load and controller kinds and their keys")
     p_sc.set_defaults(func=_cmd_scenarios)
     return parser
 

@@ -408,12 +408,18 @@ def _criteria(sc: Scenario, b: Building, responses, extras):
 
 
 def _seismic(sc: Scenario, b: Building, resp, ref, a_tmd):
-    from .seismic_criteria import seismic_criteria
+    from .seismic_criteria import SeismicResponses, seismic_criteria
 
-    g = b.geometry
-    return seismic_criteria(resp.displacement, resp.acceleration, ref.displacement, ref.acceleration,
-                            storey_heights=g.storey_heights, floor_masses=g.floor_masses, stroke=resp.stroke,
-                            tmd_mass=sc.tmd_mass, tmd_acceleration=a_tmd, dt=sc.dt, skip=sc.skip)
+    k0 = int(round(sc.skip / sc.dt))
+    cut = slice(k0, None)
+    ctrl = SeismicResponses(displacement=resp.displacement[cut], acceleration=resp.acceleration[cut],
+                            stroke=None if resp.stroke is None else resp.stroke[cut], tmd_acceleration=a_tmd[cut])
+    unc = SeismicResponses(displacement=ref.displacement[cut], acceleration=ref.acceleration[cut])
+    # the inertia of each floor is its row of the (condensed, consistent) mass matrix times the absolute
+    # accelerations: 1' M a = sum_i (M 1)_i a_i, so the "floor masses" of the base shear are M 1
+    masses = b.bare_model.M @ np.ones(b.bare_model.n_dof)
+    return seismic_criteria(ctrl, unc, storey_heights=b.geometry.storey_heights, floor_masses=masses,
+                            tmd_mass=sc.tmd_mass)
 
 
 def _head(r: BenchmarkResponses, k: int) -> BenchmarkResponses:

@@ -338,6 +338,13 @@ class _FilteredNoise(LoadKind):
     def _filter_text(self) -> str:
         return f"omega_g {self.omega_g:g} rad/s, zeta_g {self.zeta_g:g}"
 
+    def training_variant(self) -> _FilteredNoise:
+        """The stationary process of the same spectrum and amplitude (``envelope = "constant"``): a training
+        run needs a stationary record as long as the training asks, not one earthquake."""
+        import dataclasses
+
+        return dataclasses.replace(self, envelope="constant")
+
     def describe(self) -> str:
         amp = f"PGA {self.pga:.4g} m/s^2 ({self.pga / STANDARD_GRAVITY:.3g} g)" if self.pga is not None else (
             f"S0 {self.s0:.4g} m^2/s^3")
