@@ -198,6 +198,12 @@ def test_bad_component_arguments(designs):
         ClippedLQGDamping("c", d, c_max=1.0)
     with pytest.raises(ScenarioError, match="sample: expected a load record of shape"):
         fit_load_shaping(np.zeros(10), 0.1)
+    with pytest.raises(ScenarioError, match=r"nperseg: expected an integer in \[16, 100\]"):
+        fit_load_shaping(np.ones((100, 2)), 0.1, nperseg=0)
+    with pytest.raises(ScenarioError, match="sample, psd: expected exactly one"):
+        fit_load_shaping(np.ones((100, 2)), 0.1, psd=(np.arange(10.0), np.ones((10, 2, 2))))
+    with pytest.raises(ScenarioError, match="weights: expected 2 finite values > 0"):
+        fit_load_shaping(np.ones((100, 2)), 0.1, weights=[1.0, 0.0])
 
 
 def test_the_test_loads_meet_their_spec(b76):

@@ -468,7 +468,8 @@ class ClippedLQGDamping(_OncePerInstant):
     ``t0 + k design.control_dt`` (``t0`` the start of the run) it updates its Kalman filter with the
     measurements, commands the clipped-optimal damping of the module docstring and holds it until the next
     instant. Before a :meth:`switch_on` time (the main job's stationary warm-up) it commands the passive
-    damping given there and its filter follows the plant under that damping.
+    damping given there and its filter follows the plant under that damping. The filter takes the
+    measurements as samples of the current instant: a sensor dead time is not modelled.
 
     Parameters
     ----------

@@ -40,7 +40,6 @@ spectra are fitted only inside ``band``.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -282,7 +281,7 @@ def fit_load_shaping(sample=None, dt: float | None = None, *, psd=None, weights=
     G = V / wts[:, None]  # p = G s
     if sample is not None:
         s = xw @ V
-        seg = nperseg or int(2 ** round(math.log2(max(x.shape[0] / 4, 64))))
+        seg = int(2 ** round(math.log2(max(x.shape[0] / 4, 64)))) if nperseg is None else nperseg
         if isinstance(seg, bool) or not isinstance(seg, int | np.integer) or not 16 <= seg <= x.shape[0]:
             raise ScenarioError(f"nperseg: expected an integer in [16, {x.shape[0]}], got {nperseg!r}")
         f, Gs = ssig.welch(s, fs=1.0 / dt, window="hann", nperseg=int(seg), axis=0, detrend="constant")
@@ -333,7 +332,3 @@ def fit_load_shaping(sample=None, dt: float | None = None, *, psd=None, weights=
         D[:, j] = G[:, j] * d
     return LoadShaping(A=A, B=B, C=Cz, D=D, directions=G, components=tuple(comps), band=(bd[0], bd[1]))
 
-
-def component_spectra(shaping: LoadShaping, f: Sequence[float]) -> np.ndarray:
-    """The model's one-sided PSD of every component at ``f`` (Hz), shape (n_f, n_c)."""
-    return np.column_stack([c.psd(f) for c in shaping.components])
