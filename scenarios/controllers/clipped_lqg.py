@@ -185,7 +185,8 @@ class ClippedLQGDesign:
             f" + {self.rho:g} (u / {self.u_ref:.4g} N)^2",
             f"  damping c = clip({self.c_nominal:.5g} - u*/sv, {self.c_min:.5g}, {self.c_max:.5g}) N s/m",
             f"  spectral radius: regulator {np.max(np.abs(self.eig_regulator)):.5f}, estimator "
-            f"{np.max(np.abs(self.eig_estimator)):.5f}; least damped regulator pole {slowest(self.eig_regulator)}",
+            f"{np.max(np.abs(self.eig_estimator)):.5f}; least damped regulator pole {slowest(self.eig_regulator)}"
+            " (the shaping filters' poles are among them: the damper cannot move them)",
             "  " + self.load.describe().replace("\n", "\n  "),
         ]
         return "\n".join(lines)
