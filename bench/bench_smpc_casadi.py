@@ -34,7 +34,7 @@ import warnings  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from masmpc import SMPC, identify_sde, run_closed_loop, systems  # noqa: E402
+from masmpc import SMPC, identify_sde, systems  # noqa: E402
 
 try:
     import casadi as ca  # noqa: E402

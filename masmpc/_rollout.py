@@ -56,6 +56,17 @@ class _TermModel:
             pair_of[i, j] = pair_of[j, i] = p
         self.pair_of = pair_of
         self._fn = self._compile(cols, E, O, sde.drift_coef, sde.diffusion_coef)
+        # which entries of Gamma depend on which variables: the factor's tangent skips the rest
+        Cg = sde.diffusion_coef[:, cols]
+        dep = np.zeros((self.n_pairs + 1, m + q), dtype=bool)
+        dep[:-1] = ((Cg != 0)[:, :, None] & (E[cols] > 0)[None]).any(axis=1)
+        self.dvars = np.flatnonzero(dep.any(axis=0))  # the variables Gamma depends on
+        self.live = _live_entries(dep[pair_of].any(axis=2))  # the entries of L that vary
+        # the other entries of L are constants: factor Gamma once at z = 0 (None if that is not PD)
+        g0 = self._fn(np.zeros((1, m)), np.zeros((1, q)), False, True)[2] if self.has_diffusion_terms \
+            else np.zeros((1, self.n_pairs + 1))
+        L0, _ = _cholesky_forward(lambda i, j: g0[:, pair_of[i, j]], None, 1, m, 0)
+        self.L0 = None if L0 is None else L0[0]
 
     def _compile(self, cols, E, O, Cf, Cg):
         m, nz = self.m, self.nz
@@ -123,7 +134,7 @@ class _TermModel:
         for p in range(n_pairs):
             src.append(f"        g[:, {p}] = {lincomb(Cg[p, cols], [f'T{k}' for k in cols])}")
         src.append("    if not derivatives:")
-        src.append("        return f, None, None, g, None")
+        src.append("        return f, None, g, None")
         src += src_der
         src.append(f"    J = np.zeros((P, {m}, {nz}))")
         for i in range(m):
@@ -139,7 +150,7 @@ class _TermModel:
                 ks = [k for k in cols if (k, v) in term_der and Cg[p, k] != 0]
                 if ks:
                     src.append(f"        dg[:, {p}, {v}] = {lincomb(Cg[p, ks], [term_der[(k, v)] for k in ks])}")
-        src.append(f"    return f, J[:, :, :{m}], J[:, :, {m}:], g, dg")
+        src.append("    return f, J, g, dg")
         # the derivative lines are indented for the derivative branch; put them at function level
         text = "\n".join(line if not line.startswith("        D") else line[4:] for line in src)
         namespace = {"np": np}
@@ -148,19 +159,21 @@ class _TermModel:
         return namespace["_model"]
 
     def evaluate(self, X, U, *, derivatives: bool, diffusion: bool):
-        """Drift (P, m), its Jacobians (P, m, m), (P, m, q), Gamma's entries (P, n_pairs + 1) and theirs
-        (P, n_pairs + 1, nz) (the last entry is a zero for pairs the model does not carry).
+        """Drift (P, m), its Jacobian w.r.t. ``z = [x, u]`` (P, m, m + q), Gamma's entries (P, n_pairs + 1) and
+        theirs (P, n_pairs + 1, m + q) (the last entry is a zero for pairs the model does not carry).
 
         Without ``derivatives`` the Jacobians are None, without ``diffusion`` Gamma's entries.
         """
         return self._fn(X, U, derivatives, diffusion and self.has_diffusion_terms)
 
-    def gamma(self, g, dg):
-        """Gamma (P, m, m) and dGamma/dz (P, nz, m, m) from the entries."""
-        gam = g[:, self.pair_of]
-        if dg is None:
-            return gam, None
-        return gam, np.moveaxis(dg[:, self.pair_of], 3, 1)
+    def factor(self, g, dg):
+        """Cholesky factor (P, m, m) of Gamma from its entries and, if ``dg`` is given, its derivatives along
+        the variables ``dvars`` that Gamma depends on, (P, n_dvars, m, m) (None, None where Gamma is not
+        positive definite)."""
+        po, dv = self.pair_of, self.dvars
+        return _cholesky_forward(lambda i, j: g[:, po[i, j]], None if dg is None else
+                                 (lambda i, j: dg[:, po[i, j]][:, dv]), g.shape[0], self.m, dv.size,
+                                 live=self.live, L0=self.L0)
 
 
 def cholesky_factor(gam: np.ndarray) -> np.ndarray:
@@ -174,15 +187,80 @@ def cholesky_factor(gam: np.ndarray) -> np.ndarray:
         return vec * np.sqrt(np.maximum(lam, 0.0))[..., None, :]
 
 
-_PHI_CACHE: dict[int, np.ndarray] = {}
+def _cholesky_forward(entry, dentry, P: int, m: int, nz: int, *, live=None, L0=None):
+    """Cholesky factors of a stack of small matrices and their forward derivatives, entry by entry.
+
+    The Cholesky-Banachiewicz recursion and its tangent (every entry differentiated by the chain rule; the
+    same as ``dL = L Phi(L^-1 dGamma L^-T)``, Murray, arXiv:1602.07527, 2016) run over the entries with the
+    paths as the vector axis: for the few states of an SMPC model this is an order of magnitude faster than
+    batched LAPACK calls on (P, m, m) stacks.
+
+    Parameters
+    ----------
+    entry : callable
+        (i, j) -> Gamma_ij of every path, shape (P,), for i >= j.
+    dentry : callable, optional
+        (i, j) -> its derivatives along nz directions, shape (P, nz).
+    P, m, nz : int
+    live : ndarray of bool, shape (m, m), optional
+        The entries of L that vary (default all); with ``L0`` the others are taken from it, else only their
+        tangents are skipped.
+    L0 : ndarray, shape (m, m), optional
+        The constant entries of L (with ``live``).
+
+    Returns
+    -------
+    L : ndarray, shape (P, m, m), or None when some matrix is not positive definite (after the jitter)
+    dL : ndarray, shape (P, nz, m, m), or None without ``dentry``
+    """
+    if live is None:
+        live = np.ones((m, m), dtype=bool)
+    skip = L0 is not None
+    diag = [entry(i, i) for i in range(m) if live[i, i] or not skip]
+    big = max([float(np.abs(v).max()) for v in diag] + ([float((L0.diagonal() ** 2).max())] if skip else []))
+    jitter = _JITTER * max(big, 1e-300)  # relative to the largest entry of a PSD matrix
+    L = np.broadcast_to(L0, (P, m, m)).copy() if skip else np.zeros((P, m, m))
+    dL = None if dentry is None else np.zeros((P, nz, m, m))
+    with np.errstate(invalid="ignore", divide="ignore"):  # an indefinite Gamma is detected at the end
+        for i in range(m):
+            for j in range(i + 1):
+                if skip and not live[i, j]:
+                    continue
+                s = entry(i, j)
+                tangent = dL is not None and live[i, j]
+                ds = dentry(i, j) if tangent else None
+                if j == 1:
+                    s = s - L[:, i, 0] * L[:, j, 0]
+                    if tangent:
+                        ds = ds - dL[:, :, i, 0] * L[:, j, 0, None] - L[:, i, 0, None] * dL[:, :, j, 0]
+                elif j > 1:
+                    s = s - np.einsum("pk,pk->p", L[:, i, :j], L[:, j, :j])
+                    if tangent:
+                        ds = ds - np.einsum("pzk,pk->pz", dL[:, :, i, :j], L[:, j, :j]) \
+                            - np.einsum("pk,pzk->pz", L[:, i, :j], dL[:, :, j, :j])
+                if i == j:
+                    d = np.sqrt(s + jitter)
+                    L[:, i, i] = d
+                    if tangent:
+                        dL[:, :, i, i] = ds / (2.0 * d)[:, None]
+                else:
+                    d = L[:, j, j]
+                    L[:, i, j] = s / d
+                    if tangent:
+                        dL[:, :, i, j] = (ds - L[:, i, j, None] * dL[:, :, j, j]) / d[:, None]
+    if not np.all(np.diagonal(L, axis1=1, axis2=2) > 0.0):  # NaN or 0 where Gamma is not PD
+        return None, None
+    return L, dL
 
 
-def _phi_mask(m: int) -> np.ndarray:
-    mask = _PHI_CACHE.get(m)
-    if mask is None:
-        mask = np.tril(np.ones((m, m))) - 0.5 * np.eye(m)
-        _PHI_CACHE[m] = mask
-    return mask
+def _live_entries(dmask: np.ndarray) -> np.ndarray:
+    """The entries of a Cholesky factor that depend on the entries ``dmask`` of the matrix (m, m)."""
+    m = dmask.shape[0]
+    live = np.zeros((m, m), dtype=bool)
+    for i in range(m):
+        for j in range(i + 1):
+            live[i, j] = bool(dmask[i, j] or live[i, :j].any() or live[j, :j].any() or (i != j and live[j, j]))
+    return live
 
 
 class Predictor:
@@ -199,47 +277,42 @@ class Predictor:
         self.terms = _TermModel(model) if isinstance(model, IdentifiedSDE) else None
         self.constant_diffusion = bool(getattr(model, "constant_diffusion", False))
         self._fused = hasattr(model, "drift_and_jacobian")
+        self._all_vars = np.arange(self.m + self.q)
         self.noise_factor_const = self.factor(np.zeros((1, self.m)), np.zeros((1, self.q)))[0] \
             if self.constant_diffusion else None
 
     # ------------------------------------------------------------------ model pieces
     def factor(self, X, U) -> np.ndarray:
         """Cholesky factor of the model's (projected) diffusion, (P, m, m)."""
-        gam = np.asarray(self.model.diffusion(X, U), dtype=float)
-        return cholesky_factor(np.broadcast_to(gam, X.shape[:-1] + (self.m, self.m)))
+        gam = np.broadcast_to(np.asarray(self.model.diffusion(X, U), dtype=float), X.shape[:-1] + (self.m, self.m))
+        L, _ = _cholesky_forward(lambda i, j: gam[:, i, j], None, gam.shape[0], self.m, 0)
+        return cholesky_factor(gam) if L is None else L
 
     def _drift(self, X, U, derivatives: bool):
-        """f, df/dx, df/du (the last two None without derivatives) and, for term models, Gamma's entries."""
+        """f (P, m), df/dz (P, m, m + q) (None without derivatives) and, for term models, Gamma's entries."""
         if self.terms is not None:
             return self.terms.evaluate(X, U, derivatives=derivatives, diffusion=not self.constant_diffusion)
         if not derivatives:
-            return np.asarray(self.model.drift(X, U)), None, None, None, None
+            return np.asarray(self.model.drift(X, U)), None, None, None
         if self._fused:
             f, jx, ju = self.model.drift_and_jacobian(X, U)
         else:
             jx, ju = self.model.drift_jacobian(X, U)
             f = self.model.drift(X, U)
-        return np.asarray(f), np.asarray(jx), np.asarray(ju), None, None
+        return np.asarray(f), np.concatenate([np.broadcast_to(jx, (X.shape[0], self.m, self.m)),
+                                              np.broadcast_to(ju, (X.shape[0], self.m, self.q))], axis=2), None, None
 
     def _factor_and_derivative(self, X, U, g, dg, derivatives: bool):
-        """The factor L (P, m, m) and, if asked, dL/dz (P, m + q, m, m) at the states and controls."""
+        """The factor L (P, m, m) and, if asked, its derivatives along the variables ``dvars`` of z = [x, u],
+        (P, n_dvars, m, m), and ``dvars``."""
         if self.terms is not None:
-            gam, dgam = self.terms.gamma(g, dg)
-            m = self.m
-            jitter = _JITTER * max(float(np.abs(gam).max()), 1e-300)
-            try:
-                L = np.linalg.cholesky(gam + jitter * np.eye(m))
-            except np.linalg.LinAlgError:
-                L = None  # the regression's Gamma is indefinite somewhere: differentiate the projection
+            L, dL = self.terms.factor(g, dg if derivatives else None)
             if L is not None:
-                if not derivatives:
-                    return L, None
-                Li = np.linalg.inv(L)
-                M = Li[:, None] @ dgam @ np.swapaxes(Li, -1, -2)[:, None]
-                return L, L[:, None] @ (M * _phi_mask(m))
+                return L, dL, self.terms.dvars
+            # the regression's Gamma is indefinite somewhere: the factor of its projection, numerically
         if not derivatives:
-            return self.factor(X, U), None
-        return self._factor_fd(X, U)
+            return self.factor(X, U), None, None
+        return (*self._factor_fd(X, U), self._all_vars)
 
     def _factor_fd(self, X, U):
         """Factor and its forward-difference derivative, every perturbation in one call of ``diffusion``."""
@@ -256,7 +329,8 @@ class Predictor:
 
     def drift_jacobian(self, x, u):
         """df/dx, df/du at one state (for the substep choice): (1, m, m), (1, m, q)."""
-        return self._drift(x, u, True)[1:3]
+        J = self._drift(x, u, True)[1]
+        return J[:, :, :self.m], J[:, :, self.m:]
 
     # ------------------------------------------------------------------ the rollout
     def rollout(self, x0, applied, idx, xi, n_sub: int, dt: float, n_dec: int, *, gradients: bool = True):
@@ -300,23 +374,21 @@ class Predictor:
             uk = np.broadcast_to(applied[k], (P, q))
             cols = slice(idx[k] * q, (idx[k] + 1) * q) if idx[k] >= 0 else None
             for _ in range(n_sub):
-                f, jx, ju, g, dg = self._drift(X, uk, gradients)
+                f, J, g, dg = self._drift(X, uk, gradients)
                 if const:
                     noise = xi[n]  # already multiplied by the constant factor
                 else:
-                    L, dL = self._factor_and_derivative(X, uk, g, dg, gradients)
+                    L, dL, dvars = self._factor_and_derivative(X, uk, g, dg, gradients)
                     noise = np.einsum("pij,pj->pi", L, xi[n])
                 if gradients:
-                    dS = np.matmul(jx, S)
-                    if cols is not None:
-                        dS[:, :, cols] += ju
-                    dS *= h
+                    # the step's Jacobian w.r.t. z = [x, u]: h df/dz + sqrt(h) d(L xi)/dz, (P, m, m + q)
+                    Jt = h * J
                     if not const:
-                        dn = np.einsum("pzij,pj->pzi", dL, xi[n])  # d(L xi)/dz, (P, nz, m)
-                        dS += sq * np.einsum("pzi,pzn->pin", dn[:, :m], S)
-                        if cols is not None:
-                            dS[:, :, cols] += sq * np.swapaxes(dn[:, m:], 1, 2)
-                    S = S + dS
+                        Jt[:, :, dvars] += sq * np.einsum("pzij,pj->piz", dL, xi[n])
+                    dS = np.matmul(Jt[:, :, :m], S)
+                    if cols is not None:
+                        dS[:, :, cols] += Jt[:, :, m:]
+                    S += dS
                 X = X + h * f + sq * noise
                 n += 1
             xs[k + 1] = X

@@ -34,7 +34,7 @@ CONST_DIFF = {(0, "1"): 0.01, (2, "1"): 0.04}
 STATE_DIFF = {(0, "1"): 0.01, (2, "1"): 0.04, (2, "x1^2"): 0.02, (1, "x1"): 0.005}
 
 
-def _fd_check(model, *, back_off=0.0):
+def _fd_check(model, *, back_off=0.0, rel=1e-6):
     ctrl = SMPC(model, dt=0.1, horizon=6, control_horizon=4, n_paths=8, Q=[1.0, 0.5], R_u=0.1, R_du=0.2,
                 u_bounds=(-2, 2), state_bounds=([-0.3, -np.inf], [np.inf, 0.8]), back_off=back_off, substeps=3,
                 rng=0)
@@ -57,8 +57,8 @@ def _fd_check(model, *, back_off=0.0):
         c_p, _, cs_p, _ = pieces(plan + dp.reshape(plan.shape))
         c_m, _, cs_m, _ = pieces(plan - dp.reshape(plan.shape))
         # central differences are accurate to ~eps^2 * third derivative + roundoff 1e-16 / eps ~ 1e-9
-        assert grad[n] == pytest.approx((c_p - c_m) / (2 * eps), rel=1e-6, abs=1e-8)
-        np.testing.assert_allclose(cj[:, n], (cs_p - cs_m) / (2 * eps), rtol=1e-6, atol=1e-8)
+        assert grad[n] == pytest.approx((c_p - c_m) / (2 * eps), rel=rel, abs=1e-8)
+        np.testing.assert_allclose(cj[:, n], (cs_p - cs_m) / (2 * eps), rtol=rel, atol=1e-8)
     assert cs.size == 2 * (ctrl.horizon - ctrl.delay)
 
 
@@ -69,9 +69,93 @@ def test_gradients_match_finite_differences_constant_diffusion():
 def test_gradients_match_finite_differences_state_dependent_diffusion():
     model = _model(OSC_DRIFT, STATE_DIFF)
     assert not model.constant_diffusion
-    # the diffusion factor's derivative is a forward difference (step 1e-6): agreement to 1e-6 still holds
-    # because the noise term is a small part of the sensitivities here
+    # the diffusion factor's derivative is exact (Cholesky differential), so 1e-6 holds with a wide margin;
+    # through the protocol only (a forward difference of step 1e-6) it holds as the noise part is small
     _fd_check(model)
+    _fd_check(_ProtocolOnly(model))
+
+
+# a diffusion that depends on the control too (like the building's Gamma24 with a u1 term)
+CONTROL_DIFF = {(0, "1"): 0.01, (2, "1"): 0.04, (2, "u1"): 0.01, (1, "x1*u1"): 0.003, (0, "x2^2"): 0.01}
+
+
+class _ProtocolOnly:
+    """The same model seen only through the SMPC's protocol (no library terms): the generic path."""
+
+    def __init__(self, sde):
+        self._sde = sde
+        self.n_states, self.n_controls = sde.n_states, sde.n_controls
+        self.constant_diffusion = sde.constant_diffusion
+
+    def drift(self, x, u):
+        return self._sde.drift(x, u)
+
+    def drift_jacobian(self, x, u):
+        return self._sde.drift_jacobian(x, u)
+
+    def diffusion(self, x, u):
+        return self._sde.diffusion(x, u)
+
+
+def test_gradients_match_finite_differences_control_dependent_diffusion():
+    model = _model(OSC_DRIFT, CONTROL_DIFF)
+    assert not model.constant_diffusion
+    # the factor's derivative is analytic (Cholesky differential) for an IdentifiedSDE: the whole gradient
+    # is exact, so it meets central differences to their own accuracy (eps^2 times the third derivative
+    # plus 1e-16 / eps, ~1e-10; measured 6e-11), here asked to 1e-8
+    _fd_check(model, rel=1e-8)
+
+
+# only Gamma22 varies: the first column of the factor is a constant the rollout takes from its cache
+PARTIAL_DIFF = {(0, "1"): 0.01, (1, "1"): 0.002, (2, "1"): 0.04, (2, "u1"): 0.01}
+
+
+@pytest.mark.parametrize("diffusion", [CONTROL_DIFF, PARTIAL_DIFF], ids=["all-entries", "one-entry"])
+def test_term_and_protocol_paths_give_the_same_rollout_and_sensitivities(diffusion):
+    from masmpc._rollout import Predictor
+
+    sde = _model(OSC_DRIFT, diffusion)
+    fast, generic = Predictor(sde), Predictor(_ProtocolOnly(sde))
+    assert fast.terms is not None and generic.terms is None
+    rng = np.random.default_rng(4)
+    x0 = np.tile([0.5, -0.2], (6, 1))
+    xi = rng.standard_normal((12, 6, 2))
+    applied = np.array([[0.3], [-0.5], [0.8], [0.1], [0.1], [0.1]])
+    idx = np.array([0, 1, 2, 3, 3, 3])
+    xs_a, ss_a = fast.rollout(x0, applied, idx, xi, 2, 0.1, 4)
+    xs_b, ss_b = generic.rollout(x0, applied, idx, xi, 2, 0.1, 4)
+    # the same arithmetic up to the order of floating-point sums
+    np.testing.assert_allclose(xs_a, xs_b, rtol=1e-12, atol=1e-14)
+    # the generic path differentiates the factor by forward differences of step 1e-6: error ~1e-6 of the
+    # noise part of the sensitivities, which is itself ~10 % of them here
+    np.testing.assert_allclose(ss_a, ss_b, rtol=0, atol=1e-6 * np.abs(ss_a).max())
+    assert np.abs(ss_a - ss_b).max() > 0  # the two really are different computations
+
+
+def test_generated_evaluator_matches_the_library_on_abs_and_sign_terms():
+    from masmpc._rollout import _TermModel
+
+    lib = Library.paper(degree=3, n_states=2, n_controls=1)
+    rng = np.random.default_rng(0)
+    K = lib.n_terms
+    f = rng.normal(size=(2, K)) * (rng.random((2, K)) < 0.5)
+    g = rng.normal(size=(3, K)) * (rng.random((3, K)) < 0.3)
+    z = np.zeros_like
+    sde = IdentifiedSDE(library=lib, drift_coef=f, drift_std=z(f), drift_pip=z(f), diffusion_coef=g,
+                        diffusion_std=z(g), diffusion_pip=z(g), pairs=((0, 0), (0, 1), (1, 1)), dt=1e-3)
+    X = rng.normal(size=(50, 2)) * 2.0
+    U = rng.normal(size=(50, 1))
+    tm = _TermModel(sde)
+    fv, J, gv, dg = tm.evaluate(X, U, derivatives=True, diffusion=True)
+    jx, ju = J[:, :, :2], J[:, :, 2:]
+    f_ref, jx_ref, ju_ref = sde.drift_and_jacobian(X, U)
+    np.testing.assert_allclose(fv, f_ref, rtol=1e-12, atol=1e-12)  # the same products, other order
+    np.testing.assert_allclose(jx, jx_ref, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(ju, ju_ref, rtol=1e-12, atol=1e-12)
+    phi, px, pu = lib.evaluate_with_jacobian(X, U)
+    np.testing.assert_allclose(gv[:, :3], phi @ g.T, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(dg[:, :3], np.concatenate([np.matmul(g, px), np.matmul(g, pu)], axis=2),
+                               rtol=1e-12, atol=1e-12)
 
 
 def test_gradients_with_chance_constraint_back_off():
