@@ -17,14 +17,22 @@ Decisions:
   Ruszczynski, *Lectures on Stochastic Programming*, 2009, ch. 5).
 * **Exact gradients.** The rollouts carry forward sensitivities ``S = dX/dU`` (tangent-linear Euler-Maruyama
   with the model's analytic drift Jacobians), vectorised over paths, so the cost and every constraint come
-  with their exact gradients from one rollout; SLSQP (scipy) solves the problem. A state-dependent diffusion
-  enters the sensitivities through finite differences of its factor (one evaluation per state and
-  control).
+  with their exact gradients from one rollout (:mod:`masmpc._rollout`). An :class:`masmpc.IdentifiedSDE` is
+  evaluated there by a numpy function generated from its selected terms (drift, Jacobians, diffusion
+  entries and their derivatives in one call); a state- or control-dependent diffusion enters through the
+  exact tangent of its Cholesky factor. Other models are called through the protocol, their factor
+  differentiated by forward differences (one ``diffusion`` call per Euler step for all perturbations).
+* **Gauss-Newton SQP** (default ``solver="sqp"``, :mod:`masmpc._sqp`). The cost is a sum of squares, so
+  ``J^T W J`` from the same sensitivities is its Gauss-Newton Hessian; an SQP with it, elastic QP
+  subproblems (an infeasible problem ends at a least-violation point) and an l1 merit line search needs
+  2-4 rollouts per solve where SLSQP's quasi-Newton needed 10-25 (measured on Table 1's Lotka-Volterra:
+  about 3x faster than CasADi + IPOPT on the same problem, ``bench/bench_smpc_casadi.py``). SLSQP (scipy)
+  on the same exact gradients stays available as ``solver="slsqp"``.
 * **Dead time.** With ``delay = d`` control steps a command takes effect ``d`` steps after it is issued. The
   controller keeps the ``d`` commands in flight, rolls them out first and optimises only what it can
   still change; the first decision is the command issued now.
 * **Scaling.** Decisions are scaled by the half-range of their bounds and the cost by its value at the
-  warm start, which keeps SLSQP's tolerances meaningful for states of any magnitude.
+  warm start, which keeps the optimiser's tolerances meaningful for states of any magnitude.
 
 The model is anything with ``n_states``, ``n_controls``, ``drift(x, u)``, ``drift_jacobian(x, u)`` and
 ``diffusion(x, u)`` of the shapes of :class:`masmpc.IdentifiedSDE` (an identified model, or the true one
@@ -43,6 +51,7 @@ from scipy.optimize import minimize
 
 from ._rollout import Predictor
 from ._smpc_checks import _bounds, _positive_int, _weight
+from ._smpc_problem import SampleAverageProblem
 from ._sqp import Evaluation, Rejected, gauss_newton_sqp
 from .errors import ControlError
 
@@ -222,9 +231,10 @@ class SMPC:
         # decision acting at each control step: -1 for the commands in flight, then held after mc
         self._decision_index = np.minimum(np.arange(self.horizon) - self.delay, mc - 1)
         self._decision_index[:self.delay] = -1
-        # Gauss-Newton Hessian of the command and increment penalties (exact: they are quadratic), plan units
-        D = np.eye(mc * q) - np.eye(mc * q, k=-q)
-        self._hess_u = 2.0 * (np.kron(np.eye(mc), self.R_u) + D.T @ np.kron(np.eye(mc), self.R_du) @ D)
+        self._problem = SampleAverageProblem(
+            stage_weights=self._stage_weights, R_u=self.R_u, R_du=self.R_du, A=self.A, x_lo=self.x_lo,
+            x_hi=self.x_hi, first=1 + self.delay, back_off=self.back_off, du_lo=self.du_lo, du_hi=self.du_hi,
+            control_horizon=mc)
         span = self.u_hi - self.u_lo
         self._u_scale = np.where(np.isfinite(span) & (span > 0), 0.5 * span, 1.0)
         both = np.isfinite(self.u_lo) & np.isfinite(self.u_hi)
@@ -324,77 +334,17 @@ class SMPC:
         return r
 
     def _objective(self, xs, ss, plan, ref):
-        """Sample-average cost and its gradient w.r.t. the flattened plan."""
-        P = xs.shape[1]
-        err = xs - ref[:, None, :]  # (mp + 1, P, m)
-        werr = np.einsum("kij,kpj->kpi", self._stage_weights, err)
-        cost = float(np.einsum("kpi,kpi->", err, werr)) / P
-        grad = 2.0 * np.einsum("kpi,kpin->n", werr, ss) / P
-        du = np.diff(np.concatenate([self._last[None], plan]), axis=0)  # (mc, q)
-        cost += float(np.einsum("ij,ni,nj->", self.R_u, plan, plan) + np.einsum("ij,ni,nj->", self.R_du, du, du))
-        g_u = 2.0 * plan @ self.R_u
-        g_du = 2.0 * du @ self.R_du
-        g_u[:-1] -= g_du[1:]
-        g_u += g_du
-        grad = grad + g_u.reshape(-1)
-        return cost, grad
+        """Sample-average cost and its gradient w.r.t. the flattened plan (from the last command issued)."""
+        return self._problem.objective(xs, ss, plan, ref, self._last)
 
     def _gauss_newton(self, ss):
-        """Gauss-Newton Hessian of the cost w.r.t. the flattened plan, (n_dec, n_dec): exact for the command
-        terms, ``2/P sum_k,p S' Q_k S`` for the tracking terms (their second-order part is dropped)."""
-        n = ss.shape[-1]
-        P = ss.shape[1]
-        ws = np.matmul(self._stage_weights[:, None], ss)  # (mp + 1, P, m, n)
-        return (2.0 / P) * (ss.reshape(-1, n).T @ ws.reshape(-1, n)) + self._hess_u
+        return self._problem.gauss_newton(ss)
 
     def _state_constraints(self, xs, ss):
-        """Values (>= 0 when met) and Jacobians of the finite expectation bounds over k = 1..mp."""
-        first = 1 + self.delay  # the states before the first decision acts cannot be changed
-        P = xs.shape[1]
-        y = np.einsum("ci,kpi->kpc", self.A, xs[first:])  # (mp - delay, P, n_c)
-        dy = np.einsum("ci,kpin->kpcn", self.A, ss[first:])  # (mp - delay, P, n_c, n_dec)
-        mean, dmean = y.mean(axis=1), dy.mean(axis=1)
-        if self.back_off > 0 and P > 1:
-            # tightened bounds lo <= E[y] - kappa sd(y), E[y] + kappa sd(y) <= hi, with their gradients
-            dev = y - mean[:, None]
-            sd = np.sqrt(np.einsum("kpc,kpc->kc", dev, dev) / (P - 1))
-            dsd = np.einsum("kpc,kpcn->kcn", dev, dy - dmean[:, None]) / ((P - 1) * np.maximum(sd, 1e-300)[..., None])
-            lower, dlower = mean - self.back_off * sd, dmean - self.back_off * dsd
-            upper, dupper = mean + self.back_off * sd, dmean + self.back_off * dsd
-        else:
-            lower, dlower, upper, dupper = mean, dmean, mean, dmean
-        vals, jacs = [], []
-        lo_ok, hi_ok = np.isfinite(self.x_lo), np.isfinite(self.x_hi)
-        if lo_ok.any():
-            vals.append((lower[:, lo_ok] - self.x_lo[lo_ok]).reshape(-1))
-            jacs.append(dlower[:, lo_ok].reshape(-1, dmean.shape[-1]))
-        if hi_ok.any():
-            vals.append((self.x_hi[hi_ok] - upper[:, hi_ok]).reshape(-1))
-            jacs.append(-dupper[:, hi_ok].reshape(-1, dmean.shape[-1]))
-        if not vals:
-            return np.zeros(0), np.zeros((0, dmean.shape[-1]))
-        return np.concatenate(vals), np.concatenate(jacs)
+        return self._problem.state_constraints(xs, ss)
 
     def _increment_constraints(self, plan):
-        """Linear constraints du_min <= u_i - u_{i-1} <= du_max (u_{-1} = the last command)."""
-        mc, q = self.control_horizon, self.q
-        D = np.eye(mc * q) - np.eye(mc * q, k=-q)  # du = D @ plan_flat - [u_last, 0, ...]
-        off = np.zeros(mc * q)
-        off[:q] = self._last
-        du = D @ plan.reshape(-1) - off
-        vals, jacs = [], []
-        lo_ok = np.tile(np.isfinite(self.du_lo), mc)
-        hi_ok = np.tile(np.isfinite(self.du_hi), mc)
-        lo, hi = np.tile(self.du_lo, mc), np.tile(self.du_hi, mc)
-        if lo_ok.any():
-            vals.append(du[lo_ok] - lo[lo_ok])
-            jacs.append(D[lo_ok])
-        if hi_ok.any():
-            vals.append(hi[hi_ok] - du[hi_ok])
-            jacs.append(-D[hi_ok])
-        if not vals:
-            return np.zeros(0), np.zeros((0, mc * q))
-        return np.concatenate(vals), np.concatenate(jacs)
+        return self._problem.increment_constraints(plan, self._last)
 
     # ------------------------------------------------------------------ one control instant
     def step(self, x, reference) -> SMPCStep:
