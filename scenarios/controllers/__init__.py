@@ -9,9 +9,13 @@
 """
 
 from . import kinds, predictive  # noqa: F401 -- registers the kinds
+from .clipped_lqg import ClippedLQGDamping, ClippedLQGDesign, design_clipped_lqg, reduce_plant
 from .damping import GroundhookDamping, PassiveDamping, RandomDampingProbe, Sensors, SMPCDamping
 from .predictive import PredictorDamping
 from .registry import CONTROLLER_KINDS, BuildContext, Built, ControllerKind, parse_controller, register
+from .shaping import ComponentFit, LoadShaping, fit_load_shaping
 
-__all__ = ["CONTROLLER_KINDS", "BuildContext", "Built", "ControllerKind", "GroundhookDamping", "PassiveDamping",
-           "PredictorDamping", "RandomDampingProbe", "SMPCDamping", "Sensors", "parse_controller", "register"]
+__all__ = ["CONTROLLER_KINDS", "BuildContext", "Built", "ClippedLQGDamping", "ClippedLQGDesign", "ComponentFit",
+           "ControllerKind", "GroundhookDamping", "LoadShaping", "PassiveDamping", "PredictorDamping",
+           "RandomDampingProbe", "SMPCDamping", "Sensors", "design_clipped_lqg", "fit_load_shaping", "parse_controller",
+           "reduce_plant", "register"]

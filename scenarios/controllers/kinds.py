@@ -92,16 +92,16 @@ class ClippedLQG(ControllerKind):
     dt: float = key(0.1, unit="s", positive=True, doc="control interval")
     modes: int = key(8, minimum=1, doc="building modes of the reduced model")
     rho: float = key(0.03, positive=True, doc="force weight (force scaled by the passive damper's RMS force)")
+    model_error: float = key(0.01, minimum=0.0, doc="relative model error added to the sensor noise")
+    n_filters: int = key(3, minimum=0, doc="leading load components offered a shaping filter")
 
     def build(self, ctx: BuildContext) -> Built:
         from .clipped_lqg import ClippedLQGDamping, design_clipped_lqg
 
         if ctx.load_sample is None:
             raise ScenarioError(f"controllers.{self.label}: no load sample (the training run did not run)")
-        sample = np.asarray(ctx.load_sample)
-        if ctx.ground_motion:  # the equivalent floor forces -m_i a_g of a ground acceleration
-            masses = np.asarray(ctx.floor_masses, dtype=float)
-            sample = -np.outer(sample, masses)
-        design = design_clipped_lqg(ctx.plant, load_sample=sample, dt_load=ctx.dt, control_dt=self.dt,
-                                    sensors=ctx.sensors, noise_std=ctx.noise_std, modes=self.modes, rho=self.rho)
+        design = design_clipped_lqg(ctx.plant, load_sample=np.asarray(ctx.load_sample), dt_load=ctx.dt,
+                                    ground_motion=ctx.ground_motion, control_dt=self.dt, sensors=ctx.sensors,
+                                    noise_std=ctx.noise_std, modes=self.modes, rho=self.rho,
+                                    model_error=self.model_error, n_filters=self.n_filters)
         return Built(ClippedLQGDamping("ctrl", design), tuple(ctx.sensors), info={"reference": True})
