@@ -39,6 +39,7 @@ Until version 0.1 the load was a ``[wind]`` table with ``duration`` and ``skip``
 
 from __future__ import annotations
 
+import copy
 import difflib
 import math
 import tomllib
@@ -51,7 +52,7 @@ from .controllers.registry import CONTROLLER_KINDS, ControllerKind, parse_contro
 from .errors import ScenarioError
 from .loads import LoadKind, parse_load
 
-__all__ = ["Scenario", "SensorSpec", "TrainingSpec", "load", "parse", "shipped", "sensor_names"]
+__all__ = ["Scenario", "SensorSpec", "TrainingSpec", "load", "parse", "parse_table", "shipped", "sensor_names"]
 
 
 def sensor_names(floor: int) -> tuple[str, str, str, str]:
@@ -175,6 +176,9 @@ class Scenario:
     training : TrainingSpec
     path : Path or None
         The file it was read from.
+    table : dict or None
+        The scenario as a TOML table (what :meth:`with_keys` edits), kept in step by :meth:`replace` for
+        the fields that have a key.
     """
 
     name: str
@@ -194,6 +198,7 @@ class Scenario:
     sensors: SensorSpec = field(default_factory=SensorSpec)
     training: TrainingSpec = field(default_factory=TrainingSpec)
     path: Path | None = None
+    table: dict | None = field(default=None, compare=False, repr=False)
 
     @property
     def labels(self) -> tuple[str, ...]:
@@ -216,9 +221,35 @@ class Scenario:
         """A copy with some fields changed (e.g. a shorter ``duration`` for a quick look), re-validated."""
         from dataclasses import replace
 
-        out = replace(self, **changes)
+        table = self.table
+        if table is not None:
+            table = copy.deepcopy(table)
+            for name, value in changes.items():
+                where = _FIELD_KEYS.get(name)
+                if where is None:
+                    table = None  # a changed object (load, controllers, ...) has no single key
+                    break
+                _set_key(table, where, value)
+        out = replace(self, **changes, table=table)
         _check_consistency(out)
         return out
+
+    def with_keys(self, changes: dict[str, Any]) -> Scenario:
+        """A copy with scenario keys changed, in dotted form, re-parsed and validated like a file.
+
+        Keys are ``section.key`` (``load.mean_speed``, ``building.tmd_mass``, ``simulation.duration``,
+        ``training.duration``), top-level keys (``seed``) or ``controllers.<label>.<key>`` (e.g.
+        ``controllers.smpc.horizon``; the label is the controller's ``label``, by default its kind).
+        """
+        if self.table is None:
+            raise ScenarioError("with_keys: this scenario has no table (it was built in Python or a replace() "
+                                "changed an object); load it from a file or use replace()")
+        table = copy.deepcopy(self.table)
+        for k, v in changes.items():
+            if not isinstance(k, str) or not k:
+                raise ScenarioError(f"with_keys: expected dotted scenario keys, got {k!r}")
+            _set_key(table, k, v)
+        return parse_table(table, path=self.path)
 
 
 # --------------------------------------------------------------------------- parsing
@@ -363,6 +394,35 @@ def _check_consistency(sc: Scenario) -> None:
                                 f"{t.skip:g} s, got {t.duration:g} s")
 
 
+#: Scenario fields with a single key in the file (what :meth:`Scenario.replace` keeps in its table).
+_FIELD_KEYS = {"name": "name", "description": "description", "seed": "seed", "source": "building.source",
+               "tmd_mass": "building.tmd_mass", "tmd_rule": "building.tmd_rule", "tmd_floor": "building.tmd_floor",
+               "duration": "simulation.duration", "skip": "simulation.skip", "warmup": "simulation.warmup",
+               "dt": "simulation.dt", "fmi_version": "simulation.fmi_version"}
+
+
+def _set_key(table: dict, dotted: str, value) -> None:
+    parts = dotted.split(".")
+    if value is None and parts == ["simulation", "warmup"]:
+        value = "auto"
+    if parts[0] == "controllers":
+        if len(parts) != 3:
+            raise ScenarioError(f"{dotted}: expected controllers.<label>.<key>")
+        ctrls = table.get("controllers", [])
+        match = [c for c in ctrls if isinstance(c, dict) and c.get("label", c.get("kind")) == parts[1]]
+        if len(match) != 1:
+            labels = [c.get("label", c.get("kind")) for c in ctrls if isinstance(c, dict)]
+            raise ScenarioError(f"{dotted}: expected one of the controller labels {labels}, got {parts[1]!r}")
+        match[0][parts[2]] = value
+        return
+    node = table
+    for p in parts[:-1]:
+        node = node.setdefault(p, {})
+        if not isinstance(node, dict):
+            raise ScenarioError(f"{dotted}: {p!r} is not a table")
+    node[parts[-1]] = value
+
+
 def parse(text: str, *, path: Path | None = None) -> Scenario:
     """A :class:`Scenario` from TOML text (``path``: where it was read, for messages and relative files)."""
     where = f" in {path}" if path else ""
@@ -370,13 +430,21 @@ def parse(text: str, *, path: Path | None = None) -> Scenario:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"scenario{where}: not valid TOML ({exc})") from None
+    return parse_table(doc, path=path)
+
+
+def parse_table(doc: dict, *, path: Path | None = None) -> Scenario:
+    """A :class:`Scenario` from a parsed TOML table (see :func:`parse`)."""
+    where = f" in {path}" if path else ""
+    doc = copy.deepcopy(doc)
+    table = copy.deepcopy(doc)
     if "wind" in doc:
         raise ScenarioError(f"wind: the [wind] table is now [load] with kind = \"along_wind\" (its keys are the "
                             f"same) and duration / skip in [simulation]{where}")
     _check_keys("", doc, _TOP)
     if not isinstance(doc.get("name"), str) or not doc["name"]:
         raise ScenarioError(f"name: expected a non-empty string{where}, got {doc.get('name')!r}")
-    args: dict[str, Any] = {"name": doc["name"], "path": path}
+    args: dict[str, Any] = {"name": doc["name"], "path": path, "table": table}
     if "description" in doc:
         if not isinstance(doc["description"], str):
             raise ScenarioError(f"description: expected a string, got {doc['description']!r}")
@@ -424,4 +492,9 @@ def load(name_or_path) -> Scenario:
         hint = f" (did you mean {close[0]!r}?)" if close else ""
         raise ScenarioError(f"scenario: expected a shipped name ({', '.join(shipped())}) or a TOML file, got "
                             f"{text_name!r}{hint}")
-    return parse(path.read_text(), path=path)
+    try:
+        text = path.read_bytes().decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(f"scenario {path}: expected UTF-8 text, got an undecodable byte at offset {exc.start}"
+                            ) from None
+    return parse(text, path=path)

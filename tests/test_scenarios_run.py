@@ -201,3 +201,26 @@ def test_fmi3_fmus_give_the_same_runs_as_fmi2(tmp_path):
         x2, x3 = r2.responses[label].displacement, r3.responses[label].displacement
         # one generated C core behind both FMI wrappers: identical arithmetic
         np.testing.assert_array_equal(x2, x3)
+
+
+def test_with_keys_edits_the_scenario_table_like_a_file():
+    sc = scn.load("benchmark76-acrosswind")
+    s2 = sc.with_keys({"load.mean_speed": 20.0, "controllers.smpc.horizon": 40, "seed": 3,
+                       "building.tmd_mass": 400e3})
+    assert (s2.load.mean_speed, s2.controllers[3].horizon, s2.seed, s2.tmd_mass) == (20.0, 40, 3, 400e3)
+    assert sc.load.mean_speed == 26.8  # the original is unchanged
+    # replace() keeps the table in step for fields with a key
+    assert sc.replace(duration=30.0).with_keys({"seed": 1}).duration == 30.0
+    with pytest.raises(ScenarioError, match=r"controllers.nope.x: expected one of the controller labels"):
+        sc.with_keys({"controllers.nope.x": 1})
+    with pytest.raises(ScenarioError, match=r"load.mean_sped: unknown key \(did you mean 'mean_speed'\?\)"):
+        sc.with_keys({"load.mean_sped": 1.0})
+    with pytest.raises(ScenarioError, match="has no table"):
+        sc.replace(controllers=sc.controllers[:1]).with_keys({"seed": 1})
+
+
+def test_non_utf8_scenario_file_is_a_scenario_error(tmp_path):
+    path = tmp_path / "bad.toml"
+    path.write_bytes(b'name = "\xff"\n')
+    with pytest.raises(ScenarioError, match="expected UTF-8 text"):
+        scn.load(path)
