@@ -263,13 +263,16 @@ def _subproblem(ev, z, lo, hi, box_lo, box_hi, A, b, nu, I_n, lam0):
     """The elastic QP at z: step d, all multipliers, those of the linearised state constraints, converged."""
     n = z.size
     nc = ev.c.size
-    H = ev.H + 1e-8 * max(float(np.trace(ev.H)) / n, 1e-300) * I_n
+    H = ev.H + max(1e-8 * float(np.trace(ev.H)) / n, 1e-12) * I_n  # a floor keeps H positive definite
     rows = [ev.Jc, A, I_n[box_lo], -I_n[box_hi]]
     G = np.vstack(rows)
     h = np.concatenate([-ev.c, b - A @ z, (lo - z)[box_lo], (z - hi)[box_hi]])
     upper = np.full(h.size, np.inf)
     upper[:nc] = nu
-    d, lam, ok = solve_qp(H, ev.g, G, h, upper, lam0=lam0)
+    try:
+        d, lam, ok = solve_qp(H, ev.g, G, h, upper, lam0=lam0)
+    except np.linalg.LinAlgError:
+        ok = False
     if not ok:  # a degenerate active set: the interior point does not mind
         d, lam, ok = solve_qp_interior(H, ev.g, G, h, upper)
     return d, lam, lam[:nc], ok

@@ -283,10 +283,6 @@ class SMPC:
         return self._last.copy()
 
     # ------------------------------------------------------------------ model pieces
-    def _factor(self, x, u) -> np.ndarray:
-        """S with S S^T = Gamma(x, u) (Cholesky with a jitter, eigen-decomposition fallback), (P, m, m)."""
-        return self._predictor.factor(x, u)
-
     def _auto_substeps(self, x0: np.ndarray) -> int:
         if self.substeps != "auto":
             return int(self.substeps)
