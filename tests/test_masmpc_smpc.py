@@ -405,3 +405,34 @@ def test_get_and_set_state_redo_a_step_identically():
     np.testing.assert_array_equal(ctrl.get_state()["in_flight"], [first.u, a.u])  # the two commands in flight
     with pytest.raises(ControlError, match="state: expected a dict returned by SMPC.get_state"):
         ctrl.set_state({"last": 1})
+
+
+# --------------------------------------------------------------------------- the QP of the SQP
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_dual_active_set_qp_meets_kkt_and_agrees_with_the_interior_point(seed):
+    from masmpc._sqp import solve_qp, solve_qp_interior
+
+    rng = np.random.default_rng(seed)
+    n = 6
+    B = rng.normal(size=(n, n))
+    H = B @ B.T + 0.1 * np.eye(n)
+    g = rng.normal(size=n) * 5
+    # box rows (lo and hi of every variable: dependent pairs), a few general rows, two elastic rows that
+    # cannot both hold (G d >= 1 and -G d >= 1)
+    a = rng.normal(size=n)
+    G = np.vstack([np.eye(n), -np.eye(n), rng.normal(size=(3, n)), a, -a])
+    h = np.concatenate([-np.ones(n), -np.ones(n), rng.normal(size=3) - 0.5, [1.0, 1.0]])
+    upper = np.concatenate([np.full(2 * n + 3, np.inf), [4.0, 4.0]])
+    d, lam, ok = solve_qp(H, g, G, h, upper)
+    d_ip, lam_ip, ok_ip = solve_qp_interior(H, g, G, h, upper)
+    assert ok and ok_ip
+    res = G @ d - h
+    # KKT to the solver tolerance (1e-10 relative to the data, ~1e-8 here): stationarity, hard rows
+    # feasible, multipliers in [0, upper], complementarity (elastic rows: violated only at the price)
+    np.testing.assert_allclose(H @ d + g - G.T @ lam, 0.0, atol=1e-8)
+    hard = np.isinf(upper)
+    assert res[hard].min() >= -1e-8 and lam.min() >= 0 and np.all(lam <= upper)
+    np.testing.assert_allclose(lam[hard] * res[hard], 0.0, atol=1e-8)
+    assert np.all((res[~hard] >= -1e-8) | (lam[~hard] >= upper[~hard] - 1e-8))
+    # the interior point stops at mu ~ 1e-10: the same minimiser to ~1e-6
+    np.testing.assert_allclose(d, d_ip, atol=1e-6)
