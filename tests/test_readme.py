@@ -17,7 +17,7 @@ def test_readme_has_two_quickstart_commands():
     quick = text.split("## Quickstart", 1)[1].split("\n## ", 1)[0]
     commands = re.findall(r"```bash\n(.*?)```", quick, flags=re.S)
     assert [c.strip() for c in commands] == [
-        "pip install -e . && masmpc run benchmark76-wind",
+        "pip install -e . && masmpc run benchmark76-acrosswind",
         "pip install -e '.[test]' && pytest -q",
     ]
 
