@@ -26,7 +26,10 @@ A run whose component fails keeps what was recorded up to the failure (its error
 
 from __future__ import annotations
 
+import hashlib
 import json
+import os
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -46,7 +49,7 @@ from .report import RunRecord, write_figures, write_rrd
 from .scenario import Scenario
 from .training import train_predictor, train_sde
 
-__all__ = ["Building", "ScenarioResult", "run_scenario", "warmup_time"]
+__all__ = ["Building", "ScenarioResult", "fmu_cache_key", "run_scenario", "warmup_time"]
 
 
 @dataclass(frozen=True)
@@ -214,12 +217,41 @@ def draw_load(sc: Scenario, building: Building, duration: float, seed) -> LoadRe
 
 
 # --------------------------------------------------------------------------- stages
-def _export(sc: Scenario, b: Building, out: Path) -> dict[str, Path]:
+def _export(sc: Scenario, b: Building, out: Path, cache=None) -> dict[str, Path]:
+    if cache is not None:
+        return {"tmd": _cached_fmu(sc, b.plant, Path(cache), "b76_tmd"),
+                "bare": _cached_fmu(sc, b.bare_plant, Path(cache), "b76_bare")}
     fmus = out / "fmu"
     return {"tmd": export_plant(b.plant, fmus / "b76_tmd.fmu", fmi_version=sc.fmi_version, step=sc.dt,
                                 model_identifier="b76_tmd"),
             "bare": export_plant(b.bare_plant, fmus / "b76_bare.fmu", fmi_version=sc.fmi_version, step=sc.dt,
                                  model_identifier="b76_bare")}
+
+
+def fmu_cache_key(sc: Scenario, model: str) -> dict[str, Any]:
+    """What the plant FMU ``model`` (``"b76_tmd"`` or ``"b76_bare"``) of ``sc`` depends on: the building keys
+    (the TMD's only for ``b76_tmd``), the step, the FMI version and the package version."""
+    from importlib.metadata import version
+
+    key: dict[str, Any] = {"model": model, "source": sc.source, "dt": sc.dt, "fmi_version": sc.fmi_version,
+                           "package": version("masmpc")}
+    if model == "b76_tmd":
+        key.update(tmd_mass=sc.tmd_mass, tmd_rule=sc.tmd_rule, tmd_floor=sc.tmd_floor)
+    return key
+
+
+def _cached_fmu(sc: Scenario, plant, cache: Path, model: str) -> Path:
+    # cache/<model>-<hash of the key>/<model>.fmu; key.json is written (atomically) after the FMU, so both
+    # present means a complete export; concurrent exports of one key write the same bytes (atomic replace)
+    text = json.dumps(fmu_cache_key(sc, model), sort_keys=True)
+    folder = cache / f"{model}-{hashlib.sha256(text.encode()).hexdigest()[:16]}"
+    path, stamp = folder / f"{model}.fmu", folder / "key.json"
+    if not (stamp.is_file() and path.is_file()):
+        export_plant(plant, path, fmi_version=sc.fmi_version, step=sc.dt, model_identifier=model)
+        tmp = folder / f".key-{os.getpid()}-{threading.get_ident()}.json"
+        tmp.write_text(text)
+        os.replace(tmp, stamp)
+    return path
 
 
 def _train(sc: Scenario, b: Building, fmus, warmup: float, seeds, log) -> tuple[dict[str, Any], LoadRecord]:
@@ -279,7 +311,8 @@ def _run_controller(sc: Scenario, b: Building, fmus, load: LoadRecord, kind, ctx
 
 
 def run_scenario(sc: Scenario, out_dir, *, log: Callable[[str], None] | None = None, write: bool = True,
-                 figures: bool = True, rrd: bool = True, rrd_every: float = 0.05) -> ScenarioResult:
+                 figures: bool = True, rrd: bool = True, rrd_every: float = 0.05,
+                 fmu_cache=None) -> ScenarioResult:
     """Run every controller of ``sc`` and the uncontrolled building; write the results to ``out_dir``.
 
     Parameters
@@ -296,6 +329,10 @@ def run_scenario(sc: Scenario, out_dir, *, log: Callable[[str], None] | None = N
         Write the figures and the rerun recording (with ``write``).
     rrd_every : float
         Sample interval of the rerun recording, s (the criteria always use every step).
+    fmu_cache : path-like, optional
+        A folder of plant FMUs to reuse: ``<fmu_cache>/<model>-<hash>/<model>.fmu``, keyed by
+        :func:`fmu_cache_key` (building keys, step, FMI version, package version), exported there when
+        missing. Default: export both FMUs into ``out_dir/fmu`` on every call.
 
     Returns
     -------
@@ -320,13 +357,13 @@ def run_scenario(sc: Scenario, out_dir, *, log: Callable[[str], None] | None = N
 
     stage("models and FMUs")
     b = build_building(sc)
-    fmus = _export(sc, b, out)
+    fmus = _export(sc, b, out, fmu_cache)
     done("models and FMUs")
     plant = b.plant
     warmup = warmup_time(sc, b)
     log(f"scenario {sc.name}: {b.model.n_dof} DOF, TMD {sc.tmd_mass / 1e3:g} t on floor {sc.tmd_floor}, c in "
         f"[{plant.c_min:.4g}, {plant.c_max:.4g}] N s/m (tuned {plant.c_nominal:.4g}); FMI {sc.fmi_version} FMUs "
-        f"in {out / 'fmu'}")
+        f"in {fmus['tmd'].parent}")
 
     stage("load")
     load = draw_load(sc, b, warmup + sc.duration, seeds["load"])
@@ -388,7 +425,7 @@ def run_scenario(sc: Scenario, out_dir, *, log: Callable[[str], None] | None = N
                             damping={k: v["damping"] for k, v in extras.items()}, time=rec_time, models=models,
                             info=info, seismic=seismic, warmup=warmup, errors=errors, timings=timings)
     if write:
-        result = _write(result, out, figures=figures, rrd=rrd, rrd_every=rrd_every)
+        result = _write(result, out, figures=figures, rrd=rrd, rrd_every=rrd_every, fmus=fmus)
     return result
 
 
@@ -442,8 +479,9 @@ def _jsonable(v):
     return v if isinstance(v, str | int | float | bool | type(None)) else str(v)
 
 
-def _write(result: ScenarioResult, out: Path, *, figures: bool, rrd: bool, rrd_every: float) -> ScenarioResult:
-    files = {"fmu_tmd": out / "fmu" / "b76_tmd.fmu", "fmu_bare": out / "fmu" / "b76_bare.fmu"}
+def _write(result: ScenarioResult, out: Path, *, figures: bool, rrd: bool, rrd_every: float,
+           fmus: dict[str, Path]) -> ScenarioResult:
+    files = {"fmu_tmd": fmus["tmd"], "fmu_bare": fmus["bare"]}
     sc = result.scenario
     text = [f"scenario {sc.name}: {sc.description}", f"load: {sc.load.describe()}",
             f"warm-up {result.warmup:g} s, evaluated {sc.duration:g} s from t = {sc.skip:g} s", "",
