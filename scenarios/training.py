@@ -7,26 +7,46 @@ every run. Its sensor record gives
 * ``"sde"`` (:func:`train_sde`): the paper's SDE of the four sensors, :func:`masmpc.identify_sde` on
   windows of the record with the damping departure as the control (for ``paper_smpc``);
 * ``"predictor"`` (:func:`train_predictor`): the output-only linear predictor with memory,
-  :func:`masmpc.varx.identify_varx` on the sensors sampled every ``sample_dt`` with the damper force's
-  departure ``u_k = -(c_k - c_nominal) sv_k`` as the known input (for ``lq`` and ``smpc``), the order chosen
-  by the scenario's criterion over ``[min_order, max_order]``.
+  :func:`masmpc.varx.identify_varx` (ridge, the ridge weight chosen on the held-out end of the record) on
+  the sensors sampled every ``sample_dt``, with the damper force's departure from the tuned damper averaged
+  over each sample interval as the known input, ``u_k = mean_[t_k, t_k+1) -(c(t) - c_nominal) sv(t)`` (N,
+  ``sv`` the measured stroke velocity at every master step; :func:`predictor_data`), fitted at every
+  candidate order of ``[min_order, max_order]`` (at most five, evenly spaced) on the whole record and on each
+  of its halves.
 
-Quality gate (never worse than passive because of a bad fit). A model identified from one probe run can be
-wrong in ways its own statistics do not show (a study found spectral radii that did not tell the bad fits
-apart), and a controller evaluated on the model it was designed on always looks good. So the predictor is
-also fitted, at the chosen order, on each half of the training record: the two half-models differ from the
-full-record model about as much as the full-record model differs from the truth (each half has half the
-data), and they did not see the other half. A controller designed on the full model is simulated in closed
-loop, with its clipping and the bilinear damper force, on each half-model, against a passive run of the
-same model on the same innovation draws. For ``lq`` the gate walks a ladder of force weights
-``rho x (0.1, 1, 10, 100)`` and deploys the one whose worst predicted ratio to passive over the two
-half-models is lowest, provided that worst ratio is below ``1 - gate`` (``training.gate``, default 0.01:
-a predicted gain of at least 1 % on both halves); when none passes, the passive TMD is deployed and the
-run's report says why. The ``smpc`` kind deploys when the default ``lq`` passes.
+Why the interval average: the force the damper makes over a sample interval is ``-(c - c_nominal) sv(t)``
+with ``sv`` changing within the interval; its average is the input that acts, the product at the sample
+instant is an approximation whose error is a bilinear term the linear model cannot carry. The controllers
+record the same average of the force they applied (:class:`scenarios.controllers.predictive.PredictorDamping`).
+Measured on the across-wind load (``/tmp`` study, 6 training draws): it removed the worst fits.
+
+Quality gate and order choice (never worse than passive because of a bad fit). A model identified from one
+probe run can be wrong in ways its own statistics do not show: the one-step held-out error chose orders
+whose LQ was 30-50 % worse than passive on the true plant while orders 18-30 at 0.2 s gave 0.75-0.90 of
+passive on the same records, and the identified models are often slightly unstable open loop (spectral
+radius 1.001-1.004: the narrow-band load's poles), so a long closed-loop simulation on the model compares
+against an exploding passive run (the previous gate predicted ratios of 0.03 for controllers that were 40 %
+worse than passive). The gate therefore
+
+1. designs a controller for every candidate (order p, force weight ``rho x (1, 3, 10, 30)``) on the
+   whole-record model of order p;
+2. predicts each design's closed loop on every **half-model** (each candidate order fitted on each half of
+   the record: models that did not see the other half and differ from the truth about as much as the
+   whole-record model does, at every order, so that a design exploiting the quirks of its own order is
+   exposed by the others): ``_GATE_STARTS`` finite-horizon simulations of ``_GATE_SECONDS`` started from
+   measured windows of the training record (the model's own innovations, the clipping and the bilinear
+   damper force), against the passive damper (u = 0) on the same innovation draws; the first
+   ``_GATE_BURN`` of each window is left out;
+3. scores each design by its **worst** predicted RMS ratio of the first output (the TMD floor's
+   displacement) over the half-models, and deploys the design with the lowest score if that score is below
+   ``1 - gate`` (``training.gate``); otherwise the passive TMD is deployed and the run's report says why.
+
+The ``smpc`` kind deploys on the order the default ``lq`` design was given, when that design passes.
 """
 
 from __future__ import annotations
 
+import math
 import warnings
 from dataclasses import dataclass, field
 from typing import Any
@@ -37,11 +57,16 @@ from masmpc import ControlError
 
 from .errors import ScenarioError
 
-__all__ = ["PredictorModel", "GateDecision", "train_sde", "train_predictor", "predictor_data"]
+__all__ = ["PredictorModel", "GateDecision", "train_sde", "train_predictor", "predictor_data",
+           "predicted_ratios"]
 
-_GATE_STEPS = 3000  # closed-loop simulation length on each model, predictor steps (300 s at 0.1 s)
-_GATE_PATHS = 2
-_RHO_LADDER = (0.1, 1.0, 10.0, 100.0)
+_GATE_SECONDS = 30.0  # length of each predicted closed-loop window, s
+_GATE_BURN = 6.0  # start of each window left out of the predicted RMS, s
+_GATE_STARTS = 16  # windows per model (evenly spread over the training record)
+_RHO_LADDER = (1.0, 3.0, 10.0, 30.0)
+_MAX_CANDIDATES = 5
+SV_WEIGHTS = np.array([0.0, -1.0, 0.0, 1.0])  # sv = v_tmd - v_floor (m/s) from [x_floor, v_floor, x_tmd, v_tmd]
+STROKE_WEIGHTS = np.array([-1.0, 0.0, 1.0, 0.0])  # stroke = x_tmd - x_floor (m)
 
 
 @dataclass(frozen=True)
@@ -52,27 +77,37 @@ class GateDecision:
     ----------
     rho : float or None
         The force weight deployed (None: fall back to the passive TMD).
+    order : int or None
+        The predictor order deployed (None: fallback).
     reason : str
-        Why, with the predicted ratios to passive on every model.
-    ratios : dict of float to tuple of float
-        Per tried ``rho``, the predicted RMS ratio (controlled / passive) on the full and the half models.
+        Why, with the best predicted ratios.
+    ratios : dict of (int, float) to tuple of float
+        Per tried ``(order, rho)``, the predicted RMS ratio (controlled / passive) of the first output on every
+        half-model (orders in increasing order, first half then second); inf where no stable design exists.
     """
 
     rho: float | None
+    order: int | None
     reason: str
-    ratios: dict[float, tuple[float, ...]] = field(default_factory=dict)
+    ratios: dict[tuple[int, float], tuple[float, ...]] = field(default_factory=dict)
 
 
 @dataclass(frozen=True, eq=False)
 class PredictorModel:
-    """The identified output-only predictor of a scenario and what the controllers need with it.
+    """The identified output-only predictors of a scenario and what the controllers need with them.
 
     Attributes
     ----------
-    fit : masmpc.varx.VARXFit
-        The identification result on the whole training record (order chosen by the criterion).
-    halves : tuple of masmpc.varx.LinearPredictor
-        The same order fitted on each half of the record (for the quality gate).
+    fits : dict of int to masmpc.varx.VARXFit
+        The identification on the whole training record at every candidate order.
+    halves : dict of int to tuple of masmpc.varx.LinearPredictor
+        The same orders fitted on each half of the record (the gate's evaluation models).
+    order : int
+        The order deployed by the default ``lq`` design (the smallest candidate when the gate refused).
+    y_record : ndarray, shape (n, ny)
+        The sampled training outputs (m, m/s): the gate starts its predictions from windows of it.
+    u_record : ndarray, shape (n, 1)
+        The known inputs of the same samples, N.
     y_scale : ndarray, shape (ny,)
         RMS of each output over the training record (m, m/s): the weights' scale.
     u_scale : float
@@ -82,14 +117,18 @@ class PredictorModel:
     c_nominal, c_min, c_max : float
         Damping, N s/m.
     gate : float
-        Predicted gain (fraction) the deployed controller must show on both half-models.
+        Predicted gain (fraction) the deployed controller must show on every half-model.
     deploy : bool
-        Whether a clipped LQ with the default weights passes the gate (the ``smpc`` kind's condition).
+        Whether the default ``lq`` design passed the gate (the ``smpc`` kind's condition).
     reason : str
+    default_decision : GateDecision or None
     """
 
-    fit: Any
-    halves: tuple[Any, ...]
+    fits: dict[int, Any]
+    halves: dict[int, tuple[Any, ...]]
+    order: int
+    y_record: np.ndarray
+    u_record: np.ndarray
     y_scale: np.ndarray
     u_scale: float
     sv_weights: np.ndarray
@@ -103,81 +142,167 @@ class PredictorModel:
     default_decision: GateDecision | None = None
 
     @property
+    def fit(self):
+        """The deployed order's :class:`masmpc.varx.VARXFit`."""
+        return self.fits[self.order]
+
+    @property
     def predictor(self):
-        return self.fit.predictor
+        """The deployed order's predictor (:class:`masmpc.varx.LinearPredictor`)."""
+        return self.fits[self.order].predictor
+
+    def predictor_of(self, order: int):
+        return self.fits[order].predictor
 
     def gate_lq(self, kind, ctx=None) -> GateDecision:
-        """Walk the ``rho`` ladder of an ``lq`` kind (see the module docstring)."""
-        ratios: dict[float, tuple[float, ...]] = {}
-        models = (self.predictor, *self.halves)
-        passive = [_closed_loop_rms(m, None, self, seed=i) for i, m in enumerate(models)]
-        best, best_worst = None, np.inf
-        for mult in _RHO_LADDER:
-            rho = kind.rho * mult
-            try:
-                K = np.asarray(kind.design(self, rho).K)[0]
-            except ControlError:  # no stabilising LQ at this weight: the gate rejects it
-                ratios[rho] = (np.inf,) * len(models)
-                continue
-            r = tuple(_closed_loop_rms(m, K, self, seed=i) / passive[i] for i, m in enumerate(models))
-            ratios[rho] = r
-            worst = max(r[1:])
-            if worst < best_worst:
-                best, best_worst = rho, worst
-        txt = "; ".join(f"rho {k:g}: " + ", ".join(f"{x:.3f}" for x in v) for k, v in ratios.items())
-        if best is not None and best_worst < 1.0 - self.gate:
-            return GateDecision(best, f"rho {best:g} (worst half-model ratio to passive {best_worst:.3f}; full, "
-                                      f"halves per rho: {txt})", ratios)
-        return GateDecision(None, f"no force weight is predicted to beat passive by {100 * self.gate:g} % on both "
-                                  f"half-models (full, halves per rho: {txt})", ratios)
+        """Designs of an ``lq`` kind over the candidate orders and force weights, judged on the half-models
+        (see the module docstring)."""
+        designs, keys, ratios = [], [], {}
+        for p in sorted(self.fits):
+            for mult in _RHO_LADDER:
+                rho = kind.rho * mult
+                try:
+                    K = np.asarray(kind.design(self, rho, order=p).K)[0]
+                except ControlError:  # no stabilising LQ at this weight: the gate rejects it
+                    ratios[(p, rho)] = (math.inf,)
+                    continue
+                designs.append((p, K))
+                keys.append((p, rho))
+        evals = [m for p in sorted(self.halves) for m in self.halves[p]]
+        if designs:
+            r = predicted_ratios(evals, designs, self)  # (n_models, n_designs)
+            for j, k in enumerate(keys):
+                ratios[k] = tuple(float(x) for x in r[:, j])
+        score = {k: max(v) for k, v in ratios.items()}
+        best = min(score, key=score.get)
+        top = sorted(score.items(), key=lambda kv: kv[1])[:3]
+        txt = "; ".join(f"order {p}, rho {rho:g}: worst {s:.3f}" for (p, rho), s in top)
+        if score[best] < 1.0 - self.gate:
+            p, rho = best
+            return GateDecision(rho, p, f"order {p}, rho {rho:g}: worst predicted ratio to passive on the "
+                                        f"{len(evals)} half-models {score[best]:.3f} (best designs: {txt})", ratios)
+        return GateDecision(None, None, f"no design is predicted to beat passive by {100 * self.gate:g} % on every "
+                                        f"half-model (best designs: {txt})", ratios)
 
 
-def _closed_loop_rms(model, K, pm: PredictorModel, *, seed: int) -> float:
-    """RMS of the scaled roof displacement (the first output over its scale) of ``model`` under the clipped
-    LQ ``K`` (None: passive), with the bilinear damper force; innovations from a fixed generator."""
-    rng = np.random.default_rng(1000 + seed)
-    nz, ny = model.n_states, model.n_outputs
-    F, G, E, H = model.F, model.G, model.E, model.H
-    chol = np.linalg.cholesky(model.noise_cov + 1e-300 * np.eye(ny))
-    n_paths = _GATE_PATHS
-    z = np.zeros((n_paths, nz))
+def predicted_ratios(models, designs, pm: PredictorModel, *, seed: int = 0) -> np.ndarray:
+    """Predicted RMS ratio (controlled / passive) of the first output of clipped LQ designs on models.
+
+    Parameters
+    ----------
+    models : sequence of LinearPredictor
+        The evaluation models.
+    designs : sequence of (int, ndarray)
+        ``(order, K)``: a gain ``u* = -K z`` on the companion state of that order (built from the simulated
+        outputs and inputs, whatever the evaluation model's order).
+    pm : PredictorModel
+        The training record (windows to start from), the stroke-velocity weights and the damping bounds.
+
+    Returns
+    -------
+    ndarray, shape (n_models, n_designs)
+        ``sqrt(sum y1^2 (design) / sum y1^2 (passive))`` over ``_GATE_STARTS`` windows of ``_GATE_SECONDS``
+        after ``_GATE_BURN`` (inf where a simulation diverges). The passive and controlled runs of a model
+        share their innovation draws (common random numbers).
+    """
+    ys, us = pm.y_record, pm.u_record
+    dt = float(models[0].dt)
+    T = int(round(_GATE_SECONDS / dt))
+    burn = int(round(_GATE_BURN / dt))
+    P = max([m.order for m in models] + [p for p, _ in designs])
+    n = ys.shape[0]
+    starts = np.linspace(P - 1, n - 1, _GATE_STARTS).astype(int)
+    y0 = np.stack([ys[s - P + 1:s + 1] for s in starts])  # (S, P, ny) oldest first
+    u0 = np.stack([us[s - P + 1:s + 1] for s in starts])  # (S, P, nu); the last entry is replaced
+    S, ny = y0.shape[0], y0.shape[2]
+    nD = len(designs) + 1  # passive first
     w = pm.sv_weights
     dc_lo, dc_hi = pm.c_min - pm.c_nominal, pm.c_max - pm.c_nominal
-    burn = min(500, _GATE_STEPS // 3)
-    acc, cnt = 0.0, 0
-    e_all = rng.standard_normal((_GATE_STEPS, n_paths, ny)) @ chol.T
-    for k in range(_GATE_STEPS):
-        y = z @ H.T
-        if K is None:
-            u = np.zeros(n_paths)
-        else:
+    out = np.empty((len(models), len(designs)))
+    for i, m in enumerate(models):
+        rng = np.random.default_rng(seed + i)
+        chol = np.linalg.cholesky(m.noise_cov + 1e-300 * np.eye(ny))
+        e = rng.standard_normal((T, S, ny)) @ chol.T
+        Y = np.repeat(y0[None], nD, 0)  # (nD, S, P, ny)
+        U = np.repeat(u0[None], nD, 0)
+        U[:, :, -1] = 0.0
+        pe = m.order
+        A = np.asarray(m.A)  # (p, ny, ny), lag-major
+        B = np.asarray(m.B)  # (p, ny, nu)
+        acc = np.zeros(nD)
+        ok = True
+        for t in range(T):
+            y = Y[:, :, -1]  # (nD, S, ny)
             sv = y @ w
-            u_star = -(z @ K)
-            with np.errstate(divide="ignore", invalid="ignore"):
-                dc = np.where(np.abs(sv) > 1e-12, -u_star / sv, 0.0)
-            dc = np.clip(dc, dc_lo, dc_hi)
-            u = -dc * sv
-        z = z @ F.T + np.outer(u, G[:, 0]) + e_all[k] @ E.T
-        if not np.all(np.isfinite(z)) or np.max(np.abs(z)) > 1e12:
-            return np.inf
-        if k >= burn:
-            acc += float(np.sum((y[:, 0] / pm.y_scale[0]) ** 2))
-            cnt += n_paths
-    return float(np.sqrt(acc / cnt))
+            u = np.zeros((nD, S))
+            for j, (p, K) in enumerate(designs, start=1):
+                z = np.concatenate([Y[j, :, P - p:][:, ::-1].reshape(S, -1),
+                                    U[j, :, P - p:-1, :][:, ::-1].reshape(S, -1)], axis=1)
+                u_star = -(z @ K)
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    dc = np.where(np.abs(sv[j]) > 1e-12, -u_star / sv[j], 0.0)
+                u[j] = -np.clip(dc, dc_lo, dc_hi) * sv[j]
+            U[:, :, -1, 0] = u
+            yn = (np.einsum("lab,dslb->dsa", A, Y[:, :, P - pe:][:, :, ::-1])
+                  + np.einsum("lab,dslb->dsa", B, U[:, :, P - pe:][:, :, ::-1]) + e[t][None])
+            if not np.all(np.isfinite(yn)) or np.max(np.abs(yn)) > 1e6 * np.max(pm.y_scale):
+                ok = False
+                break
+            Y = np.concatenate([Y[:, :, 1:], yn[:, :, None]], axis=2)
+            U = np.concatenate([U[:, :, 1:], np.zeros_like(U[:, :, :1])], axis=2)
+            if t >= burn:
+                acc += np.sum(yn[:, :, 0] ** 2, axis=1)
+        if not ok:
+            out[i] = math.inf
+            continue
+        with np.errstate(divide="ignore", invalid="ignore"):
+            r = np.sqrt(acc[1:] / acc[0])
+        out[i] = np.where(np.isfinite(r), r, math.inf)
+    return out
 
 
 def predictor_data(y: np.ndarray, c: np.ndarray, *, c_nominal: float, sv_weights: np.ndarray,
                    every: int) -> tuple[np.ndarray, np.ndarray]:
-    """Samples every ``every`` steps of the sensors ``y`` (n, ny) and the applied damping ``c`` (n,) -> the
-    predictor's outputs (m, ny) and known inputs (m, 1), ``u_k = -(c_k - c_nominal) sv_k`` (N)."""
-    ys = np.asarray(y)[::every]
-    cs = np.asarray(c)[::every]
-    u = -(cs - c_nominal) * (ys @ sv_weights)
-    return ys, u[:, None]
+    """The predictor's samples from a record at the master step.
+
+    Parameters
+    ----------
+    y : ndarray, shape (n, ny)
+        Sensors at every master step (m, m/s).
+    c : ndarray, shape (n,)
+        Applied damping over each master step, N s/m.
+    c_nominal : float
+        Tuned damping, N s/m.
+    sv_weights : ndarray, shape (ny,)
+        ``sv = sv_weights' y``, m/s.
+    every : int
+        Master steps per sample.
+
+    Returns
+    -------
+    ys : ndarray, shape (m, ny)
+        ``y`` at every ``every``-th step (m = n // every).
+    us : ndarray, shape (m, 1)
+        The force departure ``-(c - c_nominal) sv`` averaged over the ``every`` steps from each sample, N.
+    """
+    y = np.asarray(y, dtype=float)
+    c = np.asarray(c, dtype=float)
+    m = y.shape[0] // every
+    if m < 2:
+        raise ScenarioError(f"training: expected a record of at least {2 * every} steps, got {y.shape[0]}")
+    f = -(c[:m * every] - c_nominal) * (y[:m * every] @ sv_weights)
+    return y[:m * every:every], f.reshape(m, every).mean(axis=1)[:, None]
+
+
+def candidate_orders(spec) -> tuple[int, ...]:
+    """At most five orders evenly spaced over ``[spec.min_order, spec.max_order]`` (both ends included)."""
+    lo, hi = int(spec.min_order), int(spec.max_order)
+    n = min(_MAX_CANDIDATES, hi - lo + 1)
+    return tuple(sorted({int(round(x)) for x in np.linspace(lo, hi, n)}))
 
 
 def train_predictor(y: np.ndarray, c: np.ndarray, *, dt: float, spec, plant, sensors, rng, log) -> PredictorModel:
-    """Identify the output-only predictor from a training record (see the module docstring).
+    """Identify the output-only predictors from a training record and gate them (see the module docstring).
 
     Parameters
     ----------
@@ -194,36 +319,31 @@ def train_predictor(y: np.ndarray, c: np.ndarray, *, dt: float, spec, plant, sen
     from masmpc.varx import identify_varx
 
     every = int(round(spec.sample_dt / dt))
-    sv_w = np.array([0.0, -1.0, 0.0, 1.0])  # v_tmd - v_floor
-    st_w = np.array([-1.0, 0.0, 1.0, 0.0])  # x_tmd - x_floor
-    ys, us = predictor_data(y, c, c_nominal=plant.c_nominal, sv_weights=sv_w, every=every)
-    orders = range(spec.min_order, spec.max_order + 1, max(1, (spec.max_order - spec.min_order) // 10))
-    fit = identify_varx(ys, us, spec.sample_dt, orders=orders, criterion=spec.criterion,
-                        validation=spec.validation)
-    order = fit.order
-    n = ys.shape[0]
-    halves = []
-    for part in (slice(0, n // 2), slice(n // 2, n)):
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            h = identify_varx(ys[part], us[part], spec.sample_dt, orders=[order], criterion=spec.criterion,
-                              validation=spec.validation)
-        halves.append(h.predictor)
+    ys, us = predictor_data(y, c, c_nominal=plant.c_nominal, sv_weights=SV_WEIGHTS, every=every)
     y_scale = np.sqrt(np.mean(ys**2, axis=0))
     if not np.all(y_scale > 0):
         raise ScenarioError(f"training: a sensor signal is identically zero ({dict(zip(sensors, y_scale, strict=True))})")
-    sv_rms = float(np.sqrt(np.mean((ys @ sv_w) ** 2)))
+    n = ys.shape[0]
+    fits, halves = {}, {}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for p in candidate_orders(spec):
+            fits[p] = identify_varx(ys, us, spec.sample_dt, orders=[p], validation=spec.validation,
+                                    output_names=tuple(sensors), input_names=("u",))
+            halves[p] = tuple(identify_varx(ys[part], us[part], spec.sample_dt, orders=[p],
+                                            validation=spec.validation).predictor
+                              for part in (slice(0, n // 2), slice(n // 2, n)))
+    sv_rms = float(np.sqrt(np.mean((ys @ SV_WEIGHTS) ** 2)))
     u_scale = 0.5 * (plant.c_max - plant.c_min) * sv_rms
-    pm = PredictorModel(fit=fit, halves=tuple(halves), y_scale=y_scale, u_scale=u_scale, sv_weights=sv_w,
-                        stroke_weights=st_w, c_nominal=plant.c_nominal, c_min=plant.c_min, c_max=plant.c_max,
-                        gate=spec.gate)
+    pm = PredictorModel(fits=fits, halves=halves, order=min(fits), y_record=ys, u_record=us, y_scale=y_scale,
+                        u_scale=u_scale, sv_weights=SV_WEIGHTS, stroke_weights=STROKE_WEIGHTS,
+                        c_nominal=plant.c_nominal, c_min=plant.c_min, c_max=plant.c_max, gate=spec.gate)
     from .controllers.predictive import LQ
 
     decision = pm.gate_lq(LQ(label="gate"))
-    pm = PredictorModel(**{**pm.__dict__, "deploy": decision.rho is not None, "reason": decision.reason,
-                           "default_decision": decision})
-    log(f"  predictor: order {order} ({spec.criterion}) at {spec.sample_dt:g} s, {n} samples; gate: "
-        f"{decision.reason}")
+    pm = PredictorModel(**{**pm.__dict__, "order": decision.order or min(fits), "deploy": decision.rho is not None,
+                           "reason": decision.reason, "default_decision": decision})
+    log(f"  predictor: orders {sorted(fits)} at {spec.sample_dt:g} s, {n} samples; gate: {decision.reason}")
     return pm
 
 

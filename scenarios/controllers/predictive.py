@@ -35,9 +35,11 @@ class PredictorDamping(_OncePerInstant):
 
     Every ``predictor.dt`` (a multiple of the master's step) it appends the measured outputs to its history,
     builds the predictor's state from the last ``p`` outputs and ``p - 1`` applied inputs, asks ``law`` for
-    the damping and holds it until the next sample. The applied input is recorded as
-    ``u = -(c - c_nominal) * (w' y)`` (the force departure the damper makes with the measured stroke
-    velocity ``w' y``). Until ``p`` samples exist it commands ``c_nominal``.
+    the damping and holds it until the next sample. The applied input of a sample interval is the force
+    departure the damper made over it, averaged over the master steps of the interval,
+    ``u = mean -(c - c_nominal) * (w' y)`` (``w' y`` the measured stroke velocity at each step): the input
+    the predictor was identified with (:func:`scenarios.training.predictor_data`). Until ``p`` samples exist
+    it commands ``c_nominal``.
 
     Parameters
     ----------
@@ -70,6 +72,7 @@ class PredictorDamping(_OncePerInstant):
         self._t0 = t
         self._Y: list[np.ndarray] = []
         self._U: list[float] = []
+        self._acc: dict[float, float] = {}  # force departure (N) per master instant of the current interval
         self._t_last = None
         self._held = self.c_nominal
         self.commands: list[float] = []
@@ -79,21 +82,23 @@ class PredictorDamping(_OncePerInstant):
         return abs(k - round(k)) < 1e-6
 
     def _sample(self, t, c_of):
-        if not self._is_sample(t):
-            return self._held
         y = np.array([self.u[s] for s in self._sensors])
+        if not self._is_sample(t):
+            self._acc[t] = -(self._held - self.c_nominal) * float(self.w @ y)
+            return self._held
         if self._t_last == t:  # the same instant again with new inputs: forget its sample
             self._Y.pop()
-            self._U.pop()
             self.commands.pop()
+        elif self._acc:  # a new sample instant closes the previous interval
+            self._U.append(float(np.mean(list(self._acc.values()))))
+            if len(self._U) > self._order:
+                self._U.pop(0)
+        self._acc = {}
         self._Y.append(y)
         if len(self._Y) > self._order:
             self._Y.pop(0)
-        c = c_of(y)
-        c = float(min(max(c, self.c_min), self.c_max))
-        self._U.append(-(c - self.c_nominal) * float(self.w @ y))
-        if len(self._U) > self._order:
-            self._U.pop(0)
+        c = float(min(max(c_of(y), self.c_min), self.c_max))
+        self._acc[t] = -(c - self.c_nominal) * float(self.w @ y)
         self._t_last = t
         self._held = c
         self.commands.append(c)
@@ -101,7 +106,7 @@ class PredictorDamping(_OncePerInstant):
 
     def _state(self):
         Y = np.asarray(self._Y)
-        n_u = self._order - 1  # u_{k-p+1} .. u_{k-1}: u_k is appended after the law has chosen it
+        n_u = self._order - 1  # u_{k-p+1} .. u_{k-1}: u_k is being applied
         U = np.asarray(self._U[len(self._U) - n_u:] if n_u else [], dtype=float).reshape(n_u, 1)
         return self.predictor.state(Y, U)
 
@@ -143,12 +148,15 @@ class LQ(ControllerKind):
     summary = "clipped LQ on the output-only predictor identified from a probe run (model-agnostic)"
     Q: tuple[float, ...] = key((1.0, 0.0, 0.0, 0.0), minimum=0.0, length="sensors",
                                doc="output weights on outputs scaled by their training RMS")
-    rho: float = key(1.0, positive=True, doc="force weight, force scaled by half-range x RMS stroke velocity")
+    rho: float = key(0.003, positive=True, doc="force weight, force scaled by half-range x RMS stroke velocity "
+                                               "(the gate tries 1, 3, 10, 30 times it)")
 
-    def design(self, model, rho: float):
+    def design(self, model, rho: float, *, order: int | None = None):
+        """The LQ design on the predictor of ``order`` (default: the deployed one) at force weight ``rho``."""
         from masmpc.lq import lq_gain
 
-        return lq_gain(model.predictor, Q_outputs=np.asarray(self.Q), R=np.array([rho]), y_scale=model.y_scale,
+        pred = model.predictor if order is None else model.predictor_of(order)
+        return lq_gain(pred, Q_outputs=np.asarray(self.Q), R=np.array([rho]), y_scale=model.y_scale,
                        u_scale=np.array([model.u_scale]))
 
     def build(self, ctx: BuildContext) -> Built:
@@ -157,7 +165,8 @@ class LQ(ControllerKind):
         decision = model.gate_lq(self, ctx)
         if decision.rho is None:
             return _fallback(ctx, decision.reason)
-        K = np.asarray(self.design(model, decision.rho).K)[0]
+        K = np.asarray(self.design(model, decision.rho, order=decision.order).K)[0]
+        pred = model.predictor_of(decision.order)
         w = model.sv_weights
 
         def law(z, y):
@@ -167,10 +176,10 @@ class LQ(ControllerKind):
                 return p.c_nominal
             return p.c_nominal - u_star / sv
 
-        comp = PredictorDamping("ctrl", model.predictor, law, sensors=ctx.sensors, c_nominal=p.c_nominal,
+        comp = PredictorDamping("ctrl", pred, law, sensors=ctx.sensors, c_nominal=p.c_nominal,
                                 c_min=p.c_min, c_max=p.c_max, sv_weights=w)
         return Built(comp, tuple(ctx.sensors), info={"rho": decision.rho, "gate": decision.reason,
-                                                     "order": model.predictor.order})
+                                                     "order": decision.order})
 
 
 @register
