@@ -403,10 +403,12 @@ def run_scenario(sc: Scenario, out_dir, *, log: Callable[[str], None] | None = N
                            floor_masses=b.geometry.floor_masses, rng=np.random.default_rng(cseed))
         try:
             rec, info[kind.label], _comp = _run_controller(sc, b, fmus, load, kind, ctx, warmup, seeds)
-        except ScenarioError as exc:
-            errors[kind.label] = str(exc)
+        except Exception as exc:  # noqa: BLE001 -- a controller that cannot be built fails its run, not the job
+            why = str(exc) if isinstance(exc, ScenarioError) else f"{type(exc).__name__}: {exc}"
+            errors[kind.label] = f"could not build the controller: {why}"
+            info[kind.label] = {}
             done(f"run {kind.label}")
-            log(f"  {kind.label}: FAILED to build: {exc}")
+            log(f"  {kind.label}: FAILED to build: {why}")
             continue
         if getattr(rec, "error", None) is not None:
             errors[kind.label] = str(rec.error)
