@@ -141,6 +141,8 @@ def test_paper_smpc_identifies_the_tmd_equation(tmp_path):
     assert f4["x1"] == pytest.approx(0.9839, rel=0.05) and f4["x3"] == pytest.approx(-0.9839, rel=0.05)
     assert f4["x4*u1"] == pytest.approx(-1 / 500e3, rel=0.05)  # the damping departure acting on the TMD
     assert np.all(res.damping["paper_smpc"] >= 0.0) and np.all(res.damping["paper_smpc"] <= 208.6e3)
+    # the paper's weights are now on the damping scaled by its half-range; R_u = 0 is the old behaviour exactly
+    assert res.info["paper_smpc"]["R_u_physical"] == 0.0 and res.info["paper_smpc"]["R_du_physical"] == 0.0
 
 
 @pytest.mark.slow
