@@ -1,0 +1,457 @@
+"""The sweep engine: cases as Dask tasks, results written as they finish, resume, statistics, figures.
+
+:func:`sweep` expands the grid (:mod:`scenarios.sweeps.grid`) times the load draws into cases
+(:mod:`scenarios.sweeps.cases`), skips those already finished in ``out`` (:mod:`scenarios.sweeps.store`),
+submits the others to a Dask cluster and records each case as it completes (``as_completed``). Then it
+writes ``results.csv`` in grid order, ``summary.csv``, ``paired.csv`` and the figures.
+
+The cluster: a :class:`distributed.LocalCluster` with ``workers`` processes of one thread each (default:
+as many as cores, at most one per case) started for the call and closed after it; a Dask scheduler
+``scheduler`` ("tcp://host:8786"); or a ``client`` of yours (left open).
+
+Where the FMUs are: plant FMUs are files a worker loads. On a LocalCluster (or with ``fmu_dir``, a
+folder every worker can read) they live in one shared folder, ``out/fmu``: one task per distinct
+building exports them before the cases that need them run (the cases depend on it), so each is
+compiled once. With a remote scheduler nothing says the workers share a file system with this machine,
+so each worker exports the FMUs into a cache in its own temporary directory the first time a case of
+that building runs there, and its later cases reuse them (``run_scenario(fmu_cache=...)``; a
+compile takes about 1.7 s per FMU, a short case a few seconds).
+
+Failures: a case whose run raises is a result (its rows carry the error; the other runs of the case
+are complete) and is not rerun on resume unless ``retry_failed``. A case lost to the infrastructure (a
+worker that died three times, a lost scheduler, Ctrl-C) leaves no record and is run by the next call with
+the same arguments.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import logging
+import os
+import tempfile
+import time
+import uuid
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import pyarrow as pa
+
+from ..errors import ScenarioError
+from ..scenario import Scenario, load
+from .cases import CaseSpec, case_id, case_seed, run_case
+from .grid import Grid, make_grid
+from .stats import PAIRED_COLUMNS, SUMMARY_COLUMNS, paired_differences, summarize
+from .store import SweepStore, schema, write_csv_atomic
+
+__all__ = ["SweepResult", "sweep"]
+
+
+@dataclass(frozen=True)
+class SweepResult:
+    """What a sweep produced.
+
+    Attributes
+    ----------
+    scenario : Scenario
+        The base scenario.
+    grid : Grid
+        The varied keys and their values.
+    n_seeds : int
+        Load draws per grid point.
+    table : pyarrow.Table
+        One row per case and run (``"uncontrolled"`` and each controller) of the current grid, in grid
+        order, then draw order, then run order; the columns of :mod:`scenarios.sweeps.cases`
+        (``table.to_pylist()`` gives dicts, ``table.to_pandas()`` a DataFrame when pandas is installed).
+        Cases that did not finish (``lost``) have no rows.
+    summary, paired : pyarrow.Table
+        :func:`scenarios.sweeps.stats.summarize` and :func:`~scenarios.sweeps.stats.paired_differences`
+        of ``table`` (``paired`` is empty without the reference run label).
+    n_cases : int
+        Cases of the grid (points x draws).
+    n_run, n_resumed : int
+        Cases run by this call, and found finished in ``out``.
+    failed : tuple of str
+        Ids of the cases with an error in one of their rows.
+    lost : tuple of str
+        Ids of the cases that did not finish (worker or scheduler lost): rerun with the same arguments.
+    out : Path or None
+    files : dict of str to Path
+    dashboard : str or None
+        The Dask dashboard's address, if there was one.
+    wall_time : float
+        Seconds of the call.
+    """
+
+    scenario: Scenario
+    grid: Grid
+    n_seeds: int
+    table: pa.Table
+    summary: pa.Table
+    paired: pa.Table
+    n_cases: int
+    n_run: int
+    n_resumed: int
+    failed: tuple[str, ...] = ()
+    lost: tuple[str, ...] = ()
+    out: Path | None = None
+    files: dict[str, Path] = field(default_factory=dict)
+    dashboard: str | None = None
+    wall_time: float = 0.0
+
+    @property
+    def complete(self) -> bool:
+        """Every case finished (some may have failed)."""
+        return not self.lost
+
+    @property
+    def ok(self) -> bool:
+        """Every case finished without an error."""
+        return not self.lost and not self.failed
+
+    def rows(self) -> list[dict]:
+        """``table`` as a list of dicts."""
+        return self.table.to_pylist()
+
+
+# --------------------------------------------------------------------------- arguments
+def _scenario(scenario) -> Scenario:
+    if isinstance(scenario, Scenario):
+        sc = scenario
+    elif isinstance(scenario, str | os.PathLike):
+        sc = load(scenario)
+    else:
+        raise ScenarioError(f"scenario: expected a Scenario, a shipped name or a TOML path, got "
+                            f"{type(scenario).__name__}")
+    if sc.table is None:
+        raise ScenarioError("scenario: expected a scenario with its TOML table (loaded from a file; replace() "
+                            "of an object drops it), got one without")
+    return sc
+
+
+def _seed_plan(seeds) -> tuple[int, tuple[int, ...] | None]:
+    """(number of draws, explicit seeds or None)."""
+    if isinstance(seeds, bool):
+        raise ScenarioError(f"seeds: expected a number of draws >= 1 or a sequence of seeds, got {seeds!r}")
+    if isinstance(seeds, int):
+        if seeds < 1:
+            raise ScenarioError(f"seeds: expected a number of draws >= 1, got {seeds}")
+        return seeds, None
+    if isinstance(seeds, Sequence) and not isinstance(seeds, str) and seeds:
+        vals = list(seeds)
+        if not all(isinstance(s, int) and not isinstance(s, bool) and 0 <= s < 2**63 for s in vals):
+            raise ScenarioError(f"seeds: expected integer seeds in [0, 2**63), got {vals!r}")
+        if len(set(vals)) != len(vals):
+            raise ScenarioError(f"seeds: expected distinct seeds, got {vals!r}")
+        return len(vals), tuple(vals)
+    raise ScenarioError(f"seeds: expected a number of draws >= 1 or a sequence of seeds, got {seeds!r}")
+
+
+def _cases(sc: Scenario, grid: Grid, n: int, explicit, fmu_cache) -> tuple[list[CaseSpec], dict[str, Scenario]]:
+    labels = (("uncontrolled", None), *((c.label, c.kind) for c in sc.controllers))
+    path = None if sc.path is None else str(sc.path)
+    cases, point_sc = [], {}
+    for point in grid.points:
+        psc = sc.with_keys(dict(point)) if point else sc
+        plabels = (("uncontrolled", None), *((c.label, c.kind) for c in psc.controllers)) if point else labels
+        for i in range(n):
+            run_seed = explicit[i] if explicit is not None else case_seed(psc.seed, i)
+            cid = case_id(point, run_seed)
+            cases.append(CaseSpec(case=cid, table=sc.table, path=path, point=point, seed_index=i,
+                                  run_seed=run_seed, labels=plabels, fmu_cache=fmu_cache))
+            point_sc[cid] = psc
+    return cases, point_sc
+
+
+# --------------------------------------------------------------------------- FMUs
+def _building_key(psc: Scenario) -> str:
+    from ..run import fmu_cache_key
+
+    return json.dumps([fmu_cache_key(psc, "b76_tmd"), fmu_cache_key(psc, "b76_bare")], sort_keys=True)
+
+
+def prepare_fmus(table: dict, path: str | None, point: tuple, fmu_cache: str) -> str | None:
+    """Export the plant FMUs of a grid point into ``fmu_cache`` (a task the point's cases depend on).
+    Returns None, or the error (the cases then fail with it themselves)."""
+    from ..run import _export, build_building
+
+    try:
+        spec = CaseSpec(case="", table=table, path=path, point=point, seed_index=0, run_seed=0, labels=())
+        sc = spec.scenario()
+        _export(sc, build_building(sc), Path(fmu_cache), fmu_cache)
+        return None
+    except Exception as exc:  # noqa: BLE001 -- the cases report it
+        return f"{type(exc).__name__}: {exc}"
+
+
+def _run_case_after(spec: CaseSpec, _ready=None) -> list[dict]:
+    return run_case(spec)
+
+
+# --------------------------------------------------------------------------- engine
+def _open_client(client, workers, scheduler, n_todo: int):
+    """(client, cluster to close or None, whether to close the client, whether the cluster is local)."""
+    from distributed import Client, LocalCluster
+
+    if client is not None:
+        local = isinstance(getattr(client, "cluster", None), LocalCluster)
+        return client, None, False, local
+    if scheduler is not None:
+        return Client(scheduler), None, True, False
+    n = workers or max(1, min(os.cpu_count() or 1, n_todo))
+    dashboard = ":0" if importlib.util.find_spec("bokeh") is not None else None
+    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=dashboard,
+                           silence_logs=logging.ERROR)
+    return Client(cluster), cluster, True, True
+
+
+def _dashboard(client) -> str | None:
+    if importlib.util.find_spec("bokeh") is None:
+        return None
+    try:
+        return client.dashboard_link
+    except Exception:  # noqa: BLE001 -- no dashboard
+        return None
+
+
+def _execute(todo: list[CaseSpec], point_sc, *, client, workers, scheduler, cache: str, shared: bool,
+             record: Callable[[CaseSpec, list[dict]], None], bar, log) -> tuple[list[str], str | None]:
+    """Run ``todo`` on the cluster; ``record`` each finished case. Returns (lost case ids, dashboard)."""
+    from distributed import as_completed
+
+    cl, cluster, close, local = _open_client(client, workers, scheduler, len(todo))
+    dash = _dashboard(cl)
+    lost: list[str] = []
+    futures = {}
+    try:
+        n_workers = len(cl.scheduler_info().get("workers", {}))
+        log(f"sweep: {len(todo)} cases on {n_workers} Dask worker(s)"
+            + (f"; dashboard {dash}" if dash else ""))
+        cache = cache if (local or shared) else None  # None: each worker's own temporary folder
+        token = uuid.uuid4().hex[:8]
+        ready = {}
+        if cache is not None:
+            for spec in todo:
+                bkey = _building_key(point_sc[spec.case])
+                if bkey not in ready:
+                    ready[bkey] = cl.submit(prepare_fmus, spec.table, spec.path, spec.point, cache,
+                                            key=f"fmus-{len(ready)}-{token}", pure=False, priority=10)
+        for spec in todo:
+            s = CaseSpec(**{**spec.__dict__, "fmu_cache": cache})
+            dep = ready.get(_building_key(point_sc[spec.case])) if cache is not None else None
+            futures[cl.submit(_run_case_after, s, dep, key=f"case-{spec.case}-{token}", pure=False)] = spec
+        pending = set(futures)
+        try:
+            for fut in as_completed(list(futures)):
+                spec = futures[fut]
+                pending.discard(fut)
+                try:
+                    rows = fut.result()
+                except Exception as exc:  # noqa: BLE001 -- infrastructure: the case stays missing
+                    lost.append(spec.case)
+                    log(f"sweep: case {spec.case} lost ({type(exc).__name__}: {exc}); rerun to complete it")
+                    continue
+                record(spec, rows)
+                bar.update(1)
+        except KeyboardInterrupt:
+            raise
+        except Exception as exc:  # noqa: BLE001 -- a lost scheduler: what finished is recorded
+            log(f"sweep: the cluster failed ({type(exc).__name__}: {exc}); {len(pending)} cases not finished")
+            lost += [futures[f].case for f in pending]
+    finally:
+        for f in futures:
+            if not f.done():
+                f.cancel()
+        if close:
+            try:
+                cl.close(timeout=10)
+            finally:
+                if cluster is not None:
+                    cluster.close(timeout=10)
+    return lost, dash
+
+
+def _failed(rows: list[dict]) -> bool:
+    return any(r.get("error") is not None for r in rows)
+
+
+def sweep(scenario, vary: Mapping[str, Any] | Sequence[str] | None = None, *, seeds=1, client=None,
+          out=None, workers: int | None = None, scheduler: str | None = None, retry_failed: bool = False,
+          reference: str = "passive", fmu_dir=None, figures: bool = True, level: float = 0.95,
+          progress: bool = False, log: Callable[[str], None] | None = None) -> SweepResult:
+    """Run every controller of ``scenario`` over a grid of scenario keys and several load draws on Dask.
+
+    Parameters
+    ----------
+    scenario : Scenario, str or path
+        A scenario loaded from a file, a shipped name or a TOML path.
+    vary : dict of str to values, or sequence of "KEY=VALUES", optional
+        Dotted scenario keys and their values (a sequence, or a list / range string as in ``--vary``; see
+        :mod:`scenarios.sweeps.grid`); several keys make a full grid. None: only the draws.
+    seeds : int or sequence of int
+        Load draws per grid point: N seeds spawned from the point's scenario seed
+        (:func:`scenarios.sweeps.cases.case_seed`), or the scenario seeds themselves.
+    client : distributed.Client, optional
+        Run on this client's cluster (left open).
+    out : path-like, optional
+        Results folder (:mod:`scenarios.sweeps.store`): written as cases finish; a call with the same
+        arguments runs only the cases it lacks. None: nothing written (FMUs in a temporary folder).
+    workers : int, optional
+        Worker processes of the LocalCluster started for the call (default: cores, at most one per case).
+    scheduler : str, optional
+        Address of a running Dask scheduler instead of a LocalCluster.
+    retry_failed : bool
+        Also rerun the cases of ``out`` that finished with an error.
+    reference : str
+        Run label the paired differences are taken against.
+    fmu_dir : path-like, optional
+        A folder every worker can read for the plant FMUs (default ``out/fmu``, on a LocalCluster; each
+        worker's own temporary folder with a remote scheduler).
+    figures : bool
+        Write the figures (with ``out``).
+    level : float
+        Confidence level of the intervals.
+    progress : bool
+        Show a progress bar (tqdm, on stderr): cases done / total and the time left.
+    log : callable, optional
+        Receives progress lines (default: silent).
+
+    Returns
+    -------
+    SweepResult
+
+    Raises
+    ------
+    ScenarioError
+        Bad arguments (before anything runs): the grid (unknown key, bad value, zero step, ...), ``seeds``,
+        ``workers``, ``client`` together with ``workers`` or ``scheduler``, an ``out`` folder of another
+        sweep.
+    KeyboardInterrupt
+        Ctrl-C: the finished cases are recorded; call again with the same arguments to resume.
+    """
+    t_start = time.perf_counter()
+    log = log or (lambda _msg: None)
+    sc = _scenario(scenario)
+    grid = make_grid(sc, vary)
+    n, explicit = _seed_plan(seeds)
+    if explicit is not None and "seed" in grid.keys:
+        raise ScenarioError("seeds: explicit seeds and a varied 'seed' key exclude each other; give a number of "
+                            "draws")
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+        raise ScenarioError(f"workers: expected a number of worker processes >= 1, got {workers!r}")
+    given = [name for name, v in (("client", client), ("workers", workers), ("scheduler", scheduler))
+             if v is not None]
+    if len(given) > 1:
+        raise ScenarioError(f"{' and '.join(given)}: expected at most one of client, workers, scheduler")
+    if not isinstance(reference, str):
+        raise ScenarioError(f"reference: expected a run label, got {reference!r}")
+    key_types = {k: grid.value_type(k) for k in grid.keys}
+
+    tmp = None
+    if out is not None:
+        out = Path(out)
+        manifest = {"scenario": sc.table, "path": None if sc.path is None else str(sc.path),
+                    "keys": list(grid.keys), "values": {k: list(v) for k, v in zip(grid.keys, grid.values,
+                                                                                   strict=True)},
+                    "seeds": n if explicit is None else list(explicit)}
+        store = SweepStore(out, manifest, key_types)
+        finished = store.finished()
+    else:
+        store, finished = None, {}
+    if fmu_dir is not None:
+        cache = str(Path(fmu_dir))
+    elif out is not None:
+        cache = str(out / "fmu")
+    else:
+        tmp = tempfile.TemporaryDirectory(prefix="masmpc-sweep-")
+        cache = str(Path(tmp.name) / "fmu")
+    cases, point_sc = _cases(sc, grid, n, explicit, cache)
+    wanted = {c.case for c in cases}
+    todo = [c for c in cases if c.case not in finished or (retry_failed and _failed(finished[c.case]))]
+    n_resumed = len(cases) - len(todo)
+    rows_by_case: dict[str, list[dict]] = {c: r for c, r in finished.items()}
+    if store is not None and finished:
+        store.rewrite_csv(_ordered(cases, rows_by_case, extra=finished))  # drops a line cut by a kill
+        log(f"sweep: {n_resumed} of {len(cases)} cases found finished in {out}")
+
+    from tqdm import tqdm
+
+    bar = tqdm(total=len(cases), initial=n_resumed, unit="case", desc=f"sweep {sc.name}", disable=not progress,
+               dynamic_ncols=True, smoothing=0.05)
+
+    def record(spec: CaseSpec, rows: list[dict]) -> None:
+        rows_by_case[spec.case] = rows
+        if store is not None:
+            store.add(spec.case, rows)
+        if _failed(rows):
+            errs = sorted({r["error"] for r in rows if r["error"]})
+            log(f"sweep: case {spec.case} ({_describe(spec)}) had an error: {errs[0]}")
+
+    lost: list[str] = []
+    dash = None
+    try:
+        if todo:
+            lost, dash = _execute(todo, point_sc, client=client, workers=workers, scheduler=scheduler,
+                                  cache=cache, shared=fmu_dir is not None, record=record, bar=bar, log=log)
+    finally:
+        bar.close()
+        if store is not None:
+            store.rewrite_csv(_ordered(cases, rows_by_case, extra=rows_by_case))
+        if tmp is not None:
+            tmp.cleanup()
+
+    rows = _ordered(cases, rows_by_case)
+    sch = schema(key_types)
+    table = pa.Table.from_pylist(rows, schema=sch)
+    summary_rows = summarize(rows, grid.keys, level=level)
+    paired_rows = paired_differences(rows, grid.keys, reference=reference, level=level)
+    summary = _stats_table(summary_rows, grid.keys, key_types, SUMMARY_COLUMNS)
+    paired = _stats_table(paired_rows, grid.keys, key_types, PAIRED_COLUMNS)
+    files: dict[str, Path] = {}
+    if out is not None:
+        files["results"] = store.parts
+        files["results_csv"] = store.csv
+        files["summary"] = write_csv_atomic(out / "summary.csv", summary_rows, summary.schema.names)
+        files["paired"] = write_csv_atomic(out / "paired.csv", paired_rows, paired.schema.names)
+        files["manifest"] = out / "sweep.json"
+        if figures and summary_rows:
+            from .figures import write_sweep_figures
+
+            for path in write_sweep_figures(out / "figures", summary_rows, paired_rows, grid,
+                                            reference=reference, level=level):
+                files[f"figure {path.stem}"] = path
+    failed = tuple(c.case for c in cases if c.case in rows_by_case and _failed(rows_by_case[c.case]))
+    return SweepResult(scenario=sc, grid=grid, n_seeds=n, table=table, summary=summary, paired=paired,
+                       n_cases=len(cases), n_run=len(todo) - len(lost), n_resumed=n_resumed, failed=failed,
+                       lost=tuple(c for c in lost if c in wanted), out=out, files=files, dashboard=dash,
+                       wall_time=time.perf_counter() - t_start)
+
+
+def _describe(spec: CaseSpec) -> str:
+    return ", ".join([*(f"{k}={v!r}" for k, v in spec.point), f"seed #{spec.seed_index}"])
+
+
+def _ordered(cases: list[CaseSpec], rows_by_case: dict[str, list[dict]], extra=None) -> list[dict]:
+    """Rows of ``cases`` in grid order (then those of ``extra`` cases outside the grid)."""
+    out = []
+    for c in cases:
+        out += rows_by_case.get(c.case, [])
+    if extra:
+        ids = {c.case for c in cases}
+        for cid in sorted(extra):
+            if cid not in ids:
+                out += extra[cid]
+    return out
+
+
+_STAT_TYPES = {"controller": pa.string(), "reference": pa.string(), "metric": pa.string(), "n": pa.int64(),
+               "n_failed": pa.int64()}
+
+
+def _stats_table(rows, keys, key_types, columns) -> pa.Table:
+    key_schema = schema(key_types)
+    fields = [key_schema.field(k) for k in keys]
+    fields += [pa.field(c, _STAT_TYPES.get(c, pa.float64())) for c in columns]
+    return pa.Table.from_pylist(rows, schema=pa.schema(fields))
