@@ -280,18 +280,22 @@ def predictor_data(y: np.ndarray, c: np.ndarray, *, c_nominal: float, sv_weights
 
     Returns
     -------
-    ys : ndarray, shape (m, ny)
-        ``y`` at every ``every``-th step (m = n // every).
-    us : ndarray, shape (m, 1)
+    ys : ndarray, shape (m - 1, ny)
+        Sample k: the mean of ``y`` over the ``every`` steps ending at step ``k every`` (included),
+        k = 1 .. m - 1 (m = n // every): a boxcar average, white sensor noise divided by ``sqrt(every)``.
+    us : ndarray, shape (m - 1, 1)
         The force departure ``-(c - c_nominal) sv`` averaged over the ``every`` steps from each sample, N.
     """
     y = np.asarray(y, dtype=float)
     c = np.asarray(c, dtype=float)
     m = y.shape[0] // every
-    if m < 2:
-        raise ScenarioError(f"training: expected a record of at least {2 * every} steps, got {y.shape[0]}")
+    if m < 3:
+        raise ScenarioError(f"training: expected a record of at least {3 * every} steps, got {y.shape[0]}")
     f = -(c[:m * every] - c_nominal) * (y[:m * every] @ sv_weights)
-    return y[:m * every:every], f.reshape(m, every).mean(axis=1)[:, None]
+    us = f.reshape(m, every).mean(axis=1)[:, None]
+    # output k: the mean over the `every` steps ending at sample k (t_k included); k = 1 .. m - 1
+    yb = y[1:m * every - every + 1].reshape(m - 1, every, -1).mean(axis=1)
+    return yb, us[1:]
 
 
 def candidate_orders(spec) -> tuple[int, ...]:

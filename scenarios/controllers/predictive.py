@@ -35,7 +35,8 @@ class PredictorDamping(_OncePerInstant):
 
     Every ``predictor.dt`` (a multiple of the master's step) it appends the measured outputs to its history,
     builds the predictor's state from the last ``p`` outputs and ``p - 1`` applied inputs, asks ``law`` for
-    the damping and holds it until the next sample. The applied input of a sample interval is the force
+    the damping and holds it until the next sample. A sample of the outputs is their mean over the master
+    steps of the interval ending at the sample instant (included), and the applied input of a sample interval is the force
     departure the damper made over it, averaged over the master steps of the interval,
     ``u = mean -(c - c_nominal) * (w' y)`` (``w' y`` the measured stroke velocity at each step): the input
     the predictor was identified with (:func:`scenarios.training.predictor_data`). Until ``p`` samples exist
@@ -73,6 +74,8 @@ class PredictorDamping(_OncePerInstant):
         self._Y: list[np.ndarray] = []
         self._U: list[float] = []
         self._acc: dict[float, float] = {}  # force departure (N) per master instant of the current interval
+        self._ybuf: dict[float, np.ndarray] = {}  # measured outputs per master instant since the last sample
+        self._window: list[np.ndarray] = []
         self._t_last = None
         self._held = self.c_nominal
         self.commands: list[float] = []
@@ -85,16 +88,21 @@ class PredictorDamping(_OncePerInstant):
         y = np.array([self.u[s] for s in self._sensors])
         if not self._is_sample(t):
             self._acc[t] = -(self._held - self.c_nominal) * float(self.w @ y)
+            self._ybuf[t] = y
             return self._held
         if self._t_last == t:  # the same instant again with new inputs: forget its sample
             self._Y.pop()
             self.commands.pop()
-        elif self._acc:  # a new sample instant closes the previous interval
-            self._U.append(float(np.mean(list(self._acc.values()))))
-            if len(self._U) > self._order:
-                self._U.pop(0)
+        else:  # a new sample instant closes the previous interval
+            if self._acc:
+                self._U.append(float(np.mean(list(self._acc.values()))))
+                if len(self._U) > self._order:
+                    self._U.pop(0)
+            self._window = list(self._ybuf.values())
+            self._ybuf = {}
         self._acc = {}
-        self._Y.append(y)
+        # the sample: the mean of the outputs over the interval ending now (as in training.predictor_data)
+        self._Y.append(np.mean(self._window + [y], axis=0))
         if len(self._Y) > self._order:
             self._Y.pop(0)
         c = float(min(max(c_of(y), self.c_min), self.c_max))
