@@ -1,8 +1,10 @@
 """The ``masmpc`` command line.
 
 ``masmpc model NAME`` prints a structural model's summary; ``masmpc run SCENARIO`` runs a wind scenario
-(a shipped name or a TOML file) and writes its results; ``masmpc scenarios`` lists the shipped ones.
-Exit codes: 0 success, 1 a run failed (results so far are written), 2 bad arguments or scenario.
+(a shipped name or a TOML file) and writes its results; ``masmpc sweep SCENARIO --vary KEY=VALUES --seeds N``
+runs it over a grid of keys and load draws on Dask (:mod:`scenarios.sweeps`); ``masmpc scenarios`` lists the
+shipped ones. Exit codes: 0 success, 1 a run (a case) failed or did not finish (results so far are written),
+2 bad arguments or scenario.
 """
 
 from __future__ import annotations
@@ -116,6 +118,71 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return 1 if result.errors else 0
 
 
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from .errors import ScenarioError
+    from .scenario import load
+    from .sweeps import sweep
+
+    out = args.out or "the results folder"
+    try:
+        sc = load(args.scenario)
+        if args.duration is not None:
+            sc = sc.with_keys({"simulation.duration": args.duration,
+                               "simulation.skip": min(sc.skip, 0.5 * args.duration)})
+        out = args.out or f"masmpc-sweep-{sc.name}"
+        result = sweep(sc, args.vary or None, seeds=args.seeds, out=out, workers=args.workers,
+                       scheduler=args.scheduler, retry_failed=args.retry_failed, reference=args.reference,
+                       fmu_dir=args.fmu_dir, figures=not args.no_figures, progress=not args.no_progress,
+                       log=print)
+    except ScenarioError as exc:
+        print(f"masmpc sweep: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"masmpc sweep: interrupted; the finished cases are in {out}: run the same command again to "
+              "run only the missing ones", file=sys.stderr)
+        return 1
+    print()
+    print(sweep_text(result))
+    for key, path in result.files.items():
+        print(f"  {key:<12s} {path}")
+    if result.lost:
+        print(f"masmpc sweep: {len(result.lost)} of {result.n_cases} cases did not finish (worker or scheduler "
+              "lost): run the same command again to run them", file=sys.stderr)
+    if result.failed:
+        print(f"masmpc sweep: {len(result.failed)} of {result.n_cases} cases had an error (see the error column of "
+              f"{result.files.get('results_csv', 'the results')}; --retry-failed reruns them)", file=sys.stderr)
+    return 0 if result.ok else 1
+
+
+def sweep_text(result) -> str:
+    """J1 and J3 of a sweep: mean and interval per grid point and controller, and the paired differences."""
+    keys = result.grid.keys
+    lines = [f"sweep {result.scenario.name}: {result.n_cases} cases ({len(result.grid)} grid points x "
+             f"{result.n_seeds} draws; {result.n_run} run now, {result.n_resumed} found finished) in "
+             f"{result.wall_time:.1f} s"]
+
+    def fmt(v):
+        return "-" if v is None else f"{v:.4f}"
+
+    def point(r):
+        return ", ".join(f"{k}={r[k]!r}" for k in keys) or "-"
+
+    summary = [r for r in result.summary.to_pylist() if r["metric"] in ("J1", "J3")]
+    if summary:
+        lines.append(f"{'grid point':<32s} {'controller':<22s} {'metric':<6s} {'n':>3s} {'mean':>8s}  interval")
+        for r in summary:
+            lines.append(f"{point(r):<32s} {r['controller']:<22s} {r['metric']:<6s} {r['n']:3d} {fmt(r['mean']):>8s}"
+                         f"  [{fmt(r['ci_low'])}, {fmt(r['ci_high'])}]")
+    paired = [r for r in result.paired.to_pylist() if r["metric"] in ("J1", "J3")]
+    if paired:
+        lines += ["", "paired differences against the reference (same draws):",
+                  f"{'grid point':<32s} {'controller':<22s} {'metric':<6s} {'n':>3s} {'diff':>8s}  interval"]
+        for r in paired:
+            lines.append(f"{point(r):<32s} {r['controller'] + ' - ' + r['reference']:<22s} {r['metric']:<6s} "
+                         f"{r['n']:3d} {fmt(r['mean_difference']):>8s}  [{fmt(r['ci_low'])}, {fmt(r['ci_high'])}]")
+    return "\n".join(lines)
+
+
 def _cmd_scenarios(args: argparse.Namespace) -> int:
     from .scenario import load, shipped
 
@@ -168,6 +235,26 @@ def build_parser() -> argparse.ArgumentParser:
     p_run.add_argument("--no-figures", action="store_true", help="do not write the figures")
     p_run.add_argument("--no-rrd", action="store_true", help="do not write the rerun recording")
     p_run.set_defaults(func=_cmd_run)
+    p_sw = sub.add_parser("sweep", help="run a scenario over a grid of its keys and several load draws (Dask)")
+    p_sw.add_argument("scenario", help="a shipped scenario name or a TOML file")
+    p_sw.add_argument("--vary", action="append", metavar="KEY=VALUES",
+                      help="a dotted scenario key and its values: a list 10,15,20 or a range 10:40:5 (stop "
+                           "included); repeat for a full grid")
+    p_sw.add_argument("--seeds", type=int, default=1, help="load draws per grid point (default 1)")
+    where = p_sw.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, help="worker processes of the local Dask cluster (default: cores)")
+    where.add_argument("--scheduler", metavar="ADDRESS", help="a running Dask scheduler (tcp://host:8786)")
+    p_sw.add_argument("--out", help="results folder (default ./masmpc-sweep-<scenario name>); rerun with the "
+                                    "same arguments to resume")
+    p_sw.add_argument("--retry-failed", action="store_true", help="also rerun the cases that had an error")
+    p_sw.add_argument("--duration", type=float, help="override the length of each run, s")
+    p_sw.add_argument("--reference", default="passive", help="run label of the paired differences (default "
+                                                              "passive)")
+    p_sw.add_argument("--fmu-dir", help="a folder every worker can read for the plant FMUs (default OUT/fmu "
+                                        "locally, a temporary folder on each remote worker)")
+    p_sw.add_argument("--no-figures", action="store_true", help="do not write the figures")
+    p_sw.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p_sw.set_defaults(func=_cmd_sweep)
     p_sc = sub.add_parser("scenarios", help="list the shipped scenarios (and with --kinds the load and controller "
                           "kinds with their keys)")
     p_sc.add_argument("--kinds", action="store_true", help="also list the load and controller kinds and their keys")
@@ -183,6 +270,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error(f"--modes must be at least 1, got {args.modes}")
     if getattr(args, "duration", None) is not None and not args.duration > 0:
         parser.error(f"--duration must be > 0 s, got {args.duration}")
+    if args.command == "sweep":
+        if args.seeds < 1:
+            parser.error(f"--seeds must be at least 1, got {args.seeds}")
+        if args.workers is not None and args.workers < 1:
+            parser.error(f"--workers must be at least 1, got {args.workers}")
     return args.func(args)
 
 

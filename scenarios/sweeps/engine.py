@@ -201,8 +201,8 @@ def _open_client(client, workers, scheduler, n_todo: int):
     if scheduler is not None:
         return Client(scheduler), None, True, False
     n = workers or max(1, min(os.cpu_count() or 1, n_todo))
-    dashboard = ":0" if importlib.util.find_spec("bokeh") is not None else None
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=dashboard,
+    # ":0": a free port (other clusters on this machine may hold 8787); a dashboard needs bokeh
+    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
                            silence_logs=logging.ERROR)
     return Client(cluster), cluster, True, True
 
@@ -380,6 +380,12 @@ def sweep(scenario, vary: Mapping[str, Any] | Sequence[str] | None = None, *, se
 
     bar = tqdm(total=len(cases), initial=n_resumed, unit="case", desc=f"sweep {sc.name}", disable=not progress,
                dynamic_ncols=True, smoothing=0.05)
+    if progress:
+        plain_log = log
+
+        def log(msg: str) -> None:  # lines above the bar, not through it
+            with tqdm.external_write_mode():
+                plain_log(msg)
 
     def record(spec: CaseSpec, rows: list[dict]) -> None:
         rows_by_case[spec.case] = rows

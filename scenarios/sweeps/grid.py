@@ -9,8 +9,9 @@
   0.1, 0.2, 0.3).
 
 Tokens that read as integers are ints, other numbers floats (a key whose values mix them is float).
-Every value is tried on the scenario with ``with_keys`` before anything runs, then every grid point
-(several keys can be valid alone and not together, e.g. ``simulation.skip`` and ``simulation.duration``).
+Every grid point is tried on the scenario with ``with_keys`` before anything runs (a value can be valid
+with some values of the other keys only, e.g. ``simulation.skip`` and ``simulation.duration``); the
+error names the first point it rejects and why.
 Several keys make a full grid, in the order given (the last key varies fastest).
 """
 
@@ -203,18 +204,14 @@ def make_grid(scenario: Scenario, vary: Mapping[str, object] | Sequence[str] | N
     dup = sorted({k for k in keys if keys.count(k) > 1})
     if dup:
         raise ScenarioError(f"vary: expected each key once, got {', '.join(dup)} more than once")
-    for key, vals in pairs:
-        for v in vals:  # each value alone first: the message names the offending value
-            try:
-                scenario.with_keys({key: v})
-            except ScenarioError as exc:
-                raise ScenarioError(f"vary {key}={v!r}: {exc}") from None
     points = tuple(tuple(zip(keys, combo, strict=True)) for combo in itertools.product(*(v for _, v in pairs)))
-    if len(pairs) > 1:
+    if pairs:
+        # every point (a value may be valid only with the other keys' values, e.g. skip and duration); the
+        # message names the first point the scenario rejects
         for pt in points:
             try:
                 scenario.with_keys(dict(pt))
             except ScenarioError as exc:
                 text = ", ".join(f"{k}={v!r}" for k, v in pt)
-                raise ScenarioError(f"vary: the grid point {text} is not a valid scenario: {exc}") from None
+                raise ScenarioError(f"vary {text}: {exc}") from None
     return Grid(keys=tuple(keys), values=tuple(v for _, v in pairs), points=points)

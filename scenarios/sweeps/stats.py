@@ -72,7 +72,15 @@ def _groups(rows: Sequence[dict], keys: Sequence[str]):
 
 
 def _applicable(rows: Sequence[dict], metrics) -> set[tuple[str, str]]:
-    return {(r["controller"], m) for r in rows for m in metrics if r.get(m) is not None}
+    """(controller, metric) pairs some row has; a controller whose rows all failed gets the metrics of the
+    other controllers (every run but ``"uncontrolled"`` has criteria and a stroke)."""
+    ok = {(r["controller"], m) for r in rows for m in metrics if r.get(m) is not None}
+    labels = {r["controller"] for r in rows}
+    seen = {lab for lab, _ in ok}
+    controlled = {m for lab, m in ok if lab != "uncontrolled"}
+    for lab in labels - seen - {"uncontrolled"}:
+        ok |= {(lab, m) for m in controlled}
+    return ok
 
 
 def _check(rows, keys, metrics):
