@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Callable, Sequence
+from pathlib import Path
 
 import numpy as np
 
@@ -82,7 +83,12 @@ def _cmd_model(args: argparse.Namespace) -> int:
         print(f"masmpc model: unknown model {args.name!r}; known models: {', '.join(sorted(MODELS))}",
               file=sys.stderr)
         return 2
-    print(model_summary(args.name, builder(), n_modes=args.modes))
+    model = builder()
+    if args.modes > model.n_dof:
+        print(f"masmpc model: --modes: expected at most {model.n_dof} (the model's DOFs), got {args.modes}",
+              file=sys.stderr)
+        return 2
+    print(model_summary(args.name, model, n_modes=args.modes))
     return 0
 
 
@@ -104,8 +110,23 @@ def _cmd_run(args: argparse.Namespace) -> int:
     except ScenarioError as exc:
         print(f"masmpc run: {exc}", file=sys.stderr)
         return 2
-    out = args.out or f"masmpc-{sc.name}"
-    result = run_scenario(sc, out, log=print, figures=not args.no_figures, rrd=not args.no_rrd)
+    out = Path(args.out or f"masmpc-{sc.name}")
+    if out.exists() and not out.is_dir():
+        print(f"masmpc run: --out: expected a folder, got the file {out}", file=sys.stderr)
+        return 2
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / ".masmpc-write-test"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as exc:
+        print(f"masmpc run: --out: cannot write to {out} ({exc.strerror or exc})", file=sys.stderr)
+        return 2
+    try:
+        result = run_scenario(sc, out, log=print, figures=not args.no_figures, rrd=not args.no_rrd)
+    except ScenarioError as exc:
+        print(f"masmpc run: {exc}", file=sys.stderr)
+        return 2
     print()
     print(f"criteria against the uncontrolled building (evaluated from t = {sc.skip:g} s to {sc.duration:g} s, "
           f"after a {result.warmup:g} s warm-up):")
@@ -268,8 +289,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if getattr(args, "modes", 1) < 1:
         parser.error(f"--modes must be at least 1, got {args.modes}")
-    if getattr(args, "duration", None) is not None and not args.duration > 0:
-        parser.error(f"--duration must be > 0 s, got {args.duration}")
+    if getattr(args, "duration", None) is not None and not (np.isfinite(args.duration) and args.duration > 0):
+        parser.error(f"--duration must be a finite number > 0 s, got {args.duration}")
+    if getattr(args, "seed", None) is not None and args.seed < 0:
+        parser.error(f"--seed must be an integer >= 0, got {args.seed}")
     if args.command == "sweep":
         if args.seeds < 1:
             parser.error(f"--seeds must be at least 1, got {args.seeds}")

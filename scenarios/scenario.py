@@ -42,6 +42,7 @@ from __future__ import annotations
 import copy
 import difflib
 import math
+import re
 import tomllib
 from dataclasses import dataclass, field, fields
 from importlib import resources
@@ -354,7 +355,27 @@ def _multiple(where: str, value: float, dt: float, what: str) -> None:
         raise ScenarioError(f"{where}: expected a multiple of {what} = {dt:g} s, got {value:g}")
 
 
+_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,99}")
+
+
 def _check_consistency(sc: Scenario) -> None:
+    if not isinstance(sc.name, str) or not _NAME.fullmatch(sc.name):
+        raise ScenarioError(f"name: expected letters, digits, '.', '_' or '-' (it names the output files), starting "
+                            f"with a letter or digit, at most 100 characters, got {sc.name!r}")
+    if isinstance(sc.seed, bool) or not isinstance(sc.seed, int) or sc.seed < 0:
+        raise ScenarioError(f"seed: expected an integer >= 0, got {sc.seed!r}")
+    for name, unit in (("duration", "s"), ("dt", "s"), ("skip", "s"), ("tmd_mass", "kg")):
+        v = getattr(sc, name)
+        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) or v < 0 or (
+                name != "skip" and v == 0):
+            raise ScenarioError(f"{_FIELD_KEYS[name]}: expected a finite number {'>= 0' if name == 'skip' else '> 0'} "
+                                f"{unit}, got {v!r}")
+    if sc.warmup is not None and not (math.isfinite(sc.warmup) and sc.warmup >= 0):
+        raise ScenarioError(f"simulation.warmup: expected 'auto' or a finite number >= 0 s, got {sc.warmup!r}")
+    steps = (sc.duration + (sc.warmup or 300.0) + sc.training.duration) / sc.dt
+    if steps > 2e7:
+        raise ScenarioError(f"simulation.duration: {sc.duration:g} s at dt = {sc.dt:g} s is {steps:.3g} steps with the "
+                            "warm-up and training; expected at most 2e7 (the runs keep every step in memory)")
     if sc.skip >= sc.duration:
         raise ScenarioError(f"simulation.skip: expected less than simulation.duration = {sc.duration:g} s, got "
                             f"{sc.skip:g}")
