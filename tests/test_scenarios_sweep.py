@@ -6,6 +6,7 @@ import os
 import signal
 import subprocess
 import sys
+import tempfile
 import textwrap
 import time
 from dataclasses import dataclass
@@ -329,7 +330,11 @@ def test_a_controller_that_raises_is_one_row_with_its_error(tiny, tmp_path, monk
         assert j1["explode"]["n"] == 0 and j1["explode"]["n_failed"] == 1 and j1["passive"]["n"] == 1
         again = sweep(path, None, seeds=1, client=client, out=out, fmu_dir=fmus)
         assert again.n_run == 0 and again.failed == res.failed  # a failure is a result: not rerun ...
-        argv = ["sweep", str(path), "--scheduler", cluster.scheduler_address, "--out", str(out), "--fmu-dir",
-                str(fmus), "--retry-failed", "--no-progress"]
+        # a scheduler address: the workers may not share this machine's files, so each exports the FMUs
+        # into its own temporary folder (here the test's, for the in-process worker)
+        monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+        argv = ["sweep", str(path), "--scheduler", cluster.scheduler_address, "--out", str(out), "--retry-failed",
+                "--no-progress"]
         assert main(argv) == 1  # ... unless asked; it fails again: exit code 1
         assert "1 run now" in capsys.readouterr().out
+        assert len(list(tmp_path.glob("masmpc-fmu-cache-*/b76_tmd-*/b76_tmd.fmu"))) == 1
