@@ -186,6 +186,22 @@ def test_store_refuses_a_folder_of_another_sweep(tiny, tmp_path):
         SweepStore(tmp_path, {"scenario": other, "keys": ["load.mean_speed"]}, {"load.mean_speed": "int"})
 
 
+def test_store_records_cases_atomically(tiny, tmp_path):
+    store = SweepStore(tmp_path, {"scenario": scn.load(tiny).table, "keys": ["load.mean_speed"]},
+                       {"load.mean_speed": "int"})
+    row = {"case": "abc", "load.mean_speed": 10, "seed_index": 0, "run_seed": 1, "controller": "passive",
+           "J1": 0.5, "error": None}
+    store.add("abc", [row])
+    (store.parts / ".case-def.parquet.123.tmp").write_bytes(b"PAR1 cut by a kill")  # an unfinished write
+    with open(store.csv, "a") as fh:
+        fh.write("def,20,0,2,pass")  # a line cut by a kill
+    assert list(store.finished()) == ["abc"]
+    assert pq.read_table(store.parts).to_pylist()[0]["J1"] == 0.5  # pyarrow skips the hidden file
+    store.rewrite_csv(store.finished()["abc"])
+    lines = store.csv.read_text().splitlines()
+    assert len(lines) == 2 and lines[1].startswith("abc,10,0,1,passive,,0.5,")
+
+
 def test_figures_are_figure_objects_with_bands(tiny):
     grid = make_grid(scn.load(tiny), {"load.mean_speed": [10, 20]})
     rows = _fixed_rows()

@@ -33,7 +33,7 @@ import tempfile
 import time
 import uuid
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -239,7 +239,7 @@ def _execute(todo: list[CaseSpec], point_sc, *, client, workers, scheduler, cach
                     ready[bkey] = cl.submit(prepare_fmus, spec.table, spec.path, spec.point, cache,
                                             key=f"fmus-{len(ready)}-{token}", pure=False, priority=10)
         for spec in todo:
-            s = CaseSpec(**{**spec.__dict__, "fmu_cache": cache})
+            s = replace(spec, fmu_cache=cache)
             dep = ready.get(_building_key(point_sc[spec.case])) if cache is not None else None
             futures[cl.submit(_run_case_after, s, dep, key=f"case-{spec.case}-{token}", pure=False)] = spec
         pending = set(futures)
@@ -361,9 +361,9 @@ def sweep(scenario, vary: Mapping[str, Any] | Sequence[str] | None = None, *, se
     else:
         store, finished = None, {}
     if fmu_dir is not None:
-        cache = str(Path(fmu_dir))
+        cache = str(Path(fmu_dir).resolve())  # absolute: the workers' working folder may differ
     elif out is not None:
-        cache = str(out / "fmu")
+        cache = str((out / "fmu").resolve())
     else:
         tmp = tempfile.TemporaryDirectory(prefix="masmpc-sweep-")
         cache = str(Path(tmp.name) / "fmu")
