@@ -155,34 +155,39 @@ class PredictorModel:
         return self.fits[order].predictor
 
     def gate_lq(self, kind, ctx=None) -> GateDecision:
-        """Designs of an ``lq`` kind over the candidate orders and force weights, judged on the half-models
-        (see the module docstring)."""
-        designs, keys, ratios = [], [], {}
-        for p in sorted(self.fits):
-            for mult in _RHO_LADDER:
-                rho = kind.rho * mult
-                try:
-                    K = np.asarray(kind.design(self, rho, order=p).K)[0]
-                except ControlError:  # no stabilising LQ at this weight: the gate rejects it
-                    ratios[(p, rho)] = (math.inf,)
-                    continue
-                designs.append((p, K))
-                keys.append((p, rho))
-        evals = [m for p in sorted(self.halves) for m in self.halves[p]]
-        if designs:
-            r = predicted_ratios(evals, designs, self)  # (n_models, n_designs)
-            for j, k in enumerate(keys):
-                ratios[k] = tuple(float(x) for x in r[:, j])
+        """Designs of an ``lq`` kind over the candidate orders and force weights, judged across the halves of
+        the record (see the module docstring)."""
+        orders = sorted(self.halves)
+        ratios: dict[tuple[int, float], tuple[float, ...]] = {}
+        for side in (0, 1):  # design on one half, evaluate on the other half's models of every order
+            evals = [self.halves[q][1 - side] for q in orders]
+            designs, keys = [], []
+            for p in orders:
+                for mult in _RHO_LADDER:
+                    rho = kind.rho * mult
+                    try:
+                        K = np.asarray(kind.design(self, rho, predictor=self.halves[p][side]).K)[0]
+                    except ControlError:  # no stabilising LQ at this weight: the gate rejects it
+                        ratios[(p, rho)] = (math.inf,)
+                        continue
+                    designs.append((p, K))
+                    keys.append((p, rho))
+            if designs:
+                r = predicted_ratios(evals, designs, self, seed=100 * side)  # (n_models, n_designs)
+                for j, k in enumerate(keys):
+                    if ratios.get(k, ()) != (math.inf,):
+                        ratios[k] = ratios.get(k, ()) + tuple(float(x) for x in r[:, j])
         score = {k: max(v) for k, v in ratios.items()}
         best = min(score, key=score.get)
         top = sorted(score.items(), key=lambda kv: kv[1])[:3]
         txt = "; ".join(f"order {p}, rho {rho:g}: worst {s:.3f}" for (p, rho), s in top)
+        n_eval = 2 * len(orders)
         if score[best] < 1.0 - self.gate:
             p, rho = best
-            return GateDecision(rho, p, f"order {p}, rho {rho:g}: worst predicted ratio to passive on the "
-                                        f"{len(evals)} half-models {score[best]:.3f} (best designs: {txt})", ratios)
+            return GateDecision(rho, p, f"order {p}, rho {rho:g}: worst cross-fitted predicted ratio to passive "
+                                        f"over {n_eval} half-models {score[best]:.3f} (best designs: {txt})", ratios)
         return GateDecision(None, None, f"no design is predicted to beat passive by {100 * self.gate:g} % on every "
-                                        f"half-model (best designs: {txt})", ratios)
+                                        f"half-model of the other half (best designs: {txt})", ratios)
 
 
 def predicted_ratios(models, designs, pm: PredictorModel, *, seed: int = 0) -> np.ndarray:
@@ -284,18 +289,23 @@ def predictor_data(y: np.ndarray, c: np.ndarray, *, c_nominal: float, sv_weights
         Sample k: the mean of ``y`` over the ``every`` steps ending at step ``k every`` (included),
         k = 1 .. m - 1 (m = n // every): a boxcar average, white sensor noise divided by ``sqrt(every)``.
     us : ndarray, shape (m - 1, 1)
-        The force departure ``-(c - c_nominal) sv`` averaged over the ``every`` steps from each sample, N.
+        The force departure ``-(c_k - c_nominal) sv_k`` with the damping held from sample k and the stroke
+        velocity ``sv_k = sv_weights' ys_k`` of the same (averaged) sample, N. Both are known at ``t_k``: an
+        input built from later measurements (e.g. the force averaged over the coming interval) or from a
+        fresher stroke velocity than the outputs carry would leak information about ``y_{k+1}`` into the
+        input whenever the probe's mean damping differs from ``c_nominal`` (it does: the levels are uniform
+        in the bounds), and the fit would credit the damper with an effect it does not have (measured: on a
+        record where the damping has no effect, the gate then predicted gains of 10-30 %).
     """
     y = np.asarray(y, dtype=float)
     c = np.asarray(c, dtype=float)
     m = y.shape[0] // every
     if m < 3:
         raise ScenarioError(f"training: expected a record of at least {3 * every} steps, got {y.shape[0]}")
-    f = -(c[:m * every] - c_nominal) * (y[:m * every] @ sv_weights)
-    us = f.reshape(m, every).mean(axis=1)[:, None]
     # output k: the mean over the `every` steps ending at sample k (t_k included); k = 1 .. m - 1
     yb = y[1:m * every - every + 1].reshape(m - 1, every, -1).mean(axis=1)
-    return yb, us[1:]
+    us = (-(c[np.arange(1, m) * every] - c_nominal) * (yb @ sv_weights))[:, None]
+    return yb, us
 
 
 def candidate_orders(spec) -> tuple[int, ...]:

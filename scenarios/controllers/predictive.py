@@ -36,10 +36,9 @@ class PredictorDamping(_OncePerInstant):
     Every ``predictor.dt`` (a multiple of the master's step) it appends the measured outputs to its history,
     builds the predictor's state from the last ``p`` outputs and ``p - 1`` applied inputs, asks ``law`` for
     the damping and holds it until the next sample. A sample of the outputs is their mean over the master
-    steps of the interval ending at the sample instant (included), and the applied input of a sample interval is the force
-    departure the damper made over it, averaged over the master steps of the interval,
-    ``u = mean -(c - c_nominal) * (w' y)`` (``w' y`` the measured stroke velocity at each step): the input
-    the predictor was identified with (:func:`scenarios.training.predictor_data`). Until ``p`` samples exist
+    steps of the interval ending at the sample instant (included); the applied input is recorded as
+    ``u = -(c - c_nominal) * (w' y)`` with the stroke velocity ``w' y`` of that sample: both as in training
+    (:func:`scenarios.training.predictor_data`). Until ``p`` samples exist
     it commands ``c_nominal``.
 
     Parameters
@@ -47,7 +46,7 @@ class PredictorDamping(_OncePerInstant):
     name : str
     predictor : masmpc.varx.LinearPredictor
     law : callable ``(z, y) -> c``
-        The damping (N s/m) from the predictor's state z (n_states,) and the measured outputs y (ny,).
+        The damping (N s/m) from the predictor's state z (n_states,) and the current sample y (ny,).
     sensors : sequence of str
         Input port names, one per predictor output, in its order.
     c_nominal, c_min, c_max : float
@@ -73,7 +72,6 @@ class PredictorDamping(_OncePerInstant):
         self._t0 = t
         self._Y: list[np.ndarray] = []
         self._U: list[float] = []
-        self._acc: dict[float, float] = {}  # force departure (N) per master instant of the current interval
         self._ybuf: dict[float, np.ndarray] = {}  # measured outputs per master instant since the last sample
         self._window: list[np.ndarray] = []
         self._t_last = None
@@ -87,26 +85,24 @@ class PredictorDamping(_OncePerInstant):
     def _sample(self, t, c_of):
         y = np.array([self.u[s] for s in self._sensors])
         if not self._is_sample(t):
-            self._acc[t] = -(self._held - self.c_nominal) * float(self.w @ y)
             self._ybuf[t] = y
             return self._held
         if self._t_last == t:  # the same instant again with new inputs: forget its sample
             self._Y.pop()
+            self._U.pop()
             self.commands.pop()
         else:  # a new sample instant closes the previous interval
-            if self._acc:
-                self._U.append(float(np.mean(list(self._acc.values()))))
-                if len(self._U) > self._order:
-                    self._U.pop(0)
             self._window = list(self._ybuf.values())
             self._ybuf = {}
-        self._acc = {}
         # the sample: the mean of the outputs over the interval ending now (as in training.predictor_data)
-        self._Y.append(np.mean(self._window + [y], axis=0))
+        yb = np.mean(self._window + [y], axis=0)
+        self._Y.append(yb)
         if len(self._Y) > self._order:
             self._Y.pop(0)
-        c = float(min(max(c_of(y), self.c_min), self.c_max))
-        self._acc[t] = -(c - self.c_nominal) * float(self.w @ y)
+        c = float(min(max(c_of(yb), self.c_min), self.c_max))
+        self._U.append(-(c - self.c_nominal) * float(self.w @ yb))
+        if len(self._U) > self._order:
+            self._U.pop(0)
         self._t_last = t
         self._held = c
         self.commands.append(c)
@@ -114,7 +110,7 @@ class PredictorDamping(_OncePerInstant):
 
     def _state(self):
         Y = np.asarray(self._Y)
-        n_u = self._order - 1  # u_{k-p+1} .. u_{k-1}: u_k is being applied
+        n_u = self._order - 1  # u_{k-p+1} .. u_{k-1}: u_k is appended after the law has chosen it
         U = np.asarray(self._U[len(self._U) - n_u:] if n_u else [], dtype=float).reshape(n_u, 1)
         return self.predictor.state(Y, U)
 
@@ -159,11 +155,12 @@ class LQ(ControllerKind):
     rho: float = key(0.003, positive=True, doc="force weight, force scaled by half-range x RMS stroke velocity "
                                                "(the gate tries 1, 3, 10, 30 times it)")
 
-    def design(self, model, rho: float, *, order: int | None = None):
-        """The LQ design on the predictor of ``order`` (default: the deployed one) at force weight ``rho``."""
+    def design(self, model, rho: float, *, order: int | None = None, predictor=None):
+        """The LQ design at force weight ``rho`` on ``predictor`` (default: ``model``'s predictor of ``order``,
+        default the deployed order)."""
         from masmpc.lq import lq_gain
 
-        pred = model.predictor if order is None else model.predictor_of(order)
+        pred = predictor if predictor is not None else (model.predictor if order is None else model.predictor_of(order))
         return lq_gain(pred, Q_outputs=np.asarray(self.Q), R=np.array([rho]), y_scale=model.y_scale,
                        u_scale=np.array([model.u_scale]))
 
