@@ -28,6 +28,8 @@ radius 1.001-1.004: the narrow-band load's poles), so a long closed-loop simulat
 against an exploding passive run (the previous gate predicted ratios of 0.03 for controllers that were 40 %
 worse than passive). The gate therefore
 
+0. requires that the known input measurably improves the held-out predictions (:func:`input_informative`):
+   when the damper's effect cannot be seen in the training record, no model of it can be trusted;
 1. designs a controller for every candidate (order p, force weight ``rho x (1, 3, 10, 30)``) on the
    whole-record model of order p;
 2. predicts each design's closed loop on every **half-model** (each candidate order fitted on each half of
@@ -58,13 +60,14 @@ from masmpc import ControlError
 from .errors import ScenarioError
 
 __all__ = ["PredictorModel", "GateDecision", "train_sde", "train_predictor", "predictor_data",
-           "predicted_ratios"]
+           "predicted_ratios", "input_informative", "candidate_orders"]
 
 _GATE_SECONDS = 30.0  # length of each predicted closed-loop window, s
 _GATE_BURN = 6.0  # start of each window left out of the predicted RMS, s
 _GATE_STARTS = 16  # windows per model (evenly spread over the training record)
 _RHO_LADDER = (1.0, 3.0, 10.0, 30.0)
 _MAX_CANDIDATES = 5
+_INPUT_GAIN = 0.1  # the input must lower the held-out prediction error by this fraction (input_informative)
 SV_WEIGHTS = np.array([0.0, -1.0, 0.0, 1.0])  # sv = v_tmd - v_floor (m/s) from [x_floor, v_floor, x_tmd, v_tmd]
 STROKE_WEIGHTS = np.array([-1.0, 0.0, 1.0, 0.0])  # stroke = x_tmd - x_floor (m)
 
@@ -315,6 +318,35 @@ def candidate_orders(spec) -> tuple[int, ...]:
     return tuple(sorted({int(round(x)) for x in np.linspace(lo, hi, n)}))
 
 
+def input_informative(ys, us, fits, spec) -> tuple[bool, str]:
+    """Whether the known input measurably improves the held-out predictions (step 0 of the gate).
+
+    At every candidate order the held-out prediction error of the fit with the input (``fits``) is compared
+    with that of the same order fitted without it, per horizon (mean over the outputs of the error over the
+    output's variance). The input counts as informative when, at some order, it lowers that error by at least
+    ``_INPUT_GAIN`` at every horizon. Measured (``/tmp`` study, 600 s probe runs): across-wind records
+    0.08-0.25 of the input-free error; white floor forces with 1e-4 sensor noise 0.98-1.02 (the damper's effect
+    on the four sensors is not visible above the load's innovations, and every controller designed on such a
+    fit was 10-25 % worse than passive on some draw); a record in which the damping has no effect about 1.0.
+    """
+    from masmpc.varx import identify_varx
+
+    best = math.inf
+    for p, fit in fits.items():
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            ref = identify_varx(ys, None, spec.sample_dt, orders=[p], validation=spec.validation)
+        if fit.validation_error is None or ref.validation_error is None:
+            return True, ""
+        r = float(np.max(fit.validation_error.mean_ratio / ref.validation_error.mean_ratio))
+        best = min(best, r)
+    if best <= 1.0 - _INPUT_GAIN:
+        return True, f"the input lowers the held-out prediction error to {best:.3f} of the input-free model's"
+    return False, (f"the known input does not improve the held-out predictions (at best {best:.3f} of the "
+                   f"input-free model's error; at least {1 - _INPUT_GAIN:g} needed): the damper's effect is not "
+                   f"identified from this training run")
+
+
 def train_predictor(y: np.ndarray, c: np.ndarray, *, dt: float, spec, plant, sensors, rng, log) -> PredictorModel:
     """Identify the output-only predictors from a training record and gate them (see the module docstring).
 
@@ -354,7 +386,8 @@ def train_predictor(y: np.ndarray, c: np.ndarray, *, dt: float, spec, plant, sen
                         c_nominal=plant.c_nominal, c_min=plant.c_min, c_max=plant.c_max, gate=spec.gate)
     from .controllers.predictive import LQ
 
-    decision = pm.gate_lq(LQ(label="gate"))
+    informative, why = input_informative(ys, us, fits, spec)
+    decision = pm.gate_lq(LQ(label="gate")) if informative else GateDecision(None, None, why)
     pm = PredictorModel(**{**pm.__dict__, "order": decision.order or min(fits), "deploy": decision.rho is not None,
                            "reason": decision.reason, "default_decision": decision})
     log(f"  predictor: orders {sorted(fits)} at {spec.sample_dt:g} s, {n} samples; gate: {decision.reason}")

@@ -194,8 +194,8 @@ class PredictorSMPCKind(ControllerKind):
     name = "smpc"
     needs = ("predictor",)
     summary = "stochastic MPC on the output-only predictor: damper bounds, bilinear force, stroke limit"
-    horizon: int = key(30, minimum=1, doc="prediction horizon, predictor steps")
-    control_horizon: int = key(6, minimum=1, doc="free moves (move blocking) over the horizon")
+    horizon: int = key(15, minimum=1, doc="prediction horizon, predictor steps (15 x 0.2 s = 3 s)")
+    control_horizon: int = key(5, minimum=1, doc="free moves (move blocking) over the horizon")
     n_paths: int = key(20, minimum=2, doc="rollouts per solve")
     Q: tuple[float, ...] = key((1.0, 0.0, 0.0, 0.0), minimum=0.0, length="sensors",
                                doc="output weights on outputs scaled by their training RMS")
