@@ -8,40 +8,38 @@ every run. Its sensor record gives
   windows of the record with the damping departure as the control (for ``paper_smpc``);
 * ``"predictor"`` (:func:`train_predictor`): the output-only linear predictor with memory,
   :func:`masmpc.varx.identify_varx` (ridge, the ridge weight chosen on the held-out end of the record) on
-  the sensors sampled every ``sample_dt``, with the damper force's departure from the tuned damper averaged
-  over each sample interval as the known input, ``u_k = mean_[t_k, t_k+1) -(c(t) - c_nominal) sv(t)`` (N,
-  ``sv`` the measured stroke velocity at every master step; :func:`predictor_data`), fitted at every
-  candidate order of ``[min_order, max_order]`` (at most five, evenly spaced) on the whole record and on each
-  of its halves.
-
-Why the interval average: the force the damper makes over a sample interval is ``-(c - c_nominal) sv(t)``
-with ``sv`` changing within the interval; its average is the input that acts, the product at the sample
-instant is an approximation whose error is a bilinear term the linear model cannot carry. The controllers
-record the same average of the force they applied (:class:`scenarios.controllers.predictive.PredictorDamping`).
-Measured on the across-wind load (``/tmp`` study, 6 training draws): it removed the worst fits.
+  samples every ``sample_dt`` (:func:`predictor_data`): each output sample is the mean of the sensors over
+  the master steps of the interval ending at the sample instant (white sensor noise divided by the square
+  root of the steps per sample: at 0.2 s and 1e-4 sensor noise this turned a gate that refused two of three
+  across-wind draws of the shipped scenario into one that deployed 0.76-0.96 of passive on all three), and
+  the known input is the damper force's departure from the tuned damper, ``u_k = -(c_k - c_nominal) sv_k``
+  (N; the damping held from t_k, ``sv_k`` the stroke velocity of the same averaged sample); fitted at every
+  candidate order of ``[min_order, max_order]`` (at most five, evenly spaced; :func:`candidate_orders`) on
+  the whole record and on each of its halves.
 
 Quality gate and order choice (never worse than passive because of a bad fit). A model identified from one
-probe run can be wrong in ways its own statistics do not show: the one-step held-out error chose orders
-whose LQ was 30-50 % worse than passive on the true plant while orders 18-30 at 0.2 s gave 0.75-0.90 of
-passive on the same records, and the identified models are often slightly unstable open loop (spectral
-radius 1.001-1.004: the narrow-band load's poles), so a long closed-loop simulation on the model compares
-against an exploding passive run (the previous gate predicted ratios of 0.03 for controllers that were 40 %
-worse than passive). The gate therefore
+probe run can be wrong in ways its own statistics do not show. Measured in a numpy study of the shipped
+across-wind load (``/tmp``, 600 s probe runs, 8 draws): the one-step held-out error chose orders whose LQ was
+30-50 % worse than passive on the true plant, while orders 18-30 at 0.2 s (3.6-6 s of memory) gave 0.75-0.90;
+3 s of memory (order 15) was 7-60 % worse on every draw. The identified models are often slightly unstable
+open loop (spectral radius 1.001-1.004: the narrow-band load's poles), so a long closed-loop simulation on a
+model compares against an exploding passive run (the earlier gate predicted ratios of 0.03 for controllers
+that were 40 % worse than passive). The gate therefore
 
 0. requires that the known input measurably improves the held-out predictions (:func:`input_informative`):
    when the damper's effect cannot be seen in the training record, no model of it can be trusted;
-1. designs a controller for every candidate (order p, force weight ``rho x (1, 3, 10, 30)``) on the
-   whole-record model of order p;
-2. predicts each design's closed loop on every **half-model** (each candidate order fitted on each half of
-   the record: models that did not see the other half and differ from the truth about as much as the
-   whole-record model does, at every order, so that a design exploiting the quirks of its own order is
-   exposed by the others): ``_GATE_STARTS`` finite-horizon simulations of ``_GATE_SECONDS`` started from
-   measured windows of the training record (the model's own innovations, the clipping and the bilinear
-   damper force), against the passive damper (u = 0) on the same innovation draws; the first
-   ``_GATE_BURN`` of each window is left out;
-3. scores each design by its **worst** predicted RMS ratio of the first output (the TMD floor's
-   displacement) over the half-models, and deploys the design with the lowest score if that score is below
-   ``1 - gate`` (``training.gate``); otherwise the passive TMD is deployed and the run's report says why.
+1. designs a controller for every candidate (order p, force weight ``rho x (1, 3, 10, 30)``) on each
+   half-model of order p (the same order fitted on one half of the record);
+2. predicts each design's closed loop on the **other** half's models of every candidate order (models
+   that did not see the data the design was made on, so that a design exploiting its own fit's errors is
+   exposed; a design evaluated on the whole-record model shares that model's errors with it):
+   ``_GATE_STARTS`` finite-horizon simulations of ``_GATE_SECONDS`` started from measured windows of the
+   training record (the model's own innovations, the clipping and the bilinear damper force), against the
+   passive damper (u = 0) on the same innovation draws; the first ``_GATE_BURN`` of each window is left out;
+3. scores each (order, rho) by its **worst** predicted RMS ratio of the first output (the TMD floor's
+   displacement) over both directions and all orders, and deploys the whole-record design of the best
+   (order, rho) if its score is below ``1 - gate`` (``training.gate``); otherwise the passive TMD is
+   deployed and the run's report says why.
 
 The ``smpc`` kind deploys on the order the default ``lq`` design was given, when that design passes.
 """

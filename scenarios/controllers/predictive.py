@@ -1,19 +1,24 @@
 """Model-agnostic controllers on an output-only predictor with memory: ``lq`` and ``smpc``.
 
 Both use the :class:`masmpc.varx.LinearPredictor` identified from a training run under a random damping
-probe (:mod:`scenarios.training`): its state is made of the last ``p`` measured outputs ``y = [x_floor,
-v_floor, x_tmd, v_tmd]`` and the last ``p - 1`` known inputs, where the input is the damper force's
-departure from the tuned damper, ``u_k = -(c_k - c_nominal) sv_k`` (N), ``sv = v_tmd - v_floor`` the
-measured stroke velocity. So the controllers need no observer: the state is measured.
+probe (:mod:`scenarios.training`): its state is made of the last ``p`` output samples ``y = [x_floor,
+v_floor, x_tmd, v_tmd]`` (each the mean of the sensors over its sample interval) and the last ``p - 1`` known
+inputs, where the input is the damper force's departure from the tuned damper, ``u_k = -(c_k - c_nominal)
+sv_k`` (N), ``sv = v_tmd - v_floor`` the stroke velocity of the sample. So the controllers need no observer:
+the state is measured.
 
 * ``lq``: the LQ regulator of the predictor (:func:`masmpc.lq.lq_gain`) gives the desired force departure
   ``u* = -K z``; the damper realises it as well as a passive device can,
   ``c = clip(c_nominal - u* / sv, c_min, c_max)`` (the clipped-optimal idea of Dyke et al. 1996 applied to
   a force departure). The weights are unit-free: outputs scaled by their training RMS, the force by
-  ``(c_max - c_min) / 2 * RMS(sv)``.
-* ``smpc``: :class:`masmpc.predictor_smpc.PredictorSMPC` over a horizon of 3 s or more, with the
-  bilinear damper force per rollout, the damping bounds as decision bounds and a stroke limit
-  ``|E stroke| + back_off std(stroke) <= stroke_limit``.
+  ``(c_max - c_min) / 2 * RMS(sv)``. The gate chooses the order and the force weight (``rho`` times 1, 3, 10
+  or 30); the default ``rho = 0.003`` and ``Q`` on the roof displacement alone are the study's best (order
+  18-30 at 0.2 s: 0.74-0.88 of passive over six across-wind draws at the lowest weights, against 0.80-1.03
+  at ``rho = 1``; a weight on the roof velocity as well changed the ratios by less than 0.03).
+* ``smpc``: :class:`masmpc.predictor_smpc.PredictorSMPC` over a horizon of 3 s or more (default 15 steps
+  of the predictor, 3 s at 0.2 s, in 5 move blocks, 20 paths, no weight on the damping), with the bilinear
+  damper force per rollout, the damping bounds as decision bounds and a stroke limit
+  ``|E stroke| + back_off std(stroke) <= stroke_limit`` (the one thing a clipped LQ cannot give).
 
 When the training's quality gate rejects the model (:mod:`scenarios.training`), the kind deploys the
 passive TMD instead and reports the fallback in :attr:`Built.info`.
