@@ -236,12 +236,12 @@ def full(tiny, client2, tmp_path_factory):
 _BASELINE = textwrap.dedent("""
     import json, sys
     from scenarios import load, run_scenario
-    path, cases, tmp = sys.argv[1], json.loads(sys.argv[2]), sys.argv[3]
+    path, cases, tmp, swept = sys.argv[1], json.loads(sys.argv[2]), sys.argv[3], sys.argv[4]
     out = {}
     for i, (cid, point, seed) in enumerate(cases):
         sc = load(path).with_keys({**point, "seed": seed})
-        # the first case exports its own FMUs into tmp/fmu, the others reuse a cache of their own
-        res = run_scenario(sc, tmp, write=False, fmu_cache=None if i == 0 else tmp + "/cache")
+        # the first case exports its own FMUs into tmp/fmu, the others load those the sweep's workers built
+        res = run_scenario(sc, tmp, write=False, fmu_cache=None if i == 0 else swept)
         out[cid] = {lab: c.criteria for lab, c in res.criteria.items()}
         out[cid]["roof"] = float((res.responses["passive"].displacement[:, 75] ** 2).mean() ** 0.5)
     print(json.dumps(out))
@@ -261,7 +261,8 @@ def test_sweep_equals_run_scenario_case_by_case(tiny, full, tmp_path):
     # the workers run with Dask's single-threaded BLAS (distributed.nanny.pre-spawn-environ): the FMU export's
     # matrices depend on the BLAS thread count in their last bits, so the baseline runs in the same setting
     env = {**os.environ, **{k: str(v) for k, v in dask.config.get("distributed.nanny.pre-spawn-environ").items()}}
-    proc = subprocess.run([sys.executable, "-c", _BASELINE, str(tiny), json.dumps(cases), str(tmp_path)],
+    proc = subprocess.run([sys.executable, "-c", _BASELINE, str(tiny), json.dumps(cases), str(tmp_path),
+                           str(full.out / "fmu")],
                           env=env, capture_output=True, text=True, timeout=600, check=True)
     ref = json.loads(proc.stdout)
     for r in rows:
@@ -333,7 +334,7 @@ def test_a_controller_that_raises_is_one_row_with_its_error(tiny, tmp_path, monk
     # worker threads in this process see the test's controller kind
     with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=":0") as cluster, \
             Client(cluster) as client:
-        res = sweep(path, None, seeds=1, client=client, out=out, fmu_dir=fmus)
+        res = sweep(path, None, seeds=1, client=client, out=out, fmu_dir=fmus)  # exported here
         rows = {r["controller"]: r for r in res.rows()}
         assert list(rows) == ["uncontrolled", "passive", "groundhook", "explode"]
         assert "boom" in rows["explode"]["error"] and rows["explode"]["J1"] is None
