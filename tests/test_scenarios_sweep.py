@@ -355,3 +355,19 @@ def test_a_controller_that_raises_is_one_row_with_its_error(tiny, tmp_path, monk
         assert main(argv) == 1  # ... unless asked; it fails again: exit code 1
         assert "1 run now" in capsys.readouterr().out
         assert len(list(tmp_path.glob("masmpc-fmu-cache-*/b76_tmd-*/b76_tmd.fmu"))) == 1
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"seeds": 0}, "seeds: expected a number of draws >= 1, got 0"),
+    ({"seeds": [3, 3]}, "seeds: expected distinct seeds"),
+    ({"seeds": [1, 2], "vary": {"seed": [1, 2]}}, "explicit seeds and a varied 'seed' key exclude each other"),
+    ({"workers": 0}, "workers: expected a number of worker processes >= 1, got 0"),
+    ({"workers": 2, "scheduler": "tcp://127.0.0.1:1"}, "workers and scheduler: expected at most one of"),
+    ({"reference": 3}, "reference: expected a run label"),
+])
+def test_bad_sweep_arguments_raise_before_anything_runs(tiny, tmp_path, kwargs, match):
+    from scenarios.sweeps import sweep
+
+    with pytest.raises(ScenarioError, match=match):
+        sweep(tiny, kwargs.pop("vary", None), out=tmp_path / "out", **kwargs)
+    assert not (tmp_path / "out").exists()

@@ -37,6 +37,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pyarrow as pa
 
 from ..errors import ScenarioError
@@ -139,8 +140,10 @@ def _seed_plan(seeds) -> tuple[int, tuple[int, ...] | None]:
         if seeds < 1:
             raise ScenarioError(f"seeds: expected a number of draws >= 1, got {seeds}")
         return seeds, None
+    if isinstance(seeds, np.ndarray):
+        seeds = seeds.tolist()
     if isinstance(seeds, Sequence) and not isinstance(seeds, str) and seeds:
-        vals = list(seeds)
+        vals = [int(s) if isinstance(s, np.integer) else s for s in seeds]
         if not all(isinstance(s, int) and not isinstance(s, bool) and 0 <= s < 2**63 for s in vals):
             raise ScenarioError(f"seeds: expected integer seeds in [0, 2**63), got {vals!r}")
         if len(set(vals)) != len(vals):
