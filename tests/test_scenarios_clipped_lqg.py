@@ -4,13 +4,21 @@ import control
 import numpy as np
 import pytest
 import scipy.signal as ssig
+from scipy.linalg import solve_continuous_lyapunov
 
 import structures as st
 from fmu import FMUComponent, Master, Port, PythonComponent, export_plant
-from scenarios import ScenarioError
-from scenarios.controllers.clipped_lqg import ClippedLQGDamping, design_clipped_lqg, reduce_plant
+from scenarios import ScenarioError, load
+from scenarios.controllers.clipped_lqg import (
+    ClippedLQGDamping,
+    _discretize,
+    _riccati,
+    design_clipped_lqg,
+    reduce_plant,
+)
 from scenarios.controllers.damping import PassiveDamping, Sensors
 from scenarios.controllers.shaping import fit_load_shaping
+from scenarios.loads.base import BuildingGeometry
 
 SENSORS = ("x_76", "v_76", "x_tmd", "v_tmd")
 NOISE = 1e-4  # sensor noise std, m and m/s
@@ -168,6 +176,66 @@ def test_the_component_equals_a_numpy_replica_of_the_filter_and_the_clipped_rule
         np.testing.assert_allclose(c, expect, rtol=1e-9)
         assert len(ctrl.estimates) == n // 10 + 1
         assert np.all((c >= d.c_min) & (c <= d.c_max)) and np.ptp(c) > 0
+
+
+def test_white_floor_forces_at_the_scenario_step_give_a_white_model_and_a_design(b76_plant):
+    """The main job's case that failed: white forces at every floor at 0.01 s (flat to 50 Hz), 599 s.
+
+    The draw is the training-load stream of ``run_scenario`` at seed 0 (``SeedSequence(0).spawn(6)[1]``), on
+    which the earlier fit (unweighted log bins, no check of the poles) gave the second component an
+    overdamped filter (zeta at its bound 10, a pole at -1559 rad/s nearly cancelled by its zero) and the Kalman
+    filter's Riccati equation failed ("symplectic pencil has eigenvalues too close to the unit circle").
+    """
+    kind = load("benchmark76-whitenoise").load
+    rec = kind.generate(BuildingGeometry.benchmark76(), duration=599.02, dt=0.01,
+                        rng=np.random.default_rng(np.random.SeedSequence(0).spawn(6)[1]))
+    d = design_clipped_lqg(b76_plant, load_sample=rec.force, dt_load=0.01, control_dt=0.1, sensors=SENSORS,
+                           noise_std=NOISE)
+    assert d.load.white and d.n_states == 18
+    assert np.max(np.abs(d.eig_estimator)) < 1 and np.max(np.abs(d.eig_regulator)) < 1
+
+
+def test_process_noise_of_a_stiff_model_equals_the_lyapunov_identity():
+    """Van Loan's block exponential over a substep and doublings stays exact with a fast pole.
+
+    For a stable A, ``Qd = Sigma - Phi Sigma Phi'`` with ``A Sigma + Sigma A' + BW = 0`` (stationary variance
+    before and after one step). A lightly damped mode (0.16 Hz, 1 %) and real poles at -1559 and -5000 rad/s:
+    over the whole 0.1 s step the block exponential holds exp(500) and overflows the difference (measured
+    before the fix: eigenvalues of Qd of -6e116 for the -1559 rad/s pole).
+    """
+    w = 2 * np.pi * 0.16
+    A = np.zeros((4, 4))
+    A[:2, :2] = [[0.0, 1.0], [-w * w, -2 * 0.01 * w]]
+    A[2, 2], A[3, 3] = -1559.0, -5000.0
+    Bn = np.array([[0.0, 0.3], [1.0, 0.2], [2.0, 0.0], [0.5, 1.0]])
+    BW = Bn @ Bn.T
+    Phi, _, _, Qd = _discretize(A, np.ones(4), BW, 0.1)
+    Sigma = solve_continuous_lyapunov(A, -BW)
+    # the identity loses 1 / (1 - |phi|^2) ~ 1e2 digits on the slow mode: 1e-11 of the largest entry
+    np.testing.assert_allclose(Qd, Sigma - Phi @ Sigma @ Phi.T, atol=1e-11 * np.abs(Sigma).max())
+    assert np.linalg.eigvalsh(Qd)[0] > -1e-12 * np.abs(Qd).max()
+
+
+def test_a_riccati_equation_without_a_solution_is_a_scenario_error():
+    # a mode on the unit circle that no noise reaches: no stabilising solution
+    with pytest.raises(ScenarioError, match="Kalman filter: the discrete Riccati equation has no stabilising"):
+        _riccati("Kalman filter", np.eye(1), np.zeros((1, 1)), np.zeros((1, 1)), np.eye(1))
+
+
+def test_a_vickery_clark_peak_is_fitted_at_its_peak_not_by_its_tails():
+    """Vickery and Clark's lift spectrum exp(-((1 - f / fs) / B)^2) at fs 0.15 Hz, B 0.2 (the across-wind
+    scenario's), exact: its tails fall eleven decades by 0.5 Hz. Fitted in plain log scale the peak came out
+    white (here) or a near-undamped line (zeta at its bound 0.001, on a sample)."""
+    f = np.linspace(0.005, 2.0, 4000)
+    S = np.exp(-((1 - f / 0.15) / 0.2) ** 2)[:, None, None]
+    c = fit_load_shaping(psd=(f, S), n_filters=1, band=(0.01, 1.0)).components[0]
+    # the peak within 6 % of fs (the model is symmetric in log frequency, the Gaussian in frequency: measured
+    # 3.8 % low); a damping well above its 0.001 bound (measured 0.057: the model's skirts still follow the
+    # tails down to the 20 dB floor, so it is narrower than the Gaussian's half-power zeta of about 0.16);
+    # the level at fs within a factor 2 of the data's (the variance in the band is matched, so the narrower
+    # peak is higher: measured 1.43)
+    assert c.kind == "filter" and c.peak_hz == pytest.approx(0.15, rel=0.06)
+    assert c.zeta > 0.03 and 0.5 < c.psd(0.15) < 2.0
 
 
 @pytest.mark.parametrize("kwargs, match", [

@@ -247,16 +247,45 @@ def reduce_plant(plant: st.Plant, modes: int) -> st.Plant:
 
 
 def _discretize(A, b, BW, dt):
-    """Phi, g0 (held input), g1 (ramped input) and the process-noise covariance (Van Loan) at step dt."""
+    """Phi, g0 (held input), g1 (ramped input) and the process-noise covariance at step dt.
+
+    The covariance ``Qd = int_0^dt exp(A s) BW exp(A' s) ds`` comes from Van Loan's block exponential (IEEE
+    Trans. Autom. Control 23 (1978) 395) at a substep ``dt / 2^j`` and ``j`` doublings
+    ``Qd(2 tau) = Qd(tau) + Phi(tau) Qd(tau) Phi(tau)'`` (exact for a time-invariant model). The block holds
+    ``exp(-A tau)``, which grows like ``exp(|lambda| tau)`` for a fast stable pole ``lambda``: taken over the
+    whole step, a stiff state (a load filter's fast real pole, a high mode) makes it overflow the
+    cancellation in ``Qd`` (measured: an eigenvalue of -6e116 for a pole at -1559 rad/s and dt = 0.1 s), so
+    ``j`` keeps ``tau max(-Re lambda) <= 0.5``.
+    """
     n = A.shape[0]
     big = np.zeros((n + 2, n + 2))
     big[:n, :n], big[:n, n], big[n, n + 1] = A * dt, b * dt, 1.0
     E = sla.expm(big)
+    fastest = float(np.max(-np.linalg.eigvals(A).real, initial=0.0))
+    j = max(0, math.ceil(math.log2(fastest * dt / 0.5))) if fastest * dt > 0.5 else 0
+    tau = dt / 2**j
     vl = np.zeros((2 * n, 2 * n))
-    vl[:n, :n], vl[:n, n:], vl[n:, n:] = -A * dt, BW * dt, A.T * dt
+    vl[:n, :n], vl[:n, n:], vl[n:, n:] = -A * tau, BW * tau, A.T * tau
     F = sla.expm(vl)
-    Qd = F[n:, n:].T @ F[:n, n:]
+    Qd, Ph = F[n:, n:].T @ F[:n, n:], F[n:, n:].T
+    for _ in range(j):
+        Qd = Qd + Ph @ Qd @ Ph.T
+        Ph = Ph @ Ph
     return E[:n, :n], E[:n, n], E[:n, n + 1], 0.5 * (Qd + Qd.T)
+
+
+def _riccati(which: str, *args, **kwargs) -> np.ndarray:
+    """``scipy.linalg.solve_discrete_are`` whose failure is a ScenarioError naming the equation and why."""
+    try:
+        X = sla.solve_discrete_are(*args, **kwargs)
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        raise ScenarioError(f"{which}: the discrete Riccati equation has no stabilising solution ({exc}); a mode "
+                            "of the design model on or near the unit circle is not reached by the process noise "
+                            "or not seen by the sensors (filter), or not moved by the damper and weighted "
+                            "(regulator)") from None
+    if not np.all(np.isfinite(X)):
+        raise ScenarioError(f"{which}: the discrete Riccati equation gave a non-finite solution")
+    return X
 
 
 def design_clipped_lqg(plant: st.Plant, *, load_sample=None, dt_load: float | None = None, load_psd=None,
@@ -297,12 +326,18 @@ def design_clipped_lqg(plant: st.Plant, *, load_sample=None, dt_load: float | No
         ``{"x_<f>": 1, "a_<f>": 1}`` for the TMD's floor f.
     rho : float
         Weight on the force departure scaled by ``u_ref`` (the passive damper's RMS force), > 0. The default
-        0.03 was the best of 0.001-3 on the benchmark (RMS roof displacement under a narrow-band across-wind
-        load; smaller values clip more and gain nothing, larger ones approach the passive TMD).
+        0.03 is the best of 0.003-0.3 on the shipped across-wind scenario and within 0.01 of the best on the
+        white-noise and Clough-Penzien ones (RMS roof displacement over the passive TMD's, ``run_scenario``
+        load draws of seeds 10-12, 150 s, mean of 3: across-wind 0.757 at 0.03, 0.765 at 0.01 (with the
+        shaping fit's earlier 30 dB floor: 0.772 at 0.03, 0.771 at 0.1, 0.796 at 0.003); white noise 0.886,
+        0.878 at 0.01, 0.908 at 0.1; earthquake 0.938, 0.941 at 0.003).
     model_error : float
-        Relative model error added to the sensor noise (fraction of each sensor's passive RMS), >= 0.
+        Relative model error added to the sensor noise (fraction of each sensor's passive RMS), >= 0. It
+        matters little: 0.001-0.03 move the across-wind ratio by less than 0.01.
     n_filters : int or None
-        Leading load components offered a shaping filter (None: all).
+        Leading load components offered a shaping filter (None: all; on the across-wind scenario all eight
+        components get a filter at the peak and the result equals that of the default 3 to 0.001, measured
+        with the 30 dB floor).
     band : tuple of float, optional
         Frequency band of the load fit, Hz; default from the sample's resolution to
         ``min(0.9 Nyquist, 1.5 f_modes)`` with ``f_modes`` the highest retained building frequency.
@@ -437,7 +472,10 @@ def design_clipped_lqg(plant: st.Plant, *, load_sample=None, dt_load: float | No
     if not np.all(np.diag(R) > 0):
         raise ScenarioError("noise_std, model_error: expected a positive measurement covariance, got zero noise "
                             "and zero model error")
-    P = sla.solve_discrete_are(Phi.T, C.T, Qd, R)
+    if not np.all(np.isfinite(Qd)) or np.linalg.eigvalsh(Qd)[0] < -1e-9 * max(np.abs(Qd).max(), 1e-300):
+        raise ScenarioError("load model: the process-noise covariance of the design model is not finite and "
+                            "positive semi-definite (a stiff or unstable load model)")
+    P = _riccati("Kalman filter", Phi.T, C.T, Qd, R)
     L = P @ C.T @ np.linalg.inv(C @ P @ C.T + R)
     widx = [names.index(k) for k in w_map]
     W = np.diag([w_map[k] / out_rms[k] ** 2 for k in w_map])
@@ -446,11 +484,15 @@ def design_clipped_lqg(plant: st.Plant, *, load_sample=None, dt_load: float | No
     Q_lqr = 0.5 * (Q_lqr + Q_lqr.T)
     N_lqr = Cc.T @ W @ dc
     R_lqr = float(dc @ W @ dc) + rho / u_ref**2
-    S = sla.solve_discrete_are(Phi, g0[:, None], Q_lqr, np.array([[R_lqr]]), s=N_lqr[:, None])
+    S = _riccati("LQR", Phi, g0[:, None], Q_lqr, np.array([[R_lqr]]), s=N_lqr[:, None])
     K = (g0 @ S @ Phi + N_lqr) / (R_lqr + float(g0 @ S @ g0))
     K = K[None, :]
     eig_reg = np.linalg.eigvals(Phi - np.outer(g0, K[0]))
     eig_est = np.linalg.eigvals(Phi - Phi @ L @ C)
+    for what, eig in (("LQR", eig_reg), ("Kalman filter", eig_est)):
+        if not np.max(np.abs(eig)) < 1.0:
+            raise ScenarioError(f"{what}: the closed loop of the design is not stable (spectral radius "
+                                f"{np.max(np.abs(eig)):.6g})")
     state_names = (*red.state_names, *(f"z{i + 1}" for i in range(nz)))
     arrays = (A, b_u, B_xi, h, Phi, g0, g1, Qd, C, R, P, L, K, Q_lqr, N_lqr, eig_reg, eig_est)
     for a in arrays:

@@ -20,12 +20,18 @@ load ``p(t)`` (shape ``(n, m)``; for the building the modal forces of the retain
    per Hz on both sides). With ``a -> 0`` it is a band-pass (an across-wind / vortex-shedding peak at
    ``omega_0`` of bandwidth ``2 zeta omega_0``, as in the narrow-band lift spectra of Kareem, J. Struct. Eng.
    110 (1984) 1427, and Vickery & Clark, J. Struct. Div. 98 (1972) 1); with ``a`` large it is a low-pass
-   (an along-wind, von Karman-like decay). The gain is then corrected so that the model's variance in the
-   band equals the data's (the log-scale fit is biased low by the scatter of the estimate).
+   (an along-wind, von Karman-like decay). The fit compares ``ln(G + floor)``, ``floor`` 20 dB below the
+   peak bin, so that it follows the spectrum where it has power (a Vickery-Clark peak has Gaussian tails that
+   no second-order filter follows eleven decades down), weighs each bin by the number of Welch lines it
+   averages (at most 16), and admits only filters whose poles lie within a factor 3 of the band (a pole far
+   outside it is not identified by the data and makes the model stiff). The gain is then corrected so that
+   the model's variance in the band equals the data's (the log-scale fit is biased low by the scatter of
+   the estimate).
 3. **White or filtered: the decision.** Each fitted component is compared with a constant (white) level by
    the Bayesian information criterion on the residuals of the log-binned spectrum,
    ``BIC = n_bins ln(RSS / n_bins) + k ln(n_bins)`` (k = 4 for the filter, 1 for the constant); the
-   lower wins. The components after the first ``n_filters`` are white. A white component has the
+   lower wins (a component without an admissible filter fit is white). The components after the first
+   ``n_filters`` are white. A white component has the
    intensity ``W_j = mean_band(G_j) / 2`` (two-sided, units of the component squared per Hz), so white
    floor forces need no shaping state at all.
 
@@ -51,6 +57,8 @@ from ..errors import ScenarioError
 __all__ = ["ComponentFit", "LoadShaping", "fit_load_shaping"]
 
 _BINS_PER_DECADE = 40  # logarithmic frequency bins of the fitted spectrum (6 % wide)
+_LINES_CAP = 16.0  # a bin weighs as many Welch lines as it holds, at most 16 (see _fit_filter)
+_FLOOR = 1e-2  # spectra are compared in log(G + floor) with floor = 1e-2 of the peak bin (20 dB below it)
 
 
 @dataclass(frozen=True)
@@ -164,7 +172,11 @@ def _h2(w, w0, zeta, g, a):
 
 
 def _log_bins(f: np.ndarray, G: np.ndarray, band: tuple[float, float]):
-    """Average ``G`` (n_f, n_c) over log-spaced bins inside ``band``; returns centres (n_b,), means (n_b, n_c)."""
+    """Average ``G`` (n_f, n_c) over log-spaced bins inside ``band``.
+
+    Returns the bin centres (n_b,) Hz, the bin means (n_b, n_c), the number of lines per bin (n_b,) and the
+    lines inside the band ``f`` (n_in,), ``G`` (n_in, n_c).
+    """
     inside = (f >= band[0]) & (f <= band[1])
     f, G = f[inside], G[inside]
     nb = max(8, int(math.ceil(_BINS_PER_DECADE * math.log10(band[1] / band[0]))))
@@ -175,19 +187,47 @@ def _log_bins(f: np.ndarray, G: np.ndarray, band: tuple[float, float]):
     sums = np.zeros((nb, G.shape[1]))
     np.add.at(sums, idx, G)
     fc = np.bincount(idx, weights=f, minlength=nb)
-    return fc[keep] / counts[keep], sums[keep] / counts[keep][:, None], f, G
+    return fc[keep] / counts[keep], sums[keep] / counts[keep][:, None], counts[keep].astype(float), f, G
 
 
-def _fit_filter(fb: np.ndarray, Gb: np.ndarray):
-    """Least-squares fit of ln(2 |H|^2) to ln Gb over the bins; returns (params, rss)."""
+def _pole_range(w0: float, zeta: float) -> tuple[float, float]:
+    """Smallest and largest pole magnitude of ``s^2 + 2 zeta w0 s + w0^2``, rad/s."""
+    if zeta <= 1.0:
+        return w0, w0
+    r = math.sqrt(zeta * zeta - 1.0)
+    return w0 * (zeta - r), w0 * (zeta + r)
+
+
+def _fit_filter(fb: np.ndarray, Gb: np.ndarray, nw: np.ndarray):
+    """Weighted least-squares fit of ln(2 |H|^2 + floor) to ln(Gb + floor) over the bins; returns
+    (params, rss) or None.
+
+    ``floor`` is ``_FLOOR`` times the largest bin: the fit follows the spectrum where it has power and
+    ignores its shape more than 20 dB below the peak (in plain log scale a narrow-band spectrum with
+    Gaussian tails, as Vickery and Clark's, is fitted by a near-undamped filter whose steep skirts follow the
+    tails eleven decades down, at the expense of the peak's width, the part that drives the response).
+
+    The bin of ``nw`` Welch lines has a log-mean whose variance is about ``1 / nw`` of one line's, so the
+    residuals are weighted by ``sqrt(min(nw, _LINES_CAP))``: near-homoscedastic residuals, which the BIC of
+    the caller assumes (unweighted, the scatter of the one-line bins at low frequency decides the fit: on
+    600 s of white floor forces at 0.01 s 4 of 80 modal components came out as filters, none weighted,
+    measured with a 30 dB floor), capped so that the wide high-frequency bins, which hold hundreds of
+    lines, do not alone decide the fit of a spectrum that no second-order filter follows everywhere (a
+    Clough-Penzien ground motion). Admissible fits have both poles inside the band widened by 3 on each
+    side (the bounds of ``omega_0``): a pole outside the fitted band is not identified by the data (an
+    overdamped fit with a pole far above the band, nearly cancelled by its zero, is a white spectrum with a
+    tilt, and its fast pole makes the model stiff). None when no start gives an admissible fit.
+    """
     w = 2 * np.pi * fb
-    lg = np.log(np.maximum(Gb, np.finfo(float).tiny))
+    floor = _FLOOR * float(Gb.max())
+    lg = np.log(Gb + floor)
+    sw = np.sqrt(np.minimum(nw, _LINES_CAP))
     w_lo, w_hi = w[0], w[-1]
     peak = w[np.argmax(Gb * fb)]  # the peak of the spectrum in a log-frequency sense
 
     def resid(th):
         w0, zeta, g, a = np.exp(th)
-        return np.log(2 * _h2(w, w0, zeta, g, a)) - lg
+        return sw * (np.log(2 * _h2(w, w0, zeta, g, a) + floor) - lg)
 
     lo = np.log([w_lo / 3, 1e-3, 1e-30, w_lo * 1e-3])
     hi = np.log([w_hi * 3, 10.0, 1e30, w_hi * 1e3])
@@ -198,9 +238,13 @@ def _fit_filter(fb: np.ndarray, Gb: np.ndarray):
                 g = math.sqrt(0.5 * Gb.max() / (_h2(w0, w0, zeta, 1.0, a)))
                 th0 = np.clip(np.log([w0, zeta, g, a]), lo + 1e-9, hi - 1e-9)
                 sol = sopt.least_squares(resid, th0, bounds=(lo, hi), method="trf", x_scale="jac")
+                par = np.exp(sol.x)
+                p_lo, p_hi = _pole_range(float(par[0]), float(par[1]))
+                if not (w_lo / 3 * (1 - 1e-9) <= p_lo and p_hi <= 3 * w_hi * (1 + 1e-9)):
+                    continue
                 rss = float(sol.fun @ sol.fun)
                 if best is None or rss < best[1]:
-                    best = (np.exp(sol.x), rss)
+                    best = (par, rss)
     return best
 
 
@@ -293,7 +337,7 @@ def fit_load_shaping(sample=None, dt: float | None = None, *, psd=None, weights=
     bd = default_band if band is None else tuple(float(b) for b in band)
     if len(bd) != 2 or not (0 < bd[0] < bd[1]) or not all(map(math.isfinite, bd)):
         raise ScenarioError(f"band: expected (f_lo, f_hi) with 0 < f_lo < f_hi Hz, got {band!r}")
-    fb, Gb, f_in, G_in = _log_bins(f, Gs, bd)
+    fb, Gb, nw, f_in, G_in = _log_bins(f, Gs, bd)
     if fb.size < 8:
         raise ScenarioError(f"band: expected a band holding at least 8 frequency lines, got {bd} Hz with "
                             f"{fb.size} bins")
@@ -303,13 +347,16 @@ def fit_load_shaping(sample=None, dt: float | None = None, *, psd=None, weights=
     blocks_A, blocks_B, cols_C, cols_D = [], [], [], []
     for j in range(m):
         level = float(np.mean(G_in[:, j]))  # arithmetic mean of the one-sided PSD over the band
-        lg = np.log(np.maximum(Gb[:, j], np.finfo(float).tiny))
-        rss_w = float(np.sum((lg - lg.mean()) ** 2))
+        lg = np.log(Gb[:, j] + _FLOOR * max(float(Gb[:, j].max()), np.finfo(float).tiny))
+        ww = np.minimum(nw, _LINES_CAP)
+        rss_w = float(ww @ (lg - (ww @ lg) / ww.sum()) ** 2)  # weighted as in _fit_filter
         bic_w = nb * math.log(max(rss_w, 1e-300) / nb) + 1 * math.log(nb)
         bic_f = math.nan
         if j < n_fit and level > 0:
-            (w0, zeta, g, a), rss_f = _fit_filter(fb, Gb[:, j])
-            bic_f = nb * math.log(max(rss_f, 1e-300) / nb) + 4 * math.log(nb)
+            fit = _fit_filter(fb, Gb[:, j], nw)
+            if fit is not None:
+                (w0, zeta, g, a), rss_f = fit
+                bic_f = nb * math.log(max(rss_f, 1e-300) / nb) + 4 * math.log(nb)
         if not math.isnan(bic_f) and bic_f < bic_w:
             # variance in the band: the model's equals the data's
             model = 2 * _h2(2 * np.pi * f_in, w0, zeta, 1.0, a)
