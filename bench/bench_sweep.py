@@ -18,7 +18,8 @@ Usage::
 
     python bench/bench_sweep.py                        # benchmark76-wind, 60 s, 8 cases
     python bench/bench_sweep.py --controllers passive,groundhook --duration 60
-    python bench/bench_sweep.py --paired --seeds 5 --paired-duration 60 --skip-timing
+    python bench/bench_sweep.py --paired --seeds 5 --paired-duration 60 --skip-timing --out paired/
+                                                       # resumable: the same command runs what is missing
 """
 
 from __future__ import annotations
@@ -105,7 +106,8 @@ def paired(args) -> None:
 
     print(f"paired differences against the passive TMD, {args.seeds} draws, {args.paired_duration:g} s runs "
           f"(mean difference and 95 % t interval; negative = better than the passive TMD)")
-    for name in shipped():
+    names = args.scenarios.split(",") if args.scenarios else shipped()
+    for name in names:
         sc = _scenario(name, args.paired_duration, None)
         out = Path(args.out) / name if args.out else None
         t = time.perf_counter()
@@ -129,6 +131,7 @@ def main() -> None:
     p.add_argument("--seeds", type=int, default=5)
     p.add_argument("--paired-duration", type=float, default=60.0)
     p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--scenarios", help="comma-separated scenarios for --paired (default every shipped one)")
     p.add_argument("--out", help="keep the paired sweeps' folders here (resumable)")
     args = p.parse_args()
     if not args.skip_timing:
