@@ -17,6 +17,13 @@ so each worker exports the FMUs into a cache in its own temporary directory the 
 that building runs there, and its later cases reuse them (``run_scenario(fmu_cache=...)``; a
 compile takes about 1.7 s per FMU, a short case a few seconds).
 
+Reproducibility: a case's rows are bit for bit what :func:`scenarios.run_scenario` gives for its scenario
+(the grid point's keys and the case's seed) in the same numerical setting. Dask's workers run BLAS on one
+thread (``distributed.nanny.pre-spawn-environ``), and the FMU export's discretisation differs in its last
+bits with the BLAS thread count (measured: criteria differ at 1e-9), so compare with ``run_scenario``
+under ``OMP_NUM_THREADS=OPENBLAS_NUM_THREADS=MKL_NUM_THREADS=1`` (test
+``test_sweep_equals_run_scenario_case_by_case``). Case order and the number of workers do not matter.
+
 Failures: a case whose run raises is a result (its rows carry the error; the other runs of the case
 are complete) and is not rerun on resume unless ``retry_failed``. A case lost to the infrastructure (a
 worker that died three times, a lost scheduler, Ctrl-C) leaves no record and is run by the next call with
