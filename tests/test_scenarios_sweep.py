@@ -321,6 +321,15 @@ class _Explode(ControllerKind):
         return Built(_Exploding("ctrl", ctx.plant.c_nominal))
 
 
+@dataclass(frozen=True)
+class _Broken(ControllerKind):
+    name = "broken"
+    summary = "cannot be built (a test kind)"
+
+    def build(self, ctx):
+        raise RuntimeError("no design")
+
+
 @pytest.mark.slow
 def test_a_controller_that_raises_is_one_row_with_its_error(tiny, tmp_path, monkeypatch, capsys):
     from distributed import Client, LocalCluster
@@ -328,16 +337,18 @@ def test_a_controller_that_raises_is_one_row_with_its_error(tiny, tmp_path, monk
     from scenarios.sweeps import sweep
 
     monkeypatch.setitem(CONTROLLER_KINDS, "explode", _Explode)
+    monkeypatch.setitem(CONTROLLER_KINDS, "broken", _Broken)
     path = tmp_path / "explode.toml"
-    path.write_text(TINY + '[[controllers]]\nkind = "explode"\n')
+    path.write_text(TINY + '[[controllers]]\nkind = "explode"\n[[controllers]]\nkind = "broken"\n')
     out, fmus = tmp_path / "out", tmp_path / "fmu"
     # worker threads in this process see the test's controller kind
     with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=":0") as cluster, \
             Client(cluster) as client:
         res = sweep(path, None, seeds=1, client=client, out=out, fmu_dir=fmus)  # exported here
         rows = {r["controller"]: r for r in res.rows()}
-        assert list(rows) == ["uncontrolled", "passive", "groundhook", "explode"]
-        assert "boom" in rows["explode"]["error"] and rows["explode"]["J1"] is None
+        assert list(rows) == ["uncontrolled", "passive", "groundhook", "explode", "broken"]
+        assert "boom" in rows["explode"]["error"] and rows["explode"]["J1"] is None  # raised mid-run
+        assert "no design" in rows["broken"]["error"] and rows["broken"]["J3"] is None  # raised at build
         for label in ("passive", "groundhook"):
             assert rows[label]["error"] is None
             assert all(rows[label][m] is not None for m in METRICS)
