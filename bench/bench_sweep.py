@@ -113,11 +113,17 @@ def paired(args) -> None:
         t = time.perf_counter()
         res = sweep(sc, None, seeds=args.seeds, out=out, workers=args.workers, figures=out is not None)
         print(f"\n{name} ({time.perf_counter() - t:.0f} s, {len(res.failed)} failed cases)")
+        fallbacks: dict[str, int] = {}
+        for r in res.rows():
+            if r["fallback"] is not None:
+                fallbacks[r["controller"]] = fallbacks.get(r["controller"], 0) + 1
         for r in res.paired.to_pylist():
             if r["metric"] in ("J1", "J3") and r["controller"] != "uncontrolled":
                 ci = "-" if r["ci_low"] is None else f"[{r['ci_low']:+.4f}, {r['ci_high']:+.4f}]"
+                fb = fallbacks.get(r["controller"], 0)
+                note = f"; quality gate: passive TMD deployed in {fb} of {res.n_seeds} draws" if fb else ""
                 print(f"  {r['controller']:<12s} {r['metric']}  {r['mean_difference']:+.4f}  {ci}  n={r['n']}  "
-                      f"(passive {r['mean_reference']:.4f})")
+                      f"(passive {r['mean_reference']:.4f}{note})")
 
 
 def main() -> None:
