@@ -15,10 +15,10 @@ Run: ``python bench/bench_loads_seismic.py``
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 import scipy.linalg
+from _timing import best_of  # noqa: E402
 
 from scenarios.loads.base import BuildingGeometry
 from scenarios.loads.ground_motion import CloughPenzien, KanaiTajimi, _sqrt_psd
@@ -31,13 +31,7 @@ N = int(round(DURATION / DT)) + 1
 B76 = BuildingGeometry.benchmark76()
 
 
-def _best(fn, repeat=3):
-    times, out = [], None
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t0)
-    return min(times), out
+_best = best_of
 
 
 def _loop_reference(load, n, seed):

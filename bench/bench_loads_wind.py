@@ -22,11 +22,11 @@ Run: ``python bench/bench_loads_wind.py``  (about 2 minutes on one core)
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 import scipy.fft
 import scipy.signal as ss
+from _timing import best_of  # noqa: E402
 
 import structures as st
 from scenarios.loads.across_wind import AcrossWind
@@ -39,13 +39,7 @@ ALONG = AlongWind(field=WindField(mean_speed=15.0))
 ACROSS = AcrossWind()
 
 
-def _best(fn, repeat=3):
-    times, out = [], None
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t0)
-    return min(times), out
+_best = best_of
 
 
 def _double_indexed(wf: WindField, z, *, n_steps, dt, df=0.005, f_cut=2.5, rng):

@@ -15,10 +15,9 @@ Run: ``python bench/bench_wind.py``
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import scipy.signal as ss
+from _timing import best_of  # noqa: E402
 
 import scenarios.loads.along_wind as aw
 from scenarios.loads.along_wind import WindField, benchmark76_loads
@@ -34,13 +33,7 @@ N_RECORDS = 5
 COH_FREQS = (0.02, 0.05, 0.1, 0.2)
 
 
-def _best(fn, repeat=3):
-    times, out = [], None
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t0)
-    return min(times), out
+_best = best_of
 
 
 def main() -> None:

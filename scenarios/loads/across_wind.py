@@ -57,9 +57,8 @@ from typing import Any, ClassVar
 import numpy as np
 import scipy.special as sp
 
-from ..errors import ScenarioError
 from .along_wind import WindField, _cutoff, _generator, _number, _vector, tributary_heights
-from .base import BuildingGeometry, LoadKind, LoadRecord, check_keys, n_samples, register
+from .base import BuildingGeometry, LoadKind, LoadRecord, check_keys, register, time_grid
 from .spectral import frequency_grid, simulate
 
 __all__ = ["AcrossWind"]
@@ -207,12 +206,7 @@ class AcrossWind(LoadKind):
         ``info``: ``strouhal_frequency_hz``, ``top_mean_speed_m_s``, ``rms_force_top_n``,
         ``frequency_step_hz``, ``cutoff_frequency_hz``.
         """
-        dt = _number("", "dt", dt, unit="s")
-        duration = _number("", "duration", duration, unit="s")
-        n = n_samples(duration, dt)
-        if n < _MIN_STEPS:
-            raise ScenarioError(f"duration: expected at least {_MIN_STEPS} time steps at dt = {dt:g} s, "
-                                f"received {duration!r} s")
+        duration, dt, n = time_grid(duration, dt, min_steps=_MIN_STEPS)
         fs = self.shedding_frequency(building)
         if self.cutoff_frequency is None:
             f_cut = min(fs * (1.0 + _TAIL * self.bandwidth), 0.5 / dt)

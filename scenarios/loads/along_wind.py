@@ -74,7 +74,7 @@ from typing import Any, ClassVar, Literal
 import numpy as np
 
 from ..errors import ScenarioError
-from .base import BuildingGeometry, LoadKind, LoadRecord, check_keys, n_samples, register
+from .base import BuildingGeometry, LoadKind, LoadRecord, check_keys, register, time_grid
 from .spectral import frequency_grid, simulate
 
 __all__ = [
@@ -619,12 +619,7 @@ class AlongWind(LoadKind):
         ``info``: ``top_mean_speed_m_s``, ``top_turbulence_intensity``, ``frequency_step_hz``,
         ``cutoff_frequency_hz``, ``field_period_s``.
         """
-        dt = _number("", "dt", dt, unit="s")
-        duration = _number("", "duration", duration, unit="s")
-        n = n_samples(duration, dt)
-        if n < _MIN_STEPS:
-            raise ScenarioError(f"duration: expected at least {_MIN_STEPS} time steps at dt = {dt:g} s, "
-                                f"received {duration!r} s")
+        duration, dt, n = time_grid(duration, dt, min_steps=_MIN_STEPS)
         wf = self.field_for(building)
         z = _vector("building.elevations", building.elevations, unit="m")
         trib = tributary_heights(building.storey_heights)

@@ -215,3 +215,22 @@ def check_keys(section: str, table: dict, allowed) -> None:
 def n_samples(duration: float, dt: float) -> int:
     """``round(duration / dt) + 1`` samples on ``t_k = k dt``."""
     return int(round(duration / dt)) + 1
+
+
+def time_grid(duration, dt, *, min_steps: int = 10) -> tuple[float, float, int]:
+    """Validated ``(duration, dt, n_samples)`` of a generator's time grid (each a finite number > 0 s, at
+    least ``min_steps`` samples), or a ScenarioError naming the argument."""
+    import math
+
+    out = []
+    for name, v in (("duration", duration), ("dt", dt)):
+        if isinstance(v, bool) or not isinstance(v, int | float | np.integer | np.floating) or not (
+                math.isfinite(v) and v > 0):
+            raise ScenarioError(f"{name}: expected a finite number in (0, inf) s, received {v!r}")
+        out.append(float(v))
+    duration, dt = out
+    n = n_samples(duration, dt)
+    if n < min_steps:
+        raise ScenarioError(f"duration: expected at least {min_steps} time steps at dt = {dt:g} s, received "
+                            f"{duration!r} s")
+    return duration, dt, n
