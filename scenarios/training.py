@@ -119,6 +119,8 @@ class PredictorModel:
         Damping, N s/m.
     gate : float
         Predicted gain (fraction) the deployed controller must show on every half-model.
+    informative : (bool, str)
+        Step 0 of the gate (:func:`input_informative`) and what it measured.
     deploy : bool
         Whether the default ``lq`` design passed the gate (the ``smpc`` kind's condition).
     reason : str
@@ -138,6 +140,7 @@ class PredictorModel:
     c_min: float
     c_max: float
     gate: float
+    informative: tuple[bool, str] = (True, "")
     deploy: bool = True
     reason: str = ""
     default_decision: GateDecision | None = None
@@ -157,7 +160,9 @@ class PredictorModel:
 
     def gate_lq(self, kind, ctx=None) -> GateDecision:
         """Designs of an ``lq`` kind over the candidate orders and force weights, judged across the halves of
-        the record (see the module docstring)."""
+        the record (see the module docstring); the passive TMD when the input is not informative."""
+        if not self.informative[0]:
+            return GateDecision(None, None, self.informative[1])
         orders = sorted(self.halves)
         ratios: dict[tuple[int, float], tuple[float, ...]] = {}
         for side in (0, 1):  # design on one half, evaluate on the other half's models of every order
@@ -384,8 +389,8 @@ def train_predictor(y: np.ndarray, c: np.ndarray, *, dt: float, spec, plant, sen
                         c_nominal=plant.c_nominal, c_min=plant.c_min, c_max=plant.c_max, gate=spec.gate)
     from .controllers.predictive import LQ
 
-    informative, why = input_informative(ys, us, fits, spec)
-    decision = pm.gate_lq(LQ(label="gate")) if informative else GateDecision(None, None, why)
+    pm = PredictorModel(**{**pm.__dict__, "informative": input_informative(ys, us, fits, spec)})
+    decision = pm.gate_lq(LQ(label="gate"))
     pm = PredictorModel(**{**pm.__dict__, "order": decision.order or min(fits), "deploy": decision.rho is not None,
                            "reason": decision.reason, "default_decision": decision})
     log(f"  predictor: orders {sorted(fits)} at {spec.sample_dt:g} s, {n} samples; gate: {decision.reason}")

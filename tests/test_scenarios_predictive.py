@@ -126,7 +126,7 @@ def test_gate_refuses_a_model_whose_input_has_no_effect():
     ctx = BuildContext(plant=_Bounds(), sensors=("x_76", "v_76", "x_tmd", "v_tmd"), noise_std=(0.0,) * 4, dt=0.01,
                        models={"predictor": pm})
     built = kind.build(ctx)
-    assert built.info["deployed"] == "passive" and "fallback" in built.info
+    assert built.info["deployed"] == "passive" and "does not improve" in built.info["fallback"]
 
 
 # --------------------------------------------------------------------------- slow: the true plant
