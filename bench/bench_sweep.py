@@ -97,6 +97,11 @@ def timing(args) -> None:
                   f"{t_up:.1f} s, first imports {t_imp:.1f} s (one-off); load average {_load()}")
             if over is not None:
                 print(f"  overhead per case against run_scenario: {over:+.2f} s ({100 * over / (base / n):+.1f} %)")
+                on_worker = sum({r["case"]: r["case_wall_time"] for r in res.rows()}.values())
+                engine = (walls[k] - on_worker) / n
+                print(f"  of which the engine (sweep wall time - the cases' time on the worker): {engine:+.3f} s per "
+                      f"case ({100 * engine / (on_worker / n):+.1f} % of a case); a case on the worker "
+                      f"{on_worker / n:.2f} s against {base / n:.2f} s here")
         print(f"speed-up 1 -> 2 workers: {walls[1] / walls[2]:.2f}x (aim >= 1.7x on 2 free cores)")
 
 
