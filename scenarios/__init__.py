@@ -7,7 +7,7 @@ controllers as co-simulation components and their registry (:mod:`scenarios.cont
 evaluation criteria (:mod:`scenarios.criteria`) and the ``masmpc`` command line (:mod:`scenarios.cli`).
 """
 
-from . import controllers, criteria, loads, training
+from . import controllers, criteria, loads, sweeps, training
 from .controllers import (
     CONTROLLER_KINDS,
     ControllerKind,
@@ -35,6 +35,7 @@ from .loads.white_noise import WhiteNoise
 from .run import ScenarioResult, run_scenario
 from .scenario import Scenario, SensorSpec, TrainingSpec, load, shipped
 from .seismic_criteria import SeismicCriteria, SeismicResponses, seismic_criteria, seismic_responses_from
+from .sweeps import SweepResult, sweep
 
 __all__ = [
     "CONTROLLER_KINDS",
@@ -70,6 +71,9 @@ __all__ = [
     "loads",
     "responses_from",
     "seismic_criteria",
+    "sweep",
+    "sweeps",
+    "SweepResult",
     "training",
     "AcrossWind",
     "AlongWind",
