@@ -121,26 +121,24 @@ class TrainingSpec:
     sample_dt : float
         ``lq`` / ``smpc``: sample interval of the output-only predictor, s (their control interval).
     min_order, max_order : int
-        ``lq`` / ``smpc``: range of predictor orders (lags) searched.
-    criterion : {"validation", "bic", "aic"}
-        How the order is chosen.
+        ``lq`` / ``smpc``: range of predictor orders (lags); at most five candidate orders spread over it, the
+        quality gate chooses among them (:mod:`scenarios.training`).
     validation : float
-        Fraction of the training record held out (the end) for the order choice and the quality gate.
+        Fraction of the training record held out (the end) to choose the ridge weight and to check that the
+        known input improves the predictions.
     gate : float
         Quality gate: the deployed controller must be predicted to beat the passive TMD by at least this
-        fraction on each half-model of the training record (see :mod:`scenarios.training`); else the passive
-        TMD is deployed and the fallback is reported. 0 still requires a predicted gain; a negative value is
-        rejected; ``gate = -1`` is not offered (use ``passive`` instead).
+        fraction on every cross-fitted half-model of the training record; else the passive TMD is deployed
+        and the fallback is reported.
     """
 
-    duration: float = 300.0
+    duration: float = 600.0
     probe_hold: float = 0.5
     window: float = 5.0
     skip: float = 20.0
-    sample_dt: float = 0.1
-    min_order: int = 10
-    max_order: int = 60
-    criterion: str = "validation"
+    sample_dt: float = 0.2
+    min_order: int = 18
+    max_order: int = 30
     validation: float = 0.25
     gate: float = 0.01
 
@@ -331,10 +329,6 @@ def _parse_training(t: dict) -> TrainingSpec:
     for k, v in t.items():
         if k in _TRAINING_INT:
             args[k] = _number("training", k, v, integer=True, positive=False, minimum=1)
-        elif k == "criterion":
-            if v not in ("validation", "bic", "aic"):
-                raise ScenarioError(f"training.criterion: expected 'validation', 'bic' or 'aic', got {v!r}")
-            args[k] = v
         elif k in ("validation",):
             args[k] = _number("training", k, v)
             if not args[k] < 0.9:
