@@ -394,11 +394,14 @@ def _check_consistency(sc: Scenario) -> None:
     if "predictor" in sc.needs:
         _multiple("training.sample_dt", t.sample_dt, sc.dt, "simulation.dt")
         _multiple("training.probe_hold", t.probe_hold, sc.dt, "simulation.dt")
-        n = t.duration * (1 - t.validation) / t.sample_dt
-        need = 10 * t.max_order
-        if n < need:
-            raise ScenarioError(f"training.duration: expected at least {need * t.sample_dt / (1 - t.validation):g} s "
-                                f"(10 samples per lag of max_order = {t.max_order} in the fitted part), got "
+        # the quality gate fits every order on each half of the record: a half's fitted part needs the lags of
+        # max_order plus 2.2 rows per regressor (max_order lags of 4 outputs and 1 input) plus the lag history
+        n_half = 0.5 * t.duration * (1 - t.validation) / t.sample_dt
+        need = t.max_order + 2.2 * 5 * t.max_order + 10
+        if n_half < need:
+            least = 2 * need * t.sample_dt / (1 - t.validation)
+            raise ScenarioError(f"training.duration: expected at least {least:g} s (each half of the record fits "
+                                f"{t.max_order} lags of 4 outputs and 1 input on its held-in part), got "
                                 f"{t.duration:g} s")
     if "sde" in sc.needs:
         if t.window < 2 * sc.dt or t.probe_hold < sc.dt:

@@ -90,7 +90,7 @@ def test_unknown_scenario_name_suggests_a_shipped_one():
 
 def _short(name="benchmark76-acrosswind", **kw):
     sc = scn.load(name)
-    tr = scn.TrainingSpec(duration=120.0, window=5.0, skip=5.0, min_order=10, max_order=20)
+    tr = scn.TrainingSpec(duration=200.0, window=5.0, skip=5.0, min_order=10, max_order=20)
     return sc.replace(duration=20.0, warmup=30.0, training=tr, **kw)
 
 
