@@ -19,7 +19,8 @@ every run. Its sensor record gives
 
 Quality gate and order choice (never worse than passive because of a bad fit). A model identified from one
 probe run can be wrong in ways its own statistics do not show. Measured in a numpy study of the shipped
-across-wind load (``/tmp``, 600 s probe runs, 8 draws): the one-step held-out error chose orders whose LQ was
+across-wind load during development (a scratch closed loop on the DiscretePlant, not kept in bench/; 600 s
+probe runs, 8 draws): the one-step held-out error chose orders whose LQ was
 30-50 % worse than passive on the true plant, while orders 18-30 at 0.2 s (3.6-6 s of memory) gave 0.75-0.90;
 3 s of memory (order 15) was 7-60 % worse on every draw. The identified models are often slightly unstable
 open loop (spectral radius 1.001-1.004: the narrow-band load's poles), so a long closed-loop simulation on a
@@ -327,7 +328,7 @@ def input_informative(ys, us, fits, spec) -> tuple[bool, str]:
     At every candidate order the held-out prediction error of the fit with the input (``fits``) is compared
     with that of the same order fitted without it, per horizon (mean over the outputs of the error over the
     output's variance). The input counts as informative when, at some order, it lowers that error by at least
-    ``_INPUT_GAIN`` at every horizon. Measured (``/tmp`` study, 600 s probe runs): across-wind records
+    ``_INPUT_GAIN`` at every horizon. Measured (the same development study, 600 s probe runs): across-wind records
     0.08-0.25 of the input-free error; white floor forces with 1e-4 sensor noise 0.98-1.02 (the damper's effect
     on the four sensors is not visible above the load's innovations, and every controller designed on such a
     fit was 10-25 % worse than passive on some draw); a record in which the damping has no effect about 1.0.
