@@ -25,8 +25,7 @@ remaining one goes next). An algebraic loop (a cycle through direct-feedthrough 
 from __future__ import annotations
 
 import math
-import os
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from typing import Literal
 
@@ -550,27 +549,3 @@ class Master:
             units[name] = unit
         return Recording(time=times.copy(), signals=signals, units=units, success=error is None,
                          message="" if error is None else str(error), error=error)
-
-    # ---- system files -----------------------------------------------------------------------------
-    @classmethod
-    def from_ssp(cls, path: str | os.PathLike, *, step: float | None = None, scheme: Scheme | None = None,
-                 component_steps: Mapping[str, float] | None = None) -> Master:
-        """Build a master from an SSP 1.0 ``.ssp`` or ``.ssd`` file; see :func:`fmu.ssp.read_ssp`.
-
-        ``step`` (s) and ``scheme`` default to the values stored by :meth:`to_ssd` / :meth:`to_ssp`.
-        """
-        from .ssp import read_ssp
-
-        return read_ssp(path, step=step, scheme=scheme, component_steps=component_steps)
-
-    def to_ssd(self, path: str | os.PathLike) -> None:
-        """Write the system as an SSP 1.0 ``.ssd`` referencing the FMU files (see :mod:`fmu.ssp`)."""
-        from .ssp import write_ssd
-
-        write_ssd(self, path)
-
-    def to_ssp(self, path: str | os.PathLike) -> None:
-        """Write an SSP 1.0 ``.ssp`` archive with the FMUs embedded in ``resources/``."""
-        from .ssp import write_ssp
-
-        write_ssp(self, path)

@@ -30,6 +30,8 @@ from collections.abc import Mapping
 from typing import Any
 
 from .errors import TopologyError
+from .fmu_component import FMUComponent
+from .master import Master
 
 __all__ = ["read_ssp", "write_ssd", "write_ssp", "SSD_NS", "SSC_NS", "SSV_NS"]
 
@@ -121,9 +123,6 @@ def read_ssp(path: str | os.PathLike, *, step: float | None = None, scheme: str 
     TopologyError
         Unsupported SSP content, a missing FMU, no step, or any connection error.
     """
-    from .fmu_component import FMUComponent
-    from .master import Master
-
     path = pathlib.Path(path)
     tmp = None
     if zipfile.is_zipfile(path):
@@ -194,8 +193,6 @@ def _type_elem(typ: str) -> str:
 
 
 def _ssd_tree(master, sources: Mapping[str, str], name: str) -> ET.ElementTree:
-    from .fmu_component import FMUComponent
-
     ET.register_namespace("ssd", SSD_NS)
     ET.register_namespace("ssc", SSC_NS)
     ET.register_namespace("ssv", SSV_NS)

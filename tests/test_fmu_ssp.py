@@ -12,7 +12,7 @@ sys.path.insert(0, str(Path(__file__).parent))
 
 from fmu_testlib import build_test_fmu  # noqa: E402
 
-from fmu import FMUComponent, Master, Port, PythonComponent, TopologyError, read_ssp  # noqa: E402
+from fmu import FMUComponent, Master, Port, PythonComponent, TopologyError, read_ssp, write_ssd, write_ssp  # noqa: E402
 
 RECORD = ["plant.x", "plant.v", "ctrl.u"]
 
@@ -127,11 +127,11 @@ def test_hand_written_ssp_archive(fmus, hand_dir, tmp_path_factory):
 def test_round_trip(fmus, tmp_path, kind, scheme):
     m = direct_master(fmus, scheme)
     path = tmp_path / f"sys.{kind}"
-    (m.to_ssp if kind == "ssp" else m.to_ssd)(path)
+    (write_ssp if kind == "ssp" else write_ssd)(m, path)
     if kind == "ssp":
         assert {"SystemStructure.ssd", "resources/plant.fmu", "resources/ctrl.fmu"} <= set(
             zipfile.ZipFile(path).namelist())
-    back = Master.from_ssp(path)  # step, scheme, order and component steps from our annotation
+    back = read_ssp(path)  # step, scheme, order and component steps from our annotation
     assert back.step == m.step and back.scheme == scheme and back.order == m.order
     assert back.components["plant"].step == 0.005
     assert_same(back.run(1.0, record=RECORD), m.run(1.0, record=RECORD))
@@ -141,7 +141,7 @@ def test_round_trip_of_integer_and_boolean_parameters(tmp_path):
     f = build_test_fmu("counter", tmp_path, fmi_version="3.0")
     m = Master(0.01)
     m.add(FMUComponent("c", f, parameters={"increment": 4, "enabled": False, "scale": 2.5}))
-    m.to_ssd(tmp_path / "c.ssd")
+    write_ssd(m, tmp_path / "c.ssd")
     back = read_ssp(tmp_path / "c.ssd")
     assert back.components["c"].parameters == {"increment": 4, "enabled": False, "scale": 2.5}
 
@@ -154,7 +154,7 @@ def test_python_component_cannot_be_written(fmus, tmp_path):
     m = Master(0.01)
     m.add(Src("src"))
     with pytest.raises(TopologyError, match="component 'src': .*only FMU components"):
-        m.to_ssd(tmp_path / "x.ssd")
+        write_ssd(m, tmp_path / "x.ssd")
 
 
 @pytest.mark.parametrize("edit, match", [
