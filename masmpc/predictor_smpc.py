@@ -60,6 +60,7 @@ import numpy as np
 import scipy.linalg as sla
 from scipy.optimize import minimize
 
+from ._smpc_checks import _bounds
 from .errors import ControlError
 
 __all__ = ["PredictorSMPC", "PredictorSMPCEvaluation", "PredictorSMPCStep"]
@@ -440,20 +441,10 @@ class PredictorSMPC:
 
     # ------------------------------------------------------------------ options
     def _decision_bounds(self, value):
-        nu = self.nu
-        if value is None:
-            return np.full(nu, -np.inf), np.full(nu, np.inf)
-        try:
-            lo, hi = value
-            lo = np.broadcast_to(np.asarray(lo, dtype=float), (nu,)).copy()
-            hi = np.broadcast_to(np.asarray(hi, dtype=float), (nu,)).copy()
-        except (TypeError, ValueError):
-            raise ControlError(f"decision_bounds: expected a pair (lo, hi) of numbers or arrays of length {nu}, "
-                               f"got {value!r}") from None
-        if np.any(np.isnan(lo)) or np.any(np.isnan(hi)) or np.any(lo >= hi) or np.any(lo == np.inf) \
-                or np.any(hi == -np.inf):
-            raise ControlError(f"decision_bounds: expected lo < hi without NaN, got lo={lo.tolist()}, "
-                               f"hi={hi.tolist()}")
+        lo, hi = _bounds(value, self.nu, "decision_bounds")  # shape, NaN and lo <= hi checks shared with SMPC
+        if np.any(lo >= hi) or np.any(lo == np.inf) or np.any(hi == -np.inf):
+            raise ControlError(f"decision_bounds: expected lo < hi (a decision with room to move), got "
+                               f"lo={lo.tolist()}, hi={hi.tolist()}")
         return lo, hi
 
     def _y_scale(self, value):
