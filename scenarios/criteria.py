@@ -41,7 +41,7 @@ Provenance (what was checked, and what was not)
   constraints and evaluation criteria are presented for the design problem". The section defining the
   criteria could not be read in any stored source, nor could the benchmark's MATLAB evaluation files.
 - The formulas, floor sets and limits above are therefore the team's recollection of the paper
-  (``shared/NOTES.md``, "structure reliable, index sets worth a second check") and agree with the
+  (the structure reliable, the index sets worth a second check) and agree with the
   implementer's own independent recollection: J1 over floors 1, 30, 50-75 in steps of 5 normalised
   by the uncontrolled floor 75; J2 averaging the six floors 50-75; J3/J4 the same for displacements
   with floor 76 added and J3 normalised by floor 76; J5 the stroke over the uncontrolled roof
