@@ -47,8 +47,8 @@ from typing import Any
 import numpy as np
 import pyarrow as pa
 
-from ..errors import ScenarioError
-from ..scenario import Scenario, load
+from ...errors import ScenarioError
+from ...scenario import Scenario, load
 from .cases import CaseSpec, case_id, case_seed, run_case
 from .grid import Grid, make_grid
 from .stats import PAIRED_COLUMNS, SUMMARY_COLUMNS, paired_differences, summarize
@@ -177,7 +177,7 @@ def _cases(sc: Scenario, grid: Grid, n: int, explicit, fmu_cache) -> tuple[list[
 
 # --------------------------------------------------------------------------- FMUs
 def _building_key(psc: Scenario) -> str:
-    from ..run import fmu_cache_key
+    from ...run import fmu_cache_key
 
     return json.dumps([fmu_cache_key(psc, "tmd"), fmu_cache_key(psc, "bare")], sort_keys=True)
 
@@ -185,7 +185,7 @@ def _building_key(psc: Scenario) -> str:
 def prepare_fmus(table: dict, path: str | None, point: tuple, fmu_cache: str) -> str | None:
     """Export the plant FMUs of a grid point into ``fmu_cache`` (a task the point's cases depend on).
     Returns None, or the error (the cases then fail with it themselves)."""
-    from ..run import _export, build_building
+    from ...run import _export, build_building
 
     try:
         spec = CaseSpec(case="", table=table, path=path, point=point, seed_index=0, run_seed=0, labels=())

@@ -33,8 +33,8 @@ from pathlib import Path
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from ..errors import ScenarioError
-from ..outputs import MANIFEST, remove_run
+from ...errors import ScenarioError
+from ...outputs import MANIFEST, remove_run
 from .cases import FIXED_COLUMNS
 
 __all__ = ["SweepStore", "schema", "write_csv_atomic"]

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import ScenarioError
+from ...errors import ScenarioError
 
 __all__ = ["ExperimentResult", "Row", "format_markdown", "write_result"]
 

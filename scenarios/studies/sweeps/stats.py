@@ -25,7 +25,7 @@ from collections.abc import Sequence
 import numpy as np
 from scipy import stats as _st
 
-from ..errors import ScenarioError
+from ...errors import ScenarioError
 from .cases import METRICS
 
 __all__ = ["SUMMARY_COLUMNS", "PAIRED_COLUMNS", "paired_differences", "summarize", "t_interval"]

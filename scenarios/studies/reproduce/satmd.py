@@ -47,7 +47,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import ScenarioError
+from ...errors import ScenarioError
 from .experiments import _check_seed, _check_seeds, _logger, _out, _seed_sequences
 from .table import ExperimentResult, Row, atomic_write_text
 
@@ -80,7 +80,7 @@ _PAPER_CLAIM = "drastic reduction once control is on (Fig. 9c; no number printed
 
 def damping_half_range(sc) -> float:
     """Half the damping range ``(c_max - c_min) / 2`` of the scenario's semi-active TMD, N s/m."""
-    from ..run import build_building
+    from ...run import build_building
 
     p = build_building(sc).plant
     return 0.5 * (float(p.c_max) - float(p.c_min))
@@ -124,7 +124,7 @@ def satmd_scenario(*, seed: int = 2026, duration: float = 30.0, training: float 
         Controllers labelled ``passive``, ``paper_units``, ``paper_scaled`` (``paper_unweighted``), ``lq``,
         ``smpc``, ``clipped_lqg``.
     """
-    from ..scenario import load, parse_table
+    from ...scenario import load, parse_table
 
     if isinstance(others, str) or any(k not in OTHERS for k in others):
         raise ScenarioError(f"others: expected controller kinds among {', '.join(OTHERS)}, got {others!r}")
@@ -325,7 +325,7 @@ def run_satmd(*, seeds: int = 5, out=None, seed: int = 2026, log: Callable[[str]
             raise ScenarioError(f"{name}: expected a length in s > 0, got {v!r}")
     if isinstance(n_paths, bool) or not (isinstance(n_paths, int | np.integer) and n_paths >= 2):
         raise ScenarioError(f"n_paths: expected an integer >= 2, got {n_paths!r}")
-    from ..run import run_scenario
+    from ...run import run_scenario
 
     per_seed, infos, seeds_used, first, errors = [], [], [], None, []
     half = c_nominal = None
@@ -345,7 +345,7 @@ def run_satmd(*, seeds: int = 5, out=None, seed: int = 2026, log: Callable[[str]
                 raise ScenarioError(f"paper_units: expected R_u = {PAPER_WEIGHT} per (N s/m)^2 after the "
                                     f"conversion, got {got!r}")
             if c_nominal is None:
-                from ..run import build_building
+                from ...run import build_building
 
                 c_nominal = float(build_building(sc).plant.c_nominal)
             per_seed.append(_seed_metrics(res, c_nominal))

@@ -44,7 +44,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..scenario import Scenario, parse_table
+from ...scenario import Scenario, parse_table
 
 __all__ = ["CaseSpec", "FIXED_COLUMNS", "METRICS", "CRITERIA", "case_id", "case_rows", "case_seed", "run_case"]
 
@@ -182,7 +182,7 @@ def run_case(spec: CaseSpec) -> list[dict]:
     """Run one case (on a worker): its scenario through :func:`scenarios.run_scenario` (nothing written but
     the FMUs, reused from ``spec.fmu_cache``), then its rows. A case that raises as a whole gives one row
     per run label, each with the error; it never raises itself."""
-    from ..run import run_scenario
+    from ...run import run_scenario
 
     t0 = time.perf_counter()
     worker = f"{socket.gethostname()}:{os.getpid()}"

@@ -20,7 +20,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import replace
 from pathlib import Path
 
-from ..errors import ScenarioError
+from ...errors import ScenarioError
 from .table import ExperimentResult, Row, format_markdown, write_result
 
 __all__ = ["EXPERIMENTS", "ExperimentResult", "Row", "format_markdown", "reproduce", "write_result"]
@@ -43,7 +43,7 @@ def run_satmd(**kwargs) -> ExperimentResult:
         from .satmd import run_satmd as _run
     except ImportError as exc:
         raise ScenarioError(f"experiment: 'satmd' is not available in this installation "
-                            f"(scenarios.reproduce.satmd: {exc})") from exc
+                            f"(scenarios.studies.reproduce.satmd: {exc})") from exc
     return _run(**kwargs)
 
 

@@ -24,8 +24,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import ScenarioError
-from ..scenario import Scenario
+from ...errors import ScenarioError
+from ...scenario import Scenario
 
 __all__ = ["Grid", "make_grid", "parse_values", "parse_vary"]
 

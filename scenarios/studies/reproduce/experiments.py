@@ -36,7 +36,7 @@ import numpy as np
 
 from masmpc import SMPC, identify_sde, run_closed_loop, systems
 
-from ..errors import ScenarioError
+from ...errors import ScenarioError
 from .table import ExperimentResult, Row
 
 __all__ = ["LSTM_EPOCHS", "NOISE_LEVELS", "PAPER_TABLE2", "SETUPS", "SystemSetup", "run_deadtime", "run_noise",
