@@ -111,7 +111,7 @@ def test_lstm_reason_names_the_extra(monkeypatch):
 
 
 def test_satmd_missing_is_a_scenario_error(monkeypatch):
-    monkeypatch.setitem(sys.modules, "scenarios.reproduce.satmd", None)
+    monkeypatch.setitem(sys.modules, "scenarios.studies.reproduce.satmd", None)
     with pytest.raises(ScenarioError, match="'satmd' is not available"):
         EXPERIMENTS["satmd"](seeds=1, out=None, seed=0, log=None)
 
