@@ -1,19 +1,27 @@
-"""``masmpc reproduce``: the paper's experiments re-measured on the true systems (issue 13).
+"""``masmpc reproduce``: the seed paper's experiments re-measured on the true systems.
 
-Each experiment is a function ``run_<name>(*, seeds, out, seed, log) -> ExperimentResult`` registered in
-:data:`EXPERIMENTS`: ``table2`` (Table 2, MASMPC against the LSTM-MPC), ``noise`` (Fig. 6), ``setpoint`` and
-``deadtime`` (Fig. 7) in :mod:`scenarios.reproduce.experiments`, ``satmd`` (the 76-storey example) in
-:mod:`scenarios.reproduce.satmd`, imported when it runs. :func:`reproduce` runs a selection, times each and
-writes its table (``<out>/<name>.csv``, ``<out>/<name>.md``: our mean ± std over the seeds beside the paper's
-value and the definition of each figure) beside its figures (``<out>/<name>_*.png``)::
+Each experiment is a function ``run_<name>(*, seeds, out, seed, log) -> ExperimentResult`` in a module of
+its own, registered in :data:`EXPERIMENTS` and imported when it runs: ``table2`` (Table 2, MASMPC against the
+LSTM-MPC, :mod:`~scenarios.studies.reproduce.table2`), ``noise`` (Fig. 6,
+:mod:`~scenarios.studies.reproduce.noise`), ``setpoint`` and ``deadtime`` (Fig. 7,
+:mod:`~scenarios.studies.reproduce.setpoint`, :mod:`~scenarios.studies.reproduce.deadtime`), ``satmd`` (the
+76-storey example, :mod:`~scenarios.studies.reproduce.satmd`). The pieces they share (the systems and their
+Table 1 settings, training and identification, prediction under common noise, control of the true system,
+seeds and argument checks) are :mod:`~scenarios.studies.reproduce.common`; the result tables
+:mod:`~scenarios.studies.reproduce.table`, the figures :mod:`~scenarios.studies.reproduce.figures`.
 
-    from scenarios.reproduce import reproduce
+:func:`reproduce` runs a selection, times each and writes its table (``<out>/<name>.csv``,
+``<out>/<name>.md``: our mean ± std over the seeds beside the paper's value and the definition of each
+figure) beside its figures (``<out>/<name>_*.png``)::
+
+    from scenarios.studies.reproduce import reproduce
     results = reproduce(["table2"], seeds=1, out="repro", log=print)
     print(results["table2"].row("Lotka-Volterra prey: control error (MASMPC)"))
 """
 
 from __future__ import annotations
 
+import importlib
 import math
 import time
 from collections.abc import Callable, Sequence
@@ -27,18 +35,18 @@ __all__ = ["EXPERIMENTS", "ExperimentResult", "Row", "format_markdown", "reprodu
 
 
 def _experiment(name: str) -> Callable[..., ExperimentResult]:
+    """``run_<name>`` of the module ``name`` of this package, imported at the first call."""
     def run(**kwargs) -> ExperimentResult:
-        from . import experiments
-
-        return getattr(experiments, f"run_{name}")(**kwargs)
+        module = importlib.import_module(f"{__name__}.{name}")
+        return getattr(module, f"run_{name}")(**kwargs)
 
     run.__name__ = f"run_{name}"
-    run.__doc__ = f"Run the ``{name}`` experiment (:func:`scenarios.reproduce.experiments.run_{name}`)."
+    run.__doc__ = f"Run the ``{name}`` experiment (:func:`scenarios.studies.reproduce.{name}.run_{name}`)."
     return run
 
 
 def run_satmd(**kwargs) -> ExperimentResult:
-    """Run the 76-storey SATMD example (:func:`scenarios.reproduce.satmd.run_satmd`, imported here)."""
+    """Run the 76-storey SATMD example (:func:`scenarios.studies.reproduce.satmd.run_satmd`, imported here)."""
     try:
         from .satmd import run_satmd as _run
     except ImportError as exc:

@@ -48,7 +48,7 @@ from pathlib import Path
 import numpy as np
 
 from ...errors import ScenarioError
-from .experiments import _check_seed, _check_seeds, _logger, _out, _seed_sequences
+from .common import check_seed, check_seeds, out_folder, progress_log, seed_sequences
 from .table import ExperimentResult, Row, atomic_write_text
 
 __all__ = ["FAST_ORDERS", "OTHERS", "PAPER_WEIGHT", "SCENARIO", "damping_half_range", "run_satmd", "satmd_scenario"]
@@ -319,7 +319,7 @@ def run_satmd(*, seeds: int = 5, out=None, seed: int = 2026, log: Callable[[str]
     ScenarioError
         A bad argument, or the conversion to the paper's units did not give ``R_u = 0.1`` per (N s/m)^2.
     """
-    seeds, seed, log, out = _check_seeds(seeds), _check_seed(seed), _logger(log), _out(out)
+    seeds, seed, log, out = check_seeds(seeds), check_seed(seed), progress_log(log), out_folder(out)
     for name, v in (("duration", duration), ("training", training)):
         if isinstance(v, bool) or not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
             raise ScenarioError(f"{name}: expected a length in s > 0, got {v!r}")
@@ -330,7 +330,7 @@ def run_satmd(*, seeds: int = 5, out=None, seed: int = 2026, log: Callable[[str]
     per_seed, infos, seeds_used, first, errors = [], [], [], None, []
     half = c_nominal = None
     with tempfile.TemporaryDirectory(prefix="masmpc-satmd-") as tmp:
-        for i, ss in enumerate(_seed_sequences(seed, seeds, "satmd")):
+        for i, ss in enumerate(seed_sequences(seed, seeds, "satmd")):
             sd = int(ss.generate_state(1)[0])
             sc = satmd_scenario(seed=sd, duration=duration, training=training, warmup=warmup, n_paths=n_paths,
                                 unweighted=unweighted, predictor_orders=predictor_orders, others=tuple(others),
