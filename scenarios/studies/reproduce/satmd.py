@@ -20,11 +20,11 @@ the same load draw:
     paper's convention is the key ``R_key = 0.1 h^2`` (1.09e9 for the benchmark's ``h`` = 104.3 kN s/m); the
     run's own report (``info["R_u_physical"]``) is checked to equal 0.1;
 ``paper_scaled``
-    the same SMPC with the corrected convention of issue 8: ``R_u = R_du = 0.1`` on ``u / h``;
+    the same SMPC with the package's convention: ``R_u = R_du = 0.1`` on ``u / h``;
 ``paper_unweighted`` (only with ``unweighted=True``)
     the same SMPC with ``R_u = R_du = 0``: what the paper's model and horizon can do without any weight (its
-    solves hit the damping bounds and iterate longer: about 6 s of wall time per evaluated second here, so it
-    is off by default);
+    solves hit the damping bounds and iterate longer, so it is off by default; its cost is in
+    ``docs/decisions.md``);
 ``lq``, ``smpc``
     the package's model-agnostic controllers on the output-only predictor (behind the quality gate);
 ``clipped_lqg``
@@ -99,9 +99,9 @@ def satmd_scenario(*, seed: int = 2026, duration: float = 30.0, training: float 
     duration : float
         Evaluated run length after the warm-up, s.
     training : float
-        Length of the training run under the random damping probe, s (3600 s, with which the figures of
-        ``docs/reproduction.md`` were measured; the shipped scenario now trains 7200 s, with which the gate
-        deploys ``lq`` / ``smpc`` on more draws).
+        Length of the training run under the random damping probe, s (the figures of
+        ``docs/reproduction.md`` are with 3600 s; the shipped scenario trains 7200 s, see
+        ``docs/decisions.md``).
     warmup : float, optional
         Load played before t = 0, s (default ``"auto"``: three decay times of the bare building, 299 s).
     n_paths : int

@@ -1,6 +1,6 @@
 """Result tables of the paper's experiments: our mean and spread over seeds beside the paper's printed value.
 
-An experiment (:mod:`scenarios.reproduce.experiments`, :mod:`scenarios.reproduce.satmd`) returns an
+An experiment (a module of :mod:`scenarios.studies.reproduce`, e.g. ``table2``, ``satmd``) returns an
 :class:`ExperimentResult`: its rows (:class:`Row`: a quantity, our mean and standard deviation over the seeds,
 the paper's value, the definition used), the figures it wrote and notes (what was chosen where the paper is
 ambiguous). :func:`write_result` writes ``<name>.csv`` and ``<name>.md`` atomically (a temporary name in the

@@ -1,14 +1,16 @@
 """Studies, not single runs: a scenario over a grid of its keys and several load draws, on Dask.
 
 :func:`sweep` (the ``masmpc sweep`` command) runs every case (grid point x load draw) as one Dask task,
-writes its rows as it finishes (:mod:`~scenarios.sweeps.store`: ``results.parquet``, ``results.csv``),
-resumes an interrupted sweep, and summarises the draws (:mod:`~scenarios.sweeps.stats`: mean, standard
-deviation and t interval per grid point and controller; paired differences against the passive TMD) with
-figures of J1 and J3 against each varied key (:mod:`~scenarios.sweeps.figures`).
+writes its rows as it finishes (:mod:`~scenarios.studies.sweeps.store`: ``results.parquet``,
+``results.csv``), resumes an interrupted sweep, and summarises the draws
+(:mod:`~scenarios.studies.sweeps.stats`: mean, standard deviation and t interval per grid point and
+controller; paired differences against the passive TMD) with figures of J1 and J3 against each varied key
+(:mod:`~scenarios.studies.sweeps.figures`).
 
-Modules: :mod:`~scenarios.sweeps.grid` (``--vary KEY=VALUES``), :mod:`~scenarios.sweeps.cases` (one case:
-seeds, rows), :mod:`~scenarios.sweeps.engine` (the cluster, resume), :mod:`~scenarios.sweeps.store`,
-:mod:`~scenarios.sweeps.stats`, :mod:`~scenarios.sweeps.figures`.
+Modules: :mod:`~scenarios.studies.sweeps.grid` (``--vary KEY=VALUES``),
+:mod:`~scenarios.studies.sweeps.cases` (one case: seeds, rows), :mod:`~scenarios.studies.sweeps.engine`
+(the cluster, resume), :mod:`~scenarios.studies.sweeps.store`, :mod:`~scenarios.studies.sweeps.stats`,
+:mod:`~scenarios.studies.sweeps.figures`.
 """
 
 from .cases import CaseSpec, case_id, case_seed, run_case

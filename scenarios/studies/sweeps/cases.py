@@ -53,7 +53,7 @@ CRITERIA = tuple(f"J{i}" for i in range(1, 13))
 #: Response statistics in the rows (m, m/s^2).
 RESPONSES = ("rms_roof_displacement", "peak_roof_displacement", "rms_floor75_acceleration",
              "peak_floor75_acceleration", "rms_stroke", "peak_stroke")
-#: Every per-run number that :mod:`scenarios.sweeps.stats` summarises.
+#: Every per-run number that :mod:`scenarios.studies.sweeps.stats` summarises.
 METRICS = CRITERIA + RESPONSES
 #: Columns of a row besides the grid keys (which follow ``case``), with their types.
 FIXED_COLUMNS: tuple[tuple[str, str], ...] = (

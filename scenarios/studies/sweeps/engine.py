@@ -1,9 +1,10 @@
 """The sweep engine: cases as Dask tasks, results written as they finish, resume, statistics, figures.
 
-:func:`sweep` expands the grid (:mod:`scenarios.sweeps.grid`) times the load draws into cases
-(:mod:`scenarios.sweeps.cases`), skips those already finished in ``out`` (:mod:`scenarios.sweeps.store`),
-submits the others to a Dask cluster and records each case as it completes (``as_completed``). Then it
-writes ``results.csv`` in grid order, ``summary.csv``, ``paired.csv`` and the figures.
+:func:`sweep` expands the grid (:mod:`scenarios.studies.sweeps.grid`) times the load draws into cases
+(:mod:`scenarios.studies.sweeps.cases`), skips those already finished in ``out``
+(:mod:`scenarios.studies.sweeps.store`), submits the others to a Dask cluster and records each case as it
+completes (``as_completed``). Then it writes ``results.csv`` in grid order, ``summary.csv``, ``paired.csv``
+and the figures.
 
 The cluster: a :class:`distributed.LocalCluster` with ``workers`` processes of one thread each (default:
 as many as cores, at most one per case) started for the call and closed after it; a Dask scheduler
@@ -14,13 +15,12 @@ folder every worker can read) they live in one shared folder, ``out/fmu``: one t
 building exports them before the cases that need them run (the cases depend on it), so each is
 compiled once. With a remote scheduler nothing says the workers share a file system with this machine,
 so each worker exports the FMUs into a cache in its own temporary directory the first time a case of
-that building runs there, and its later cases reuse them (``run_scenario(fmu_cache=...)``; a
-compile takes about 1.7 s per FMU, a short case a few seconds).
+that building runs there, and its later cases reuse them (``run_scenario(fmu_cache=...)``).
 
 Reproducibility: a case's rows are bit for bit what :func:`scenarios.run_scenario` gives for its scenario
 (the grid point's keys and the case's seed) in the same numerical setting. Dask's workers run BLAS on one
 thread (``distributed.nanny.pre-spawn-environ``), and the FMU export's discretisation differs in its last
-bits with the BLAS thread count (measured: criteria differ at 1e-9), so compare with ``run_scenario``
+bits with the BLAS thread count (``docs/decisions.md``), so compare with ``run_scenario``
 under ``OMP_NUM_THREADS=OPENBLAS_NUM_THREADS=MKL_NUM_THREADS=1`` (test
 ``test_sweep_equals_run_scenario_case_by_case``). Case order and the number of workers do not matter.
 
@@ -71,12 +71,13 @@ class SweepResult:
         Load draws per grid point.
     table : pyarrow.Table
         One row per case and run (``"uncontrolled"`` and each controller) of the current grid, in grid
-        order, then draw order, then run order; the columns of :mod:`scenarios.sweeps.cases`
+        order, then draw order, then run order; the columns of :mod:`scenarios.studies.sweeps.cases`
         (``table.to_pylist()`` gives dicts, ``table.to_pandas()`` a DataFrame when pandas is installed).
         Cases that did not finish (``lost``) have no rows.
     summary, paired : pyarrow.Table
-        :func:`scenarios.sweeps.stats.summarize` and :func:`~scenarios.sweeps.stats.paired_differences`
-        of ``table`` (``paired`` is empty without the reference run label).
+        :func:`scenarios.studies.sweeps.stats.summarize` and
+        :func:`~scenarios.studies.sweeps.stats.paired_differences` of ``table`` (``paired`` is empty without
+        the reference run label).
     n_cases : int
         Cases of the grid (points x draws).
     n_run, n_resumed : int
@@ -299,14 +300,14 @@ def sweep(scenario, vary: Mapping[str, Any] | Sequence[str] | None = None, *, se
         A scenario loaded from a file, a shipped name or a TOML path.
     vary : dict of str to values, or sequence of "KEY=VALUES", optional
         Dotted scenario keys and their values (a sequence, or a list / range string as in ``--vary``; see
-        :mod:`scenarios.sweeps.grid`); several keys make a full grid. None: only the draws.
+        :mod:`scenarios.studies.sweeps.grid`); several keys make a full grid. None: only the draws.
     seeds : int or sequence of int
         Load draws per grid point: N seeds spawned from the point's scenario seed
-        (:func:`scenarios.sweeps.cases.case_seed`), or the scenario seeds themselves.
+        (:func:`scenarios.studies.sweeps.cases.case_seed`), or the scenario seeds themselves.
     client : distributed.Client, optional
         Run on this client's cluster (left open).
     out : path-like, optional
-        Results folder (:mod:`scenarios.sweeps.store`): written as cases finish; a call with the same
+        Results folder (:mod:`scenarios.studies.sweeps.store`): written as cases finish; a call with the same
         arguments runs only the cases it lacks. None: nothing written (FMUs in a temporary folder).
     workers : int, optional
         Worker processes of the LocalCluster started for the call (default: cores, at most one per case).

@@ -1,9 +1,10 @@
 """Figures of a sweep: J1 and J3 against each varied key, with the confidence bands over the load draws.
 
 One figure per varied key and per combination of the other keys' values: the top row shows the mean of
-J1 and J3 over the draws per controller with its t interval as a band (:func:`scenarios.sweeps.stats.
-summarize`), the bottom row the paired difference of each controller against the reference (the passive
-TMD) with its interval (:func:`~scenarios.sweeps.stats.paired_differences`); a dashed line marks zero.
+J1 and J3 over the draws per controller with its t interval as a band
+(:func:`scenarios.studies.sweeps.stats.summarize`), the bottom row the paired difference of each controller
+against the reference (the passive TMD) with its interval
+(:func:`~scenarios.studies.sweeps.stats.paired_differences`); a dashed line marks zero.
 Values that are not numbers (e.g. ``building.source``) are placed at equal spacing. Without a varied key
 one figure shows the controllers side by side with error bars.
 
@@ -133,7 +134,8 @@ def sweep_figures(summary: Sequence[dict], paired: Sequence[dict], grid: Grid, *
     Parameters
     ----------
     summary, paired : sequence of dict
-        Rows of :func:`scenarios.sweeps.stats.summarize` and :func:`~scenarios.sweeps.stats.paired_differences`.
+        Rows of :func:`scenarios.studies.sweeps.stats.summarize` and
+        :func:`~scenarios.studies.sweeps.stats.paired_differences`.
     grid : Grid
     reference : str
         The paired differences' reference label.

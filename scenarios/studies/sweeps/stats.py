@@ -1,7 +1,7 @@
 """Statistics of a sweep over its load draws: per grid point and controller, and paired against a reference.
 
-Both work on the rows of :mod:`scenarios.sweeps.cases` (a list of dicts) and return rows (lists of dicts,
-long format: one row per grid point, controller and metric). Rows with an ``error`` are left out (their
+Both work on the rows of :mod:`scenarios.studies.sweeps.cases` (a list of dicts) and return rows (lists of
+dicts, long format: one row per grid point, controller and metric). Rows with an ``error`` are left out (their
 count is reported as ``n_failed``); null metrics (not applicable) are left out.
 
 - :func:`summarize`: over the seeds of a grid point and controller, the mean, the sample standard
@@ -103,11 +103,11 @@ def summarize(rows: Sequence[dict], keys: Sequence[str] = (), *, metrics: Sequen
     Parameters
     ----------
     rows : sequence of dict
-        Rows of a sweep (:mod:`scenarios.sweeps.cases`).
+        Rows of a sweep (:mod:`scenarios.studies.sweeps.cases`).
     keys : sequence of str
         The grid keys (columns of ``rows``).
     metrics : sequence of str
-        Which per-run numbers (default all of :data:`scenarios.sweeps.cases.METRICS`).
+        Which per-run numbers (default all of :data:`scenarios.studies.sweeps.cases.METRICS`).
     level : float
         Confidence level of the interval.
 

@@ -7,8 +7,8 @@ Layout of ``DIR``::
         case-<id>.parquet   its rows; written to a hidden temporary name, then renamed (atomic)
     results.csv             the same rows: appended per finished case, rewritten (atomically, in grid order)
                             when the sweep ends or resumes
-    summary.csv, paired.csv statistics of the current grid (:mod:`scenarios.sweeps.stats`)
-    figures/                J1 and J3 against each varied key (:mod:`scenarios.sweeps.figures`)
+    summary.csv, paired.csv statistics of the current grid (:mod:`scenarios.studies.sweeps.stats`)
+    figures/                J1 and J3 against each varied key (:mod:`scenarios.studies.sweeps.figures`)
     fmu/                    the plant FMUs (``run_scenario(fmu_cache=...)``)
 
 ``pyarrow.parquet.read_table("DIR/results.parquet")`` reads every finished case (files starting with ``.``
