@@ -44,10 +44,9 @@ from .table import ExperimentResult, Row
 __all__ = ["LSTM_EPOCHS", "LSTM_MISSING", "PAPER_TABLE2", "lstm_unavailable", "run_table2"]
 
 LSTM_MISSING = "the LSTM baseline needs PyTorch: pip install -e '.[lstm]'"
-#: Default LSTM epochs (the paper trains 1000; pass ``--lstm-epochs 1000`` for the paper's training). 200 keep
-#: ``masmpc reproduce all --seeds 5`` within half an hour on one core (docs/decisions.md).
+#: Default LSTM epochs: fewer than the paper's 1000, to keep ``masmpc reproduce all`` short (the run times are
+#: in docs/decisions.md); ``--lstm-epochs 1000`` trains as the paper does.
 LSTM_EPOCHS = 200
-
 
 #: Table 2 of the paper (absolute mean error): (system, state) -> (MASMPC prediction, MASMPC control,
 #: LSTM prediction, LSTM control).
