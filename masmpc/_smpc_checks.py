@@ -1,4 +1,5 @@
-"""Argument normalisers of :class:`masmpc.SMPC` (weights, bounds, counts); each raises ControlError (internal)."""
+"""Argument normalisers of :class:`masmpc.SMPC` and :class:`masmpc.PredictorSMPC` (weights, bounds, counts,
+model matrices, move blocks); each raises ControlError (internal)."""
 
 from __future__ import annotations
 
@@ -69,6 +70,51 @@ def _positive_int(value, name: str, *, minimum: int = 1) -> int:
     return int(value)
 
 
+def _matrix(model, name: str, shape: tuple[int, int]) -> np.ndarray:
+    """``model.<name>`` as a finite float array of the given shape."""
+    try:
+        arr = np.asarray(getattr(model, name), dtype=float)
+    except (TypeError, ValueError):
+        raise ControlError(f"model.{name}: expected a numeric array of shape {shape}, got "
+                           f"{type(getattr(model, name)).__name__}") from None
+    if arr.shape != shape or not np.all(np.isfinite(arr)):
+        raise ControlError(f"model.{name}: expected a finite array of shape {shape}, got shape {arr.shape}"
+                           + ("" if arr.shape != shape else " with non-finite entries"))
+    return arr
+
+
+def _nonneg(value, name: str, n: int) -> np.ndarray:
+    """(n,) finite non-negative weights from a number or n entries."""
+    try:
+        arr = np.broadcast_to(np.asarray(value, dtype=float), (n,)).copy()
+    except (TypeError, ValueError):
+        raise ControlError(f"{name}: expected a number or {n} numbers >= 0, got {value!r}") from None
+    if not np.all(np.isfinite(arr)) or np.any(arr < 0):
+        raise ControlError(f"{name}: expected finite numbers >= 0, got {arr.tolist()}")
+    return arr
+
+
+def _blocks(control_horizon, horizon: int) -> np.ndarray:
+    """Lengths of the move blocks (n_blocks,), summing to ``horizon``."""
+    if control_horizon is None:
+        return np.ones(horizon, dtype=int)
+    if isinstance(control_horizon, int | np.integer) and not isinstance(control_horizon, bool):
+        mc = int(control_horizon)
+        if not 1 <= mc <= horizon:
+            raise ControlError(f"control_horizon: expected an integer in [1, horizon = {horizon}], got {mc}")
+        # near-equal blocks, the shorter ones first (the first decision is the one issued)
+        base, extra = divmod(horizon, mc)
+        return np.array([base] * (mc - extra) + [base + 1] * extra, dtype=int)
+    try:
+        lengths = [int(b) for b in control_horizon]
+    except (TypeError, ValueError):
+        raise ControlError(f"control_horizon: expected None, an integer or block lengths summing to {horizon}, "
+                           f"got {control_horizon!r}") from None
+    if (not lengths or any(b < 1 for b in lengths) or sum(lengths) != horizon
+            or any(float(b) != float(c) for b, c in zip(lengths, control_horizon, strict=True))):
+        raise ControlError(f"control_horizon: expected positive integer block lengths summing to horizon = "
+                           f"{horizon}, got {list(control_horizon)!r}")
+    return np.array(lengths, dtype=int)
 
 
 def _reference(reference, m: int, horizon: int) -> np.ndarray:

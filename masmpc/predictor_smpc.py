@@ -57,11 +57,12 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg as sla
 from scipy.optimize import minimize
 
-from ._smpc_checks import _bounds
+from ._predictor_problem import Instant, MarkovProblem, PlanPrediction
+from ._smpc_checks import _blocks, _bounds, _matrix, _nonneg, _positive_int
 from .errors import ControlError
+from .sqp import Evaluation, Rejected, linf_elastic_sqp
 
 __all__ = ["PredictorSMPC", "PredictorSMPCEvaluation", "PredictorSMPCStep"]
 
@@ -144,153 +145,6 @@ class PredictorSMPCEvaluation:
     std: np.ndarray
 
 
-# --------------------------------------------------------------------------- argument checks
-def _matrix(model, name: str, shape: tuple[int, int]) -> np.ndarray:
-    try:
-        arr = np.asarray(getattr(model, name), dtype=float)
-    except (TypeError, ValueError):
-        raise ControlError(f"model.{name}: expected a numeric array of shape {shape}, got "
-                           f"{type(getattr(model, name)).__name__}") from None
-    if arr.shape != shape or not np.all(np.isfinite(arr)):
-        raise ControlError(f"model.{name}: expected a finite array of shape {shape}, got shape {arr.shape}"
-                           + ("" if arr.shape != shape else " with non-finite entries"))
-    return arr
-
-
-def _count(value, name: str, *, minimum: int = 1) -> int:
-    if not (isinstance(value, int | np.integer) and not isinstance(value, bool) and value >= minimum):
-        raise ControlError(f"{name}: expected an integer >= {minimum}, got {value!r}")
-    return int(value)
-
-
-def _nonneg(value, name: str, n: int) -> np.ndarray:
-    """(n,) finite non-negative weights from a number or n entries."""
-    try:
-        arr = np.broadcast_to(np.asarray(value, dtype=float), (n,)).copy()
-    except (TypeError, ValueError):
-        raise ControlError(f"{name}: expected a number or {n} numbers >= 0, got {value!r}") from None
-    if not np.all(np.isfinite(arr)) or np.any(arr < 0):
-        raise ControlError(f"{name}: expected finite numbers >= 0, got {arr.tolist()}")
-    return arr
-
-
-def _blocks(control_horizon, horizon: int) -> np.ndarray:
-    """Lengths of the move blocks (n_blocks,), summing to ``horizon``."""
-    if control_horizon is None:
-        return np.ones(horizon, dtype=int)
-    if isinstance(control_horizon, int | np.integer) and not isinstance(control_horizon, bool):
-        mc = int(control_horizon)
-        if not 1 <= mc <= horizon:
-            raise ControlError(f"control_horizon: expected an integer in [1, horizon = {horizon}], got {mc}")
-        # near-equal blocks, the shorter ones first (the first decision is the one issued)
-        base, extra = divmod(horizon, mc)
-        return np.array([base] * (mc - extra) + [base + 1] * extra, dtype=int)
-    try:
-        lengths = [int(b) for b in control_horizon]
-    except (TypeError, ValueError):
-        raise ControlError(f"control_horizon: expected None, an integer or block lengths summing to {horizon}, "
-                           f"got {control_horizon!r}") from None
-    if (not lengths or any(b < 1 for b in lengths) or sum(lengths) != horizon
-            or any(float(b) != float(c) for b, c in zip(lengths, control_horizon, strict=True))):
-        raise ControlError(f"control_horizon: expected positive integer block lengths summing to horizon = "
-                           f"{horizon}, got {list(control_horizon)!r}")
-    return np.array(lengths, dtype=int)
-
-
-# --------------------------------------------------------------------------- dense convex QP
-def _solve_qp(Hm: np.ndarray, g: np.ndarray, A: np.ndarray, b: np.ndarray, *, tol: float = 1e-9,
-              max_iter: int = 50) -> tuple[np.ndarray, np.ndarray, bool]:
-    """min 1/2 x'Hx + g'x s.t. A x <= b, H positive definite: Mehrotra primal-dual interior point.
-
-    Returns the solution, the multipliers (n_rows,) and whether the tolerances were met (Nocedal & Wright
-    2006, Algorithm 16.4, with the inequality slacks s = b - A x eliminated in the normal equations).
-    """
-    n, m = g.size, b.size
-    if m == 0:
-        return sla.cho_solve(sla.cho_factor(Hm), -g), np.zeros(0), True
-    x = np.zeros(n)
-    s = np.maximum(b - A @ x, 1.0)
-    lam = np.ones(m)
-    gscale, bscale = 1.0 + np.abs(g).max(), 1.0 + np.abs(b).max()
-    ok = False
-    for _ in range(max_iter):
-        rd = Hm @ x + g + A.T @ lam
-        rp = A @ x + s - b
-        mu = float(s @ lam) / m
-        if np.abs(rd).max() <= tol * gscale and np.abs(rp).max() <= tol * bscale and mu <= tol * gscale:
-            ok = True
-            break
-        fac = sla.cho_factor(Hm + A.T @ ((lam / s)[:, None] * A))
-        dx, ds, dl = _ipm_direction(fac, A, rd, rp, s, lam, s * lam)
-        a_aff = _max_step(s, ds, lam, dl)
-        mu_aff = float((s + a_aff * ds) @ (lam + a_aff * dl)) / m
-        sigma = (mu_aff / mu) ** 3 if mu > 0 else 0.0
-        dx, ds, dl = _ipm_direction(fac, A, rd, rp, s, lam, s * lam + ds * dl - sigma * mu)
-        alpha = min(1.0, 0.99 * _max_step(s, ds, lam, dl, cap=np.inf))
-        x, s, lam = x + alpha * dx, s + alpha * ds, lam + alpha * dl
-    return x, lam, ok
-
-
-def _ipm_direction(fac, A, rd, rp, s, lam, rc):
-    """Newton direction (dx, ds, dlam) of the interior-point method for the complementarity residual rc."""
-    dx = sla.cho_solve(fac, -rd + A.T @ ((rc - lam * rp) / s))
-    ds = -rp - A @ dx
-    return dx, ds, -(rc + lam * ds) / s
-
-
-def _active_set_qp(Hm: np.ndarray, g: np.ndarray, A: np.ndarray, b: np.ndarray, x: np.ndarray,
-                   working: np.ndarray, *, max_iter: int) -> tuple[np.ndarray, bool]:
-    """min 1/2 x'Hx + g'x s.t. A x <= b from a feasible x: primal active set (Nocedal & Wright 2006, Alg. 16.3).
-
-    ``working`` (n_rows,) bool marks rows active at ``x`` to start from (linearly independent); warm starts
-    from the previous iterate's active bounds make it a few equality-constrained solves. Returns the solution
-    and whether it converged within ``max_iter`` iterations.
-    """
-    n = g.size
-    W = working.copy()
-    for _ in range(max_iter):
-        rows = np.flatnonzero(W)
-        q = rows.size
-        kkt = np.zeros((n + q, n + q))
-        kkt[:n, :n] = Hm
-        kkt[:n, n:] = A[rows].T
-        kkt[n:, :n] = A[rows]
-        try:
-            sol = np.linalg.solve(kkt, np.concatenate([-(Hm @ x + g), np.zeros(q)]))
-        except np.linalg.LinAlgError:
-            return x, False
-        p, lam = sol[:n], sol[n:]
-        if np.abs(p).max() <= 1e-11 * (1.0 + np.abs(x).max()):
-            if q == 0 or lam.min() >= -1e-10 * (1.0 + np.abs(lam).max()):
-                return x, True
-            W[rows[np.argmin(lam)]] = False
-            continue
-        Ap = A @ p
-        cand = (~W) & (Ap > 1e-14 * (1.0 + np.abs(p).max()))
-        alpha, block = 1.0, -1
-        if cand.any():
-            ratios = np.maximum(b[cand] - A[cand] @ x, 0.0) / Ap[cand]
-            j = int(np.argmin(ratios))
-            if ratios[j] < 1.0:
-                alpha, block = float(ratios[j]), int(np.flatnonzero(cand)[j])
-        x = x + alpha * p
-        if block >= 0:
-            W[block] = True
-    return x, False
-
-
-def _max_step(s, ds, lam, dl, *, cap: float = 1.0) -> float:
-    """Largest alpha <= cap with s + alpha ds >= 0 and lam + alpha dl >= 0."""
-    alpha = cap
-    neg = ds < 0
-    if neg.any():
-        alpha = min(alpha, float(np.min(-s[neg] / ds[neg])))
-    neg = dl < 0
-    if neg.any():
-        alpha = min(alpha, float(np.min(-lam[neg] / dl[neg])))
-    return alpha
-
-
 # --------------------------------------------------------------------------- the controller
 class PredictorSMPC:
     """Sample-average stochastic MPC on a discrete-time linear predictor (see the module docstring).
@@ -357,9 +211,9 @@ class PredictorSMPC:
             raise ControlError(f"model: expected a linear predictor with {', '.join(needed)} (e.g. "
                                f"masmpc.varx.LinearPredictor), got a {type(model).__name__} without "
                                f"{', '.join(missing)}")
-        ny = _count(model.n_outputs, "model.n_outputs")
-        nu = _count(model.n_controls, "model.n_controls")
-        nz = _count(model.n_states, "model.n_states")
+        ny = _positive_int(model.n_outputs, "model.n_outputs")
+        nu = _positive_int(model.n_controls, "model.n_controls")
+        nz = _positive_int(model.n_states, "model.n_states")
         dt = model.dt
         if not (isinstance(dt, int | float | np.integer | np.floating) and math.isfinite(dt) and dt > 0):
             raise ControlError(f"model.dt: expected a finite number > 0 (s), got {dt!r}")
@@ -375,9 +229,9 @@ class PredictorSMPC:
             raise ControlError(f"model.noise_cov: expected a positive semi-definite matrix, got smallest "
                                f"eigenvalue {lam.min():.3g}")
         self.model, self.dt, self.ny, self.nu, self.nz = model, float(dt), ny, nu, nz
-        N = self.horizon = _count(horizon, "horizon")
+        N = self.horizon = _positive_int(horizon, "horizon")
         self.blocks = _blocks(control_horizon, N)
-        self.n_paths = _count(n_paths, "n_paths")
+        self.n_paths = _positive_int(n_paths, "n_paths")
         self.Q = _nonneg(Q, "Q", ny)
         self.R_u = _nonneg(R_u, "R_u", nu)
         self.R_du = _nonneg(R_du, "R_du", nu)
@@ -398,84 +252,21 @@ class PredictorSMPC:
         if qp not in ("active-set", "interior-point"):
             raise ControlError(f"qp: expected 'active-set' or 'interior-point', got {qp!r}")
         self.qp = qp
-        self.max_iter = _count(max_iter, "max_iter")
+        self.max_iter = _positive_int(max_iter, "max_iter")
         if not (isinstance(tol, int | float) and not isinstance(tol, bool) and 0 < tol < 1):
             raise ControlError(f"tol: expected a number in (0, 1), got {tol!r}")
         self.tol = float(tol)
         self.rng = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
 
         # ---- everything that does not depend on the measured state
-        rows = np.empty((N + 1, ny, nz))  # H F^j, j = 0..N
-        rows[0] = Hy
-        with np.errstate(over="ignore", invalid="ignore"):
-            for j in range(N):
-                rows[j + 1] = rows[j] @ F
-        if not np.all(np.isfinite(rows)):
-            raise ControlError(f"model: the free response H F^j overflows within the horizon of {N} steps "
-                               f"(spectral radius of F {np.max(np.abs(np.linalg.eigvals(F))):.3g}); the "
-                               "prediction diverges")
-        self._free = rows.reshape((N + 1) * ny, nz)
-        markov = rows[:N] @ G  # (N, ny, nu): M_{l+1} = H F^l G
         root = vec * np.sqrt(np.maximum(lam, 0.0))  # root root' = noise_cov
-        noise_markov = rows[:N] @ E @ root  # (N, ny, ny): H F^l E root
-        lag = np.subtract.outer(np.arange(N), np.arange(N))  # row block j-1 (y_{k+j}), column block i
-        low = lag >= 0
-        self._M = np.where(low[:, None, :, None], markov[np.clip(lag, 0, None)].transpose(0, 2, 1, 3), 0.0)
-        self._M = self._M.reshape(N * ny, N * nu)  # y_{k+1..k+N} = ... + M u_{k..k+N-1}
-        self._Nz = np.where(low[:, None, :, None], noise_markov[np.clip(lag, 0, None)].transpose(0, 2, 1, 3), 0.0)
-        self._Nz = self._Nz.reshape(N * ny, N * ny)  # noise responses = Nz @ standard increments
-        if self.W is not None:
-            # s_i = W y_i (i = 0..N-1); T: strictly lower, s = a + T diag(v) s
-            WM = np.einsum("rc,jcn->jrn", self.W, self._M.reshape(N, ny, N * nu)).reshape(N * nu, N * nu)
-            self._T = np.zeros((N * nu, N * nu))
-            self._T[nu:] = WM[:-nu]
-        self._q = np.tile(self.Q / self.y_scale**2, N)  # (N ny,) weights of the stacked outputs
-        self._terminal(terminal, F, G, E @ root)
-        nl = self.limits.size
-        self._sel = np.einsum("jk,lc->ljkc", np.eye(N), self.S_lim).reshape(nl * N, N * ny)
-        # decisions: x (n_blocks nu,) scaled by the half-range; v = B x
-        span = self.hi - self.lo
-        self._half = np.where(np.isfinite(span) & (span > 0), 0.5 * span, 1.0)
-        expand = np.repeat(np.eye(self.blocks.size), self.blocks, axis=0)  # (N, n_blocks)
-        self._B = np.kron(expand, np.diag(self._half))  # (N nu, n_blocks nu)
-        self._expand = expand
-        wu = np.tile(self.R_u / self._half**2, N)
-        wdu = np.tile(self.R_du / self._half**2, N)
-        D = np.eye(N * nu) - np.eye(N * nu, k=-nu)
-        self._D, self._wdu = D, wdu
-        self._Rq = np.diag(wu) + D.T @ (wdu[:, None] * D)  # cost_R = v'Rq v - 2 (D' wdu o off)' v + const
+        self._mp = MarkovProblem(F=F, G=G, E=E, H=Hy, root=root, horizon=N, blocks=self.blocks, Q=self.Q,
+                                 y_scale=self.y_scale, R_u=self.R_u, R_du=self.R_du, lo=self.lo, hi=self.hi,
+                                 W=self.W, S_lim=self.S_lim, limits=self.limits, back_off=self.back_off,
+                                 terminal=terminal)
         self.reset()
 
     # ------------------------------------------------------------------ options
-    def _terminal(self, value, F, G, Eroot) -> None:
-        """Factor the terminal weight T = L L' into extra cost rows yT = L' z_N = base_T + M_T u (weight 1)."""
-        self._LT = None
-        if value is None:
-            return
-        nz, N = self.nz, self.horizon
-        try:
-            T = np.asarray(value, dtype=float)
-        except (TypeError, ValueError):
-            T = None
-        if T is None or T.shape != (nz, nz) or not np.all(np.isfinite(T)):
-            raise ControlError(f"terminal: expected a finite ({nz}, {nz}) array, got "
-                               f"{getattr(T, 'shape', type(value).__name__)}")
-        if not np.allclose(T, T.T, rtol=1e-8, atol=1e-12 * max(np.abs(T).max(), 1e-300)):
-            raise ControlError("terminal: expected a symmetric matrix")
-        lam, vec = np.linalg.eigh(0.5 * (T + T.T))
-        if lam.min() < -1e-8 * max(lam.max(), 1e-300):
-            raise ControlError(f"terminal: expected a positive semi-definite matrix, got smallest eigenvalue "
-                               f"{lam.min():.3g}")
-        keep = lam > 1e-12 * max(lam.max(), 1e-300)
-        Lt = (vec[:, keep] * np.sqrt(lam[keep])).T  # (nt, nz): Lt' Lt = T
-        powers = [np.eye(nz)]
-        for _ in range(N):
-            powers.append(powers[-1] @ F)
-        self._LT = Lt @ powers[N]  # free part of yT
-        # column block i (input / increment at k+i) reaches z_N through F^(N-1-i)
-        self._MT = np.concatenate([Lt @ powers[N - 1 - i] @ G for i in range(N)], axis=1)  # (nt, N nu)
-        self._NT = np.concatenate([Lt @ powers[N - 1 - i] @ Eroot for i in range(N)], axis=1)  # (nt, N ny)
-
     def _decision_bounds(self, value):
         lo, hi = _bounds(value, self.nu, "decision_bounds")  # shape, NaN and lo <= hi checks shared with SMPC
         if np.any(lo >= hi) or np.any(lo == np.inf) or np.any(hi == -np.inf):
@@ -584,126 +375,6 @@ class PredictorSMPC:
         parts = [half, -half] + ([gen.standard_normal((N, 1, ny))] if P % 2 else [])
         return np.concatenate(parts, axis=1)
 
-    def _problem(self, z, xi):
-        """Decision-independent parts at the state z with increments xi (N, P, ny)."""
-        N, ny, P = self.horizon, self.ny, self.n_paths
-        with np.errstate(over="ignore", invalid="ignore"):
-            free = self._free @ z  # (N+1) ny
-            noise = self._Nz @ xi.transpose(0, 2, 1).reshape(N * ny, P)  # (N ny, P)
-            base = np.empty(((N + 1) * ny, P))
-            base[:ny] = free[:ny, None]
-            base[ny:] = free[ny:, None] + noise
-            a = None
-            if self.W is not None:  # s = W y at instants 0..N-1, per path
-                a = np.einsum("rc,jcp->jrp", self.W, base[:N * ny].reshape(N, ny, P)).reshape(N * self.nu, P)
-        if not (np.all(np.isfinite(base)) and (a is None or np.all(np.isfinite(a)))):
-            raise ControlError(f"z: the free or noise response of the model is not finite from this state "
-                               f"(|z| max {np.abs(z).max():.3g}); the prediction diverges")
-        baseT = None
-        if self._LT is not None:
-            baseT = self._LT @ z
-            baseT = baseT[:, None] + self._NT @ xi.transpose(0, 2, 1).reshape(N * ny, P)
-        off = np.zeros(N * self.nu)
-        off[:self.nu] = self._last
-        return {"y0": free[:ny], "base": base[ny:], "a": a, "baseT": baseT, "lin_R": -2.0 * self._D.T @ (self._wdu * off),
-                "const_R": float(np.sum(self._wdu[:self.nu] * self._last**2))}
-
-    def _evaluate(self, x, prob, *, derivatives: bool, hessian: bool = False) -> dict:
-        """Cost, limits (nl, 2, N) and, if asked, their derivatives w.r.t. the scaled block decisions x."""
-        N, P, nu = self.horizon, self.n_paths, self.nu
-        v = self._B @ x
-        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
-            if self.W is not None:
-                Tv = self._T * v[None, :]
-                Im = np.eye(N * nu) - Tv
-                S = sla.solve_triangular(Im, prob["a"], lower=True, unit_diagonal=True, check_finite=False)
-                U = v[:, None] * S
-            else:
-                S = None
-                U = np.broadcast_to(v[:, None], (N * nu, P))
-            Y = prob["base"] + self._M @ U  # (N ny, P)
-            qY = self._q[:, None] * Y
-            cost = float(np.sum(Y * qY)) / P + float(v @ self._Rq @ v + prob["lin_R"] @ v) + prob["const_R"]
-            YT = None
-            if self._LT is not None:
-                YT = prob["baseT"] + self._MT @ U  # (nt, P): terminal cost rows
-                cost += float(np.sum(YT * YT)) / P
-            C = self._sel @ Y  # (nl N, P)
-            mean = C.mean(axis=1)
-            dev = C - mean[:, None]
-            sd = np.sqrt(np.sum(dev * dev, axis=1) / (P - 1)) if P > 1 else np.zeros_like(mean)
-        out = {"v": v, "Y": Y, "cost": cost, "finite": bool(np.isfinite(cost) and np.all(np.isfinite(C)))}
-        kappa = self.back_off
-        lim = np.stack([mean + kappa * sd, -mean + kappa * sd], axis=0)  # (2, nl N)
-        out["lim"] = lim
-        if not derivatives or not out["finite"]:
-            return out
-        if self.W is not None:
-            K = sla.solve_triangular(Im, self._T, lower=True, unit_diagonal=True, check_finite=False)
-            dU = np.eye(N * nu) + v[:, None] * K  # dU^p/dv = dU diag(S^p)
-            Gm = self._M @ dU  # dY^p/dv = Gm diag(S^p)
-            grad_v = 2.0 / P * np.sum((Gm.T @ qY) * S, axis=1)
-            GT = None if YT is None else self._MT @ dU
-            if GT is not None:
-                grad_v += 2.0 / P * np.sum((GT.T @ YT) * S, axis=1)
-            Sm = S.mean(axis=1)
-        else:
-            Gm = self._M
-            grad_v = 2.0 / P * (Gm.T @ qY.sum(axis=1))
-            GT = None if YT is None else self._MT
-            if GT is not None:
-                grad_v += 2.0 / P * (GT.T @ YT.sum(axis=1))
-            Sm = np.ones(N * nu)
-        grad_v += 2.0 * self._Rq @ v + prob["lin_R"]
-        out["grad"] = self._B.T @ grad_v
-        if hessian:
-            GqG = Gm.T @ (self._q[:, None] * Gm)
-            if GT is not None:
-                GqG = GqG + GT.T @ GT
-            Hv = GqG * ((S @ S.T) / P) if S is not None else GqG.copy()
-            Hv = 2.0 * (Hv + self._Rq)
-            out["hess"] = self._B.T @ Hv @ self._B
-        if lim.shape[1]:
-            Sg = self._sel @ Gm  # (nl N, N nu)
-            dmean = Sg * Sm[None, :]
-            if S is not None and P > 1 and kappa > 0:
-                dsd = Sg * (dev @ S.T) / ((P - 1) * np.maximum(sd, 1e-300)[:, None])
-            else:  # u = v: the spread does not depend on the decisions
-                dsd = np.zeros_like(Sg)
-            out["jac"] = np.stack([dmean + kappa * dsd, -dmean + kappa * dsd], axis=0) @ self._B  # (2, nl N, n)
-        else:
-            out["jac"] = np.zeros((2, 0, x.size))
-        return out
-
-    def _violation(self, lim) -> float:
-        """Largest relative violation max((lim - L) / L, 0)."""
-        if lim.shape[1] == 0:
-            return 0.0
-        Lr = np.repeat(self.limits, self.horizon)
-        return float(max(0.0, np.max((lim - Lr[None]) / Lr[None])))
-
-    def _abs_violation(self, lim) -> float:
-        if lim.shape[1] == 0:
-            return 0.0
-        Lr = np.repeat(self.limits, self.horizon)
-        return float(max(0.0, np.max(lim - Lr[None])))
-
-    def _moments(self, prob, Y) -> tuple[np.ndarray, np.ndarray]:
-        N, ny, P = self.horizon, self.ny, self.n_paths
-        Yr = Y.reshape(N, ny, P)
-        mean = np.concatenate([prob["y0"][None], Yr.mean(axis=2)])
-        std = np.concatenate([np.zeros((1, ny)), Yr.std(axis=2, ddof=1) if P > 1 else np.zeros((N, ny))])
-        return mean, std
-
-    def _to_x(self, plan) -> np.ndarray:
-        """Scaled block decisions from a per-step plan (N, nu): the mean over each block."""
-        blocks = (self._expand.T @ plan) / self.blocks[:, None]
-        return (blocks / self._half).reshape(-1)
-
-    def _x_bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        nb = self.blocks.size
-        return np.tile(self.lo / self._half, nb), np.tile(self.hi / self._half, nb)
-
     # ------------------------------------------------------------------ public evaluation
     def evaluate(self, z, decisions, *, increments) -> PredictorSMPCEvaluation:
         """Cost and output limits of given block decisions, with their exact derivatives (no optimisation).
@@ -726,18 +397,19 @@ class PredictorSMPC:
         if xi.shape != (self.horizon, self.n_paths, self.ny) or not np.all(np.isfinite(xi)):
             raise ControlError(f"increments: expected a finite array of shape ({self.horizon}, {self.n_paths}, "
                                f"{self.ny}), got shape {xi.shape}")
-        prob = self._problem(z, xi)
-        x = (d / self._half).reshape(-1)
-        ev = self._evaluate(x, prob, derivatives=True)
-        if not ev["finite"]:
+        mp = self._mp
+        inst = mp.at(z, xi, self._last)
+        x = (d / mp.half).reshape(-1)
+        ev = mp.evaluate(x, inst, derivatives=True)
+        if not ev.finite:
             raise ControlError("decisions: the prediction diverges (non-finite outputs) under these decisions")
         nl, N = self.limits.size, self.horizon
-        scale = np.tile(1.0 / self._half, self.blocks.size)
-        mean, std = self._moments(prob, ev["Y"])
+        scale = np.tile(1.0 / mp.half, self.blocks.size)
+        mean, std = mp.moments(inst, ev.Y)
         return PredictorSMPCEvaluation(
-            cost=ev["cost"], gradient=ev["grad"] * scale,
-            limits=ev["lim"].reshape(2, nl, N).transpose(1, 0, 2),
-            limits_jacobian=(ev["jac"] * scale).reshape(2, nl, N, scale.size).transpose(1, 0, 2, 3),
+            cost=ev.cost, gradient=ev.grad * scale,
+            limits=ev.lim.reshape(2, nl, N).transpose(1, 0, 2),
+            limits_jacobian=(ev.jac * scale).reshape(2, nl, N, scale.size).transpose(1, 0, 2, 3),
             mean=mean, std=std)
 
     # ------------------------------------------------------------------ one control instant
@@ -745,148 +417,94 @@ class PredictorSMPC:
         """Solve the problem at the predictor's state ``z`` (nz,) and issue the first decision."""
         t0 = time.perf_counter()
         z = self._state(z)
-        prob = self._problem(z, self.draw_increments())
+        mp = self._mp
+        inst = mp.at(z, self.draw_increments(), self._last)
         warm = np.concatenate([self._plan[1:], self._plan[-1:]])
-        x_lo, x_hi = self._x_bounds()
-        x0 = np.clip(self._to_x(warm), x_lo, x_hi)
-        first = self._evaluate(x0, prob, derivatives=True, hessian=self.solver == "sqp")
-        if not first["finite"]:
+        x_lo, x_hi = mp.x_lo, mp.x_hi
+        x0 = np.clip(mp.to_x(warm), x_lo, x_hi)
+        first = mp.evaluate(x0, inst, derivatives=True, hessian=self.solver == "sqp")
+        if not first.finite:
             raise ControlError(f"model: the prediction diverges (non-finite outputs) from z with the warm-start "
                                f"plan {warm[:, 0].tolist()}")
-        scale = max(first["cost"], 1e-12)
+        scale = max(first.cost, 1e-12)
         solve = self._sqp if self.solver == "sqp" else self._slsqp
-        best, converged, message, iterations, n_eval = solve(first, x0, prob, scale, x_lo, x_hi)
-        plan = (self._B @ best["x"]).reshape(self.horizon, self.nu)
+        best, converged, message, iterations, n_eval = solve(first, inst, scale)
+        plan = (mp.B @ best.x).reshape(self.horizon, self.nu)
         self._plan = plan.copy()
         self._last = plan[0].copy()
-        mean, std = self._moments(prob, best["Y"])
-        viol = self._abs_violation(best["lim"])
-        success = self._violation(best["lim"]) <= _FEAS_TOL
+        mean, std = mp.moments(inst, best.Y)
+        viol = mp.abs_violation(best.lim)
+        success = mp.violation(best.lim) <= _FEAS_TOL
         if not success:
             message = f"output limits cannot be met (violation {viol:.3g}); {message}"
-        return PredictorSMPCStep(v=plan[0].copy(), plan=plan, mean=mean, std=std, cost=float(best["cost"]),
+        return PredictorSMPCStep(v=plan[0].copy(), plan=plan, mean=mean, std=std, cost=float(best.cost),
                                  violation=viol, success=bool(success), converged=bool(converged),
                                  message=message, iterations=iterations, n_evaluations=n_eval,
                                  solve_time=time.perf_counter() - t0)
 
-    def _constraint_rows(self, ev):
-        """Scaled limit values c (<= 0 when met) and their Jacobian, (2 nl N,) and (2 nl N, n)."""
-        Lr = np.tile(np.repeat(self.limits, self.horizon), 2)
-        return (ev["lim"].reshape(-1) - Lr) / Lr, ev["jac"].reshape(Lr.size, -1) / Lr[:, None]
+    def _sqp(self, first: PlanPrediction, inst: Instant, scale: float):
+        """The l-infinity elastic Gauss-Newton SQP of :mod:`masmpc.sqp` on the scaled problem."""
+        mp = self._mp
 
-    def _sqp(self, ev, x, prob, scale, x_lo, x_hi):
-        """Gauss-Newton SQP in elastic mode with an l-infinity exact-penalty line search."""
-        n = x.size
-        has_lim = self.limits.size > 0
-        rho = _RHO0
-        n_eval, converged, message, it = 1, False, "iteration limit reached", 0
-
-        def merit(e):
-            return e["cost"] / scale + rho * self._violation(e["lim"])
-
-        best = dict(ev, x=x)
-        while it < self.max_iter:
-            it += 1
-            Hm = ev["hess"] / scale
-            Hm = Hm + (1e-10 * max(np.trace(Hm) / n, 1e-12)) * np.eye(n)
-            g = ev["grad"] / scale
-            box_lo, box_hi = x_lo - x, x_hi - x
-            fin_lo, fin_hi = np.isfinite(box_lo), np.isfinite(box_hi)
-            rows = [-np.eye(n)[fin_lo], np.eye(n)[fin_hi]]
-            rhs = [-box_lo[fin_lo], box_hi[fin_hi]]
-            if has_lim:
-                c, Jc = self._constraint_rows(ev)
-                viol0 = float(max(0.0, c.max()))
+        def scaled(pred: PlanPrediction) -> Evaluation:
+            if pred.jac is None:
+                return Evaluation(F=pred.cost / scale, g=None, H=None, c=-mp.constraint_values(pred.lim), Jc=None,
+                                  record=pred)
+            if self.limits.size == 0:
+                c, Jc = np.zeros(0), np.zeros((0, pred.x.size))
             else:
-                viol0 = 0.0
-            at_bound = np.concatenate([box_lo[fin_lo] == 0.0, box_hi[fin_hi] == 0.0])
-            while True:
-                if has_lim:  # variables [d, t]: c + Jc d <= t, t >= 0, penalty rho t
-                    A = np.vstack([np.hstack([np.vstack(rows), np.zeros((sum(r.shape[0] for r in rows), 1))]),
-                                   np.hstack([Jc, -np.ones((c.size, 1))]),
-                                   np.hstack([np.zeros((1, n)), -np.ones((1, 1))])])
-                    b = np.concatenate(rhs + [-c, [0.0]])
-                    He = np.zeros((n + 1, n + 1))
-                    He[:n, :n] = Hm
-                    He[n, n] = 1e-8 * max(np.trace(Hm) / n, 1e-12)
-                    start = np.append(np.zeros(n), viol0)
-                    work = np.concatenate([at_bound, np.zeros(c.size, dtype=bool), [viol0 == 0.0]])
-                    sol, ok = self._qp(He, np.append(g, rho), A, b, start, work)
-                    d, t = sol[:n], float(max(sol[n], 0.0))
-                    lin_viol = float(max(0.0, (c + Jc @ d).max()))
-                    if t > 1e-6 * max(1.0, viol0) and lin_viol > _FEAS_TOL and rho < _RHO_MAX:
-                        rho *= 10.0  # the linearised limits may still be met: insist
-                        continue
-                else:
-                    A, b = np.vstack(rows), np.concatenate(rhs)
-                    d, ok = self._qp(Hm, g, A, b, np.zeros(n), at_bound)
-                    lin_viol = 0.0
-                break
-            pred = -(g @ d + 0.5 * d @ Hm @ d) + rho * (viol0 - lin_viol)
-            if pred <= self.tol or np.abs(d).max() <= 1e-9:
-                converged, message = True, "converged"
-                break
-            phi0 = merit(ev)
-            alpha, accepted = 1.0, None
-            for _ in range(30):
-                trial_x = np.clip(x + alpha * d, x_lo, x_hi)
-                trial = self._evaluate(trial_x, prob, derivatives=False)
-                n_eval += 1
-                if trial["finite"] and merit(trial) <= phi0 - 1e-4 * alpha * pred:
-                    accepted = trial_x
-                    break
-                alpha *= 0.5
-            if accepted is None:
-                converged, message = pred <= 1e3 * self.tol, "line search found no decrease"
-                break
-            x = accepted
-            ev = self._evaluate(x, prob, derivatives=True, hessian=True)
-            n_eval += 1
-            best = dict(ev, x=x)
-        return best, converged, message, it, n_eval
+                c, Jc = mp.constraint_rows(pred)
+            return Evaluation(F=pred.cost / scale, g=pred.grad / scale, H=pred.hess / scale, c=-c, Jc=-Jc,
+                              record=pred)
 
-    def _qp(self, Hm, g, A, b, start, work):
-        """The SQP subproblem: warm-started active set, the interior-point method if that does not converge."""
-        if self.qp == "active-set":
-            x, ok = _active_set_qp(Hm, g, A, b, start, work, max_iter=3 * (g.size + b.size))
-            if ok:
-                return x, True
-        x, _, ok = _solve_qp(Hm, g, A, b)
-        return x, ok
+        def full(x):
+            return scaled(mp.evaluate(x, inst, derivatives=True, hessian=True))
 
-    def _slsqp(self, ev, x0, prob, scale, x_lo, x_hi):
+        def trial(x):
+            pred = mp.evaluate(x, inst, derivatives=False)
+            if not pred.finite:
+                raise Rejected()
+            return scaled(pred)
+
+        res = linf_elastic_sqp(full, trial, scaled(first), first.x, mp.x_lo, mp.x_hi, qp=self.qp,
+                               max_iter=self.max_iter, tol=self.tol, ctol=_FEAS_TOL, rho0=_RHO0, rho_max=_RHO_MAX)
+        return res.evaluation.record, res.converged, res.message, res.n_iter, 1 + res.n_evaluations
+
+    def _slsqp(self, first: PlanPrediction, inst: Instant, scale: float):
         """scipy's SLSQP on the same problem with the same analytic derivatives (for comparison)."""
-        cache = {"key": x0.tobytes(), "ev": ev}
+        mp = self._mp
+        x0, x_lo, x_hi = first.x, mp.x_lo, mp.x_hi
+        cache = {"key": x0.tobytes(), "pred": first}
         n_eval = [1]
 
-        def get(x):
+        def get(x) -> PlanPrediction:
             key = x.tobytes()
             if cache["key"] != key:
-                e = self._evaluate(x, prob, derivatives=True)
+                e = mp.evaluate(x, inst, derivatives=True)
                 n_eval[0] += 1
-                if not e["finite"]:
+                if not e.finite:
                     raise _Diverged()
-                cache.update(key=key, ev=e)
-            return cache["ev"]
+                cache.update(key=key, pred=e)
+            return cache["pred"]
 
         cons = []
         if self.limits.size:
-            cons.append({"type": "ineq", "fun": lambda x: -self._constraint_rows(get(x))[0],
-                         "jac": lambda x: -self._constraint_rows(get(x))[1]})
+            cons.append({"type": "ineq", "fun": lambda x: -mp.constraint_rows(get(x))[0],
+                         "jac": lambda x: -mp.constraint_rows(get(x))[1]})
         bounds = list(zip(np.where(np.isfinite(x_lo), x_lo, None), np.where(np.isfinite(x_hi), x_hi, None),
                           strict=True))
         try:
-            res = minimize(lambda x: (get(x)["cost"] / scale, get(x)["grad"] / scale), x0, jac=True,
+            res = minimize(lambda x: (get(x).cost / scale, get(x).grad / scale), x0, jac=True,
                            method="SLSQP", bounds=bounds, constraints=cons,
                            options={"maxiter": self.max_iter, "ftol": self.tol})
             x = np.clip(res.x, x_lo, x_hi)
             converged, message, it = bool(res.success), str(res.message), int(res.nit)
         except _Diverged:
             x, converged, message, it = x0, False, "a trial plan made the prediction diverge; kept the warm start", -1
-        e = get(x) if it >= 0 else ev
-        if self._violation(e["lim"]) > self._violation(ev["lim"]) + _FEAS_TOL:
-            x, e = x0, ev  # never worse than the warm start on the limits
-        return dict(e, x=x), converged, message, it, n_eval[0]
+        e = get(x) if it >= 0 else first
+        if mp.violation(e.lim) > mp.violation(first.lim) + _FEAS_TOL:
+            e = first  # never worse than the warm start on the limits
+        return e, converged, message, it, n_eval[0]
 
 
 class _Diverged(Exception):

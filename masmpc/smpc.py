@@ -22,7 +22,7 @@ Decisions:
   entries and their derivatives in one call); a state- or control-dependent diffusion enters through the
   exact tangent of its Cholesky factor. Other models are called through the protocol, their factor
   differentiated by forward differences (one ``diffusion`` call per Euler step for all perturbations).
-* **Gauss-Newton SQP** (default ``solver="sqp"``, :mod:`masmpc._sqp`). The cost is a sum of squares, so
+* **Gauss-Newton SQP** (default ``solver="sqp"``, :mod:`masmpc.sqp`). The cost is a sum of squares, so
   ``J^T W J`` from the same sensitivities is its Gauss-Newton Hessian; an SQP with it, elastic QP
   subproblems (an infeasible problem ends at a least-violation point) and an l1 merit line search needs
   2-4 rollouts per solve where SLSQP's quasi-Newton needed 10-25 (measured on Table 1's Lotka-Volterra:
@@ -52,7 +52,7 @@ from scipy.optimize import minimize
 from ._rollout import Predictor
 from ._smpc_checks import _bounds, _positive_int, _reference, _room_bounds, _weight
 from ._smpc_problem import SampleAverageProblem
-from ._sqp import Evaluation, Rejected, gauss_newton_sqp
+from .sqp import Evaluation, Rejected, gauss_newton_sqp
 from .errors import ControlError
 
 __all__ = ["SMPC", "SMPCStep"]
@@ -163,7 +163,7 @@ class SMPC:
         predicted decrease of its merit function is below it, SLSQP when the decrease of the cost is.
     solver : {"sqp", "slsqp"}
         ``"sqp"`` (default): a Gauss-Newton SQP on the sum-of-squares structure of the problem (its Hessian
-        comes from the rollout's sensitivities), with elastic QP subproblems (:mod:`masmpc._sqp`).
+        comes from the rollout's sensitivities), with elastic QP subproblems (:mod:`masmpc.sqp`).
         ``"slsqp"``: scipy's SLSQP (quasi-Newton) on the same exact gradients, the former default.
     rng : numpy.random.Generator or int, optional
         Source of the rollouts' Brownian increments.

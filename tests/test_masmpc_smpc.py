@@ -410,7 +410,7 @@ def test_get_and_set_state_redo_a_step_identically():
 # --------------------------------------------------------------------------- the QP of the SQP
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_dual_active_set_qp_meets_kkt_and_agrees_with_the_interior_point(seed):
-    from masmpc._sqp import solve_qp, solve_qp_interior
+    from masmpc.sqp import solve_qp, solve_qp_interior
 
     rng = np.random.default_rng(seed)
     n = 6
