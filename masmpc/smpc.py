@@ -52,8 +52,8 @@ from scipy.optimize import minimize
 from ._rollout import Predictor
 from ._smpc_checks import _bounds, _positive_int, _reference, _room_bounds, _weight
 from ._smpc_problem import SampleAverageProblem
-from .sqp import Evaluation, Rejected, gauss_newton_sqp
 from .errors import ControlError
+from .sqp import Evaluation, Rejected, gauss_newton_sqp
 
 __all__ = ["SMPC", "SMPCStep"]
 
