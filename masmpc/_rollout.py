@@ -136,20 +136,20 @@ class _TermModel:
         src.append("    if not derivatives:")
         src.append("        return f, None, g, None")
         src += src_der
+        def jacobian_lines(target, C, n_rows):
+            """``target[:, i, v] = sum_k C[i, k] dT_k/dz_v`` for the nonzero entries, as source lines."""
+            for i in range(n_rows):
+                for v in range(nz):
+                    ks = [k for k in cols if (k, v) in term_der and C[i, k] != 0]
+                    if ks:
+                        src.append(f"{target}[:, {i}, {v}] = {lincomb(C[i, ks], [term_der[(k, v)] for k in ks])}")
+
         src.append(f"    J = np.zeros((P, {m}, {nz}))")
-        for i in range(m):
-            for v in range(nz):
-                ks = [k for k in cols if (k, v) in term_der and Cf[i, k] != 0]
-                if ks:
-                    src.append(f"    J[:, {i}, {v}] = {lincomb(Cf[i, ks], [term_der[(k, v)] for k in ks])}")
+        jacobian_lines("    J", Cf, m)
         src.append("    dg = None")
         src.append("    if diffusion:")
         src.append(f"        dg = np.zeros((P, {n_pairs + 1}, {nz}))")
-        for p in range(n_pairs):
-            for v in range(nz):
-                ks = [k for k in cols if (k, v) in term_der and Cg[p, k] != 0]
-                if ks:
-                    src.append(f"        dg[:, {p}, {v}] = {lincomb(Cg[p, ks], [term_der[(k, v)] for k in ks])}")
+        jacobian_lines("        dg", Cg, n_pairs)
         src.append("    return f, J, g, dg")
         # the derivative lines are indented for the derivative branch; put them at function level
         text = "\n".join(line if not line.startswith("        D") else line[4:] for line in src)

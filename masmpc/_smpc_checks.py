@@ -83,6 +83,18 @@ def _matrix(model, name: str, shape: tuple[int, int]) -> np.ndarray:
     return arr
 
 
+def _symmetric_psd(arr: np.ndarray, name: str, *, rtol: float, atol: float) -> tuple[np.ndarray, np.ndarray]:
+    """Eigenvalues and vectors of the symmetric part of ``arr``, checked symmetric (``rtol``, ``atol`` times
+    its largest entry) and positive semi-definite (smallest eigenvalue >= ``-rtol`` times the largest)."""
+    if not np.allclose(arr, arr.T, rtol=rtol, atol=atol * max(np.abs(arr).max(), 1e-300)):
+        raise ControlError(f"{name}: expected a symmetric matrix")
+    lam, vec = np.linalg.eigh(0.5 * (arr + arr.T))
+    if lam.min() < -rtol * max(lam.max(), 1e-300):
+        raise ControlError(f"{name}: expected a positive semi-definite matrix, got smallest eigenvalue "
+                           f"{lam.min():.3g}")
+    return lam, vec
+
+
 def _nonneg(value, name: str, n: int) -> np.ndarray:
     """(n,) finite non-negative weights from a number or n entries."""
     try:

@@ -89,15 +89,21 @@ class KramersMoyalTargets:
     correction: str
 
 
+def _nonfinite_at(arr: np.ndarray) -> tuple[int, ...] | None:
+    """Index of the first NaN or inf of ``arr`` (C order), None if every entry is finite."""
+    if np.all(np.isfinite(arr)):
+        return None
+    return tuple(int(i) for i in np.argwhere(~np.isfinite(arr))[0])
+
+
 def _check_ensemble(x, name="x") -> np.ndarray:
     arr = np.asarray(x, dtype=float)
     if arr.ndim != 3:
         raise IdentificationError(f"{name}: expected an ensemble of shape (n_paths, n_steps + 1, m), got "
                                   f"shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        bad = np.argwhere(~np.isfinite(arr))[0]
-        raise IdentificationError(f"{name}: expected finite values, got {arr[tuple(bad)]} at index "
-                                  f"{tuple(int(i) for i in bad)}")
+    bad = _nonfinite_at(arr)
+    if bad is not None:
+        raise IdentificationError(f"{name}: expected finite values, got {arr[bad]} at index {bad}")
     return arr
 
 

@@ -60,7 +60,7 @@ import numpy as np
 from scipy.optimize import minimize
 
 from ._predictor_problem import Instant, MarkovProblem, PlanPrediction
-from ._smpc_checks import _blocks, _bounds, _matrix, _nonneg, _positive_int
+from ._smpc_checks import _blocks, _bounds, _matrix, _nonneg, _positive_int, _symmetric_psd
 from .errors import ControlError
 from .sqp import Evaluation, Rejected, linf_elastic_sqp
 
@@ -222,12 +222,7 @@ class PredictorSMPC:
         E = _matrix(model, "E", (nz, ny))
         Hy = _matrix(model, "H", (ny, nz))
         cov = _matrix(model, "noise_cov", (ny, ny))
-        if not np.allclose(cov, cov.T, rtol=1e-10, atol=1e-14 * max(np.abs(cov).max(), 1e-300)):
-            raise ControlError("model.noise_cov: expected a symmetric matrix")
-        lam, vec = np.linalg.eigh(0.5 * (cov + cov.T))
-        if lam.min() < -1e-10 * max(lam.max(), 1e-300):
-            raise ControlError(f"model.noise_cov: expected a positive semi-definite matrix, got smallest "
-                               f"eigenvalue {lam.min():.3g}")
+        lam, vec = _symmetric_psd(cov, "model.noise_cov", rtol=1e-10, atol=1e-14)
         self.model, self.dt, self.ny, self.nu, self.nz = model, float(dt), ny, nu, nz
         N = self.horizon = _positive_int(horizon, "horizon")
         self.blocks = _blocks(control_horizon, N)

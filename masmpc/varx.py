@@ -49,6 +49,7 @@ import scipy.linalg as sla
 
 from .errors import IdentificationError
 from .gibbs import SpikeSlabPrior, spike_slab
+from .kramers_moyal import _nonfinite_at
 from .predictor import LinearPredictor
 
 __all__ = ["LinearPredictor", "PredictionErrors", "VARXFit", "identify_varx", "validate"]
@@ -205,10 +206,9 @@ def _as_records(name: str, a, n_cols: int | None = None) -> np.ndarray:
     if arr.ndim != 3 or arr.shape[2] < 1:
         raise IdentificationError(f"{name}: expected shape (n, channels) or (n_records, n, channels), got "
                                   f"{np.shape(a)}")
-    if not np.all(np.isfinite(arr)):
-        bad = np.argwhere(~np.isfinite(arr))[0]
-        raise IdentificationError(f"{name}: expected finite values, got NaN or inf (first at index "
-                                  f"{tuple(int(i) for i in bad)})")
+    bad = _nonfinite_at(arr)
+    if bad is not None:
+        raise IdentificationError(f"{name}: expected finite values, got NaN or inf (first at index {bad})")
     return arr
 
 
