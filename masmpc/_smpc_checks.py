@@ -70,6 +70,23 @@ def _positive_int(value, name: str, *, minimum: int = 1) -> int:
     return int(value)
 
 
+def _horizons(horizon, control_horizon) -> tuple[int, int]:
+    """The prediction horizon mp and the control horizon mc <= mp (default mp), in control steps."""
+    mp = _positive_int(horizon, "horizon")
+    mc = mp if control_horizon is None else _positive_int(control_horizon, "control_horizon")
+    if mc > mp:
+        raise ControlError(f"control_horizon: expected at most horizon = {mp}, got {mc}")
+    return mp, mc
+
+
+def _decision_index(horizon: int, delay: int, mc: int) -> np.ndarray:
+    """The decision acting at each of the ``horizon`` control steps (-1: a command in flight), the last of
+    the ``mc`` decisions held to the end."""
+    idx = np.minimum(np.arange(horizon) - delay, mc - 1)
+    idx[:delay] = -1
+    return idx
+
+
 def _matrix(model, name: str, shape: tuple[int, int]) -> np.ndarray:
     """``model.<name>`` as a finite float array of the given shape."""
     try:

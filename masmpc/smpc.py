@@ -50,7 +50,15 @@ import numpy as np
 from scipy.optimize import minimize
 
 from ._rollout import Predictor
-from ._smpc_checks import _bounds, _positive_int, _reference, _room_bounds, _weight
+from ._smpc_checks import (
+    _bounds,
+    _decision_index,
+    _horizons,
+    _positive_int,
+    _reference,
+    _room_bounds,
+    _weight,
+)
 from ._smpc_problem import SampleAverageProblem
 from .errors import ControlError
 from .sqp import Evaluation, Rejected, gauss_newton_sqp
@@ -186,10 +194,7 @@ class SMPC:
         if not (isinstance(dt, int | float | np.floating | np.integer) and math.isfinite(dt) and dt > 0):
             raise ControlError(f"dt: expected a finite number > 0, got {dt!r}")
         self.model, self.m, self.q, self.dt = model, m, q, float(dt)
-        self.horizon = _positive_int(horizon, "horizon")
-        mc = self.horizon if control_horizon is None else _positive_int(control_horizon, "control_horizon")
-        if mc > self.horizon:
-            raise ControlError(f"control_horizon: expected at most horizon = {self.horizon}, got {mc}")
+        self.horizon, mc = _horizons(horizon, control_horizon)
         self.control_horizon = mc
         self.n_paths = _positive_int(n_paths, "n_paths")
         if not (substeps == "auto" or (isinstance(substeps, int | np.integer) and 1 <= substeps)):
@@ -235,9 +240,7 @@ class SMPC:
         self._predictor = Predictor(model)
         self._const_diffusion = self._predictor.constant_diffusion
         self._noise_factor_const = self._predictor.noise_factor_const
-        # decision acting at each control step: -1 for the commands in flight, then held after mc
-        self._decision_index = np.minimum(np.arange(self.horizon) - self.delay, mc - 1)
-        self._decision_index[:self.delay] = -1
+        self._decision_index = _decision_index(self.horizon, self.delay, mc)
         self._problem = SampleAverageProblem(
             stage_weights=self._stage_weights, R_u=self.R_u, R_du=self.R_du, A=self.A, x_lo=self.x_lo,
             x_hi=self.x_hi, first=1 + self.delay, back_off=self.back_off, du_lo=self.du_lo, du_hi=self.du_hi,
