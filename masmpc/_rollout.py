@@ -192,8 +192,8 @@ def _cholesky_forward(entry, dentry, P: int, m: int, nz: int, *, live=None, L0=N
 
     The Cholesky-Banachiewicz recursion and its tangent (every entry differentiated by the chain rule; the
     same as ``dL = L Phi(L^-1 dGamma L^-T)``, Murray, arXiv:1602.07527, 2016) run over the entries with the
-    paths as the vector axis: for the few states of an SMPC model this is an order of magnitude faster than
-    batched LAPACK calls on (P, m, m) stacks.
+    paths as the vector axis (for the few states of an SMPC model, in place of batched LAPACK calls on
+    (P, m, m) stacks).
 
     Parameters
     ----------

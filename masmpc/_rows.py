@@ -19,10 +19,8 @@ from .library import Library
 
 _ROWS_PER_CHUNK_TIMES_K = 4_000_000  # about 32 MB of library per chunk
 #: Samples of the causal state prediction of the noise-aware ("corrected") rows, per step of lag. Wider
-#: windows lower the regressor noise (s^2 sum w^2 ~ 9 s^2 / W) but raise the extrapolation error. Chosen
-#: from {3.5, 3.75, 4} on Lotka-Volterra at 5 % noise (the test draw and draws 0-4 of
-#: bench/bench_identify.py section 5: 6 of 6 with the true support). The margin is thin: on draws 5-9,
-#: not used for the choice, 2 of 5 (4 of 5 with the factor 4, which fails the test draw and draw 0).
+#: windows lower the regressor noise (s^2 sum w^2 ~ 9 s^2 / W) but raise the extrapolation error (how the
+#: value was chosen: docs/decisions.md, masmpc).
 _SMOOTHER_WIDTH = 3.75
 
 
@@ -37,9 +35,7 @@ def _choose_lag(x: np.ndarray, noise_std: np.ndarray) -> int:
     errors-in-variables part the Hermite correction does not remove, stays below the measurement noise.
     The lag is ``4 L0`` if ``s_i^2 / (2 Gamma_ii dt) >= 4 L0`` for every state with an upper bound of
     ``Gamma_ii dt`` (:func:`_process_var_upper`), else L0; at most ``n_steps / (2 (1 + _SMOOTHER_WIDTH))``
-    so that half of every path remains for rows. The factor 4 was chosen on the benchmark systems
-    (sections 4 and 5 of bench/bench_identify.py): Lotka-Volterra (small Gamma) gains from it, Lorenz
-    (Gamma = 16) loses.
+    so that half of every path remains for rows (the factor 4: docs/decisions.md, masmpc).
     """
     n_steps = x.shape[1] - 1
     M = max(n_steps // 20, 2)

@@ -231,8 +231,7 @@ class _Factor:
             R = np.linalg.cholesky(M)
             # one triangular solve for [b_A | G_A: | I]
             rhs = np.concatenate([Gb[A], np.eye(h)], axis=1)
-            # numpy's LU solve on the small triangular factor: scipy's solve_triangular costs ~0.3 ms per call
-            # when its BLAS threads compete with other processes, numpy's ~10 us
+            # numpy's LU solve on the small triangular factor, not scipy's solve_triangular (docs/decisions.md)
             S = np.linalg.solve(R, rhs)
             w = S[:, 0]
             W = S[:, 1:K + 1]

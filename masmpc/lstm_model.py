@@ -162,6 +162,7 @@ class LSTMModel:
 
     # ------------------------------------------------------------------ torch-side helpers
     def norm_tensors(self, torch):
+        """The normalisation arrays (``x_mean`` .. ``dx_std``) as float32 tensors, a dict by attribute name."""
         f = torch.float32
         return {k: torch.tensor(np.asarray(getattr(self, k)), dtype=f)
                 for k in ("x_mean", "x_std", "u_mean", "u_std", "dx_mean", "dx_std")}
@@ -186,6 +187,8 @@ class LSTMModel:
         return torch.stack(out, dim=1)
 
     def check_windows(self, x_window, u_window, u_future, n_steps, error=IdentificationError):
+        """The arguments of :meth:`predict` checked: ``(x_window, controls from the first window state on,
+        steps to predict)``; ``error`` is the exception type raised."""
         m, q, w = self.n_states, self.n_controls, self.window
         x_window = np.asarray(x_window, dtype=float)
         if x_window.ndim < 2 or x_window.shape[-2:] != (w, m) or not np.all(np.isfinite(x_window)):

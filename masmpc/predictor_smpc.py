@@ -42,12 +42,11 @@ the outputs equals the exact mean.
 Solvers: ``"sqp"`` (default): sequential quadratic programming with the Gauss-Newton Hessian, linearised
 output limits in elastic mode (an l-infinity penalty variable, so every subproblem is feasible and an
 infeasible limit gives the plan of least violation), a backtracking line search on the exact-penalty merit
-function, and small dense QP solvers of our own: a primal active-set method warm-started from the bounds
-active at the current plan (a few equality-constrained solves per subproblem), with a primal-dual
-interior-point method (Mehrotra predictor-corrector) as its fallback (Nocedal & Wright, *Numerical
-Optimization*, 2nd ed., 2006, Alg. 16.3, sec. 16.6 and 18.5). ``"slsqp"``: scipy's SLSQP with the same
-analytic gradients (for comparison, ``bench/bench_predictor_smpc.py``). Both warm start from the previous
-plan shifted by one step.
+function, and small dense QP solvers: a primal active-set method warm-started from the bounds active at the
+current plan, with a primal-dual interior-point method as its fallback (:func:`masmpc.sqp.linf_elastic_sqp`,
+the SQP/QP core shared with :class:`masmpc.SMPC`). ``"slsqp"``: scipy's SLSQP with the same analytic
+gradients (for comparison, ``bench/bench_predictor_smpc.py``). Both warm start from the previous plan
+shifted by one step. The prediction and its derivatives are in :mod:`masmpc._predictor_problem`.
 """
 
 from __future__ import annotations

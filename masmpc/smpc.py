@@ -22,12 +22,12 @@ Decisions:
   entries and their derivatives in one call); a state- or control-dependent diffusion enters through the
   exact tangent of its Cholesky factor. Other models are called through the protocol, their factor
   differentiated by forward differences (one ``diffusion`` call per Euler step for all perturbations).
-* **Gauss-Newton SQP** (default ``solver="sqp"``, :mod:`masmpc.sqp`). The cost is a sum of squares, so
-  ``J^T W J`` from the same sensitivities is its Gauss-Newton Hessian; an SQP with it, elastic QP
-  subproblems (an infeasible problem ends at a least-violation point) and an l1 merit line search needs
-  2-4 rollouts per solve where SLSQP's quasi-Newton needed 10-25 (measured on Table 1's Lotka-Volterra:
-  about 3x faster than CasADi + IPOPT on the same problem, ``bench/bench_smpc_casadi.py``). SLSQP (scipy)
-  on the same exact gradients stays available as ``solver="slsqp"``.
+* **Gauss-Newton SQP** (default ``solver="sqp"``, :func:`masmpc.sqp.gauss_newton_sqp`). The cost is a sum
+  of squares, so ``J^T W J`` from the same sensitivities is its Gauss-Newton Hessian; an SQP with it,
+  elastic QP subproblems (an infeasible problem ends at a least-violation point) and an l1 merit line
+  search needs a handful of rollouts per solve, where a quasi-Newton method learns the curvature from one
+  rollout per iteration. SLSQP (scipy) on the same exact gradients stays available as ``solver="slsqp"``
+  (the comparison with CasADi + IPOPT: ``bench/bench_smpc_casadi.py``).
 * **Dead time.** With ``delay = d`` control steps a command takes effect ``d`` steps after it is issued. The
   controller keeps the ``d`` commands in flight, rolls them out first and optimises only what it can
   still change; the first decision is the command issued now.
@@ -172,7 +172,7 @@ class SMPC:
     solver : {"sqp", "slsqp"}
         ``"sqp"`` (default): a Gauss-Newton SQP on the sum-of-squares structure of the problem (its Hessian
         comes from the rollout's sensitivities), with elastic QP subproblems (:mod:`masmpc.sqp`).
-        ``"slsqp"``: scipy's SLSQP (quasi-Newton) on the same exact gradients, the former default.
+        ``"slsqp"``: scipy's SLSQP (quasi-Newton) on the same exact gradients.
     rng : numpy.random.Generator or int, optional
         Source of the rollouts' Brownian increments.
     """

@@ -171,8 +171,8 @@ def solve_qp(H, g, G, h, upper, *, lam0=None, tol: float = _QP_TOL) -> tuple[np.
 def solve_qp_interior(H, g, G, h, upper, *, tol: float = _QP_TOL) -> tuple[np.ndarray, np.ndarray, bool]:
     """The problem of :func:`solve_qp` by Mehrotra's primal-dual interior point (Nocedal & Wright 16.6).
 
-    The elastic rows get slacks ``t >= 0`` priced at ``upper``; slower than the dual active set but
-    indifferent to degenerate (linearly dependent) active constraints. Same returns as :func:`solve_qp`.
+    The elastic rows get slacks ``t >= 0`` priced at ``upper``; indifferent to degenerate (linearly
+    dependent) active constraints, hence the fallback of :func:`solve_qp`. Same returns as :func:`solve_qp`.
     """
     n, r = g.size, h.size
     el = np.flatnonzero(np.isfinite(upper))

@@ -24,18 +24,16 @@ Parameters
 :meth:`MRDamperParameters.spencer1997` is the set Spencer et al. (1997) identified for their
 prototype damper (their Table 1, "parameters for the generalized model"), there in N, cm, s and V and
 converted here: N/cm x 100 = N/m, N s/cm x 100 = N s/m, cm^-2 x 1e4 = m^-2, cm x 0.01 = m.
-The numbers are the ones the team recalls from the paper and from the follow-up literature that reuses
-the set; they could not be checked against the printed table on this machine (see docs/mr_damper.md).
+Their sources and what is and is not validated: docs/mr_damper.md.
 
 Integrator
 ----------
 Classical fourth-order Runge-Kutta on the states ``(y, z, u)`` with a fixed internal step ``h``; within a
 communication step the stroke moves linearly with the given stroke velocity (``x(t_k + s) = x_k + v_k s``,
 ``x' = v_k``) and the command is held. The model is stiff where the hysteretic variable saturates: the
-Jacobian of ``z'`` has eigenvalues up to about
-``lambda = (gamma + beta) n z_max^(n-1) |x' - y'| + A alpha / (c0 + c1)`` with
-``z_max = (A / (gamma + beta))^(1/n)`` (about 2.4e4 1/s for the Spencer damper at 2.25 V and 0.24 m/s),
-and RK4 is stable for ``h lambda < 2.78`` on the real axis. :func:`recommended_step` gives
+Jacobian of ``z'`` has eigenvalues up to about ``lambda = (gamma + beta) n z_max^(n-1) |x' - y'| + A alpha
+/ (c0 + c1)`` with ``z_max = (A / (gamma + beta))^(1/n)`` (about 2.4e4 1/s for the Spencer damper at 2.25 V
+and 0.24 m/s), and RK4 is stable for ``h lambda < 2.78`` on the real axis. :func:`recommended_step` gives
 ``h = 1.2 / lambda_bound``; the loops converge as h^4 (tests/test_structures_mr_damper.py).
 
 Scaling to a large damper
@@ -49,14 +47,10 @@ command filter and the hysteresis' dependence on frequency, is kept. :meth:`MRDa
 picks the factors for a TMD: ``s_x`` maps the TMD's design stroke amplitude onto the 1.5 cm of
 Spencer's tests, and ``s_F`` makes the peak force at full voltage, for a harmonic stroke at the TMD's
 frequency and design amplitude, ``force_ratio`` (default 2) times the tuned viscous damper's peak
-force ``c omega X``. For the benchmark's 500 t TMD (0.158 Hz, c = 69.5 kN s/m) and a 0.5 m design stroke
-that is ``s_x = 33.3``, ``s_F = 137``; at the design motion 0 V gives 0.87 and 0.75 / 1.5 / 2.25 V give
-1.97 / 1.99 / 2.0 times the tuned peak force (at 0.25 m: 1.44 to 2.28; at 1 m: 0.59 to 1.86;
-``python bench/bench_mr_damper.py`` prints them). The range saturates above about 0.75 V at such low
-velocities: the Bouc-Wen element no longer yields, the internal displacement ``y`` follows the stroke and
-the force is the roll-off dashpot's, ``F ~ c1 x' + k1 (x - x0)``, with ``c1`` nearly independent of the
-voltage; a property of the Spencer model (made for earthquake velocities), not of the scaling. The large dampers actually built (Yang et al. 2002, Eng. Struct. 24, a 20-t device, identified
-in a different model form) are not reproduced: their parameters could not be checked here.
+force ``c omega X`` (``python bench/bench_mr_damper.py`` prints the force range). At the low velocities of
+a TMD the range saturates at moderate voltage: once the Bouc-Wen element no longer yields, ``y`` follows the
+stroke and the force is the roll-off dashpot's, ``F ~ c1 x' + k1 (x - x0)``, with ``c1`` nearly independent
+of the voltage; a property of the Spencer model (made for earthquake velocities), not of the scaling.
 """
 
 from __future__ import annotations
@@ -68,9 +62,8 @@ import numpy as np
 
 from .errors import StructureError
 
-#: Up to this many dampers :meth:`MRDamper.simulate` runs them one by one on Python floats: an RK4 step costs
-#: about 10-16 us per damper that way against 130-200 us for a numpy step of any small ensemble (measured on the
-#: 2-core test machine); the arithmetic is the same IEEE double arithmetic in the same order.
+#: Up to this many dampers :meth:`MRDamper.simulate` runs them one by one on Python floats (cheaper than a numpy
+#: step for small ensembles, docs/decisions.md); the arithmetic is the same IEEE double arithmetic in the same order.
 _FLOAT_PATH_MAX = 8
 
 __all__ = ["MRDamperParameters", "MRDamperState", "MRDamperResponse", "MRDamper", "HarmonicLoops",
@@ -402,7 +395,7 @@ class MRDamper:
         """
         n_sub = self._n_sub(float(dt))
         x, v, u = (self._as_input(name, a, state.y.shape[0]) for name, a in (("x", x), ("v", v), ("u", u)))
-        if state.y.shape == (1,):  # one damper: Python floats, the same IEEE arithmetic, 20-30x faster
+        if state.y.shape == (1,):  # one damper: Python floats, the same IEEE arithmetic
             try:
                 out = self._advance(float(state.y[0]), float(state.z[0]), float(state.u[0]), float(x[0]),
                                     float(v[0]), self._clip(float(u[0])), n_sub)

@@ -13,15 +13,10 @@ public repository Abhay3757/PSO-Optimized-Dual-Attention-LSTM-for-MR-Damper-Forc
 This is not the test the parameters were identified on (2.5 Hz sinusoids at constant voltage), so it checks
 the model and the recalled parameter values on motion and commands they were not fitted to.
 :func:`compare_with_record` gives Spencer et al.'s error norm ``E_t`` (the RMS force error over the RMS of
-the measured force's departure from its mean). Measured (``python bench/bench_mr_damper.py``): 0.199 with
-the published set, 0.184 once a constant offset of 59 N is taken out (the model's force is that much above the
-load cell's on average; the model's accumulator pre-load ``-k1 x0`` is -71.5 N, and the test's zero is not
-known). Moving any one
-of the 13 parameters by -20 % or +20 % gives 0.184 to 0.233: none lowers ``E_t`` by more than 0.015
-(``eta`` -20 %), while the parameters the force depends on most (``alpha_b`` 0.233 both ways, ``A``
-0.209-0.213, ``c0_a`` 0.211 at -20 %) rise clearly when moved, so a value misremembered by 20 % or more among
-those would show as a clear gain when moved back. ``c0_b``, ``c1_b``, ``k0``, ``gamma`` and ``beta`` change
-``E_t`` by less than 0.005 either way: this record does not check them.
+the measured force's departure from its mean), with and without the mean offset of the force;
+:func:`parameter_sensitivity` gives ``E_t`` with each parameter moved by a factor, which shows the
+parameters the record checks (``python bench/bench_mr_damper.py`` prints both; the figures are in
+docs/decisions.md, structures).
 """
 
 from __future__ import annotations

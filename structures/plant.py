@@ -183,9 +183,9 @@ class Plant:
     def input_names(self) -> tuple[str, ...]:
         """``F_1..F_n`` (N), ``f_a`` (N), then ``a_g`` (m/s^2): the order of the inputs of :meth:`to_statespace`.
 
-        ``a_g`` comes last: the forces keep their positions (columns of ``B`` and ``D`` of
-        :meth:`to_statespace`) from before the ground input existed, and the one kinematic input in
-        m/s^2 stands apart from the forces in N.
+        ``a_g`` comes last: the forces keep fixed positions (columns of ``B`` and ``D`` of
+        :meth:`to_statespace`) whether or not a ground acceleration is used, and the one kinematic input
+        in m/s^2 stands apart from the forces in N.
         """
         return (*(f"F_{s}" for s in self.floor_names), "f_a", "a_g")
 

@@ -23,7 +23,7 @@ second-order accurate in ``dt`` otherwise; the trapezoid-like treatment of the d
 for any step and any damping in ``[c_min, c_max]``. The arithmetic is matrices times vectors and a
 few scalars, the same in numpy and in the C of the exported FMU. ``Gamma_g`` comes from its own
 matrix exponential, so that ``Phi``, ``Gamma_w``, ``g0`` and ``g1`` (and every result without a
-ground acceleration) are the same to the bit as before the ground input existed.
+ground acceleration) do not depend on it.
 """
 
 from __future__ import annotations
@@ -210,7 +210,7 @@ class DiscretePlant:
         # Only c is checked up front (clipping would turn an infinite command into c_max). NaN or inf in
         # x, w, f_a or a_g always reaches the new state (NaN propagates, inf * 0 is NaN), so the sum of the
         # result, one reduction, stands for their checks; the arguments are searched only when it is not
-        # finite. This keeps the checks to a few per cent of a step (bench/bench_plant.py).
+        # finite (their cost: bench/bench_plant.py).
         c = self._clip(c)
         x = np.asarray(x, dtype=float)
         w = np.asarray(w, dtype=float)
