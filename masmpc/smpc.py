@@ -117,6 +117,25 @@ class SMPCStep:
     solve_time: float
 
 
+@dataclass(frozen=True)
+class _PlanRollout:
+    """One rollout of a plan inside :meth:`SMPC.step` (gradients w.r.t. the scaled decisions z, n = mc q).
+
+    Attributes: ``plan`` (mc, q); ``xs`` (mp + 1, P, m) states at the control instants; ``cost``; ``grad``
+    (n,); ``hess`` (n, n) Gauss-Newton Hessian (None for SLSQP); ``cs`` (n_c,) state constraints (>= 0 when
+    met) and ``cj`` (n_c, n) their Jacobian; ``applied`` (mp, q) the controls of the rollout.
+    """
+
+    plan: np.ndarray
+    xs: np.ndarray
+    cost: float
+    grad: np.ndarray
+    hess: np.ndarray | None
+    cs: np.ndarray
+    cj: np.ndarray
+    applied: np.ndarray
+
+
 # --------------------------------------------------------------------------- the controller
 class SMPC:
     """Stochastic MPC on an SDE model by sample-average Euler-Maruyama rollouts (Algorithm 2).
@@ -375,15 +394,15 @@ class SMPC:
         mc = self.control_horizon
         us = np.tile(self._u_scale, mc)
         sqp = self.solver == "sqp"
-        cache: dict = {}
+        cache: dict = {"key": None, "rollout": None}  # the last plan evaluated (the optimisers ask twice)
         n_eval = [0]
 
         def to_plan(z):
             return (z.reshape(mc, q) * self._u_scale + self._u_centre)
 
-        def evaluate(z):
+        def evaluate(z) -> _PlanRollout:
             key = z.tobytes()
-            if cache.get("key") != key:
+            if cache["key"] != key:
                 plan = to_plan(z)
                 with np.errstate(over="ignore", invalid="ignore"):  # divergence is detected just below
                     xs, ss, applied = self._rollout(x0, plan, xi, n_sub)
@@ -393,24 +412,24 @@ class SMPC:
                 cost, grad = self._objective(xs, ss, plan, ref)
                 cs, cj = self._state_constraints(xs, ss)
                 hess = us[:, None] * self._gauss_newton(ss) * us[None, :] if sqp else None
-                cache.update(key=key, plan=plan, xs=xs, cost=cost, grad=grad * us, hess=hess, cs=cs,
-                             cj=cj * us, applied=applied)
-                remember(cache)
-            return cache
+                cache["key"] = key
+                cache["rollout"] = _PlanRollout(plan=plan, xs=xs, cost=cost, grad=grad * us, hess=hess, cs=cs,
+                                                cj=cj * us, applied=applied)
+                remember(cache["rollout"])
+            return cache["rollout"]
 
-        best = {"cost": np.inf}
+        best: dict = {}  # the best iterate: "score", "rollout" and "viol"
 
-        def remember(c):
+        def remember(r: _PlanRollout):
             # best iterate: feasible with the least cost; else meeting the increment bounds (the actuator's
             # rate limit) with the least state-constraint violation (then the least cost)
-            viol = float(max(0.0, -c["cs"].min())) if c["cs"].size else 0.0
-            inc = self._increment_constraints(c["plan"])[0]
+            viol = float(max(0.0, -r.cs.min())) if r.cs.size else 0.0
+            inc = self._increment_constraints(r.plan)[0]
             inc_viol = float(max(0.0, -inc.min())) if inc.size else 0.0
             score = (viol > _FEASIBLE or inc_viol > _FEASIBLE, inc_viol > _FEASIBLE,
-                     viol if viol > _FEASIBLE else 0.0, c["cost"])
+                     viol if viol > _FEASIBLE else 0.0, r.cost)
             if score < best.get("score", (True, True, np.inf, np.inf)):
-                best.update(score=score, plan=c["plan"].copy(), xs=c["xs"], cost=c["cost"], viol=viol,
-                            applied=c["applied"])
+                best.update(score=score, rollout=r, viol=viol)
 
         z0 = ((warm - self._u_centre) / self._u_scale).reshape(-1)
         try:
@@ -418,7 +437,7 @@ class SMPC:
         except _Diverged:
             raise ControlError(f"model: the predicted paths diverge (NaN or inf) from x = {x0[0].tolist()} with "
                                f"the warm-start controls {warm.tolist()}; check the model or shorten dt") from None
-        scale = max(first["cost"], 1e-12)
+        scale = max(first.cost, 1e-12)
         lo = np.tile((self.u_lo - self._u_centre) / self._u_scale, mc)
         hi = np.tile((self.u_hi - self._u_centre) / self._u_scale, mc)
         inc_vals, inc_jac = self._increment_constraints(to_plan(z0))
@@ -428,12 +447,13 @@ class SMPC:
             success, message, n_iter = self._solve_sqp(evaluate, z0, lo, hi, A_inc, b_inc, scale)
         else:
             success, message, n_iter = self._solve_slsqp(evaluate, z0, lo, hi, A_inc, b_inc, scale)
-        plan = best["plan"]
-        xs = best["xs"]
+        kept = best["rollout"]
+        plan = kept.plan.copy()
+        xs = kept.xs
         self._plan = plan.copy()
         u = plan[0].copy()
         self._issue(u)
-        return SMPCStep(u=u, plan=plan, applied=best["applied"], cost=float(best["cost"]),
+        return SMPCStep(u=u, plan=plan, applied=kept.applied, cost=float(kept.cost),
                         mean=xs.mean(axis=1), std=xs.std(axis=1, ddof=1) if P > 1 else np.zeros((self.horizon + 1, m)),
                         max_violation=float(best["viol"]), success=success, message=message, n_iter=n_iter,
                         n_evaluations=n_eval[0], substeps=n_sub, solve_time=time.perf_counter() - t0)
@@ -446,8 +466,7 @@ class SMPC:
                 c = evaluate(z)
             except _Diverged:
                 raise Rejected() from None
-            return Evaluation(F=c["cost"] / scale, g=c["grad"] / scale, H=c["hess"] / scale, c=c["cs"],
-                              Jc=c["cj"])
+            return Evaluation(F=c.cost / scale, g=c.grad / scale, H=c.hess / scale, c=c.cs, Jc=c.cj)
 
         res = gauss_newton_sqp(scaled, z0, lo, hi, A_inc, b_inc, max_iter=self.max_iter, tol=self.tol,
                                ctol=_FEASIBLE)
@@ -458,12 +477,12 @@ class SMPC:
 
         def fun(z):
             c = evaluate(z)
-            return c["cost"] / scale, c["grad"] / scale
+            return c.cost / scale, c.grad / scale
 
         constraints = []
         if self.x_lo.size and (np.isfinite(self.x_lo).any() or np.isfinite(self.x_hi).any()):
-            constraints.append({"type": "ineq", "fun": lambda z: evaluate(z)["cs"],
-                                "jac": lambda z: evaluate(z)["cj"]})
+            constraints.append({"type": "ineq", "fun": lambda z: evaluate(z).cs,
+                                "jac": lambda z: evaluate(z).cj})
         if b_inc.size:
             constraints.append({"type": "ineq", "fun": lambda z: A_inc @ z - b_inc, "jac": lambda z: A_inc})
         bounds = list(zip(np.where(np.isfinite(lo), lo, None), np.where(np.isfinite(hi), hi, None), strict=True))
