@@ -22,12 +22,12 @@ Decisions:
   entries and their derivatives in one call); a state- or control-dependent diffusion enters through the
   exact tangent of its Cholesky factor. Other models are called through the protocol, their factor
   differentiated by forward differences (one ``diffusion`` call per Euler step for all perturbations).
-* **Gauss-Newton SQP** (default ``solver="sqp"``, :mod:`masmpc._sqp`). The cost is a sum of squares, so
-  ``J^T W J`` from the same sensitivities is its Gauss-Newton Hessian; an SQP with it, elastic QP
-  subproblems (an infeasible problem ends at a least-violation point) and an l1 merit line search needs
-  2-4 rollouts per solve where SLSQP's quasi-Newton needed 10-25 (measured on Table 1's Lotka-Volterra:
-  about 3x faster than CasADi + IPOPT on the same problem, ``bench/bench_smpc_casadi.py``). SLSQP (scipy)
-  on the same exact gradients stays available as ``solver="slsqp"``.
+* **Gauss-Newton SQP** (default ``solver="sqp"``, :func:`masmpc.sqp.gauss_newton_sqp`). The cost is a sum
+  of squares, so ``J^T W J`` from the same sensitivities is its Gauss-Newton Hessian; an SQP with it,
+  elastic QP subproblems (an infeasible problem ends at a least-violation point) and an l1 merit line
+  search needs a handful of rollouts per solve, where a quasi-Newton method learns the curvature from one
+  rollout per iteration. SLSQP (scipy) on the same exact gradients stays available as ``solver="slsqp"``
+  (the comparison with CasADi + IPOPT: ``bench/bench_smpc_casadi.py``).
 * **Dead time.** With ``delay = d`` control steps a command takes effect ``d`` steps after it is issued. The
   controller keeps the ``d`` commands in flight, rolls them out first and optimises only what it can
   still change; the first decision is the command issued now.
@@ -50,10 +50,18 @@ import numpy as np
 from scipy.optimize import minimize
 
 from ._rollout import Predictor
-from ._smpc_checks import _bounds, _positive_int, _reference, _room_bounds, _weight
+from ._smpc_checks import (
+    _bounds,
+    _decision_index,
+    _horizons,
+    _positive_int,
+    _reference,
+    _room_bounds,
+    _weight,
+)
 from ._smpc_problem import SampleAverageProblem
-from ._sqp import Evaluation, Rejected, gauss_newton_sqp
 from .errors import ControlError
+from .sqp import Evaluation, Rejected, gauss_newton_sqp
 
 __all__ = ["SMPC", "SMPCStep"]
 
@@ -107,6 +115,25 @@ class SMPCStep:
     n_evaluations: int
     substeps: int
     solve_time: float
+
+
+@dataclass(frozen=True)
+class _PlanRollout:
+    """One rollout of a plan inside :meth:`SMPC.step` (gradients w.r.t. the scaled decisions z, n = mc q).
+
+    Attributes: ``plan`` (mc, q); ``xs`` (mp + 1, P, m) states at the control instants; ``cost``; ``grad``
+    (n,); ``hess`` (n, n) Gauss-Newton Hessian (None for SLSQP); ``cs`` (n_c,) state constraints (>= 0 when
+    met) and ``cj`` (n_c, n) their Jacobian; ``applied`` (mp, q) the controls of the rollout.
+    """
+
+    plan: np.ndarray
+    xs: np.ndarray
+    cost: float
+    grad: np.ndarray
+    hess: np.ndarray | None
+    cs: np.ndarray
+    cj: np.ndarray
+    applied: np.ndarray
 
 
 # --------------------------------------------------------------------------- the controller
@@ -163,8 +190,8 @@ class SMPC:
         predicted decrease of its merit function is below it, SLSQP when the decrease of the cost is.
     solver : {"sqp", "slsqp"}
         ``"sqp"`` (default): a Gauss-Newton SQP on the sum-of-squares structure of the problem (its Hessian
-        comes from the rollout's sensitivities), with elastic QP subproblems (:mod:`masmpc._sqp`).
-        ``"slsqp"``: scipy's SLSQP (quasi-Newton) on the same exact gradients, the former default.
+        comes from the rollout's sensitivities), with elastic QP subproblems (:mod:`masmpc.sqp`).
+        ``"slsqp"``: scipy's SLSQP (quasi-Newton) on the same exact gradients.
     rng : numpy.random.Generator or int, optional
         Source of the rollouts' Brownian increments.
     """
@@ -186,10 +213,7 @@ class SMPC:
         if not (isinstance(dt, int | float | np.floating | np.integer) and math.isfinite(dt) and dt > 0):
             raise ControlError(f"dt: expected a finite number > 0, got {dt!r}")
         self.model, self.m, self.q, self.dt = model, m, q, float(dt)
-        self.horizon = _positive_int(horizon, "horizon")
-        mc = self.horizon if control_horizon is None else _positive_int(control_horizon, "control_horizon")
-        if mc > self.horizon:
-            raise ControlError(f"control_horizon: expected at most horizon = {self.horizon}, got {mc}")
+        self.horizon, mc = _horizons(horizon, control_horizon)
         self.control_horizon = mc
         self.n_paths = _positive_int(n_paths, "n_paths")
         if not (substeps == "auto" or (isinstance(substeps, int | np.integer) and 1 <= substeps)):
@@ -235,9 +259,7 @@ class SMPC:
         self._predictor = Predictor(model)
         self._const_diffusion = self._predictor.constant_diffusion
         self._noise_factor_const = self._predictor.noise_factor_const
-        # decision acting at each control step: -1 for the commands in flight, then held after mc
-        self._decision_index = np.minimum(np.arange(self.horizon) - self.delay, mc - 1)
-        self._decision_index[:self.delay] = -1
+        self._decision_index = _decision_index(self.horizon, self.delay, mc)
         self._problem = SampleAverageProblem(
             stage_weights=self._stage_weights, R_u=self.R_u, R_du=self.R_du, A=self.A, x_lo=self.x_lo,
             x_hi=self.x_hi, first=1 + self.delay, back_off=self.back_off, du_lo=self.du_lo, du_hi=self.du_hi,
@@ -372,15 +394,15 @@ class SMPC:
         mc = self.control_horizon
         us = np.tile(self._u_scale, mc)
         sqp = self.solver == "sqp"
-        cache: dict = {}
+        cache: dict = {"key": None, "rollout": None}  # the last plan evaluated (the optimisers ask twice)
         n_eval = [0]
 
         def to_plan(z):
             return (z.reshape(mc, q) * self._u_scale + self._u_centre)
 
-        def evaluate(z):
+        def evaluate(z) -> _PlanRollout:
             key = z.tobytes()
-            if cache.get("key") != key:
+            if cache["key"] != key:
                 plan = to_plan(z)
                 with np.errstate(over="ignore", invalid="ignore"):  # divergence is detected just below
                     xs, ss, applied = self._rollout(x0, plan, xi, n_sub)
@@ -390,24 +412,24 @@ class SMPC:
                 cost, grad = self._objective(xs, ss, plan, ref)
                 cs, cj = self._state_constraints(xs, ss)
                 hess = us[:, None] * self._gauss_newton(ss) * us[None, :] if sqp else None
-                cache.update(key=key, plan=plan, xs=xs, cost=cost, grad=grad * us, hess=hess, cs=cs,
-                             cj=cj * us, applied=applied)
-                remember(cache)
-            return cache
+                cache["key"] = key
+                cache["rollout"] = _PlanRollout(plan=plan, xs=xs, cost=cost, grad=grad * us, hess=hess, cs=cs,
+                                                cj=cj * us, applied=applied)
+                remember(cache["rollout"])
+            return cache["rollout"]
 
-        best = {"cost": np.inf}
+        best: dict = {}  # the best iterate: "score", "rollout" and "viol"
 
-        def remember(c):
+        def remember(r: _PlanRollout):
             # best iterate: feasible with the least cost; else meeting the increment bounds (the actuator's
             # rate limit) with the least state-constraint violation (then the least cost)
-            viol = float(max(0.0, -c["cs"].min())) if c["cs"].size else 0.0
-            inc = self._increment_constraints(c["plan"])[0]
+            viol = float(max(0.0, -r.cs.min())) if r.cs.size else 0.0
+            inc = self._increment_constraints(r.plan)[0]
             inc_viol = float(max(0.0, -inc.min())) if inc.size else 0.0
             score = (viol > _FEASIBLE or inc_viol > _FEASIBLE, inc_viol > _FEASIBLE,
-                     viol if viol > _FEASIBLE else 0.0, c["cost"])
+                     viol if viol > _FEASIBLE else 0.0, r.cost)
             if score < best.get("score", (True, True, np.inf, np.inf)):
-                best.update(score=score, plan=c["plan"].copy(), xs=c["xs"], cost=c["cost"], viol=viol,
-                            applied=c["applied"])
+                best.update(score=score, rollout=r, viol=viol)
 
         z0 = ((warm - self._u_centre) / self._u_scale).reshape(-1)
         try:
@@ -415,7 +437,7 @@ class SMPC:
         except _Diverged:
             raise ControlError(f"model: the predicted paths diverge (NaN or inf) from x = {x0[0].tolist()} with "
                                f"the warm-start controls {warm.tolist()}; check the model or shorten dt") from None
-        scale = max(first["cost"], 1e-12)
+        scale = max(first.cost, 1e-12)
         lo = np.tile((self.u_lo - self._u_centre) / self._u_scale, mc)
         hi = np.tile((self.u_hi - self._u_centre) / self._u_scale, mc)
         inc_vals, inc_jac = self._increment_constraints(to_plan(z0))
@@ -425,12 +447,13 @@ class SMPC:
             success, message, n_iter = self._solve_sqp(evaluate, z0, lo, hi, A_inc, b_inc, scale)
         else:
             success, message, n_iter = self._solve_slsqp(evaluate, z0, lo, hi, A_inc, b_inc, scale)
-        plan = best["plan"]
-        xs = best["xs"]
+        kept = best["rollout"]
+        plan = kept.plan.copy()
+        xs = kept.xs
         self._plan = plan.copy()
         u = plan[0].copy()
         self._issue(u)
-        return SMPCStep(u=u, plan=plan, applied=best["applied"], cost=float(best["cost"]),
+        return SMPCStep(u=u, plan=plan, applied=kept.applied, cost=float(kept.cost),
                         mean=xs.mean(axis=1), std=xs.std(axis=1, ddof=1) if P > 1 else np.zeros((self.horizon + 1, m)),
                         max_violation=float(best["viol"]), success=success, message=message, n_iter=n_iter,
                         n_evaluations=n_eval[0], substeps=n_sub, solve_time=time.perf_counter() - t0)
@@ -443,8 +466,7 @@ class SMPC:
                 c = evaluate(z)
             except _Diverged:
                 raise Rejected() from None
-            return Evaluation(F=c["cost"] / scale, g=c["grad"] / scale, H=c["hess"] / scale, c=c["cs"],
-                              Jc=c["cj"])
+            return Evaluation(F=c.cost / scale, g=c.grad / scale, H=c.hess / scale, c=c.cs, Jc=c.cj)
 
         res = gauss_newton_sqp(scaled, z0, lo, hi, A_inc, b_inc, max_iter=self.max_iter, tol=self.tol,
                                ctol=_FEASIBLE)
@@ -455,12 +477,12 @@ class SMPC:
 
         def fun(z):
             c = evaluate(z)
-            return c["cost"] / scale, c["grad"] / scale
+            return c.cost / scale, c.grad / scale
 
         constraints = []
         if self.x_lo.size and (np.isfinite(self.x_lo).any() or np.isfinite(self.x_hi).any()):
-            constraints.append({"type": "ineq", "fun": lambda z: evaluate(z)["cs"],
-                                "jac": lambda z: evaluate(z)["cj"]})
+            constraints.append({"type": "ineq", "fun": lambda z: evaluate(z).cs,
+                                "jac": lambda z: evaluate(z).cj})
         if b_inc.size:
             constraints.append({"type": "ineq", "fun": lambda z: A_inc @ z - b_inc, "jac": lambda z: A_inc})
         bounds = list(zip(np.where(np.isfinite(lo), lo, None), np.where(np.isfinite(hi), hi, None), strict=True))
