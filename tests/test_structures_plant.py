@@ -130,7 +130,10 @@ def test_static_response_equals_k_inverse(b76_tmd, b76_plant):
     dc = control.dcgain(ss)
     labels = list(ss.output_labels)
     x76 = dc[labels.index("x_76"), :] @ f
-    assert x76 == pytest.approx(q[75], rel=1e-9)
+    # dcgain solves the first-order system A x = B u, whose condition number is about
+    # (omega_max / omega_1)^2 = (11090 / 0.94)^2 ~ 1.4e8: rounding allows ~1.4e8 * 2.2e-16 ~ 3e-8 relative
+    # (the result moves by 1.1e-9 between single- and multi-threaded BLAS), so 1e-7
+    assert x76 == pytest.approx(q[75], rel=1e-7)
     assert dc[labels.index("a_76"), :] @ f == pytest.approx(0.0, abs=1e-9)
 
 
