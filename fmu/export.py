@@ -78,61 +78,45 @@ error) and the generated data (``plant_sizes.h``, ``plant_data.h``).
 
 from __future__ import annotations
 
-import hashlib
 import math
 import os
 import pathlib
 import re
-import uuid
 from collections.abc import Sequence
-from dataclasses import dataclass
-from importlib import resources
-from typing import TYPE_CHECKING, Literal
-from xml.sax.saxutils import quoteattr
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .build import build_fmu, fmi_headers_dir
+from .build import build_fmu
 from .errors import PlantExportError
+from .writer import (
+    FMIVersion,
+    Variable,
+    c_array,
+    c_string,
+    check_description,
+    check_destination,
+    check_fmi_version,
+    check_step,
+    content_token,
+    core_sources,
+    model_description,
+)
 
 if TYPE_CHECKING:  # pragma: no cover
     from structures import DiscretePlant, Plant
 
 __all__ = ["export_plant"]
 
-FMIVersion = Literal["2.0", "3.0"]
+# the names the tests knew here (kept for one release)
+_c_string, _check_description = c_string, check_description
 
-#: Unit definitions (SI base-unit exponents) of every unit the FMU may declare.
-_UNITS = {
-    "s": {"s": 1}, "m": {"m": 1}, "m/s": {"m": 1, "s": -1}, "m/s2": {"m": 1, "s": -2},
-    "N": {"kg": 1, "m": 1, "s": -2}, "N.s/m": {"kg": 1, "s": -1}, "W": {"kg": 1, "m": 2, "s": -3},
-    # the MR damper FMU's (fmu/devices.py)
-    "V": {"kg": 1, "m": 2, "s": -3, "A": -1}, "N/m": {"kg": 1, "s": -2}, "1/s": {"s": -1},
-    "N/(m.V)": {"m": -2, "s": 1, "A": 1}, "N.s/(m.V)": {"m": -2, "s": 2, "A": 1},
-}
-_CORE_FILES = ("plant_core.h", "plant_core.c", "fmu_lifecycle.inc")
-_WRAPPER = {"2.0": "plant_fmi2.c", "3.0": "plant_fmi3.c"}
+_CORE_FILES = ("plant_core.h", "plant_core.c")
 _CFLAGS = ("-O3", "-Wall", "-std=c99", "-D_POSIX_C_SOURCE=200112L")
 _MAX_NAME = 64  # longest model identifier, model name or variable name, characters
 
 
 # ---------------------------------------------------------------------------------------------- variables
-@dataclass(frozen=True)
-class _Var:
-    """One scalar Real / Float64 variable of the generated FMU (value reference = position)."""
-
-    name: str
-    causality: str
-    variability: str
-    initial: str | None = None
-    start: float | None = None
-    unit: str | None = None
-    description: str = ""
-    minimum: float | None = None
-    depends: tuple[tuple[str, str], ...] | None = None  # outputs: (input name, kind)
-    init_depends: tuple[tuple[str, str], ...] | None = None
-
-
 def _output_dependencies(plant: Plant) -> list[tuple[tuple[str, str], ...]]:
     """Per output: the inputs it depends on directly, with the FMI dependency kind.
 
@@ -157,39 +141,39 @@ def _output_dependencies(plant: Plant) -> list[tuple[tuple[str, str], ...]]:
     return deps
 
 
-def _variables(plant: Plant, disc: DiscretePlant) -> list[_Var]:
+def _variables(plant: Plant, disc: DiscretePlant) -> list[Variable]:
     """All variables in value-reference order."""
-    v = [_Var("time", "independent", "continuous", unit="s", description="simulation time")]
-    v += [_Var(f"F_{s}", "input", "continuous", start=0.0, unit="N", description=f"wind force on floor {s}")
+    v = [Variable("time", "independent", "continuous", unit="s", description="simulation time")]
+    v += [Variable(f"F_{s}", "input", "continuous", start=0.0, unit="N", description=f"wind force on floor {s}")
           for s in plant.floor_names]
     if plant.has_tmd:
         v += [
-            _Var("c_cmd", "input", "continuous", start=float(disc.c_nominal), unit="N.s/m",
+            Variable("c_cmd", "input", "continuous", start=float(disc.c_nominal), unit="N.s/m",
                  description="damping command of the semi-active damper (clipped to [c_min, c_max])"),
-            _Var("f_a", "input", "continuous", start=0.0, unit="N",
+            Variable("f_a", "input", "continuous", start=0.0, unit="N",
                  description="active force between TMD and floor (+ pushes the TMD in +x)"),
         ]
-    v.append(_Var("a_g", "input", "continuous", start=0.0, unit="m/s2",
+    v.append(Variable("a_g", "input", "continuous", start=0.0, unit="m/s2",
                   description="ground (base) acceleration; displacements and velocities are relative to the "
                               "ground, accelerations absolute"))
     if plant.has_tmd:
         v += [
-            _Var("c_min", "parameter", "tunable", "exact", float(plant.c_min), "N.s/m",
+            Variable("c_min", "parameter", "tunable", "exact", float(plant.c_min), "N.s/m",
                  "lower damping bound", minimum=0.0),
-            _Var("c_max", "parameter", "tunable", "exact", float(plant.c_max), "N.s/m",
+            Variable("c_max", "parameter", "tunable", "exact", float(plant.c_max), "N.s/m",
                  "upper damping bound", minimum=0.0),
         ]
-    v.append(_Var("step", "local", "constant", "exact", float(disc.dt), "s",
+    v.append(Variable("step", "local", "constant", "exact", float(disc.dt), "s",
                   "internal step; communication steps must be integer multiples of it"))
     for name, dep in zip(plant.output_names, _output_dependencies(plant), strict=True):
         init = dep + ((("c_min", "dependent"), ("c_max", "dependent"))
                       if any(d == "c_cmd" for d, _ in dep) else ())
-        v.append(_Var(name, "output", "continuous", "calculated", unit=plant.output_unit(name),
+        v.append(Variable(name, "output", "continuous", "calculated", unit=plant.output_unit(name),
                       description=_output_description(name), depends=dep, init_depends=init))
     physical = plant.modes is None
     for k, name in enumerate(plant.state_names):
         unit = ("m" if k < plant.n_q else "m/s") if physical else None
-        v.append(_Var(name, "local", "continuous", "calculated", unit=unit,
+        v.append(Variable(name, "local", "continuous", "calculated", unit=unit,
                       description="state (generalised coordinate or its rate)"))
     return v
 
@@ -207,162 +191,6 @@ def _output_description(name: str) -> str:
     return {"x": "displacement", "v": "velocity", "a": "absolute acceleration"}[kind] + f" of floor {floor}"
 
 
-# ---------------------------------------------------------------------------------------------- XML
-def _num(x: float) -> str:
-    return repr(float(x))
-
-
-def _unit_definitions(variables: Sequence[_Var]) -> str:
-    used = sorted({v.unit for v in variables if v.unit})
-    rows = []
-    for u in used:
-        base = " ".join(f'{k}="{e}"' for k, e in _UNITS[u].items())
-        rows.append(f"    <Unit name={quoteattr(u)}><BaseUnit {base}/></Unit>\n")
-    return "  <UnitDefinitions>\n" + "".join(rows) + "  </UnitDefinitions>\n"
-
-
-_LOG_CATEGORIES = (
-    "  <LogCategories>\n"
-    '    <Category name="logStatusError" description="rejected calls and failed steps"/>\n'
-    '    <Category name="logDebug" description="debug messages (when logging is on)"/>\n'
-    "  </LogCategories>\n"
-)
-
-
-def _var_attrs(v: _Var, vr: int) -> str:
-    a = f"name={quoteattr(v.name)} valueReference=\"{vr}\""
-    if v.description:
-        a += f" description={quoteattr(v.description)}"
-    a += f' causality="{v.causality}" variability="{v.variability}"'
-    if v.initial:
-        a += f' initial="{v.initial}"'
-    return a
-
-
-def _type_attrs(v: _Var) -> str:
-    a = f" unit={quoteattr(v.unit)}" if v.unit else ""
-    if v.minimum is not None:
-        a += f' min="{_num(v.minimum)}"'
-    if v.start is not None:
-        a += f' start="{_num(v.start)}"'
-    return a
-
-
-def _deps_attrs(deps: tuple[tuple[str, str], ...], ref: dict[str, int]) -> str:
-    return (f'dependencies="{" ".join(str(ref[n]) for n, _ in deps)}" '
-            f'dependenciesKind="{" ".join(k for _, k in deps)}"')
-
-
-def _header(fmi_version: str, model_name: str, description: str, token: str) -> str:
-    key = "guid" if fmi_version == "2.0" else "instantiationToken"
-    extra = ' numberOfEventIndicators="0"' if fmi_version == "2.0" else ""
-    return (
-        '<?xml version="1.0" encoding="UTF-8"?>\n'
-        f'<fmiModelDescription fmiVersion="{fmi_version}" modelName={quoteattr(model_name)} '
-        f'{key}="{token}" description={quoteattr(description)} generationTool="masmpc fmu.export" '
-        f'variableNamingConvention="flat"{extra}>\n'
-    )
-
-
-def _md_fmi2(variables: Sequence[_Var], *, model_identifier: str, model_name: str, description: str, token: str,
-             step: float, c_files: Sequence[str]) -> str:
-    index = {v.name: i + 1 for i, v in enumerate(variables)}
-    sources = "".join(f"        <File name={quoteattr(f)}/>\n" for f in c_files)
-    body = []
-    for vr, v in enumerate(variables):
-        body.append(f"    <ScalarVariable {_var_attrs(v, vr)}><Real{_type_attrs(v)}/></ScalarVariable>\n")
-    outs = [v for v in variables if v.causality == "output"]
-    outputs = "".join(f'      <Unknown index="{index[v.name]}" {_deps_attrs(v.depends, index)}/>\n' for v in outs)
-    inits = "".join(f'      <Unknown index="{index[v.name]}" {_deps_attrs(v.init_depends, index)}/>\n'
-                    for v in outs)
-    return (
-        _header("2.0", model_name, description, token)
-        + f"  <CoSimulation modelIdentifier={quoteattr(model_identifier)} needsExecutionTool=\"false\" "
-        'canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" '
-        'maxOutputDerivativeOrder="0" canRunAsynchronuously="false" '
-        'canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="false" '
-        'canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false">\n'
-        f"    <SourceFiles>\n{sources}    </SourceFiles>\n"
-        "  </CoSimulation>\n"
-        + _unit_definitions(variables) + _LOG_CATEGORIES
-        + f'  <DefaultExperiment startTime="0.0" stepSize="{_num(step)}"/>\n'
-        + "  <ModelVariables>\n" + "".join(body) + "  </ModelVariables>\n"
-        + "  <ModelStructure>\n"
-        + f"    <Outputs>\n{outputs}    </Outputs>\n"
-        + f"    <InitialUnknowns>\n{inits}    </InitialUnknowns>\n"
-        + "  </ModelStructure>\n</fmiModelDescription>\n"
-    )
-
-
-def _md_fmi3(variables: Sequence[_Var], *, model_identifier: str, model_name: str, description: str, token: str,
-             step: float, c_files: Sequence[str]) -> str:
-    del c_files  # listed in sources/buildDescription.xml
-    ref = {v.name: i for i, v in enumerate(variables)}
-    body = [f"    <Float64 {_var_attrs(v, vr)}{_type_attrs(v)}/>\n" for vr, v in enumerate(variables)]
-    outs = [v for v in variables if v.causality == "output"]
-    outputs = "".join(f'    <Output valueReference="{ref[v.name]}" {_deps_attrs(v.depends, ref)}/>\n'
-                      for v in outs)
-    inits = "".join(f'    <InitialUnknown valueReference="{ref[v.name]}" {_deps_attrs(v.init_depends, ref)}/>\n'
-                    for v in outs)
-    return (
-        _header("3.0", model_name, description, token)
-        + f"  <CoSimulation modelIdentifier={quoteattr(model_identifier)} needsExecutionTool=\"false\" "
-        'canBeInstantiatedOnlyOncePerProcess="false" canGetAndSetFMUState="true" '
-        'canSerializeFMUState="true" providesDirectionalDerivative="false" '
-        'providesAdjointDerivatives="false" canHandleVariableCommunicationStepSize="true" '
-        f'fixedInternalStepSize="{_num(step)}" maxOutputDerivativeOrder="0" '
-        'providesIntermediateUpdate="false" canReturnEarlyAfterIntermediateUpdate="false" '
-        'hasEventMode="false" providesEvaluateDiscreteStates="false"/>\n'
-        + _unit_definitions(variables) + _LOG_CATEGORIES
-        + f'  <DefaultExperiment startTime="0.0" stepSize="{_num(step)}"/>\n'
-        + "  <ModelVariables>\n" + "".join(body) + "  </ModelVariables>\n"
-        + "  <ModelStructure>\n" + outputs + inits + "  </ModelStructure>\n</fmiModelDescription>\n"
-    )
-
-
-# ---------------------------------------------------------------------------------------------- C data
-#: Characters written into a C string literal as themselves: printable ASCII without ``"``, ``\\`` and
-#: ``?`` (``??/`` is a trigraph under ``-std=c99``). Every other byte of the UTF-8 text is an octal escape.
-_C_PLAIN = frozenset(chr(c) for c in range(0x20, 0x7F)) - {'"', "\\", "?"}
-
-
-def _c_string(text: str) -> str:
-    """``text`` as a C string literal (with the quotes) that the compiler turns back into its UTF-8 bytes.
-
-    Printable ASCII other than ``"``, ``\\`` and ``?`` is kept; every other byte (quotes, backslashes,
-    question marks, control characters, the UTF-8 bytes of non-ASCII text) becomes a three-digit octal
-    escape ``\\ooo``, which, unlike a hex escape, never runs on into the next character. A NUL in
-    ``text`` would end the C string early and is refused.
-
-    Raises
-    ------
-    PlantExportError
-        If ``text`` is not a str, contains NUL or cannot be encoded as UTF-8 (a lone surrogate).
-    """
-    if not isinstance(text, str):
-        raise PlantExportError(f"a C string must be made from a str, got {type(text).__name__}")
-    if "\0" in text:
-        raise PlantExportError(f"a C string cannot hold NUL characters, got {text!r}")
-    try:
-        data = text.encode("utf-8")
-    except UnicodeEncodeError as exc:
-        raise PlantExportError(f"a C string must be valid UTF-8 text, got {text!r} ({exc.reason})") from None
-    body = "".join(chr(b) if chr(b) in _C_PLAIN else f"\\{b:03o}" for b in data)
-    return f'"{body}"'
-
-
-def _c_array(ctype: str, name: str, values, *, size: str) -> str:
-    """A ``static const`` C array; padded with one zero so that empty arrays stay valid C."""
-    vals = list(values)
-    if ctype == "double":
-        text = ",".join(repr(float(x)) for x in vals)
-    else:
-        text = ",".join(str(int(x)) for x in vals)
-    pad = "0" if ctype != "double" else "0.0"
-    text = f"{text},{pad}" if text else pad
-    return f"static const {ctype} {name}[{size} + 1] = {{{text}}};\n"
-
-
 def _csr(A: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Row pointers, column indices and values of the nonzeros of ``A`` (row by row)."""
     rows, cols = np.nonzero(A)
@@ -371,7 +199,7 @@ def _csr(A: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return np.cumsum(ptr), cols, A[rows, cols]
 
 
-def _sizes_h(plant: Plant, disc: DiscretePlant, variables: Sequence[_Var], token: str) -> str:
+def _sizes_h(plant: Plant, disc: DiscretePlant, variables: Sequence[Variable], token: str) -> str:
     ref = {v.name: i for i, v in enumerate(variables)}
     nvr = len(variables)
     absent = f"({nvr + 1}u)"  # never a valid value reference
@@ -383,7 +211,7 @@ def _sizes_h(plant: Plant, disc: DiscretePlant, variables: Sequence[_Var], token
     lines = [
         "/* Generated by masmpc fmu.export: sizes, value references and constants of the plant. */",
         "#ifndef MASMPC_PLANT_SIZES_H", "#define MASMPC_PLANT_SIZES_H",
-        f"#define PLANT_GUID {_c_string(token)}",
+        f"#define PLANT_GUID {c_string(token)}",
         f"#define PLANT_NX {plant.n_states}", f"#define PLANT_NW {plant.n_floors}",
         f"#define PLANT_NLIN {n_lin}", f"#define PLANT_NEXTRA {len(plant.output_names) - n_lin}",
         f"#define PLANT_NVR {nvr}",
@@ -400,83 +228,35 @@ def _sizes_h(plant: Plant, disc: DiscretePlant, variables: Sequence[_Var], token
     return "\n".join(lines) + "\n"
 
 
-def _data_h(plant: Plant, disc: DiscretePlant, variables: Sequence[_Var]) -> str:
+def _data_h(plant: Plant, disc: DiscretePlant, variables: Sequence[Variable]) -> str:
     Cl, Dl, dl = plant.output_matrices()
     h_idx = np.flatnonzero(disc.h)
     cl, dw = _csr(Cl), _csr(Dl)
-    names = ",".join(_c_string(v.name) for v in variables)
+    names = ",".join(c_string(v.name) for v in variables)
     parts = [
         "/* Generated by masmpc fmu.export: the plant's stepper and output matrices (included by\n"
         " * plant_core.c only). PHI_M = Phi - I and GAMMA = Gamma_w are column-major\n * (PHI_M[j*NX + i] = Phi[i][j] - (i == j)); Cl and Dl are stored by rows (CSR); GG = Gamma_g and\n"
         " * DL_AG (the ground feedthrough of the linear outputs) are the ground acceleration's. */\n",
         f"#define H_NNZ {h_idx.size}\n", f"#define CL_NNZ {cl[1].size}\n", f"#define DL_NNZ {dw[1].size}\n",
-        _c_array("double", "PHI_M", (disc.Phi - np.eye(disc.n_states)).T.ravel(), size="PLANT_NX * PLANT_NX"),
-        _c_array("double", "GAMMA", disc.Gamma_w.T.ravel(), size="PLANT_NX * PLANT_NW"),
-        _c_array("double", "G0", disc.g0, size="PLANT_NX"),
-        _c_array("double", "G1", disc.g1, size="PLANT_NX"),
-        _c_array("double", "GD", disc.g0 - disc.g1, size="PLANT_NX"),
-        _c_array("int", "H_IDX", h_idx, size="H_NNZ"),
-        _c_array("double", "H_VAL", disc.h[h_idx], size="H_NNZ"),
-        _c_array("int", "CL_PTR", cl[0], size="PLANT_NLIN + 1"),
-        _c_array("int", "CL_IDX", cl[1], size="CL_NNZ"),
-        _c_array("double", "CL_VAL", cl[2], size="CL_NNZ"),
-        _c_array("int", "DL_PTR", dw[0], size="PLANT_NLIN + 1"),
-        _c_array("int", "DL_IDX", dw[1], size="DL_NNZ"),
-        _c_array("double", "DL_VAL", dw[2], size="DL_NNZ"),
-        _c_array("double", "DL_FORCE", dl, size="PLANT_NLIN"),
-        _c_array("double", "GG", disc.Gamma_g, size="PLANT_NX"),
-        _c_array("double", "DL_AG", plant.ground_feedthrough, size="PLANT_NLIN"),
+        c_array("double", "PHI_M", (disc.Phi - np.eye(disc.n_states)).T.ravel(), size="PLANT_NX * PLANT_NX"),
+        c_array("double", "GAMMA", disc.Gamma_w.T.ravel(), size="PLANT_NX * PLANT_NW"),
+        c_array("double", "G0", disc.g0, size="PLANT_NX"),
+        c_array("double", "G1", disc.g1, size="PLANT_NX"),
+        c_array("double", "GD", disc.g0 - disc.g1, size="PLANT_NX"),
+        c_array("int", "H_IDX", h_idx, size="H_NNZ"),
+        c_array("double", "H_VAL", disc.h[h_idx], size="H_NNZ"),
+        c_array("int", "CL_PTR", cl[0], size="PLANT_NLIN + 1"),
+        c_array("int", "CL_IDX", cl[1], size="CL_NNZ"),
+        c_array("double", "CL_VAL", cl[2], size="CL_NNZ"),
+        c_array("int", "DL_PTR", dw[0], size="PLANT_NLIN + 1"),
+        c_array("int", "DL_IDX", dw[1], size="DL_NNZ"),
+        c_array("double", "DL_VAL", dw[2], size="DL_NNZ"),
+        c_array("double", "DL_FORCE", dl, size="PLANT_NLIN"),
+        c_array("double", "GG", disc.Gamma_g, size="PLANT_NX"),
+        c_array("double", "DL_AG", plant.ground_feedthrough, size="PLANT_NLIN"),
         f"static const char *const VAR_NAMES[PLANT_NVR] = {{{names}}};\n",
     ]
     return "".join(parts)
-
-
-# ---------------------------------------------------------------------------------------------- stubs
-_PROTO = re.compile(r"typedef\s+([\w\s\*]+?)\s*(fmi[23]\w+)TYPE\s*\(([^;]*?)\);", re.S)
-_DEFINED = re.compile(r"^[A-Za-z_][\w \t\*]*?\b(fmi[23][A-Z]\w*)\s*\(", re.M)
-_NO_VARS = re.compile(r"^(?:NO_VARIABLES)\((fmi[23]\w+),", re.M)
-_WHY = {
-    "Derivative": "partial derivatives are not provided",
-    "Clock": "this FMU has no clocks", "Interval": "this FMU has no clocks", "Shift": "this FMU has no clocks",
-    "InputDerivatives": "canInterpolateInputs is false", "OutputDerivatives": "maxOutputDerivativeOrder is 0",
-    "CancelStep": "doStep is synchronous", "Binary": "this FMU has no Binary variables",
-    "Status": "this status kind is not provided",
-    "VariableDependencies": "dependencies are declared in modelDescription.xml",
-}
-
-
-def _stub_reason(name: str) -> str:
-    for key, why in _WHY.items():
-        if key in name:
-            return why
-    return "it belongs to an interface other than Co-Simulation (this FMU is Co-Simulation only)"
-
-
-def _stubs_c(fmi_version: str, wrapper: str) -> str:
-    """Definitions of every FMI function the wrapper leaves out: log the reason, return an error."""
-    major = fmi_version[0]
-    header = (fmi_headers_dir(fmi_version) / f"fmi{major}FunctionTypes.h").read_text()
-    defined = set(_DEFINED.findall(wrapper)) | set(_NO_VARS.findall(wrapper))
-    out = [f"/* Generated by masmpc fmu.export: FMI {fmi_version} functions this plant does not provide. */\n",
-           f'#include "fmi{major}Functions.h"\n#include "plant_core.h"\n\n']
-    for ret, name, args in _PROTO.findall(header):
-        if name in defined:
-            continue
-        ret = " ".join(ret.split())
-        params = [" ".join(a.split()) for a in args.split(",") if a.strip() and a.strip() != "void"]
-        names = [re.search(r"(\w+)\s*(?:\[\s*\])?$", p).group(1) for p in params]
-        voids = "".join(f"(void){n}; " for n in names)
-        first_type = params[0].rsplit(names[0], 1)[0].strip() if params else ""
-        if ret.endswith("Status") and first_type in ("fmi2Component", "fmi3Instance"):
-            body = (f"{voids}if (!{names[0]}) return fmi{major}Error;\n"
-                    f'    plant_unsupported((PlantInstance *){names[0]}, "{name}", "{_stub_reason(name)}");\n'
-                    f"    return fmi{major}Error;")
-        elif ret.endswith("Status"):
-            body = f"{voids}return fmi{major}Error;"
-        else:
-            body = f"{voids}return 0;"
-        out.append(f"{ret} {name}({', '.join(params) or 'void'}) {{\n    {body}\n}}\n\n")
-    return "".join(out)
 
 
 # ---------------------------------------------------------------------------------------------- API
@@ -485,11 +265,8 @@ def _check_arguments(plant: object, fmi_version: str, step: object, model_identi
 
     if not isinstance(plant, Plant):
         raise PlantExportError(f"plant must be a structures.Plant, got {type(plant).__name__}")
-    if fmi_version not in _WRAPPER:
-        raise PlantExportError(f"fmi_version must be '2.0' or '3.0', got {fmi_version!r}")
-    if isinstance(step, bool) or not isinstance(step, int | float | np.floating) or not math.isfinite(step) \
-            or step <= 0:
-        raise PlantExportError(f"step must be a positive finite number of seconds, got {step!r}")
+    check_fmi_version(fmi_version)
+    step = check_step(step)
     if not isinstance(model_identifier, str) or len(model_identifier) > _MAX_NAME \
             or not re.fullmatch(r"[A-Za-z_]\w*", model_identifier, re.ASCII):
         raise PlantExportError(f"model_identifier must be a C identifier, got {model_identifier!r} (expected "
@@ -497,7 +274,7 @@ def _check_arguments(plant: object, fmi_version: str, step: object, model_identi
     if plant.has_tmd and not (math.isfinite(plant.c_min) and math.isfinite(plant.c_max)):
         raise PlantExportError(
             f"the damping bounds must be finite to be exported, got c_min={plant.c_min}, c_max={plant.c_max}")
-    return float(step)
+    return step
 
 
 def _check_model_name(model_name: object) -> None:
@@ -510,42 +287,7 @@ def _check_model_name(model_name: object) -> None:
             f"got {model_name!r}")
 
 
-#: Characters a description may not hold: C0 controls U+0000-U+001F (tab and newline too), DEL and C1 controls
-#: U+007F-U+009F, the UTF-16 surrogates U+D800-U+DFFF (not encodable) and U+FFFE, U+FFFF (not XML 1.0 characters).
-_BAD_TEXT = re.compile("[\x00-\x1f\x7f-\x9f\ud800-\udfff\ufffe\uffff]")
-
-
-def _check_description(description: object) -> None:
-    if description is None:
-        return
-    if not isinstance(description, str):
-        raise PlantExportError(f"description must be a str, got {type(description).__name__}")
-    bad = _BAD_TEXT.search(description)
-    if bad:
-        raise PlantExportError(
-            f"description must not contain control characters (U+0000-U+001F, U+007F-U+009F), surrogates or "
-            f"U+FFFE/U+FFFF, got U+{ord(bad.group()):04X} at index {bad.start()} of {description!r}")
-
-
-def _check_destination(path: object) -> pathlib.Path:
-    """The absolute FMU path, refused before anything is compiled if it cannot be written."""
-    try:
-        out = pathlib.Path(path).absolute()  # type: ignore[arg-type]
-    except TypeError:
-        raise PlantExportError(f"path must be a file path, got {type(path).__name__}") from None
-    if out.is_dir():
-        raise PlantExportError(f"path: cannot write the FMU to {out}: it is a folder (give a .fmu file name)")
-    folder = out.parent
-    while not folder.exists() and folder != folder.parent:
-        folder = folder.parent
-    if not folder.is_dir():
-        raise PlantExportError(f"path: cannot write the FMU to {out}: {folder} is not a folder")
-    if not os.access(folder, os.W_OK | os.X_OK):
-        raise PlantExportError(f"path: cannot write the FMU to {out}: the folder {folder} is not writable")
-    return out
-
-
-def _check_variable_names(variables: Sequence[_Var]) -> None:
+def _check_variable_names(variables: Sequence[Variable]) -> None:
     """Every variable name in the safe name set and unique (they reach the XML and the C)."""
     from structures.model import LABEL_PATTERN, is_safe_name
 
@@ -571,15 +313,6 @@ def _discretize(plant: Plant, step: float, c_nominal: float | None) -> DiscreteP
         return plant.discretize(step, c_nominal=c_nominal)
     except StructureError as exc:
         raise PlantExportError(f"cannot export the plant at step={step} s: {exc}") from exc
-
-
-def _token(*texts: str) -> str:
-    digest = hashlib.sha256("\0".join(texts).encode()).digest()
-    return "{" + str(uuid.UUID(bytes=digest[:16], version=4)) + "}"
-
-
-def _read_template(name: str) -> str:
-    return resources.files("fmu").joinpath("c", name).read_text()
 
 
 def _default_description(plant: Plant, disc: DiscretePlant) -> str:
@@ -654,27 +387,20 @@ def export_plant(
     """
     step = _check_arguments(plant, fmi_version, step, model_identifier)
     _check_model_name(model_name)
-    _check_description(description)
-    out = _check_destination(path)
+    check_description(description)
+    out = check_destination(path)
     disc = _discretize(plant, step, c_nominal)
     variables = _variables(plant, disc)
     _check_variable_names(variables)
     data_h = _data_h(plant, disc, variables)
-    token = _token(fmi_version, model_identifier, data_h)
-    wrapper = _read_template(_WRAPPER[fmi_version])
-    sources = {name: _read_template(name) for name in _CORE_FILES}
-    sources |= {
-        _WRAPPER[fmi_version]: wrapper,
-        "plant_stubs.c": _stubs_c(fmi_version, wrapper),
-        "plant_sizes.h": _sizes_h(plant, disc, variables, token),
-        "plant_data.h": data_h,
-    }
-    c_files = sorted(n for n in sources if n.endswith(".c"))
-    writer = _md_fmi2 if fmi_version == "2.0" else _md_fmi3
-    md = writer(
-        variables, model_identifier=model_identifier, model_name=model_name or model_identifier,
+    token = content_token("\0".join((fmi_version, model_identifier, data_h)).encode())
+    sources = core_sources(fmi_version, core_header="plant_core.h", core_files=_CORE_FILES,
+                           stubs_name="plant_stubs.c", tool="fmu.export", what="this plant")
+    sources |= {"plant_sizes.h": _sizes_h(plant, disc, variables, token), "plant_data.h": data_h}
+    md = model_description(
+        fmi_version, variables, model_identifier=model_identifier, model_name=model_name or model_identifier,
         description=description if description is not None else _default_description(plant, disc),
-        token=token, step=step, c_files=c_files,
+        token=token, step=step, c_files=sorted(n for n in sources if n.endswith(".c")),
     )
     try:
         return build_fmu(out, model_identifier=model_identifier, model_description=md, sources=sources,

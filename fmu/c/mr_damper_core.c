@@ -13,7 +13,7 @@
 
 #include "mr_damper_core.h"
 
-#define STEP_RTOL 1e-9
+#define CORE_NVR MR_NVR
 #define SERIAL_MAGIC 0x31524d44504d534dULL /* "MSMPDMR1" */
 
 enum { P_ALPHA_A, P_ALPHA_B, P_C0_A, P_C0_B, P_C1_A, P_C1_B, P_K0, P_K1, P_X0, P_GAMMA, P_BETA, P_A, P_N,
@@ -23,11 +23,10 @@ static const double PAR_START[MR_NPAR] = MR_PAR_START;
 
 /* ------------------------------------------------------------------ logging and phases */
 
-static int lifecycle_check(PlantInstance *p, const char *fn);
 static const uint64_t SERIAL_HEAD[] = {SERIAL_MAGIC, MR_NPAR}; /* serialized state header */
 #define SERIAL_WHAT "an MR damper FMU"
 
-#include "fmu_lifecycle.inc" /* phases, plant_fail, init, enter/exit init, terminate, reset, FMU state */
+#include "fmu_lifecycle.inc" /* phases, plant_fail, init, lifecycle, variable checks, FMU state, step count */
 
 /* ------------------------------------------------------------------ lifecycle */
 
@@ -112,9 +111,7 @@ static double read_var(const PlantState *s, unsigned int vr) {
 int plant_get_real(PlantInstance *p, const char *fn, const unsigned int vr[], size_t n, double v[]) {
     size_t k;
     if (plant_require(p, fn, PHASE_INIT | PHASE_STEP | PHASE_TERMINATED | PHASE_ERROR)) return 1;
-    for (k = 0; k < n; k++)
-        if (vr[k] >= MR_NVR)
-            return plant_fail(p, "%s: unknown value reference %u (this FMU has %d variables)", fn, vr[k], MR_NVR);
+    if (check_refs(p, fn, vr, n)) return 1;
     for (k = 0; k < n; k++) v[k] = read_var(&p->s, vr[k]);
     return 0;
 }
@@ -122,21 +119,12 @@ int plant_get_real(PlantInstance *p, const char *fn, const unsigned int vr[], si
 static int is_input(unsigned int vr) { return vr == VR_X || vr == VR_V || vr == VR_U; }
 static int is_parameter(unsigned int vr) { return vr >= VR_PAR0 && vr < VR_PAR0 + MR_NPAR; }
 
-static const char *check_set(const PlantInstance *p, unsigned int vr, double v, char *buf, size_t len) {
-    if (vr >= MR_NVR) {
-        snprintf(buf, len, "unknown value reference %u (this FMU has %d variables)", vr, MR_NVR);
-        return buf;
-    }
-    if (!is_input(vr) && !is_parameter(vr)) {
-        snprintf(buf, len, "'%s' (value reference %u) is not an input or a parameter and cannot be set",
-                 VAR_NAMES[vr], vr);
-        return buf;
-    }
-    if (!isfinite(v)) {
-        snprintf(buf, len, "'%s' must be finite, got %g", VAR_NAMES[vr], v);
-        return buf;
-    }
-    if (is_parameter(vr) && !(p->s.phase & (PHASE_INSTANTIATED | PHASE_INIT))) {
+static int is_constant(unsigned int vr) { (void)vr; return 0; } /* step is refused as a local variable */
+
+/* Why parameter vr cannot take the finite value v now, or NULL: parameters are fixed. */
+static const char *check_parameter(const PlantInstance *p, unsigned int vr, double v, char *buf, size_t len) {
+    (void)v;
+    if (!(p->s.phase & (PHASE_INSTANTIATED | PHASE_INIT))) {
         snprintf(buf, len, "parameter '%s' is fixed: it can be set only before initialisation ends "
                  "(phase is '%s')", VAR_NAMES[vr], phase_name(p->s.phase));
         return buf;
@@ -144,32 +132,11 @@ static const char *check_set(const PlantInstance *p, unsigned int vr, double v, 
     return NULL;
 }
 
-int plant_set_real(PlantInstance *p, const char *fn, const unsigned int vr[], size_t n, const double v[]) {
-    char buf[512];
-    const char *why;
-    size_t k;
-    if (plant_require(p, fn, PHASE_INSTANTIATED | PHASE_INIT | PHASE_STEP)) return 1;
-    for (k = 0; k < n; k++) {
-        why = check_set(p, vr[k], v[k], buf, sizeof buf);
-        if (why) return plant_fail(p, "%s rejected (no value stored): %s", fn, why);
-    }
-    for (k = 0; k < n; k++) {
-        unsigned int r = vr[k];
-        if (r == VR_X) p->s.x = v[k];
-        else if (r == VR_V) p->s.v = v[k];
-        else if (r == VR_U) p->s.u = v[k];
-        else p->s.par[r - VR_PAR0] = v[k];
-    }
-    return 0;
-}
-
-int plant_no_variables(PlantInstance *p, const char *fn, const char *type, size_t n) {
-    if (n == 0) return 0;
-    return plant_fail(p, "%s: this FMU has no %s variables (all its variables are Real / Float64)", fn, type);
-}
-
-int plant_unsupported(PlantInstance *p, const char *fn, const char *why) {
-    return plant_fail(p, "%s is not supported by this FMU: %s", fn, why);
+static void store_var(PlantInstance *p, unsigned int r, double v) {
+    if (r == VR_X) p->s.x = v;
+    else if (r == VR_V) p->s.v = v;
+    else if (r == VR_U) p->s.u = v;
+    else p->s.par[r - VR_PAR0] = v;
 }
 
 /* ------------------------------------------------------------------ stepping */
@@ -177,25 +144,10 @@ int plant_unsupported(PlantInstance *p, const char *fn, const char *why) {
 int plant_do_step(PlantInstance *p, const char *fn, double t, double h) {
     const double *q = p->s.par;
     const double hs = MR_STEP, h2 = 0.5 * MR_STEP;
-    double ratio, cmd, y, z, uf;
+    double cmd, y, z, uf;
     const double x = p->s.x, v = p->s.v;
     long n, j;
-    if (plant_require(p, fn, PHASE_STEP)) return 1;
-    if (!isfinite(t) || !isfinite(h) || !(h > 0.0))
-        return plant_fail(p, "%s: communication point %g s and step %g s must be finite, the step positive",
-                          fn, t, h);
-    if (fabs(t - p->s.time) > STEP_RTOL * fmax(fabs(t), MR_STEP))
-        return plant_fail(p, "%s: currentCommunicationPoint = %.17g s differs from the FMU time %.17g s",
-                          fn, t, p->s.time);
-    ratio = h / MR_STEP;
-    if (ratio > 1e12)
-        return plant_fail(p, "%s: communication step %.17g s would take more than 1e12 internal steps", fn, h);
-    n = lround(ratio);
-    if (n < 1 || fabs(ratio - (double)n) > STEP_RTOL * fmax(ratio, 1.0))
-        return plant_fail(p,
-                          "%s: communication step %.17g s is not an integer multiple of the FMU's internal "
-                          "step %.17g s (ratio %.12g); use a multiple of %.17g s", fn, h, MR_STEP, ratio,
-                          MR_STEP);
+    if ((n = internal_steps(p, fn, t, h, MR_STEP)) < 0) return 1;
     cmd = p->s.u < 0.0 ? 0.0 : p->s.u;
     if (cmd > q[P_U_MAX]) cmd = q[P_U_MAX];
     y = p->s.y; z = p->s.z; uf = p->s.uf;

@@ -8,16 +8,15 @@
 #include "plant_core.h"
 #include "plant_data.h"
 
-#define STEP_RTOL 1e-9        /* communication step / internal step: integer to this tolerance */
+#define CORE_NVR PLANT_NVR
 #define SERIAL_MAGIC 0x32544e414c50534dULL /* "MSPLANT2": the state holds a_g */
 
 /* ------------------------------------------------------------------ logging and phases */
 
-static int lifecycle_check(PlantInstance *p, const char *fn);
 static const uint64_t SERIAL_HEAD[] = {SERIAL_MAGIC, PLANT_NX, PLANT_NW}; /* serialized state header */
 #define SERIAL_WHAT "this plant FMU"
 
-#include "fmu_lifecycle.inc" /* phases, plant_fail, init, enter/exit init, terminate, reset, FMU state */
+#include "fmu_lifecycle.inc" /* phases, plant_fail, init, lifecycle, variable checks, FMU state, step count */
 
 void plant_debug(PlantInstance *p, const char *fmt, ...) {
     char msg[768];
@@ -121,10 +120,7 @@ int plant_get_real(PlantInstance *p, const char *fn, const unsigned int vr[], si
     size_t k;
     double c, sv;
     if (plant_require(p, fn, PHASE_INIT | PHASE_STEP | PHASE_TERMINATED | PHASE_ERROR)) return 1;
-    for (k = 0; k < n; k++)
-        if (vr[k] >= PLANT_NVR)
-            return plant_fail(p, "%s: unknown value reference %u (this FMU has %d variables)", fn, vr[k],
-                              PLANT_NVR);
+    if (check_refs(p, fn, vr, n)) return 1;
     c = clip_damping(&p->s);
     sv = dot_h(p->s.x);
     for (k = 0; k < n; k++) v[k] = read_var(&p->s, vr[k], c, sv);
@@ -139,77 +135,37 @@ static int is_input(unsigned int vr) {
 
 static int is_parameter(unsigned int vr) { return vr == VR_C_MIN || vr == VR_C_MAX; }
 
-/* Why vr cannot take value v now, or NULL. */
-static const char *check_set(const PlantInstance *p, unsigned int vr, double v, char *buf, size_t len) {
+static int is_constant(unsigned int vr) { return vr == VR_STEP; }
+
+/* Why parameter vr (c_min or c_max) cannot take the finite value v now, or NULL. */
+static const char *check_parameter(const PlantInstance *p, unsigned int vr, double v, char *buf, size_t len) {
     double den;
-    if (vr >= PLANT_NVR) {
-        snprintf(buf, len, "unknown value reference %u (this FMU has %d variables)", vr, PLANT_NVR);
+    if (p->s.phase & (PHASE_TERMINATED | PHASE_ERROR)) {
+        snprintf(buf, len, "parameter '%s' cannot be set in phase '%s'", VAR_NAMES[vr], phase_name(p->s.phase));
         return buf;
     }
-    if (vr == VR_STEP) {
-        snprintf(buf, len, "'%s' is a constant and cannot be set", VAR_NAMES[vr]);
+    if (v < 0.0) {
+        snprintf(buf, len, "'%s' must be non-negative, got %.17g N.s/m", VAR_NAMES[vr], v);
         return buf;
     }
-    if (!is_input(vr) && !is_parameter(vr)) {
-        snprintf(buf, len, "'%s' (value reference %u) is not an input or a parameter and cannot be set",
-                 VAR_NAMES[vr], vr);
+    den = 1.0 + (v - PLANT_C_NOMINAL) * PLANT_HG1;
+    if (!(den > 0.0)) {
+        snprintf(buf, len,
+                 "'%s' = %.17g N.s/m is outside what the internal step %.17g s can carry around "
+                 "c_nominal = %.17g N.s/m (1 + (c - c_nominal) h'g1 = %.3g <= 0); export with a "
+                 "smaller step", VAR_NAMES[vr], v, PLANT_STEP, PLANT_C_NOMINAL, den);
         return buf;
-    }
-    if (!isfinite(v)) {
-        snprintf(buf, len, "'%s' must be finite, got %g", VAR_NAMES[vr], v);
-        return buf;
-    }
-    if (is_parameter(vr)) {
-        if (p->s.phase & (PHASE_TERMINATED | PHASE_ERROR)) {
-            snprintf(buf, len, "parameter '%s' cannot be set in phase '%s'", VAR_NAMES[vr],
-                     phase_name(p->s.phase));
-            return buf;
-        }
-        if (v < 0.0) {
-            snprintf(buf, len, "'%s' must be non-negative, got %.17g N.s/m", VAR_NAMES[vr], v);
-            return buf;
-        }
-        den = 1.0 + (v - PLANT_C_NOMINAL) * PLANT_HG1;
-        if (!(den > 0.0)) {
-            snprintf(buf, len,
-                     "'%s' = %.17g N.s/m is outside what the internal step %.17g s can carry around "
-                     "c_nominal = %.17g N.s/m (1 + (c - c_nominal) h'g1 = %.3g <= 0); export with a "
-                     "smaller step", VAR_NAMES[vr], v, PLANT_STEP, PLANT_C_NOMINAL, den);
-            return buf;
-        }
     }
     return NULL;
 }
 
-int plant_set_real(PlantInstance *p, const char *fn, const unsigned int vr[], size_t n, const double v[]) {
-    char buf[512];
-    const char *why;
-    size_t k;
-    if (plant_require(p, fn, PHASE_INSTANTIATED | PHASE_INIT | PHASE_STEP)) return 1;
-    for (k = 0; k < n; k++) {   /* all or nothing: check every value before storing any */
-        why = check_set(p, vr[k], v[k], buf, sizeof buf);
-        if (why) return plant_fail(p, "%s rejected (no value stored): %s", fn, why);
-    }
-    for (k = 0; k < n; k++) {
-        unsigned int r = vr[k];
-        if (r >= VR_F0 && r < VR_F0 + PLANT_NW) p->s.w[r - VR_F0] = v[k];
-        else if (r == VR_C_CMD) p->s.c_cmd = v[k];
-        else if (r == VR_F_A) p->s.f_a = v[k];
-        else if (r == VR_A_G) p->s.a_g = v[k];
-        else if (r == VR_C_MIN) p->s.c_min = v[k];
-        else if (r == VR_C_MAX) p->s.c_max = v[k];
-    }
-    return 0;
-}
-
-int plant_no_variables(PlantInstance *p, const char *fn, const char *type, size_t n) {
-    if (n == 0) return 0;
-    return plant_fail(p, "%s: this FMU has no %s variables (all its variables are Real / Float64)", fn,
-                      type);
-}
-
-int plant_unsupported(PlantInstance *p, const char *fn, const char *why) {
-    return plant_fail(p, "%s is not supported by this FMU: %s", fn, why);
+static void store_var(PlantInstance *p, unsigned int r, double v) {
+    if (r >= VR_F0 && r < VR_F0 + PLANT_NW) p->s.w[r - VR_F0] = v;
+    else if (r == VR_C_CMD) p->s.c_cmd = v;
+    else if (r == VR_F_A) p->s.f_a = v;
+    else if (r == VR_A_G) p->s.a_g = v;
+    else if (r == VR_C_MIN) p->s.c_min = v;
+    else if (r == VR_C_MAX) p->s.c_max = v;
 }
 
 /* ------------------------------------------------------------------ stepping */
@@ -256,26 +212,10 @@ static void input_part(const PlantState *s, double *u) {
 }
 
 int plant_do_step(PlantInstance *p, const char *fn, double t, double h) {
-    double ratio, c, dc, den;
+    double c, dc, den;
     long n, k;
     int i;
-    if (plant_require(p, fn, PHASE_STEP)) return 1;
-    if (!isfinite(t) || !isfinite(h) || !(h > 0.0))
-        return plant_fail(p, "%s: communication point %g s and step %g s must be finite, the step positive",
-                          fn, t, h);
-    if (fabs(t - p->s.time) > STEP_RTOL * fmax(fabs(t), PLANT_STEP))
-        return plant_fail(p, "%s: currentCommunicationPoint = %.17g s differs from the FMU time %.17g s",
-                          fn, t, p->s.time);
-    ratio = h / PLANT_STEP;
-    if (ratio > 1e12)
-        return plant_fail(p, "%s: communication step %.17g s would take more than 1e12 internal steps of %.17g s",
-                          fn, h, PLANT_STEP);
-    n = lround(ratio);
-    if (n < 1 || fabs(ratio - (double)n) > STEP_RTOL * fmax(ratio, 1.0))
-        return plant_fail(p,
-                          "%s: communication step %.17g s is not an integer multiple of the FMU's internal "
-                          "step %.17g s (ratio %.12g); use a multiple of %.17g s", fn, h, PLANT_STEP,
-                          ratio, PLANT_STEP);
+    if ((n = internal_steps(p, fn, t, h, PLANT_STEP)) < 0) return 1;
     if (check_bounds(p, fn)) return 1;
     c = clip_damping(&p->s);
     dc = c - PLANT_C_NOMINAL;

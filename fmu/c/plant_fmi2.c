@@ -7,7 +7,7 @@
 #include <string.h>
 
 #include "fmi2Functions.h"
-#include "plant_core.h"
+#include "fmu_model.h" /* generated: includes the model core's header */
 
 typedef struct {
     PlantInstance core;       /* first member: a Fmi2Plant* is a PlantInstance* */

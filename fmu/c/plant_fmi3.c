@@ -8,7 +8,7 @@
 #include <string.h>
 
 #include "fmi3Functions.h"
-#include "plant_core.h"
+#include "fmu_model.h" /* generated: includes the model core's header */
 
 typedef struct {
     PlantInstance core;       /* first member: a Fmi3Plant* is a PlantInstance* */
