@@ -1,7 +1,8 @@
-/* FMI 2.0 Co-Simulation wrapper of the plant core (plant_core.c). Written for masmpc.
+/* FMI 2.0 Co-Simulation wrapper of a model core of the core interface fmu_core.h (the plant's plant_core.c,
+ * the MR damper's mr_damper_core.c; the generated fmu_model.h includes its header). Written for masmpc.
  *
- * Functions of the standard that a Co-Simulation plant does not provide are generated into
- * plant_stubs.c: they log the reason and return fmi2Error.
+ * Functions of the standard that the FMU does not provide are generated into the stubs (fmu/writer.py,
+ * core_sources): they log the reason and return fmi2Error.
  */
 #include <stdio.h>
 #include <string.h>
@@ -72,25 +73,17 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fm
     return STATUS(plant_set_start_time(CORE(c), "fmi2SetupExperiment", startTime));
 }
 
-fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
-    NEED(c);
-    return STATUS(plant_enter_init(CORE(c), "fmi2EnterInitializationMode"));
-}
+/* fmi2Status fn(fmi2Component c): the core's call on the instance. */
+#define FORWARD(fn, call)                                                                               \
+    fmi2Status fn(fmi2Component c) {                                                                    \
+        NEED(c);                                                                                        \
+        return STATUS(call(CORE(c), #fn));                                                              \
+    }
 
-fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
-    NEED(c);
-    return STATUS(plant_exit_init(CORE(c), "fmi2ExitInitializationMode"));
-}
-
-fmi2Status fmi2Terminate(fmi2Component c) {
-    NEED(c);
-    return STATUS(plant_terminate(CORE(c), "fmi2Terminate"));
-}
-
-fmi2Status fmi2Reset(fmi2Component c) {
-    NEED(c);
-    return STATUS(plant_reset(CORE(c), "fmi2Reset"));
-}
+FORWARD(fmi2EnterInitializationMode, plant_enter_init)
+FORWARD(fmi2ExitInitializationMode, plant_exit_init)
+FORWARD(fmi2Terminate, plant_terminate)
+FORWARD(fmi2Reset, plant_reset)
 
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[]) {
     NEED(c);
@@ -125,29 +118,23 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
 
 /* ---------------------------------------------------------------- FMU state */
 
+#define ALLOC_STATE(c) (((Fmi2Plant *)(c))->cb.allocateMemory(1, sizeof(PlantState)))
+#define FREE_STATE(c, s) (((Fmi2Plant *)(c))->cb.freeMemory(s))
+#include "fmu_state_calls.inc"
+
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
-    Fmi2Plant *m = (Fmi2Plant *)c;
-    PlantState *s;
     NEED(c && FMUstate);
-    s = *FMUstate ? (PlantState *)*FMUstate : (PlantState *)m->cb.allocateMemory(1, sizeof(PlantState));
-    if (!s) return STATUS(plant_fail(CORE(c), "fmi2GetFMUstate: out of memory"));
-    if (plant_get_state(CORE(c), "fmi2GetFMUstate", s)) {
-        if (!*FMUstate) m->cb.freeMemory(s);
-        return fmi2Error;
-    }
-    *FMUstate = s;
-    return fmi2OK;
+    return STATUS(state_get(c, "fmi2GetFMUstate", FMUstate));
 }
 
 fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
     NEED(c);
-    if (!FMUstate) return STATUS(plant_fail(CORE(c), "fmi2SetFMUstate: the FMU state is NULL"));
-    return STATUS(plant_set_state(CORE(c), "fmi2SetFMUstate", (const PlantState *)FMUstate));
+    return STATUS(state_set(c, "fmi2SetFMUstate", FMUstate));
 }
 
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
     NEED(c && FMUstate);
-    if (*FMUstate) ((Fmi2Plant *)c)->cb.freeMemory(*FMUstate);
+    if (*FMUstate) FREE_STATE(c, *FMUstate);
     *FMUstate = NULL;
     return fmi2OK;
 }
@@ -162,26 +149,13 @@ fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, si
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[],
                                  size_t size) {
     NEED(c);
-    if (!FMUstate || size < plant_serialized_size())
-        return STATUS(plant_fail(CORE(c), "fmi2SerializeFMUstate: NULL state or buffer of %lu bytes < %lu",
-                                 (unsigned long)size, (unsigned long)plant_serialized_size()));
-    plant_serialize((const PlantState *)FMUstate, (unsigned char *)serializedState);
-    return fmi2OK;
+    return STATUS(state_serialize(c, "fmi2SerializeFMUstate", FMUstate, serializedState, size));
 }
 
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size,
                                    fmi2FMUstate *FMUstate) {
-    Fmi2Plant *m = (Fmi2Plant *)c;
-    PlantState tmp, *s;
     NEED(c && FMUstate);
-    if (plant_deserialize(CORE(c), "fmi2DeSerializeFMUstate", (const unsigned char *)serializedState, size,
-                          &tmp))
-        return fmi2Error;
-    s = *FMUstate ? (PlantState *)*FMUstate : (PlantState *)m->cb.allocateMemory(1, sizeof(PlantState));
-    if (!s) return STATUS(plant_fail(CORE(c), "fmi2DeSerializeFMUstate: out of memory"));
-    *s = tmp;
-    *FMUstate = s;
-    return fmi2OK;
+    return STATUS(state_deserialize(c, "fmi2DeSerializeFMUstate", serializedState, size, FMUstate));
 }
 
 /* ---------------------------------------------------------------- Co-Simulation status */

@@ -1,7 +1,8 @@
-/* FMI 3.0 Co-Simulation wrapper of the plant core (plant_core.c). Written for masmpc.
+/* FMI 3.0 Co-Simulation wrapper of a model core of the core interface fmu_core.h (the plant's plant_core.c,
+ * the MR damper's mr_damper_core.c; the generated fmu_model.h includes its header). Written for masmpc.
  *
- * Functions of the standard that a Co-Simulation plant does not provide are generated into
- * plant_stubs.c: they log the reason and return fmi3Error.
+ * Functions of the standard that the FMU does not provide are generated into the stubs (fmu/writer.py,
+ * core_sources): they log the reason and return fmi3Error.
  */
 #include <stdio.h>
 #include <stdlib.h>
@@ -106,38 +107,35 @@ fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean tolera
     return STATUS(plant_enter_init(CORE(instance), "fmi3EnterInitializationMode"));
 }
 
-fmi3Status fmi3ExitInitializationMode(fmi3Instance instance) {
-    NEED(instance);
-    return STATUS(plant_exit_init(CORE(instance), "fmi3ExitInitializationMode"));
-}
+/* fmi3Status fn(fmi3Instance instance): the core's call on the instance. */
+#define FORWARD(fn, call)                                                                               \
+    fmi3Status fn(fmi3Instance instance) {                                                              \
+        NEED(instance);                                                                                 \
+        return STATUS(call(CORE(instance), #fn));                                                       \
+    }
 
-fmi3Status fmi3Terminate(fmi3Instance instance) {
-    NEED(instance);
-    return STATUS(plant_terminate(CORE(instance), "fmi3Terminate"));
-}
+FORWARD(fmi3ExitInitializationMode, plant_exit_init)
+FORWARD(fmi3Terminate, plant_terminate)
+FORWARD(fmi3Reset, plant_reset)
 
-fmi3Status fmi3Reset(fmi3Instance instance) {
-    NEED(instance);
-    return STATUS(plant_reset(CORE(instance), "fmi3Reset"));
+/* 0 if the call has one value per value reference (the FMU has scalar variables only), else the failure. */
+static int scalars_only(fmi3Instance instance, const char *fn, size_t nValues, size_t nValueReferences) {
+    if (nValues == nValueReferences) return 0;
+    return plant_fail(CORE(instance), "%s: nValues = %lu but nValueReferences = %lu (this FMU has scalar "
+                      "variables only)", fn, (unsigned long)nValues, (unsigned long)nValueReferences);
 }
 
 fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                           size_t nValueReferences, fmi3Float64 values[], size_t nValues) {
     NEED(instance);
-    if (nValues != nValueReferences)
-        return STATUS(plant_fail(CORE(instance), "fmi3GetFloat64: nValues = %lu but nValueReferences = %lu "
-                                 "(this FMU has scalar variables only)", (unsigned long)nValues,
-                                 (unsigned long)nValueReferences));
+    if (scalars_only(instance, "fmi3GetFloat64", nValues, nValueReferences)) return fmi3Error;
     return STATUS(plant_get_real(CORE(instance), "fmi3GetFloat64", valueReferences, nValueReferences, values));
 }
 
 fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                           size_t nValueReferences, const fmi3Float64 values[], size_t nValues) {
     NEED(instance);
-    if (nValues != nValueReferences)
-        return STATUS(plant_fail(CORE(instance), "fmi3SetFloat64: nValues = %lu but nValueReferences = %lu "
-                                 "(this FMU has scalar variables only)", (unsigned long)nValues,
-                                 (unsigned long)nValueReferences));
+    if (scalars_only(instance, "fmi3SetFloat64", nValues, nValueReferences)) return fmi3Error;
     return STATUS(plant_set_real(CORE(instance), "fmi3SetFloat64", valueReferences, nValueReferences, values));
 }
 
@@ -201,23 +199,18 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoi
 
 /* ---------------------------------------------------------------- FMU state */
 
+#define ALLOC_STATE(c) (malloc(sizeof(PlantState)))
+#define FREE_STATE(c, s) (free(s))
+#include "fmu_state_calls.inc"
+
 fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
-    PlantState *s;
     NEED(instance && FMUState);
-    s = *FMUState ? (PlantState *)*FMUState : (PlantState *)malloc(sizeof(PlantState));
-    if (!s) return STATUS(plant_fail(CORE(instance), "fmi3GetFMUState: out of memory"));
-    if (plant_get_state(CORE(instance), "fmi3GetFMUState", s)) {
-        if (!*FMUState) free(s);
-        return fmi3Error;
-    }
-    *FMUState = s;
-    return fmi3OK;
+    return STATUS(state_get(instance, "fmi3GetFMUState", FMUState));
 }
 
 fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUState) {
     NEED(instance);
-    if (!FMUState) return STATUS(plant_fail(CORE(instance), "fmi3SetFMUState: the FMU state is NULL"));
-    return STATUS(plant_set_state(CORE(instance), "fmi3SetFMUState", (const PlantState *)FMUState));
+    return STATUS(state_set(instance, "fmi3SetFMUState", FMUState));
 }
 
 fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
@@ -237,23 +230,11 @@ fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUSta
 fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState FMUState, fmi3Byte serializedState[],
                                  size_t size) {
     NEED(instance);
-    if (!FMUState || size < plant_serialized_size())
-        return STATUS(plant_fail(CORE(instance), "fmi3SerializeFMUState: NULL state or buffer of %lu bytes < %lu",
-                                 (unsigned long)size, (unsigned long)plant_serialized_size()));
-    plant_serialize((const PlantState *)FMUState, (unsigned char *)serializedState);
-    return fmi3OK;
+    return STATUS(state_serialize(instance, "fmi3SerializeFMUState", FMUState, serializedState, size));
 }
 
 fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte serializedState[], size_t size,
                                    fmi3FMUState *FMUState) {
-    PlantState tmp, *s;
     NEED(instance && FMUState);
-    if (plant_deserialize(CORE(instance), "fmi3DeserializeFMUState", (const unsigned char *)serializedState,
-                          size, &tmp))
-        return fmi3Error;
-    s = *FMUState ? (PlantState *)*FMUState : (PlantState *)malloc(sizeof(PlantState));
-    if (!s) return STATUS(plant_fail(CORE(instance), "fmi3DeserializeFMUState: out of memory"));
-    *s = tmp;
-    *FMUState = s;
-    return fmi3OK;
+    return STATUS(state_deserialize(instance, "fmi3DeserializeFMUState", serializedState, size, FMUState));
 }

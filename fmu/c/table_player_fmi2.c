@@ -134,28 +134,21 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     return fmi2OK;
 }
 
-#define TP_NO_VARS(fn, T) \
+/* fmi2Status fn(c, vr, nvr, value): OK for no variables, else the error `why` (the player has outputs only). */
+#define TP_REFUSE(fn, T, why) \
     fmi2Status fn(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, T value[]) { \
         (void)vr; (void)value; \
         if (nvr == 0) return fmi2OK; \
-        tp_log(&((Player *)c)->cb, ((Player *)c)->name, #fn ": the table player has no such variables"); \
+        tp_log(&((Player *)c)->cb, ((Player *)c)->name, #fn ": the table player has " why); \
         return fmi2Error; \
     }
-TP_NO_VARS(fmi2GetInteger, fmi2Integer)
-TP_NO_VARS(fmi2GetBoolean, fmi2Boolean)
-TP_NO_VARS(fmi2GetString, fmi2String)
-
-#define TP_NO_SET(fn, T) \
-    fmi2Status fn(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const T value[]) { \
-        (void)vr; (void)value; \
-        if (nvr == 0) return fmi2OK; \
-        tp_log(&((Player *)c)->cb, ((Player *)c)->name, #fn ": the table player has no inputs or parameters"); \
-        return fmi2Error; \
-    }
-TP_NO_SET(fmi2SetReal, fmi2Real)
-TP_NO_SET(fmi2SetInteger, fmi2Integer)
-TP_NO_SET(fmi2SetBoolean, fmi2Boolean)
-TP_NO_SET(fmi2SetString, fmi2String)
+TP_REFUSE(fmi2GetInteger, fmi2Integer, "no such variables")
+TP_REFUSE(fmi2GetBoolean, fmi2Boolean, "no such variables")
+TP_REFUSE(fmi2GetString, fmi2String, "no such variables")
+TP_REFUSE(fmi2SetReal, const fmi2Real, "no inputs or parameters")
+TP_REFUSE(fmi2SetInteger, const fmi2Integer, "no inputs or parameters")
+TP_REFUSE(fmi2SetBoolean, const fmi2Boolean, "no inputs or parameters")
+TP_REFUSE(fmi2SetString, const fmi2String, "no inputs or parameters")
 
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSetPrior) {
     (void)noSetPrior;
