@@ -2,13 +2,16 @@
 
 Public API
 ----------
-- :class:`Master` -- fixed-step Jacobi / Gauss-Seidel multi-rate master; :class:`Connection`.
+- :class:`Master` -- fixed-step Jacobi / Gauss-Seidel multi-rate master; :class:`Connection`;
+  :func:`split_signal` (``"component.variable"`` into its parts).
 - :class:`FMUComponent` (FMI 2.0 / 3.0 Co-Simulation FMUs via fmpy), :class:`PythonComponent`
   with :class:`Port`; the base :class:`Component`; :class:`StopRequest` (a component or an FMU asks to
   end the run: FMI 2 Discard + Terminated, FMI 3 ``terminateSimulation``; the run ends normally).
 - :class:`Recording` -- recorded signals (``time``, ``rec["plant.x"]``, ``to_csv``, ``to_npz``,
   ``to_pandas``).
-- :func:`export_plant` -- a :class:`structures.Plant` as an FMI 2.0 / 3.0 Co-Simulation FMU (generated C).
+- :func:`export_plant` -- a :class:`structures.Plant` as an FMI 2.0 / 3.0 Co-Simulation FMU (generated C);
+  :func:`export_mr_damper` (the MR damper), :func:`export_table_player` (a table played as outputs); the
+  toolkit they share (model description, C stubs, C literals, checks) is :mod:`fmu.writer`.
 - :func:`build_fmu`, :func:`fmi_headers_dir` -- compile C sources into an FMU with gcc.
 - :func:`read_ssp`, :func:`write_ssd`, :func:`write_ssp` -- SSP 1.0 system structure files.
 - Errors: :class:`CosimError` (root), :class:`FMUBuildError`, :class:`TopologyError`.
@@ -20,15 +23,16 @@ from .devices import export_mr_damper
 from .errors import CosimError, FMUBuildError, PlantExportError, TopologyError
 from .export import export_plant
 from .fmu_component import FMUComponent
-from .master import Connection, Master
+from .master import Master
 from .recording import Recording
 from .ssp import read_ssp, write_ssd, write_ssp
 from .table_player import export_table_player
+from .topology import Connection, split_signal
 
 __all__ = [
     "export_mr_damper",
     "export_table_player",
-    "Master", "Connection", "Component", "FMUComponent", "PythonComponent", "Port", "Channel",
+    "Master", "Connection", "split_signal", "Component", "FMUComponent", "PythonComponent", "Port", "Channel",
     "StopRequest", "Recording", "build_fmu", "fmi_headers_dir", "read_ssp", "write_ssd", "write_ssp",
     "CosimError", "FMUBuildError", "PlantExportError", "TopologyError", "export_plant",
 ]

@@ -33,11 +33,9 @@ from __future__ import annotations
 import collections
 import ctypes
 import functools
-import itertools
 import os
 import pathlib
 import shutil
-import weakref
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -45,113 +43,20 @@ import numpy as np
 
 from .components import Channel, Component, Op, Part, StopRequest
 from .errors import CosimError, TopologyError
+from .fmi_calls import (
+    FMI2_TYPES,
+    FMI3_CLASS,
+    STATUS_NAMES,
+    TypeGroup,
+    drop_fmi2_logs,
+    fmi2_logger_callbacks,
+    raw_function,
+    route_fmi2_logs,
+)
 
 __all__ = ["FMUComponent"]
 
-_STATUS = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
-
-# FMI type -> (type class, FMI 2 function suffix)
-_FMI2_TYPES = {"Real": ("Real", "Real"), "Integer": ("Integer", "Integer"),
-               "Enumeration": ("Integer", "Integer"), "Boolean": ("Boolean", "Boolean")}
-_FMI3_CLASS = {"Float64": "Real", "Float32": "Real", "Boolean": "Boolean", "Enumeration": "Integer",
-               **{t: "Integer" for t in ("Int8", "UInt8", "Int16", "UInt16", "Int32", "UInt32", "Int64", "UInt64")}}
-
-
-def _ctype(fmi_major: int, fmi_type: str):
-    if fmi_major == 2:
-        return {"Real": ctypes.c_double, "Integer": ctypes.c_int, "Enumeration": ctypes.c_int,
-                "Boolean": ctypes.c_int}[fmi_type]
-    from fmpy import fmi3
-
-    return getattr(fmi3, "fmi3Int64" if fmi_type == "Enumeration" else f"fmi3{fmi_type}")
-
-
-def _suffix(fmi_major: int, fmi_type: str) -> str:
-    if fmi_major == 2:
-        return _FMI2_TYPES[fmi_type][1]
-    return "Int64" if fmi_type == "Enumeration" else fmi_type
-
-
-_RAW = ctypes.CFUNCTYPE(ctypes.c_int)  # int f(...): no argtypes, every argument passed as a ctypes object
 _N_LOG = 3  # log messages quoted in a failure's reason (all of the last 20 are in FMUComponent.log)
-
-
-def _raw(dll, name: str):
-    """The C function ``name`` of ``dll`` as a prototype without argument conversion (returns the status)."""
-    return _RAW(ctypes.cast(getattr(dll, name), ctypes.c_void_p).value)
-
-
-class _Group:
-    """Value references of one FMI type with their positions in the master's vector.
-
-    ``args`` is the prebuilt argument tuple of the get/set functions: (instance, vrs, nvr, values) for
-    FMI 2, with nValues appended for FMI 3.
-    """
-
-    __slots__ = ("get", "set", "vrs", "n", "values", "view", "pos", "name", "args", "ctype", "major")
-
-    def __init__(self, fmu, major: int, fmi_type: str, vrs: Sequence[int], pos: Sequence[int]) -> None:
-        suffix = _suffix(major, fmi_type)
-        prefix = f"fmi{major}"
-        self.name = f"{prefix}Get{suffix}"
-        self.get = _raw(fmu.dll, f"{prefix}Get{suffix}")
-        self.set = _raw(fmu.dll, f"{prefix}Set{suffix}")
-        self.major = major
-        self.n = len(vrs)
-        self.vrs = (ctypes.c_uint * self.n)(*vrs)
-        self.ctype = _ctype(major, fmi_type)
-        self.values = (self.ctype * self.n)()
-        self.view = np.ctypeslib.as_array(self.values)
-        self.pos = np.asarray(pos, dtype=np.intp)
-        self.args = self.make_args(ctypes.c_void_p(fmu.component), self.values)
-
-    def make_args(self, inst: ctypes.c_void_p, values) -> tuple:
-        n = ctypes.c_size_t(self.n)
-        return (inst, self.vrs, n, values) if self.major == 2 else (inst, self.vrs, n, values, n)
-
-
-# ---- FMI 2 logging: one dispatcher for every FMU (fmpy's proxy keeps a single target) -------------
-_ROUTES: dict[int, weakref.ref] = {}
-_ENV_IDS = itertools.count(1)
-_DISPATCH2 = None  # the fmi2CallbackLoggerTYPE of _dispatch2, made on first use, never freed
-
-
-def _dispatch2(env, instance, status, category, message) -> None:
-    ref = _ROUTES.get(env or 0)
-    comp = None if ref is None else ref()
-    if comp is None:  # an FMU that does not pass its environment back: match the instance name
-        name = (instance or b"").decode(errors="replace")
-        live = [c for c in (r() for r in list(_ROUTES.values())) if c is not None and c.name == name]
-        comp = live[0] if len(live) == 1 else None
-    if comp is not None:
-        comp._record_log(status, message)
-
-
-def _logger2_callbacks(env_id: int):
-    """fmi2CallbackFunctions whose logger is the dispatcher and whose environment is ``env_id``."""
-    global _DISPATCH2
-    from fmpy import calloc, free
-    from fmpy.fmi2 import (
-        fmi2CallbackAllocateMemoryTYPE,
-        fmi2CallbackFreeMemoryTYPE,
-        fmi2CallbackFunctions,
-        fmi2CallbackLoggerTYPE,
-    )
-
-    if _DISPATCH2 is None:
-        _DISPATCH2 = fmi2CallbackLoggerTYPE(_dispatch2)
-    cb = fmi2CallbackFunctions()
-    cb.logger = _DISPATCH2
-    cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-    cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-    cb.componentEnvironment = ctypes.c_void_p(env_id)
-    try:
-        from fmpy.logging import addLoggerProxy
-
-        addLoggerProxy(ctypes.byref(cb))  # formats the FMU's printf-style messages, then calls _DISPATCH2
-    except Exception:  # noqa: BLE001,S110 -- raw (unformatted) messages are still logged
-        pass
-    return cb
 
 
 class FMUComponent(Component):
@@ -221,9 +126,9 @@ class FMUComponent(Component):
                 continue
             self._vars[v.name] = v
             if self._major == 2:
-                cls = _FMI2_TYPES.get(v.type, (v.type, None))[0]
+                cls = FMI2_TYPES.get(v.type, (v.type, None))[0]
             else:
-                cls = _FMI3_CLASS.get(v.type, v.type)
+                cls = FMI3_CLASS.get(v.type, v.type)
             unit = v.unit or (v.declaredType.unit if v.declaredType is not None else None)
             causality = v.causality if v.causality in ("input", "output", "parameter", "local") else "other"
             self.channels[v.name] = Channel(v.name, causality, cls, unit)
@@ -240,8 +145,8 @@ class FMUComponent(Component):
         self._log: collections.deque[str] = collections.deque(maxlen=20)
         self._fatal = False
         self._initialized = False
-        self._in_groups: list[_Group] = []
-        self._read_groups: list[_Group] = []
+        self._in_groups: list[TypeGroup] = []
+        self._read_groups: list[TypeGroup] = []
         self._bind([], [])
 
     def _array_error(self, name: str) -> TopologyError:
@@ -294,14 +199,14 @@ class FMUComponent(Component):
         return f"; FMU log: {' | '.join(tail)}" if tail else ""
 
     def _fail(self, function: str, status: int, t: float | None) -> None:
-        label = _STATUS[status] if 0 <= status < len(_STATUS) else str(status)
+        label = STATUS_NAMES[status] if 0 <= status < len(STATUS_NAMES) else str(status)
         if status == 4:
             self._fatal = True
         raise CosimError(f"{function} returned fmi{self._major}{label}{self._log_tail()}", component=self.name,
                          time=t)
 
     def _record_log(self, status, message) -> None:
-        self._log.append(f"[{_STATUS[status] if 0 <= status < 6 else status}] "
+        self._log.append(f"[{STATUS_NAMES[status] if 0 <= status < 6 else status}] "
                          f"{(message or b'').decode(errors='replace')}")
 
     def _logger3(self, env, status, category, message) -> None:
@@ -341,9 +246,8 @@ class FMUComponent(Component):
         try:
             if self._major == 2:
                 fmu = self._fmu = FMU2Slave(**kw)
-                self._env_id = next(_ENV_IDS)
-                _ROUTES[self._env_id] = weakref.ref(self)
-                cb = self._callbacks = _logger2_callbacks(self._env_id)
+                self._env_id = route_fmi2_logs(self)
+                cb = self._callbacks = fmi2_logger_callbacks(self._env_id)
                 fmu.instantiate(callbacks=cb)
                 fmu.setupExperiment(startTime=start_time, stopTime=stop_time)
                 self._apply_parameters()
@@ -378,8 +282,8 @@ class FMUComponent(Component):
 
     def _make_groups(self) -> None:
         fmu = self._fmu
-        self._in_groups = [_Group(fmu, self._major, t, vrs, pos) for t, vrs, pos in self._in_plan]
-        self._read_groups = [_Group(fmu, self._major, t, vrs, pos) for t, vrs, pos in self._read_plan]
+        self._in_groups = [TypeGroup(fmu, self._major, t, vrs, pos) for t, vrs, pos in self._in_plan]
+        self._read_groups = [TypeGroup(fmu, self._major, t, vrs, pos) for t, vrs, pos in self._read_plan]
         # a single float64 read group in natural order: return its numpy view directly
         g = self._read_groups
         self._read_direct = (len(g) == 1 and g[0].view.dtype == np.float64
@@ -389,7 +293,7 @@ class FMUComponent(Component):
         self._in_direct = len(gi) == 1 and np.array_equal(gi[0].pos, np.arange(self._n_in))
         self._inst = ctypes.c_void_p(fmu.component)
         self._tc, self._hc = ctypes.c_double(0.0), ctypes.c_double(0.0)
-        self._dostep = _raw(fmu.dll, f"fmi{self._major}DoStep")
+        self._dostep = raw_function(fmu.dll, f"fmi{self._major}DoStep")
         if self._major == 3:
             self._flags = [ctypes.c_bool() for _ in range(3)]
             self._last = ctypes.c_double()
@@ -545,7 +449,7 @@ class FMUComponent(Component):
         if terminate:
             # the last successful time, clamped to the step (an FMU that leaves it unset ends the run at t)
             reached = min(max(self._last.value, t), t + h)
-            raise StopRequest(f"fmi3DoStep returned fmi3{_STATUS[st]} with terminateSimulation{self._log_tail()}",
+            raise StopRequest(f"fmi3DoStep returned fmi3{STATUS_NAMES[st]} with terminateSimulation{self._log_tail()}",
                               component=self.name, time=reached)
 
     def _discarded2(self, t: float, h: float) -> None:
@@ -553,13 +457,13 @@ class FMUComponent(Component):
         dll = self._fmu.dll
         flag, when = ctypes.c_int(0), ctypes.c_double(t)
         try:  # fmi2StatusKind: 2 = fmi2LastSuccessfulTime, 3 = fmi2Terminated
-            st = _raw(dll, "fmi2GetBooleanStatus")(self._inst, ctypes.c_int(3), ctypes.byref(flag))
+            st = raw_function(dll, "fmi2GetBooleanStatus")(self._inst, ctypes.c_int(3), ctypes.byref(flag))
         except AttributeError:  # not exported: cannot tell a termination, so it is a failure
             return
         if st > 1 or not flag.value:
             return
         try:
-            if _raw(dll, "fmi2GetRealStatus")(self._inst, ctypes.c_int(2), ctypes.byref(when)) > 1:
+            if raw_function(dll, "fmi2GetRealStatus")(self._inst, ctypes.c_int(2), ctypes.byref(when)) > 1:
                 when.value = t
         except AttributeError:
             when.value = t
@@ -580,7 +484,7 @@ class FMUComponent(Component):
             if fmu is not None:
                 fmu.freeLibrary()
         finally:
-            _ROUTES.pop(getattr(self, "_env_id", 0), None)
+            drop_fmi2_logs(getattr(self, "_env_id", 0))
             unzip, self._unzip = self._unzip, None
             if unzip:
                 shutil.rmtree(unzip, ignore_errors=True)

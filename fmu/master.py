@@ -36,7 +36,6 @@ from __future__ import annotations
 import ctypes
 import math
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
@@ -45,106 +44,15 @@ from .components import Component, StopRequest, as_index
 from .errors import CosimError, TopologyError
 from .progress import ProgressBar
 from .recording import Recording
+from .topology import RTOL, Connection, find_cycle, split_signal, stable_order, step_ratio
 
-__all__ = ["Master", "Connection", "Scheme"]
+__all__ = ["Master", "Connection", "Scheme", "split_signal"]
 
 Scheme = Literal["jacobi", "gauss-seidel"]
-_RTOL = 1e-9  # relative tolerance on "H / h is an integer" and "T / H is an integer"
-
-
-@dataclass(frozen=True)
-class Connection:
-    """One connection ``src -> dst`` as given, with the scalar channels it resolves to.
-
-    ``factor`` and ``offset`` (in the destination's unit) define ``dst = factor * src + offset``;
-    1 and 0 (the default) are a plain copy.
-    """
-
-    src: str
-    dst: str
-    src_channels: tuple[str, ...]
-    dst_channels: tuple[str, ...]
-    factor: float = 1.0
-    offset: float = 0.0
-
-    @property
-    def transformed(self) -> bool:
-        return self.factor != 1.0 or self.offset != 0.0
-
-    @property
-    def src_component(self) -> str:
-        return self.src.split(".", 1)[0]
-
-    @property
-    def dst_component(self) -> str:
-        return self.dst.split(".", 1)[0]
 
 
 def _a(word: str) -> str:
     return f"{'an' if word[:1] in 'aeiou' else 'a'} {word}"
-
-
-def _ratio(big: float, small: float) -> int | None:
-    """``big / small`` if it is an integer to relative tolerance _RTOL, else None."""
-    r = big / small
-    n = round(r)
-    if n >= 1 and abs(r - n) <= _RTOL * n:
-        return int(n)
-    return None
-
-
-def _stable_order(nodes: Sequence[str], edges: Iterable[tuple[str, str]], *, break_cycles: bool):
-    """Kahn's algorithm with ties broken by position in ``nodes``.
-
-    Returns (order, stuck): ``stuck`` is the set of nodes left in cycles when ``break_cycles`` is
-    false (then ``order`` is partial), else empty.
-    """
-    succ: dict[str, list[str]] = {n: [] for n in nodes}
-    indeg = dict.fromkeys(nodes, 0)
-    for a, b in set(edges):
-        if a != b:
-            succ[a].append(b)
-            indeg[b] += 1
-    remaining = list(nodes)
-    order = []
-    while remaining:
-        pick = next((n for n in remaining if indeg[n] == 0), None)
-        if pick is None:
-            if not break_cycles:
-                return order, set(remaining)
-            pick = remaining[0]
-        remaining.remove(pick)
-        order.append(pick)
-        for b in succ[pick]:
-            indeg[b] -= 1
-    return order, set()
-
-
-def _find_cycle(succ: dict[tuple[str, str], list[tuple[str, str]]]) -> list[tuple[str, str]] | None:
-    """A cycle in a directed graph (iterative DFS), as a node list, or None."""
-    color: dict = {}
-    for root in succ:
-        if color.get(root):
-            continue
-        stack = [(root, iter(succ.get(root, ())))]
-        path = [root]
-        color[root] = 1
-        while stack:
-            node, it = stack[-1]
-            nxt = next(it, None)
-            if nxt is None:
-                color[node] = 2
-                stack.pop()
-                path.pop()
-                continue
-            c = color.get(nxt, 0)
-            if c == 1:
-                return path[path.index(nxt):] + [nxt]
-            if c == 0:
-                color[nxt] = 1
-                path.append(nxt)
-                stack.append((nxt, iter(succ.get(nxt, ()))))
-    return None
 
 
 _ADV, _READ, _FEED = 0, 1, 2  # kinds of the operations of one macro step
@@ -198,7 +106,7 @@ class Master:
         if component.name in self._components:
             raise TopologyError(f"a component named '{component.name}' was already added", component=component.name)
         h = self.step if component.step is None else component.step
-        if _ratio(self.step, h) is None:
+        if step_ratio(self.step, h) is None:
             raise TopologyError(
                 f"component step {h:.10g} s does not divide the macro step {self.step:.10g} s "
                 f"(ratio {self.step / h:.10g})", component=component.name)
@@ -206,9 +114,7 @@ class Master:
         return component
 
     def _split(self, signal: str) -> tuple[Component, str]:
-        if not isinstance(signal, str) or "." not in signal:
-            raise TopologyError(f"signal must be 'component.variable', got {signal!r}")
-        cname, var = signal.split(".", 1)
+        cname, var = split_signal(signal)
         comp = self._components.get(cname)
         if comp is None:
             raise TopologyError(f"unknown component '{cname}' in {signal!r}; components: "
@@ -277,7 +183,7 @@ class Master:
             for out, deps in comp.feedthrough.items():
                 for d in deps:
                     succ.setdefault((comp.name, d), []).append((comp.name, out))
-        cycle = _find_cycle(succ)
+        cycle = find_cycle(succ)
         if cycle:
             names = list(dict.fromkeys(c for c, _ in cycle))
             raise TopologyError(
@@ -294,7 +200,7 @@ class Master:
             ft = src.ft_outputs()
             if any(c in ft for c in con.src_channels):
                 edges.append((con.src_component, con.dst_component))
-        order, stuck = _stable_order(names, edges, break_cycles=False)
+        order, stuck = stable_order(names, edges, break_cycles=False)
         if stuck:
             self._check_algebraic_loops()
             raise TopologyError(
@@ -312,7 +218,7 @@ class Master:
                                     f"got {list(self.order)}")
             return list(self.order)
         edges = [(c.src_component, c.dst_component) for c in self._connections]
-        return _stable_order(names, edges, break_cycles=True)[0]
+        return stable_order(names, edges, break_cycles=True)[0]
 
     def check(self) -> None:
         """Validate the whole system (algebraic loops, order); raises TopologyError. Run calls it."""
@@ -395,11 +301,11 @@ class Master:
         if on_error not in ("raise", "return"):
             raise TopologyError(f"on_error must be 'raise' or 'return', got {on_error!r}")
         span = float(stop_time) - float(start_time)
-        n_macro = _ratio(span, H) if span > 0 else None
+        n_macro = step_ratio(span, H) if span > 0 else None
         if n_macro is None:
             raise TopologyError(f"stop_time - start_time = {span:.10g} s must be a positive multiple of "
                                 f"the macro step {H:.10g} s")
-        m_rec = 1 if every is None else _ratio(float(every), H)
+        m_rec = 1 if every is None else step_ratio(float(every), H)
         if m_rec is None:
             raise TopologyError(f"every = {every!r} s must be a positive multiple of the macro step {H:.10g} s")
         self.check()
@@ -429,7 +335,7 @@ class Master:
                                        np.array([pos[b] for b in con.dst_channels], dtype=np.intp)))
         for j, c in enumerate(comps):
             h = H if c.step is None else c.step
-            c._n_sub = _ratio(H, h)
+            c._n_sub = step_ratio(H, h)
             c._h = h
             c._bind(inputs[j], list(reads[j]))
 
@@ -542,7 +448,7 @@ class Master:
             return ops, meta
 
         stops: list[StopRequest] = []
-        tol = _RTOL * H
+        tol = RTOL * H
 
         def finish_step(ops, meta, req: StopRequest, t1: float) -> bool:
             """After ``req`` from a component's step: run the rest of the macro step (other requests are
