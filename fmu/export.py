@@ -57,23 +57,20 @@ Names
     octal escape. ``model_identifier`` (a C identifier) names the shared library; ``model_name``
     (the safe name set) and ``description`` (no control characters) go only into the XML, escaped.
 
-Accuracy and speed (measured on the 77-DOF benchmark plant, 0.01 s)
-    States agree with :meth:`structures.DiscretePlant.simulate` to 3e-13 relative or better over 60 s
-    of white-noise wind with switching damping; the absolute accelerations to 6.5e-10 relative.
-    The accelerations are ill-conditioned sums (about 2e6 times larger terms than the result),
-    so round-off in the states shows there: against an extended-precision run, the FMU's
-    accelerations are off by about 3-4e-10 and numpy's by 3.2e-10. The C sums every matrix
-    row in index order in small groups (neighbouring floors cancel within one running sum) and
-    steps in increment form ``x + ((Phi - I) x + u)``; a plain SIMD dot product doubled the
-    error. Under a 1 m/s^2 white-noise ground acceleration the absolute accelerations are worse
-    conditioned: numpy 1.8e-9 and the FMU 1.3e-9 off an extended-precision run, up to 3e-9 apart
-    (tests/test_fmu_base_excitation.py); displacements and velocities stay within 1e-12. One internal step takes about 3 us; fmpy's per-call overhead dominates when a Python
-    master steps it.
+Accuracy
+    The C follows :meth:`structures.DiscretePlant.simulate` to rounding; the absolute accelerations
+    are ill-conditioned sums (terms far larger than the result), so the C sums every matrix row in
+    index order in small groups (neighbouring floors cancel within one running sum) and steps in
+    increment form ``x + ((Phi - I) x + u)``. The agreement figures are in ``docs/decisions.md``
+    (fmu) and asserted by ``tests/test_fmu_export.py`` and ``tests/test_fmu_base_excitation.py``.
 
-The C is split into a core shared by both FMI versions (``plant_core.c``: phases, variables,
-stepper, FMU state), a thin wrapper per version (``plant_fmi2.c`` / ``plant_fmi3.c``), generated
-stubs for the remaining functions of the standard (``plant_stubs.c``, they log and return an
-error) and the generated data (``plant_sizes.h``, ``plant_data.h``).
+The C is split into a core shared by both FMI versions (``plant_core.c`` on the core interface
+``fmu_core.h`` with the lifecycle, variable checks and FMU state of ``fmu_lifecycle.inc``: variables,
+stepper), a thin wrapper per version (``plant_fmi2.c`` / ``plant_fmi3.c`` with
+``fmu_state_calls.inc``), generated stubs for the remaining functions of the standard
+(``plant_stubs.c``, they log and return an error) and the generated ``fmu_model.h`` (the core the
+wrapper serves), ``plant_sizes.h`` and ``plant_data.h``; :func:`fmu.writer.core_sources` assembles
+them and :func:`fmu.writer.model_description` writes the model description.
 """
 
 from __future__ import annotations

@@ -4,7 +4,7 @@ Transfers are vectorised: at bind time the connected value references are groupe
 preallocated ctypes arrays; one ``fmi2GetReal`` / ``fmi3GetFloat64`` (etc.) call per type moves all of
 them, and numpy views of those arrays avoid per-scalar Python work. The raw C functions are called
 directly (their status checked here), not fmpy's wrappers, through prototypes without ``argtypes`` and
-with every argument prebuilt as a ctypes object (argument conversion was most of a call's cost). When
+with every argument prebuilt as a ctypes object (:mod:`fmu.fmi_calls`). When
 an FMU's Real inputs all come, in order, from one contiguous run of another component's reads, the
 ``fmi2SetReal`` / ``fmi3SetFloat64`` call reads them in place from that component's array (no copy).
 

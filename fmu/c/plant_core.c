@@ -174,8 +174,7 @@ static void store_var(PlantInstance *p, unsigned int r, double v) {
  * y[i] += (a0 v0 + a1 v1) + (a2 v2 + a3 v3). Every y[i] is summed in index order in small groups,
  * which keeps the partial sums small (the rows of the plant's matrices cancel mostly between
  * neighbouring entries, i.e. adjacent floors), and the inner loop vectorises across rows without
- * reassociation. Interleaved per-row accumulators (the usual SIMD dot product) doubled the
- * rounding error of the accelerations in our measurements. */
+ * reassociation (docs/decisions.md, fmu: why not the usual SIMD dot product). */
 static void gemv_cols(const double *A, const double *v, int nr, int nc, double *y) {
     int i, j;
     for (i = 0; i < nr; i++) y[i] = 0.0;
