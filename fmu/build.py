@@ -1,6 +1,7 @@
 """Compile C sources into a Co-Simulation FMU (FMI 2.0 or 3.0) with gcc.
 
-:func:`build_fmu` is the low-level packer used by the plant exporter and by the tests' small FMUs:
+:func:`build_fmu` is the low-level packer used by the exporters (with the toolkit :mod:`fmu.writer`) and by
+the tests' small FMUs:
 
 - The caller provides the complete ``modelDescription.xml`` text and the C sources (a mapping from
   relative file name to text; ``.c`` files are compiled, every other file, e.g. headers, is only
@@ -23,7 +24,7 @@
 - fmpy's ``FMU2Slave`` / ``FMU3Slave`` look up *every* ``fmi2*`` / ``fmi3*`` function of the
   Co-Simulation interface when they load the library (an ``AttributeError`` if one is missing), so
   define them all; stubs returning ``fmi2Error`` / ``fmi3Error`` are fine for unused ones
-  (``tests/fmu_testlib.py:stubs_c`` generates them from the ``...TYPE`` typedefs of
+  (:func:`fmu.writer.c_stubs` generates them from the ``...TYPE`` typedefs of
   ``fmi2FunctionTypes.h`` / ``fmi3FunctionTypes.h``).
 - Errors are :class:`fmu.errors.FMUBuildError` (a :class:`fmu.errors.CosimError`): gcc missing
   ("gcc not found on PATH"), a compile error (the message holds the gcc command and its stderr),
