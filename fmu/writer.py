@@ -305,8 +305,8 @@ def core_sources(fmi_version: FMIVersion, *, core_header: str, core_files: Seque
     """The C sources of an FMU on the core interface ``fmu/c/fmu_core.h``, file name -> text.
 
     The FMI wrapper of ``fmi_version`` (:data:`CORE_WRAPPERS`) with its ``fmu_state_calls.inc``,
-    ``fmu_core.h``, ``fmu_lifecycle.inc``, the model's ``core_files`` (read from ``fmu/c``), a generated ``fmu_model.h`` that includes
-    ``core_header`` (the wrappers include it) and the stubs ``stubs_name`` of the functions the
+    ``fmu_core.h``, ``fmu_lifecycle.inc``, the model's ``core_files`` (read from ``fmu/c``), a
+    generated ``fmu_model.h`` that includes ``core_header`` (the wrappers include it) and the stubs ``stubs_name`` of the functions the
     wrapper leaves out (they report through ``plant_unsupported``). The caller adds its generated
     headers (sizes, data).
 
@@ -411,7 +411,8 @@ _BAD_TEXT = re.compile("[\x00-\x1f\x7f-\x9f\ud800-\udfff\ufffe\uffff]")
 
 
 def check_description(description: object) -> None:
-    """``description`` is None or a str without the characters of ``_BAD_TEXT``."""
+    """``description`` is None or a str without control characters (U+0000-U+001F, U+007F-U+009F),
+    surrogates and U+FFFE, U+FFFF, else :class:`~fmu.errors.PlantExportError` naming the first one."""
     if description is None:
         return
     if not isinstance(description, str):
