@@ -2,7 +2,8 @@
 
 * :mod:`~scenarios.controllers.registry`: :class:`ControllerKind` (a kind's fields are its scenario keys),
   :data:`CONTROLLER_KINDS`, :func:`register`, :class:`BuildContext`, :class:`Built`;
-* :mod:`~scenarios.controllers.damping`: the components (passive, groundhook, probe, SMPC on an SDE, sensors);
+* :mod:`~scenarios.controllers.damping`: :class:`DampingController`, the base of the damping components, and the
+  components (passive, groundhook, probe, SMPC on an SDE, sensors);
 * :mod:`~scenarios.controllers.kinds`: ``passive``, ``groundhook``, ``paper_smpc``;
 * :mod:`~scenarios.controllers.predictive`: ``lq`` and ``smpc`` on the output-only predictor;
 * :mod:`~scenarios.controllers.clipped_lqg`: ``clipped_lqg``, the full-knowledge reference;
@@ -12,12 +13,19 @@
 
 from . import fmu_kind, kinds, mr_voltage, predictive  # noqa: F401 -- registers the kinds
 from .clipped_lqg import ClippedLQGDamping, ClippedLQGDesign, design_clipped_lqg, reduce_plant
-from .damping import GroundhookDamping, PassiveDamping, RandomDampingProbe, Sensors, SMPCDamping
+from .damping import (
+           DampingController,
+           GroundhookDamping,
+           PassiveDamping,
+           RandomDampingProbe,
+           Sensors,
+           SMPCDamping,
+)
 from .predictive import PredictorDamping
 from .registry import CONTROLLER_KINDS, BuildContext, Built, ControllerKind, parse_controller, register
 from .shaping import ComponentFit, LoadShaping, fit_load_shaping
 
 __all__ = ["CONTROLLER_KINDS", "BuildContext", "Built", "ClippedLQGDamping", "ClippedLQGDesign", "ComponentFit",
-           "ControllerKind", "GroundhookDamping", "LoadShaping", "PassiveDamping", "PredictorDamping",
+           "ControllerKind", "DampingController", "GroundhookDamping", "LoadShaping", "PassiveDamping", "PredictorDamping",
            "RandomDampingProbe", "SMPCDamping", "Sensors", "design_clipped_lqg", "fit_load_shaping", "parse_controller",
            "reduce_plant", "register"]

@@ -68,7 +68,7 @@ import structures as st
 from fmu import Port
 
 from ..errors import ScenarioError
-from .damping import _OncePerInstant
+from .damping import DampingController
 from .shaping import LoadShaping, fit_load_shaping
 
 __all__ = ["ClippedLQGDamping", "ClippedLQGDesign", "design_clipped_lqg", "reduce_plant"]
@@ -504,7 +504,7 @@ def design_clipped_lqg(plant: st.Plant, *, load_sample=None, dt_load: float | No
         output_rms=out_rms, u_ref=u_ref, eig_regulator=eig_reg, eig_estimator=eig_est)
 
 
-class ClippedLQGDamping(_OncePerInstant):
+class ClippedLQGDamping(DampingController):
     """The clipped-LQG reference as a co-simulation component (full knowledge of the model: a reference).
 
     Input ports named after ``design.sensors`` (their units), output ``c_cmd`` (N s/m). At the instants
@@ -560,15 +560,10 @@ class ClippedLQGDamping(_OncePerInstant):
 
     def reset(self, t):
         self._x = np.zeros(self.design.n_states)  # a-priori estimate for the next control instant
-        self._t0 = t
         self._held = self.c_nominal
         self._solved_at = None
         self._snapshot = None
         self.estimates = []
-
-    def _is_control_instant(self, t) -> bool:
-        k = (t - self._t0) / self.period
-        return abs(k - round(k)) < 1e-6
 
     def undo(self, t):
         if self._solved_at == t and self._snapshot is not None:
@@ -599,10 +594,10 @@ class ClippedLQGDamping(_OncePerInstant):
 
     def observe(self, t):
         """Before the switch-on: follow the plant under the passive damping it commands meanwhile."""
-        if self._is_control_instant(t):
-            self._update(t, float(getattr(self, "_c_before", self.c_nominal)))
+        if self.on_grid(t):
+            self._update(t, self.c_before)
 
     def command(self, t):
-        if not self._is_control_instant(t):
+        if not self.on_grid(t):
             return self._held
         return self._update(t, None)

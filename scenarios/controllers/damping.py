@@ -31,7 +31,7 @@ from fmu import Port, PythonComponent
 
 from ..errors import ScenarioError
 
-__all__ = ["GroundhookDamping", "PassiveDamping", "RandomDampingProbe", "SMPCDamping", "Sensors"]
+__all__ = ["DampingController", "GroundhookDamping", "PassiveDamping", "RandomDampingProbe", "SMPCDamping", "Sensors"]
 
 
 def _finite(value, name: str, *, minimum: float | None = None) -> float:
@@ -56,12 +56,37 @@ def _rng(seed) -> np.random.Generator:
     return seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
 
 
-class _OncePerInstant(PythonComponent):
-    """Feedthrough controller whose command is computed once per time instant and input values
-    (``compute_outputs`` may be called several times per instant by the master; a controller with a
-    state, like the SMPC's warm start, must not advance twice)."""
+class DampingController(PythonComponent):
+    """Base of the damping controllers: a component whose output ``c_cmd`` (N s/m) is computed once per instant.
+
+    A subclass implements :meth:`command` (the damping at instant ``t`` from the input ports ``self.u``) and,
+    as needed, the hooks :meth:`reset` (restore the initial state before a run), :meth:`observe` (see the
+    inputs before the switch-on) and :meth:`undo` (forget the last command before it is redone).
+
+    * **Once per instant.** The master may call ``compute_outputs`` several times per instant (its
+      Gauss-Seidel iterations); the command is recomputed only when the instant or the input values change,
+      and when the same instant comes again with new inputs :meth:`undo` runs first, so a controller with a
+      state (an SMPC's warm start, a filter, a history) does not advance twice. The inputs are direct
+      feedthrough of ``c_cmd``; a controller without inputs outputs its command of ``t + h`` after each step.
+    * **Switch-on at the end of the warm-up.** :meth:`switch_on` makes it command a given damping (the
+      passive TMD's) until ``t_on`` and its own law from then on; before ``t_on`` it receives its inputs
+      through :meth:`observe`, so a controller with memory starts with a full history (the main job's
+      stationary warm-up).
+    * **Own sampling.** A controller with its own interval sets ``period`` (s); :meth:`on_grid` tells its
+      sampling instants ``t0 + k period`` (``t0`` the start of the run, kept by :meth:`initialize`).
+
+    Parameters
+    ----------
+    name : str
+        Component name (``"ctrl"`` in a run).
+    inputs : sequence of fmu.Port
+        Input ports (sensor signals), each a direct feedthrough of ``c_cmd``.
+    step : float, optional
+        Own step of the component, s (default the master's).
+    """
 
     outputs = (Port("c_cmd", unit="N.s/m"),)
+    period: float | None = None
 
     def __init__(self, name, *, inputs=(), step=None):
         ft = {"c_cmd": tuple(p.name for p in inputs)} if inputs else {}
@@ -79,11 +104,24 @@ class _OncePerInstant(PythonComponent):
         self._t_on = float(t_on)
         self._c_before = _finite(c_before, "c_before", minimum=0.0)
 
+    @property
+    def c_before(self) -> float:
+        """The damping commanded before the switch-on, N s/m (0 until :meth:`switch_on` is called)."""
+        return self._c_before
+
     def is_on(self, t: float) -> bool:
+        """Whether the controller's own law commands at ``t`` (s): from the switch-on time on."""
         return t >= self._t_on - 1e-9
+
+    def on_grid(self, t: float) -> bool:
+        """Whether ``t`` (s) is one of the controller's sampling instants ``t0 + k period`` (within 1e-6 of a
+        period; ``t0`` the start of the run)."""
+        k = (t - self._t0) / self.period
+        return abs(k - round(k)) < 1e-6
 
     def initialize(self, t):
         self._t_done = None
+        self._t0 = t
         self.reset(t)
         if not self.inputs:
             self.y["c_cmd"] = self._command(t)
@@ -101,6 +139,7 @@ class _OncePerInstant(PythonComponent):
         """Restore the initial state before a run."""
 
     def command(self, t: float) -> float:
+        """The damping command at ``t`` (s), N s/m, from the inputs ``self.u`` of that instant."""
         raise NotImplementedError
 
     def _key(self, t):
@@ -122,7 +161,11 @@ class _OncePerInstant(PythonComponent):
             self.y["c_cmd"] = self._command(t + h)
 
 
-class PassiveDamping(_OncePerInstant):
+#: The former private name of :class:`DampingController`, kept for one release.
+_OncePerInstant = DampingController
+
+
+class PassiveDamping(DampingController):
     """A constant damping command.
 
     Parameters
@@ -140,7 +183,7 @@ class PassiveDamping(_OncePerInstant):
         return self.c
 
 
-class GroundhookDamping(_OncePerInstant):
+class GroundhookDamping(DampingController):
     """On-off velocity-based groundhook control of a semi-active TMD.
 
     ``c = c_max`` if ``v_tmd * (v_tmd - v_floor) >= 0`` else ``c_min``: the damper then pushes the TMD
@@ -170,7 +213,7 @@ class GroundhookDamping(_OncePerInstant):
         return self.c_max if v_tmd * (v_tmd - v_floor) >= 0.0 else self.c_min
 
 
-class RandomDampingProbe(_OncePerInstant):
+class RandomDampingProbe(DampingController):
     """Random damping levels, uniform in ``[c_min, c_max]``, each held for ``hold`` seconds.
 
     Parameters
@@ -197,7 +240,6 @@ class RandomDampingProbe(_OncePerInstant):
     def reset(self, t):
         self._gen = _rng(self._seed)
         self._levels = []
-        self._t0 = t
 
     def command(self, t):
         k = int(math.floor((t - self._t0) / self.hold + 1e-9))
@@ -206,7 +248,7 @@ class RandomDampingProbe(_OncePerInstant):
         return self._levels[k]
 
 
-class SMPCDamping(_OncePerInstant):
+class SMPCDamping(DampingController):
     """Stochastic MPC of the damping on an identified SDE of measured states.
 
     The SDE's states are the input ports ``states`` (in that order, the order used in training) and its
@@ -257,13 +299,8 @@ class SMPCDamping(_OncePerInstant):
         self.controller.reset()
         self.steps = []
         self._snapshot = None
-        self._t0 = t
         self._held = self.c_nominal
         self._solved_at = None
-
-    def _is_control_instant(self, t) -> bool:
-        k = (t - self._t0) / self.period
-        return abs(k - round(k)) < 1e-6
 
     def undo(self, t):
         if self._snapshot is not None and self._solved_at == t:
@@ -272,7 +309,7 @@ class SMPCDamping(_OncePerInstant):
             self._held = self._held_before
 
     def command(self, t):
-        if not self._is_control_instant(t):
+        if not self.on_grid(t):
             return self._held
         self._snapshot, self._held_before, self._solved_at = self.controller.get_state(), self._held, t
         x = np.array([self.u[s] for s in self._states])

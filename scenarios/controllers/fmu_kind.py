@@ -33,13 +33,13 @@ from fmu import Port
 
 from ..errors import ScenarioError
 from . import kinds, predictive  # noqa: F401 -- the built-in kinds register first (listed before this one)
-from .damping import _OncePerInstant
+from .damping import DampingController
 from .registry import BuildContext, Built, ControllerKind, key, register
 
 __all__ = ["FMUCommand", "FMUController"]
 
 
-class FMUCommand(_OncePerInstant):
+class FMUCommand(DampingController):
     """Passes the input ``cmd`` (the FMU's command, N s/m) on as ``c_cmd`` once switched on (before:
     ``c_before``, see :meth:`switch_on`)."""
 

@@ -33,13 +33,14 @@ import numpy as np
 from masmpc import ControlError
 
 from ..errors import ScenarioError
-from .damping import PassiveDamping, _OncePerInstant
+from ..gate import GATE_SECONDS, predicted_ratios
+from .damping import DampingController, PassiveDamping
 from .registry import BuildContext, Built, ControllerKind, key, register
 
 __all__ = ["PredictorDamping", "LQ", "PredictorSMPCKind"]
 
 
-class PredictorDamping(_OncePerInstant):
+class PredictorDamping(DampingController):
     """A damping law on an output-only linear predictor whose state is made of measurements.
 
     Every ``predictor.dt`` (a multiple of the master's step) it appends the measured outputs to its history,
@@ -78,7 +79,6 @@ class PredictorDamping(_OncePerInstant):
         super().__init__(name, inputs=tuple(_port(s) for s in self._sensors))
 
     def reset(self, t):
-        self._t0 = t
         self._Y: list[np.ndarray] = []
         self._U: list[float] = []
         self._ybuf: dict[float, np.ndarray] = {}  # measured outputs per master instant since the last sample
@@ -87,13 +87,9 @@ class PredictorDamping(_OncePerInstant):
         self._held = self.c_nominal
         self.commands: list[float] = []
 
-    def _is_sample(self, t) -> bool:
-        k = (t - self._t0) / self.period
-        return abs(k - round(k)) < 1e-6
-
     def _sample(self, t, c_of):
         y = np.array([self.u[s] for s in self._sensors])
-        if not self._is_sample(t):
+        if not self.on_grid(t):
             self._ybuf[t] = y
             return self._held
         if self._t_last == t:  # the same instant again with new inputs: forget its sample
@@ -129,7 +125,7 @@ class PredictorDamping(_OncePerInstant):
         return self.law(self._state(), y)
 
     def observe(self, t):
-        self._sample(t, lambda y: self._c_before)
+        self._sample(t, lambda y: self.c_before)
 
     def command(self, t):
         return self._sample(t, self._law)
@@ -253,7 +249,7 @@ class PredictorSMPCKind(ControllerKind):
         """The SMPC's own cross-fitted check (as the ``lq`` gate does for its designs, see
         :mod:`scenarios.training`): the SMPC designed on one half-model of the deployed order has its closed
         loop predicted on the other half's model, both directions, on ``_SMPC_GATE_STARTS`` windows of
-        ``_GATE_SECONDS``; it is deployed if the mean predicted ratio to passive is below ``1 - gate``.
+        ``GATE_SECONDS``; it is deployed if the mean predicted ratio to passive is below ``1 - gate``.
         The default ``lq`` design of the same half is predicted on the same windows and innovations, for the
         record. Why a check at all: under white floor forces, SMPC designs on models that passed the LQ gate
         were 1.04-1.34 of passive on the plant without a terminal cost (3 of 3 deployed seeds); with it, a
@@ -261,8 +257,6 @@ class PredictorSMPCKind(ControllerKind):
         again 8 of 30 s (on that draw: 1.007 of passive, predicted 1.005 / 0.808). Requiring both halves below
         ``1 - gate``, or below 1.02, refused the stroke-limited SMPC on the across-wind draws (e.g. 1.013 /
         0.953) where the must-hold needs it deployed."""
-        from scenarios.training import _GATE_SECONDS, predicted_ratios
-
         p = model.order
         decision = model.default_decision
         rho = decision.rho if decision is not None and decision.rho is not None else LQ.rho
@@ -277,12 +271,12 @@ class PredictorSMPCKind(ControllerKind):
                                            for c, zk in zip(ctrls, z, strict=True)])
             K = np.asarray(lq.design(model, rho, predictor=model.halves[p][side]).K)[0]
             r = predicted_ratios([model.halves[p][1 - side]], [(p, K), (p, factory)], model, seed=100 * side,
-                                 n_starts=_SMPC_GATE_STARTS, longest=_GATE_SECONDS)[0]
+                                 n_starts=_SMPC_GATE_STARTS, longest=GATE_SECONDS)[0]
             pairs.append((float(r[0]), float(r[1])))
         mean, worst = float(np.mean([sm for _q, sm in pairs])), max(sm for _q, sm in pairs)
         txt = (f"smpc on order {p}: cross-fitted predicted ratios to passive {pairs[0][1]:.3f}, {pairs[1][1]:.3f} "
                f"(the lq design's {pairs[0][0]:.3f}, {pairs[1][0]:.3f} on the same {_SMPC_GATE_STARTS} windows of "
-               f"{_GATE_SECONDS:g} s)")
+               f"{GATE_SECONDS:g} s)")
         if mean < 1.0 - model.gate:
             return True, f"{txt}, mean {mean:.3f}"
         return False, f"{txt}: mean {mean:.3f}, worst {worst:.3f} (mean below {1.0 - model.gate:g} needed)"
