@@ -139,8 +139,7 @@ def predictor_data(y: np.ndarray, c: np.ndarray, *, c_nominal: float, sv_weights
         input built from later measurements (e.g. the force averaged over the coming interval) or from a
         fresher stroke velocity than the outputs carry would leak information about ``y_{k+1}`` into the
         input whenever the probe's mean damping differs from ``c_nominal`` (it does: the levels are uniform
-        in the bounds), and the fit would credit the damper with an effect it does not have (measured: on a
-        record where the damping has no effect, the gate then predicted gains of 10-30 %).
+        in the bounds), and the fit would credit the damper with an effect it does not have.
     """
     y = np.asarray(y, dtype=float)
     c = np.asarray(c, dtype=float)

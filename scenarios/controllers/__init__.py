@@ -6,20 +6,22 @@
   components (passive, groundhook, probe, SMPC on an SDE, sensors);
 * :mod:`~scenarios.controllers.kinds`: ``passive``, ``groundhook``, ``paper_smpc``;
 * :mod:`~scenarios.controllers.predictive`: ``lq`` and ``smpc`` on the output-only predictor;
-* :mod:`~scenarios.controllers.clipped_lqg`: ``clipped_lqg``, the full-knowledge reference;
+* :mod:`~scenarios.controllers.clipped_lqg_design`, :mod:`~scenarios.controllers.clipped_lqg`: the design of
+  ``clipped_lqg``, the full-knowledge reference, and its component;
 * :mod:`~scenarios.controllers.fmu_kind`: ``fmu``, an external FMU as the controller;
 * :mod:`~scenarios.controllers.mr_voltage`: ``mr_voltage``, an MR damper at a constant voltage.
 """
 
 from . import fmu_kind, kinds, mr_voltage, predictive  # noqa: F401 -- registers the kinds
-from .clipped_lqg import ClippedLQGDamping, ClippedLQGDesign, design_clipped_lqg, reduce_plant
+from .clipped_lqg import ClippedLQGDamping
+from .clipped_lqg_design import ClippedLQGDesign, design_clipped_lqg, reduce_plant
 from .damping import (
-           DampingController,
-           GroundhookDamping,
-           PassiveDamping,
-           RandomDampingProbe,
-           Sensors,
-           SMPCDamping,
+    DampingController,
+    GroundhookDamping,
+    PassiveDamping,
+    RandomDampingProbe,
+    Sensors,
+    SMPCDamping,
 )
 from .predictive import PredictorDamping
 from .registry import CONTROLLER_KINDS, BuildContext, Built, ControllerKind, parse_controller, register

@@ -96,7 +96,8 @@ class ClippedLQG(ControllerKind):
     n_filters: int = key(3, minimum=0, doc="leading load components offered a shaping filter")
 
     def build(self, ctx: BuildContext) -> Built:
-        from .clipped_lqg import ClippedLQGDamping, design_clipped_lqg
+        from .clipped_lqg import ClippedLQGDamping
+        from .clipped_lqg_design import design_clipped_lqg
 
         if ctx.load_sample is None:
             raise ScenarioError(f"controllers.{self.label}: no load sample (the training run did not run)")

@@ -12,16 +12,14 @@ the state is measured.
   ``c = clip(c_nominal - u* / sv, c_min, c_max)`` (the clipped-optimal idea of Dyke et al. 1996 applied to
   a force departure). The weights are unit-free: outputs scaled by their training RMS, the force by
   ``(c_max - c_min) / 2 * RMS(sv)``. The gate chooses the order and the force weight (``rho`` times 1, 3, 10
-  or 30); the default ``rho = 0.003`` and ``Q`` on the roof displacement alone are the study's best (order
-  18-30 at 0.2 s: 0.74-0.88 of passive over six across-wind draws at the lowest weights, against 0.80-1.03
-  at ``rho = 1``; a weight on the roof velocity as well changed the ratios by less than 0.03).
+  or 30) around the kind's ``rho`` (default 0.003, with ``Q`` on the roof displacement alone).
 * ``smpc``: :class:`masmpc.predictor_smpc.PredictorSMPC` over a horizon of 3 s or more (default 15 steps
   of the predictor, 3 s at 0.2 s, in 5 move blocks, 20 paths, no weight on the damping), with the bilinear
   damper force per rollout, the damping bounds as decision bounds and a stroke limit
   ``|E stroke| + back_off std(stroke) <= stroke_limit`` (the one thing a clipped LQ cannot give).
 
-When the training's quality gate rejects the model (:mod:`scenarios.training`), the kind deploys the
-passive TMD instead and reports the fallback in :attr:`Built.info`.
+When the quality gate rejects the model (:mod:`scenarios.gate`), the kind deploys the passive TMD instead
+and reports the fallback in :attr:`Built.info`.
 """
 
 from __future__ import annotations
@@ -222,11 +220,7 @@ class PredictorSMPCKind(ControllerKind):
         ``terminal_rho``, by default the one the gate chose for ``lq``): the horizon (3 s) is half the
         benchmark's first period, and without a terminal cost the plan ignores what its moves leave in the
         structure after it. With a ``stroke_limit`` too (the usual MPC arrangement: the constraint on the
-        horizon, the unconstrained cost-to-go after it). Measured on the across-wind load (FMU + master):
-        the test's 3 draws with a 0.6 m limit gave 0.846 / 0.830 / 0.900 of passive with the cost-to-go
-        against 0.869 / 0.862 / 0.941 with the horizon open, peak strokes 0.577-0.602 m against 0.603 m; the
-        shipped scenario's 5 bench draws with its 1 m limit passed the SMPC's own check on 5 of 5 (0.849-0.957,
-        peak strokes 0.86-1.005 m) against 1 of 5 with the horizon open."""
+        horizon, the unconstrained cost-to-go after it)."""
         from masmpc.lq import lq_gain
         from masmpc.predictor_smpc import PredictorSMPC
 
@@ -247,16 +241,12 @@ class PredictorSMPCKind(ControllerKind):
 
     def gate(self, model, rng) -> tuple[bool, str]:
         """The SMPC's own cross-fitted check (as the ``lq`` gate does for its designs, see
-        :mod:`scenarios.training`): the SMPC designed on one half-model of the deployed order has its closed
+        :mod:`scenarios.gate`): the SMPC designed on one half-model of the deployed order has its closed
         loop predicted on the other half's model, both directions, on ``_SMPC_GATE_STARTS`` windows of
         ``GATE_SECONDS``; it is deployed if the mean predicted ratio to passive is below ``1 - gate``.
         The default ``lq`` design of the same half is predicted on the same windows and innovations, for the
-        record. Why a check at all: under white floor forces, SMPC designs on models that passed the LQ gate
-        were 1.04-1.34 of passive on the plant without a terminal cost (3 of 3 deployed seeds); with it, a
-        check on 4 windows of 60 s deployed 1.036 of passive (predicted 1.022 / 0.765), so the windows are
-        again 8 of 30 s (on that draw: 1.007 of passive, predicted 1.005 / 0.808). Requiring both halves below
-        ``1 - gate``, or below 1.02, refused the stroke-limited SMPC on the across-wind draws (e.g. 1.013 /
-        0.953) where the must-hold needs it deployed."""
+        record. A design that passed the ``lq`` gate can still make an SMPC worse than passive, hence a check
+        of the SMPC itself; it needs the mean of both directions, not each, below ``1 - gate``."""
         p = model.order
         decision = model.default_decision
         rho = decision.rho if decision is not None and decision.rho is not None else LQ.rho

@@ -209,9 +209,8 @@ def _fit_filter(fb: np.ndarray, Gb: np.ndarray, nw: np.ndarray):
 
     The bin of ``nw`` Welch lines has a log-mean whose variance is about ``1 / nw`` of one line's, so the
     residuals are weighted by ``sqrt(min(nw, _LINES_CAP))``: near-homoscedastic residuals, which the BIC of
-    the caller assumes (unweighted, the scatter of the one-line bins at low frequency decides the fit: on
-    600 s of white floor forces at 0.01 s 4 of 80 modal components came out as filters, none weighted,
-    measured with a 30 dB floor), capped so that the wide high-frequency bins, which hold hundreds of
+    the caller assumes (unweighted, the scatter of the one-line bins at low frequency decides the fit),
+    capped so that the wide high-frequency bins, which hold hundreds of
     lines, do not alone decide the fit of a spectrum that no second-order filter follows everywhere (a
     Clough-Penzien ground motion). Admissible fits have both poles inside the band widened by 3 on each
     side (the bounds of ``omega_0``): a pole outside the fitted band is not identified by the data (an
