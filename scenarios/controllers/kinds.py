@@ -13,6 +13,7 @@ from masmpc import SMPC
 from ..errors import ScenarioError
 from .damping import GroundhookDamping, PassiveDamping, SMPCDamping
 from .registry import BuildContext, Built, ControllerKind, key, register
+from .shared_keys import departure_weight, increment_weight, sensor_weights
 
 __all__ = ["Passive", "Groundhook", "PaperSMPC", "ClippedLQG"]
 
@@ -58,10 +59,9 @@ class PaperSMPC(ControllerKind):
     dt: float = key(0.05, unit="s", positive=True, doc="control interval")
     horizon: int = key(10, minimum=1, doc="prediction horizon, control steps")
     n_paths: int = key(20, minimum=1, doc="rollouts per solve")
-    Q: tuple[float, ...] = key((1.0, 1.0, 0.0, 0.0), minimum=0.0, length="sensors",
-                               doc="state weights (SI units)")
-    R_u: float = key(0.0, minimum=0.0, doc="weight of the damping departure scaled by the half-range")
-    R_du: float = key(0.0, minimum=0.0, doc="weight of its increments, same scaling")
+    Q: tuple[float, ...] = sensor_weights((1.0, 1.0, 0.0, 0.0), "state weights (SI units)")
+    R_u: float = departure_weight()
+    R_du: float = increment_weight()
 
     def build(self, ctx: BuildContext) -> Built:
         sde = ctx.models.get("sde")
@@ -76,7 +76,6 @@ class PaperSMPC(ControllerKind):
                     u_bounds=(p.c_min - p.c_nominal, p.c_max - p.c_nominal), rng=ctx.rng)
         return Built(SMPCDamping("ctrl", smpc, states=ctx.sensors, c_nominal=p.c_nominal), tuple(ctx.sensors),
                      info={"R_u_physical": self.R_u / half**2, "R_du_physical": self.R_du / half**2})
-
 
 
 @register

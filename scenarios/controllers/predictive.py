@@ -34,6 +34,7 @@ from ..errors import ScenarioError
 from ..gate import GATE_SECONDS, predicted_ratios
 from .damping import DampingController, PassiveDamping
 from .registry import BuildContext, Built, ControllerKind, key, register
+from .shared_keys import departure_weight, increment_weight, predictor_output_weights
 
 __all__ = ["PredictorDamping", "LQ", "PredictorSMPCKind"]
 
@@ -153,8 +154,7 @@ class LQ(ControllerKind):
     name = "lq"
     needs = ("predictor",)
     summary = "clipped LQ on the output-only predictor identified from a probe run (model-agnostic)"
-    Q: tuple[float, ...] = key((1.0, 0.0, 0.0, 0.0), minimum=0.0, length="sensors",
-                               doc="output weights on outputs scaled by their training RMS")
+    Q: tuple[float, ...] = predictor_output_weights()
     rho: float = key(0.003, positive=True, doc="force weight, force scaled by half-range x RMS stroke velocity "
                                                "(the gate tries 1, 3, 10, 30 times it)")
 
@@ -191,6 +191,12 @@ class LQ(ControllerKind):
                                                      "order": decision.order})
 
 
+def _gated_rho(model) -> float:
+    """The force weight the gate chose for the default ``lq`` design (its default when the gate refused)."""
+    decision = model.default_decision
+    return decision.rho if decision is not None and decision.rho is not None else LQ.rho
+
+
 _SMPC_GATE_STARTS = 8  # windows of 30 s of the SMPC's own check (one SMPC solve per window and sample: 2 x 8 x 150)
 
 
@@ -204,10 +210,9 @@ class PredictorSMPCKind(ControllerKind):
     horizon: int = key(15, minimum=1, doc="prediction horizon, predictor steps (15 x 0.2 s = 3 s)")
     control_horizon: int = key(5, minimum=1, doc="free moves (move blocking) over the horizon")
     n_paths: int = key(20, minimum=2, doc="rollouts per solve")
-    Q: tuple[float, ...] = key((1.0, 0.0, 0.0, 0.0), minimum=0.0, length="sensors",
-                               doc="output weights on outputs scaled by their training RMS")
-    R_u: float = key(0.0, minimum=0.0, doc="weight of the damping departure scaled by the half-range")
-    R_du: float = key(0.0, minimum=0.0, doc="weight of its increments, same scaling")
+    Q: tuple[float, ...] = predictor_output_weights()
+    R_u: float = departure_weight()
+    R_du: float = increment_weight()
     stroke_limit: float | None = key(None, unit="m", positive=True, doc="limit of |stroke| (none: unlimited)")
     back_off: float = key(1.0, minimum=0.0, doc="stroke standard deviations kept from the limit")
     terminal: bool = key(True, doc="close the horizon by the LQ cost-to-go")
@@ -221,18 +226,13 @@ class PredictorSMPCKind(ControllerKind):
         benchmark's first period, and without a terminal cost the plan ignores what its moves leave in the
         structure after it. With a ``stroke_limit`` too (the usual MPC arrangement: the constraint on the
         horizon, the unconstrained cost-to-go after it)."""
-        from masmpc.lq import lq_gain
         from masmpc.predictor_smpc import PredictorSMPC
 
         limits = [] if self.stroke_limit is None else [(model.stroke_weights, self.stroke_limit)]
         terminal = None
         if self.terminal:
-            rho = self.terminal_rho
-            if rho is None:
-                decision = model.default_decision
-                rho = decision.rho if decision is not None and decision.rho is not None else LQ.rho
-            terminal = lq_gain(predictor, Q_outputs=np.asarray(self.Q), R=np.array([rho]),
-                               y_scale=model.y_scale, u_scale=np.array([model.u_scale])).terminal_weight()
+            rho = _gated_rho(model) if self.terminal_rho is None else self.terminal_rho
+            terminal = LQ(label="gate", Q=self.Q).design(model, rho, predictor=predictor).terminal_weight()
         return PredictorSMPC(predictor, horizon=self.horizon, control_horizon=self.control_horizon,
                              n_paths=self.n_paths, Q=np.asarray(self.Q), R_u=self.R_u, R_du=self.R_du,
                              decision_bounds=(model.c_min - model.c_nominal, model.c_max - model.c_nominal),
@@ -248,8 +248,7 @@ class PredictorSMPCKind(ControllerKind):
         record. A design that passed the ``lq`` gate can still make an SMPC worse than passive, hence a check
         of the SMPC itself; it needs the mean of both directions, not each, below ``1 - gate``."""
         p = model.order
-        decision = model.default_decision
-        rho = decision.rho if decision is not None and decision.rho is not None else LQ.rho
+        rho = _gated_rho(model)
         seeds = np.random.default_rng(rng).integers(0, 2**31, size=2)
         lq = LQ(label="gate")
         pairs = []
