@@ -22,6 +22,7 @@ the fits, the half-record models and the gate's verdict to the controller kinds.
 
 from __future__ import annotations
 
+import dataclasses
 import warnings
 from dataclasses import dataclass
 from typing import Any
@@ -32,6 +33,8 @@ from .controllers.predictive import LQ
 from .errors import ScenarioError
 from .gate import GateDecision, gate_lq, gate_window, input_informative, predicted_ratios
 
+# GateDecision, predicted_ratios, input_informative and gate_window live in scenarios.gate; their names here
+# are the old import paths, kept for one release.
 __all__ = ["PredictorModel", "GateDecision", "train_sde", "train_predictor", "predictor_data",
            "predicted_ratios", "input_informative", "candidate_orders", "gate_window"]
 
@@ -103,11 +106,13 @@ class PredictorModel:
         return self.fits[self.order].predictor
 
     def predictor_of(self, order: int):
+        """The predictor (:class:`masmpc.varx.LinearPredictor`) of candidate order ``order``."""
         return self.fits[order].predictor
 
     def gate_lq(self, kind, ctx=None) -> GateDecision:
         """Designs of an ``lq`` kind over the candidate orders and force weights, judged across the halves of
-        the record by :func:`scenarios.gate.gate_lq`; the passive TMD when the input is not informative."""
+        the record by :func:`scenarios.gate.gate_lq`; the passive TMD when the input is not informative.
+        ``ctx`` (a :class:`scenarios.controllers.BuildContext`) is accepted and not used."""
         return gate_lq(self, kind)
 
 
@@ -160,7 +165,8 @@ def candidate_orders(spec) -> tuple[int, ...]:
 
 
 def train_predictor(y: np.ndarray, c: np.ndarray, *, dt: float, spec, plant, sensors, rng, log) -> PredictorModel:
-    """Identify the output-only predictors from a training record and gate them (see the module docstring).
+    """Identify the output-only predictors from a training record (see the module docstring) and gate them
+    (:mod:`scenarios.gate`).
 
     Parameters
     ----------
@@ -196,10 +202,10 @@ def train_predictor(y: np.ndarray, c: np.ndarray, *, dt: float, spec, plant, sen
     pm = PredictorModel(fits=fits, halves=halves, order=min(fits), y_record=ys, u_record=us, y_scale=y_scale,
                         u_scale=u_scale, sv_weights=SV_WEIGHTS, stroke_weights=STROKE_WEIGHTS,
                         c_nominal=plant.c_nominal, c_min=plant.c_min, c_max=plant.c_max, gate=spec.gate)
-    pm = PredictorModel(**{**pm.__dict__, "informative": input_informative(ys, us, fits, spec)})
+    pm = dataclasses.replace(pm, informative=input_informative(ys, us, fits, spec))
     decision = pm.gate_lq(LQ(label="gate"))
-    pm = PredictorModel(**{**pm.__dict__, "order": decision.order or min(fits), "deploy": decision.rho is not None,
-                           "reason": decision.reason, "default_decision": decision})
+    pm = dataclasses.replace(pm, order=decision.order or min(fits), deploy=decision.rho is not None,
+                             reason=decision.reason, default_decision=decision)
     log(f"  predictor: orders {sorted(fits)} at {spec.sample_dt:g} s, {n} samples; gate: {decision.reason}")
     return pm
 
