@@ -5,6 +5,8 @@ Every controller outputs the damping command ``c_cmd`` (N s/m) that the plant FM
 ports named after the plant's outputs (``v_76``, ``v_tmd``, ...), normally through a :class:`Sensors`
 component that adds noise and dead time.
 
+* :class:`DampingController`: their base (the command once per instant, the switch-on at the end of the
+  warm-up); a new damping controller derives from it and implements ``command(t)``.
 * :class:`PassiveDamping`: a constant damping (the passive TMD at its tuned value, or a bound).
 * :class:`GroundhookDamping`: on-off velocity-based groundhook, the classical semi-active TMD law (Koo,
   Setareh & Murray, J. Struct. Eng. 130 (2004) 1390; Setareh, J. Sound Vib. 255 (2002) 1): maximum damping
