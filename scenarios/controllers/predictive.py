@@ -12,16 +12,14 @@ the state is measured.
   ``c = clip(c_nominal - u* / sv, c_min, c_max)`` (the clipped-optimal idea of Dyke et al. 1996 applied to
   a force departure). The weights are unit-free: outputs scaled by their training RMS, the force by
   ``(c_max - c_min) / 2 * RMS(sv)``. The gate chooses the order and the force weight (``rho`` times 1, 3, 10
-  or 30); the default ``rho = 0.003`` and ``Q`` on the roof displacement alone are the study's best (order
-  18-30 at 0.2 s: 0.74-0.88 of passive over six across-wind draws at the lowest weights, against 0.80-1.03
-  at ``rho = 1``; a weight on the roof velocity as well changed the ratios by less than 0.03).
+  or 30) around the kind's ``rho`` (default 0.003, with ``Q`` on the roof displacement alone).
 * ``smpc``: :class:`masmpc.predictor_smpc.PredictorSMPC` over a horizon of 3 s or more (default 15 steps
   of the predictor, 3 s at 0.2 s, in 5 move blocks, 20 paths, no weight on the damping), with the bilinear
   damper force per rollout, the damping bounds as decision bounds and a stroke limit
   ``|E stroke| + back_off std(stroke) <= stroke_limit`` (the one thing a clipped LQ cannot give).
 
-When the training's quality gate rejects the model (:mod:`scenarios.training`), the kind deploys the
-passive TMD instead and reports the fallback in :attr:`Built.info`.
+When the quality gate rejects the model (:mod:`scenarios.gate`), the kind deploys the passive TMD instead
+and reports the fallback in :attr:`Built.info`.
 """
 
 from __future__ import annotations
@@ -33,13 +31,15 @@ import numpy as np
 from masmpc import ControlError
 
 from ..errors import ScenarioError
-from .damping import PassiveDamping, _OncePerInstant
+from ..gate import GATE_SECONDS, predicted_ratios
+from .damping import DampingController, PassiveDamping
 from .registry import BuildContext, Built, ControllerKind, key, register
+from .shared_keys import departure_weight, increment_weight, predictor_output_weights
 
 __all__ = ["PredictorDamping", "LQ", "PredictorSMPCKind"]
 
 
-class PredictorDamping(_OncePerInstant):
+class PredictorDamping(DampingController):
     """A damping law on an output-only linear predictor whose state is made of measurements.
 
     Every ``predictor.dt`` (a multiple of the master's step) it appends the measured outputs to its history,
@@ -78,7 +78,6 @@ class PredictorDamping(_OncePerInstant):
         super().__init__(name, inputs=tuple(_port(s) for s in self._sensors))
 
     def reset(self, t):
-        self._t0 = t
         self._Y: list[np.ndarray] = []
         self._U: list[float] = []
         self._ybuf: dict[float, np.ndarray] = {}  # measured outputs per master instant since the last sample
@@ -87,13 +86,9 @@ class PredictorDamping(_OncePerInstant):
         self._held = self.c_nominal
         self.commands: list[float] = []
 
-    def _is_sample(self, t) -> bool:
-        k = (t - self._t0) / self.period
-        return abs(k - round(k)) < 1e-6
-
     def _sample(self, t, c_of):
         y = np.array([self.u[s] for s in self._sensors])
-        if not self._is_sample(t):
+        if not self.on_grid(t):
             self._ybuf[t] = y
             return self._held
         if self._t_last == t:  # the same instant again with new inputs: forget its sample
@@ -129,7 +124,7 @@ class PredictorDamping(_OncePerInstant):
         return self.law(self._state(), y)
 
     def observe(self, t):
-        self._sample(t, lambda y: self._c_before)
+        self._sample(t, lambda y: self.c_before)
 
     def command(self, t):
         return self._sample(t, self._law)
@@ -159,8 +154,7 @@ class LQ(ControllerKind):
     name = "lq"
     needs = ("predictor",)
     summary = "clipped LQ on the output-only predictor identified from a probe run (model-agnostic)"
-    Q: tuple[float, ...] = key((1.0, 0.0, 0.0, 0.0), minimum=0.0, length="sensors",
-                               doc="output weights on outputs scaled by their training RMS")
+    Q: tuple[float, ...] = predictor_output_weights()
     rho: float = key(0.003, positive=True, doc="force weight, force scaled by half-range x RMS stroke velocity "
                                                "(the gate tries 1, 3, 10, 30 times it)")
 
@@ -197,6 +191,12 @@ class LQ(ControllerKind):
                                                      "order": decision.order})
 
 
+def _gated_rho(model) -> float:
+    """The force weight the gate chose for the default ``lq`` design (its default when the gate refused)."""
+    decision = model.default_decision
+    return decision.rho if decision is not None and decision.rho is not None else LQ.rho
+
+
 _SMPC_GATE_STARTS = 8  # windows of 30 s of the SMPC's own check (one SMPC solve per window and sample: 2 x 8 x 150)
 
 
@@ -210,10 +210,9 @@ class PredictorSMPCKind(ControllerKind):
     horizon: int = key(15, minimum=1, doc="prediction horizon, predictor steps (15 x 0.2 s = 3 s)")
     control_horizon: int = key(5, minimum=1, doc="free moves (move blocking) over the horizon")
     n_paths: int = key(20, minimum=2, doc="rollouts per solve")
-    Q: tuple[float, ...] = key((1.0, 0.0, 0.0, 0.0), minimum=0.0, length="sensors",
-                               doc="output weights on outputs scaled by their training RMS")
-    R_u: float = key(0.0, minimum=0.0, doc="weight of the damping departure scaled by the half-range")
-    R_du: float = key(0.0, minimum=0.0, doc="weight of its increments, same scaling")
+    Q: tuple[float, ...] = predictor_output_weights()
+    R_u: float = departure_weight()
+    R_du: float = increment_weight()
     stroke_limit: float | None = key(None, unit="m", positive=True, doc="limit of |stroke| (none: unlimited)")
     back_off: float = key(1.0, minimum=0.0, doc="stroke standard deviations kept from the limit")
     terminal: bool = key(True, doc="close the horizon by the LQ cost-to-go")
@@ -226,23 +225,14 @@ class PredictorSMPCKind(ControllerKind):
         ``terminal_rho``, by default the one the gate chose for ``lq``): the horizon (3 s) is half the
         benchmark's first period, and without a terminal cost the plan ignores what its moves leave in the
         structure after it. With a ``stroke_limit`` too (the usual MPC arrangement: the constraint on the
-        horizon, the unconstrained cost-to-go after it). Measured on the across-wind load (FMU + master):
-        the test's 3 draws with a 0.6 m limit gave 0.846 / 0.830 / 0.900 of passive with the cost-to-go
-        against 0.869 / 0.862 / 0.941 with the horizon open, peak strokes 0.577-0.602 m against 0.603 m; the
-        shipped scenario's 5 bench draws with its 1 m limit passed the SMPC's own check on 5 of 5 (0.849-0.957,
-        peak strokes 0.86-1.005 m) against 1 of 5 with the horizon open."""
-        from masmpc.lq import lq_gain
+        horizon, the unconstrained cost-to-go after it)."""
         from masmpc.predictor_smpc import PredictorSMPC
 
         limits = [] if self.stroke_limit is None else [(model.stroke_weights, self.stroke_limit)]
         terminal = None
         if self.terminal:
-            rho = self.terminal_rho
-            if rho is None:
-                decision = model.default_decision
-                rho = decision.rho if decision is not None and decision.rho is not None else LQ.rho
-            terminal = lq_gain(predictor, Q_outputs=np.asarray(self.Q), R=np.array([rho]),
-                               y_scale=model.y_scale, u_scale=np.array([model.u_scale])).terminal_weight()
+            rho = _gated_rho(model) if self.terminal_rho is None else self.terminal_rho
+            terminal = LQ(label="gate", Q=self.Q).design(model, rho, predictor=predictor).terminal_weight()
         return PredictorSMPC(predictor, horizon=self.horizon, control_horizon=self.control_horizon,
                              n_paths=self.n_paths, Q=np.asarray(self.Q), R_u=self.R_u, R_du=self.R_du,
                              decision_bounds=(model.c_min - model.c_nominal, model.c_max - model.c_nominal),
@@ -251,21 +241,14 @@ class PredictorSMPCKind(ControllerKind):
 
     def gate(self, model, rng) -> tuple[bool, str]:
         """The SMPC's own cross-fitted check (as the ``lq`` gate does for its designs, see
-        :mod:`scenarios.training`): the SMPC designed on one half-model of the deployed order has its closed
+        :mod:`scenarios.gate`): the SMPC designed on one half-model of the deployed order has its closed
         loop predicted on the other half's model, both directions, on ``_SMPC_GATE_STARTS`` windows of
-        ``_GATE_SECONDS``; it is deployed if the mean predicted ratio to passive is below ``1 - gate``.
+        ``GATE_SECONDS``; it is deployed if the mean predicted ratio to passive is below ``1 - gate``.
         The default ``lq`` design of the same half is predicted on the same windows and innovations, for the
-        record. Why a check at all: under white floor forces, SMPC designs on models that passed the LQ gate
-        were 1.04-1.34 of passive on the plant without a terminal cost (3 of 3 deployed seeds); with it, a
-        check on 4 windows of 60 s deployed 1.036 of passive (predicted 1.022 / 0.765), so the windows are
-        again 8 of 30 s (on that draw: 1.007 of passive, predicted 1.005 / 0.808). Requiring both halves below
-        ``1 - gate``, or below 1.02, refused the stroke-limited SMPC on the across-wind draws (e.g. 1.013 /
-        0.953) where the must-hold needs it deployed."""
-        from scenarios.training import _GATE_SECONDS, predicted_ratios
-
+        record. A design that passed the ``lq`` gate can still make an SMPC worse than passive, hence a check
+        of the SMPC itself; it needs the mean of both directions, not each, below ``1 - gate``."""
         p = model.order
-        decision = model.default_decision
-        rho = decision.rho if decision is not None and decision.rho is not None else LQ.rho
+        rho = _gated_rho(model)
         seeds = np.random.default_rng(rng).integers(0, 2**31, size=2)
         lq = LQ(label="gate")
         pairs = []
@@ -277,12 +260,12 @@ class PredictorSMPCKind(ControllerKind):
                                            for c, zk in zip(ctrls, z, strict=True)])
             K = np.asarray(lq.design(model, rho, predictor=model.halves[p][side]).K)[0]
             r = predicted_ratios([model.halves[p][1 - side]], [(p, K), (p, factory)], model, seed=100 * side,
-                                 n_starts=_SMPC_GATE_STARTS, longest=_GATE_SECONDS)[0]
+                                 n_starts=_SMPC_GATE_STARTS, longest=GATE_SECONDS)[0]
             pairs.append((float(r[0]), float(r[1])))
         mean, worst = float(np.mean([sm for _q, sm in pairs])), max(sm for _q, sm in pairs)
         txt = (f"smpc on order {p}: cross-fitted predicted ratios to passive {pairs[0][1]:.3f}, {pairs[1][1]:.3f} "
                f"(the lq design's {pairs[0][0]:.3f}, {pairs[1][0]:.3f} on the same {_SMPC_GATE_STARTS} windows of "
-               f"{_GATE_SECONDS:g} s)")
+               f"{GATE_SECONDS:g} s)")
         if mean < 1.0 - model.gate:
             return True, f"{txt}, mean {mean:.3f}"
         return False, f"{txt}: mean {mean:.3f}, worst {worst:.3f} (mean below {1.0 - model.gate:g} needed)"
