@@ -30,7 +30,7 @@ from test_scenarios_clipped_lqg import SENSORS, WARM, H, T, _run, across_wind  #
 import structures as st  # noqa: E402
 from fmu import Master, Port, PythonComponent, export_plant  # noqa: E402
 from scenarios.controllers.clipped_lqg import ClippedLQGDamping, design_clipped_lqg  # noqa: E402
-from scenarios.controllers.damping import PassiveDamping, _OncePerInstant  # noqa: E402
+from scenarios.controllers.damping import DampingController, PassiveDamping  # noqa: E402
 
 
 class _Meas(PythonComponent):
@@ -52,7 +52,7 @@ class _Meas(PythonComponent):
         self._write(int(round((t + h) / 0.01)))
 
 
-class _Constant(_OncePerInstant):
+class _Constant(DampingController):
     """The baseline: the same four input ports and base class, a constant command."""
 
     def __init__(self, name, c):
