@@ -7,23 +7,19 @@ so adding a controller kind touches one module, the kind's own. :meth:`Controlle
 :class:`BuildContext` (the plant, the sensors, the identified models) and returns a :class:`Built`: the
 co-simulation component that outputs ``c_cmd`` and the sensor signals it reads.
 
-Field metadata understood by the parser: ``unit`` (str), ``minimum`` (inclusive), ``positive`` (bool,
-strictly > 0), ``length`` (for tuples: the number of entries; ``"sensors"`` means one per sensor signal),
-``doc`` (one line for ``masmpc scenarios --keys``).
+The registry, the :func:`key` metadata and the parser are the generic ones of :mod:`scenarios.registry`.
 """
 
 from __future__ import annotations
 
-import math
-import types
-import typing
 from dataclasses import MISSING, dataclass, field, fields
 from typing import Any, ClassVar
 
 import numpy as np
 
-from .._checks import did_you_mean, registered_kind
+from .._checks import did_you_mean
 from ..errors import ScenarioError
+from ..registry import Kind, Registry, key, parse_values, table_keys
 
 __all__ = ["Built", "BuildContext", "ControllerKind", "CONTROLLER_KINDS", "register", "parse_controller",
            "key", "kind_keys"]
@@ -103,16 +99,8 @@ class Built:
         return bool(self.ports) or any(src.startswith("sensors.") for src, _ in self.connections)
 
 
-def key(default=MISSING, *, unit: str = "", minimum: float | None = None, positive: bool = False,
-        length: int | str | None = None, choices: tuple | None = None, doc: str = ""):
-    """A controller field that is a scenario key (a dataclass field with parser metadata)."""
-    meta = {"unit": unit, "minimum": minimum, "positive": positive, "length": length, "choices": choices,
-            "doc": doc}
-    return field(default=default, metadata=meta)
-
-
 @dataclass(frozen=True)
-class ControllerKind:
+class ControllerKind(Kind):
     """Base of the controller kinds.
 
     Class attributes
@@ -147,92 +135,16 @@ class ControllerKind:
 
 
 #: Registered controller kinds by scenario name, in registration order.
-CONTROLLER_KINDS: dict[str, type[ControllerKind]] = {}
+CONTROLLER_KINDS = Registry("controller", section="controllers")
 
-
-def register(cls: type[ControllerKind]) -> type[ControllerKind]:
-    """Class decorator: make ``cls`` a frozen dataclass (its annotated fields are its scenario keys) and add
-    it to :data:`CONTROLLER_KINDS` under ``cls.name``."""
-    if not cls.name or cls.name in CONTROLLER_KINDS:
-        raise ValueError(f"controller kind name {cls.name!r} missing or registered twice")
-    if "__dataclass_fields__" not in cls.__dict__ or "__dataclass_params__" not in cls.__dict__:
-        cls = dataclass(frozen=True)(cls)
-    CONTROLLER_KINDS[cls.name] = cls
-    return cls
+#: Class decorator: make a controller kind a frozen dataclass (its annotated fields are its scenario keys) and add
+#: it to :data:`CONTROLLER_KINDS` under ``cls.name``.
+register = CONTROLLER_KINDS.register
 
 
 def kind_keys(cls: type[ControllerKind]) -> tuple[str, ...]:
     """The scenario keys of a kind: ``kind``, ``label`` and its fields."""
-    return ("kind", *(f.name for f in fields(cls)))
-
-
-def _type_of(cls, f) -> Any:
-    hints = typing.get_type_hints(cls)
-    return hints[f.name]
-
-
-def _scalar(where: str, value, tp, meta) -> Any:
-    unit = meta.get("unit") or ""
-    if tp is bool:
-        if not isinstance(value, bool):
-            raise ScenarioError(f"{where}: expected true or false, got {value!r}")
-        return value
-    if tp is str:
-        if not isinstance(value, str):
-            raise ScenarioError(f"{where}: expected a string, got {value!r}")
-        choices = meta.get("choices")
-        if choices and value not in choices:
-            raise ScenarioError(f"{where}: expected one of {', '.join(map(repr, choices))}, got {value!r}")
-        return value
-    integer = tp is int
-    ok = isinstance(value, int) if integer else isinstance(value, int | float)
-    if isinstance(value, bool) or not ok:
-        what = "an integer" if integer else "a number"
-        raise ScenarioError(f"{where}: expected {what}{' in ' + unit if unit else ''}, got {value!r}")
-    v = int(value) if integer else float(value)
-    lo, pos = meta.get("minimum"), meta.get("positive")
-    if not math.isfinite(v) or (pos and v <= 0) or (lo is not None and v < lo):
-        bound = "> 0" if pos else (f">= {lo:g}" if lo is not None else "finite")
-        raise ScenarioError(f"{where}: expected a finite number {bound}{' ' + unit if unit else ''}, got {value!r}")
-    return v
-
-
-def _table(where: str, value, item) -> tuple[tuple[str, Any], ...]:
-    """A TOML table ``name = value`` as ``((name, value), ...)``; ``item`` is ``str`` or ``"scalar"`` (a number
-    or true/false)."""
-    if not isinstance(value, dict):
-        raise ScenarioError(f"{where}: expected a table of name = value, got {value!r}")
-    out = []
-    for k, v in value.items():
-        ok = isinstance(v, str) if item is str else (isinstance(v, bool | int | float) and (
-            not isinstance(v, float) or math.isfinite(v)))
-        if not ok:
-            what = "a string" if item is str else "a finite number or true/false"
-            raise ScenarioError(f"{where}.{k}: expected {what}, got {v!r}")
-        out.append((str(k), v))
-    return tuple(out)
-
-
-def _value(where: str, value, tp, meta, n_sensors: int) -> Any:
-    if meta.get("table") is not None:  # a table of name = value (e.g. the inputs of a controller FMU)
-        return _table(where, value, meta["table"])
-    origin = typing.get_origin(tp)
-    if origin in (typing.Union, types.UnionType):
-        args = [a for a in typing.get_args(tp) if a is not type(None)]
-        if value is None:
-            return None
-        return _value(where, value, args[0], meta, n_sensors)
-    if origin is tuple:
-        (item, *_rest) = typing.get_args(tp)
-        n = meta.get("length")
-        n = n_sensors if n == "sensors" else n
-        if isinstance(value, int | float) and not isinstance(value, bool) and n is not None:
-            value = [value] * n
-        if not isinstance(value, list) or (n is not None and len(value) != n):
-            count = f"{n} numbers" if n is not None else "a list"
-            raise ScenarioError(f"{where}: expected a number or {count}, got {value!r}")
-        return tuple(_scalar(f"{where}[{i}]", v, item, meta) for i, v in enumerate(value))
-    return _scalar(where, value, tp, meta)
+    return ("kind", *table_keys(cls))
 
 
 def parse_controller(i: int, table: dict, *, n_sensors: int) -> ControllerKind:
@@ -245,7 +157,7 @@ def parse_controller(i: int, table: dict, *, n_sensors: int) -> ControllerKind:
     if not isinstance(table, dict) or "kind" not in table:
         raise ScenarioError(f"{section}: expected a table with a 'kind' ({names})")
     kind = table["kind"]
-    cls = registered_kind(CONTROLLER_KINDS, kind, key=f"{section}.kind")
+    cls = CONTROLLER_KINDS.lookup(kind, key=f"{section}.kind")
     allowed = kind_keys(cls)
     for k in table:
         if k not in allowed:
@@ -254,11 +166,9 @@ def parse_controller(i: int, table: dict, *, n_sensors: int) -> ControllerKind:
     label = table.get("label", kind)
     if not isinstance(label, str) or not label.isidentifier():
         raise ScenarioError(f"{section}.label: expected a name of letters, digits and _, got {label!r}")
-    args: dict[str, Any] = {"label": label}
-    for f in fields(cls):
-        if f.name == "label" or f.name not in table:
-            continue
-        args[f.name] = _value(f"{section}.{f.name}", table[f.name], _type_of(cls, f), f.metadata, n_sensors)
+    rest = {k: v for k, v in table.items() if k not in ("kind", "label")}
+    args: dict[str, Any] = {"label": label, **parse_values(cls, rest, section=section,
+                                                           context={"n_sensors": n_sensors})}
     for f in fields(cls):
         n = f.metadata.get("length")
         if n == "sensors" and f.name not in args and f.default is not MISSING and f.default is not None:

@@ -51,34 +51,21 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from pathlib import Path
-from typing import Any, ClassVar
+from typing import ClassVar
 
 import numpy as np
 import scipy.special as sp
 
-from .along_wind import WindField, _cutoff, _generator, _number, _vector, tributary_heights
-from .base import BuildingGeometry, LoadKind, LoadRecord, check_keys, register, time_grid
+from ..registry import key, key_fields
+from .base import BuildingGeometry, LoadKind, LoadRecord, register, time_grid
+from .keys import bounds_of, cutoff, generator, interval, vector
 from .spectral import frequency_grid, simulate
+from .wind_field import WindField, tributary_heights
 
 __all__ = ["AcrossWind"]
 
 _MIN_STEPS = 10
 _TAIL = 8.0  # default cutoff f_s (1 + _TAIL beta)
-
-#: Range and unit of each field of :class:`AcrossWind` (the checks of the class and of the scenario keys).
-_CHECKS: dict[str, dict[str, Any]] = {
-    "mean_speed": dict(unit="m/s"),
-    "reference_height": dict(unit="m"),
-    "profile_exponent": dict(unit="", strict=False, upper=1.0),
-    "strouhal": dict(unit="", upper=1.0),
-    "bandwidth": dict(unit=""),
-    "lift_coefficient": dict(unit=""),
-    "coherence_length": dict(unit="m"),
-    "air_density": dict(unit="kg/m^3"),
-    "cutoff_frequency": dict(unit="Hz"),
-}
-
 
 def _erf_diff(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """``erf(a) - erf(b)`` without cancellation in the tails (``erfc`` differences there)."""
@@ -123,36 +110,29 @@ class AcrossWind(LoadKind):
     """
 
     name: ClassVar[str] = "across_wind"
-    keys: ClassVar[tuple[str, ...]] = tuple(_CHECKS)
+    key_style: ClassVar[str] = "interval"
 
-    mean_speed: float = 26.8
-    reference_height: float = 10.0
-    profile_exponent: float = 0.25
-    strouhal: float = 0.10
-    bandwidth: float = 0.2
-    lift_coefficient: float = 0.12
-    coherence_length: float = 100.0
-    air_density: float = 1.225
-    cutoff_frequency: float | None = None
+    mean_speed: float = key(26.8, unit="m/s", positive=True, doc="U_ref at reference_height")
+    reference_height: float = key(10.0, unit="m", positive=True)
+    profile_exponent: float = key(0.25, minimum=0.0, below=1.0, doc="power-law exponent alpha")
+    strouhal: float = key(0.10, positive=True, below=1.0, doc="f_s = St U_H / B")
+    bandwidth: float = key(0.2, positive=True, doc="relative bandwidth beta of the lift spectrum")
+    lift_coefficient: float = key(0.12, positive=True, doc="RMS lift coefficient sigma_CL")
+    coherence_length: float = key(100.0, unit="m", positive=True, doc="L of exp(-|dz| / L)")
+    air_density: float = key(1.225, unit="kg/m^3", positive=True)
+    cutoff_frequency: float | None = key(None, unit="Hz", positive=True,
+                                         doc="highest simulated frequency (default min(f_s (1 + 8 beta), Nyquist))")
 
     def __post_init__(self) -> None:
-        for key, opts in _CHECKS.items():
-            value = getattr(self, key)
-            if key == "cutoff_frequency" and value is None:
-                continue
-            object.__setattr__(self, key, _number("AcrossWind", key, value, **opts))
+        for f in key_fields(type(self)):
+            value = getattr(self, f.name)
+            if value is not None:
+                object.__setattr__(self, f.name, interval("AcrossWind", f.name, value, **bounds_of(f.metadata)))
 
     def check_grid(self, *, dt: float, duration: float) -> None:
         """``cutoff_frequency`` at most the Nyquist frequency ``1 / (2 dt)``."""
         if self.cutoff_frequency is not None:
-            _cutoff(self.cutoff_frequency, dt, "load.cutoff_frequency")
-
-    @classmethod
-    def from_table(cls, table: dict[str, Any], *, section: str = "load", base_dir: Path | None = None
-                   ) -> AcrossWind:
-        """The ``[load]`` table (``kind`` removed) -> :class:`AcrossWind`; errors name ``section.key``."""
-        check_keys(section, table, cls.keys)
-        return cls(**{key: _number(section, key, table[key], **_CHECKS[key]) for key in table})
+            cutoff(self.cutoff_frequency, dt, "load.cutoff_frequency")
 
     # ------------------------------------------------------------------ the model
     def mean_profile(self, heights) -> np.ndarray:
@@ -171,7 +151,7 @@ class AcrossWind(LoadKind):
 
     def rms_force(self, building: BuildingGeometry) -> np.ndarray:
         """``sigma_Fj = rho Ubar(z_j)^2 B h_j sigma_CL / 2``, N, shape (n_floors,)."""
-        z = _vector("building.elevations", building.elevations, unit="m")
+        z = vector("building.elevations", building.elevations, unit="m")
         h = tributary_heights(building.storey_heights)
         return 0.5 * self.air_density * self.mean_profile(z) ** 2 * float(building.width) * h \
             * self.lift_coefficient
@@ -200,7 +180,7 @@ class AcrossWind(LoadKind):
 
     def coherence(self, heights) -> np.ndarray:
         """Vertical coherence ``exp(-|z_j - z_k| / L)``, shape (n_z, n_z), at heights (m) of shape (n_z,)."""
-        z = _vector("heights", heights, unit="m")
+        z = vector("heights", heights, unit="m")
         return np.exp(-np.abs(z[:, None] - z[None, :]) / self.coherence_length)
 
     # ------------------------------------------------------------------ the load
@@ -216,13 +196,13 @@ class AcrossWind(LoadKind):
         if self.cutoff_frequency is None:
             f_cut = min(fs * (1.0 + _TAIL * self.bandwidth), 0.5 / dt)
         else:
-            f_cut = _cutoff(self.cutoff_frequency, dt, "load.cutoff_frequency")
+            f_cut = cutoff(self.cutoff_frequency, dt, "load.cutoff_frequency")
         grid = frequency_grid(n_samples=n, dt=dt, cutoff=f_cut)
         cell = np.diff(self.lift_cumulative(grid.edges, building))  # (N,): variance of C_L per line
         sigma = self.rms_force(building) / self.lift_coefficient  # N per unit lift coefficient
         force = simulate(line_variance=cell[:, None] * sigma[None, :] ** 2,
                          coherence=self.coherence(building.elevations), grid=grid, n_samples=n,
-                         rng=_generator(rng), what="building.elevations")
+                         rng=generator(rng), what="building.elevations")
         top = int(np.argmax(building.elevations))
         return LoadRecord(kind=self.name, dt=dt, force=force, info={
             "strouhal_frequency_hz": fs,

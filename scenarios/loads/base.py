@@ -1,10 +1,13 @@
 """The load layer's common parts: what a load kind is, what it produces, and the registry of kinds.
 
-A *load kind* is a frozen dataclass registered with :func:`register`. It declares the scenario keys of its
-``[load]`` table (:attr:`LoadKind.keys`), parses and validates them (:meth:`LoadKind.from_table`, every
-error a :class:`~scenarios.ScenarioError` naming the key, the expected and the received value), and
-generates a :class:`LoadRecord` on the scenario's time grid (:meth:`LoadKind.generate`). Adding a load
-kind touches one module: the kind's own file (plus one import line in ``scenarios/loads/__init__.py``).
+A *load kind* is a frozen dataclass registered with :func:`register` (the generic
+:class:`scenarios.registry.Registry`). Its dataclass fields are the keys of its ``[load]`` table
+(:attr:`LoadKind.keys`), with their units and bounds as :func:`scenarios.registry.key` metadata;
+:func:`parse_load` validates a table against them (every error a :class:`~scenarios.ScenarioError` naming
+the key, the expected and the received value; checks between keys in the kind's ``from_values``), and the
+kind generates a :class:`LoadRecord` on the scenario's time grid (:meth:`LoadKind.generate`). Adding a load
+kind touches one module: the kind's own file (plus one import line in ``scenarios/loads/__init__.py``); the
+checks the kinds share are public in :mod:`scenarios.loads.keys`.
 
 Two families of load:
 
@@ -22,10 +25,11 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from .._checks import did_you_mean, registered_kind
 from ..errors import ScenarioError
+from ..registry import Kind, Registry, check_keys
 
-__all__ = ["BuildingGeometry", "LoadKind", "LoadRecord", "LOAD_KINDS", "register", "load_kind", "parse_load"]
+__all__ = ["BuildingGeometry", "LoadKind", "LoadRecord", "LOAD_KINDS", "register", "load_kind", "parse_load",
+           "check_keys"]
 
 
 @dataclass(frozen=True)
@@ -128,7 +132,7 @@ class LoadRecord:
                           mean_force=self.mean_force, info=dict(self.info))
 
 
-class LoadKind:
+class LoadKind(Kind):
     """Base of the load kinds (subclasses are frozen dataclasses registered with :func:`register`).
 
     Class attributes
@@ -136,20 +140,14 @@ class LoadKind:
     name : str
         The ``[load] kind`` value.
     keys : tuple of str
-        Every key the kind's ``[load]`` table accepts besides ``kind`` (unknown keys are errors).
+        Every key the kind's ``[load]`` table accepts besides ``kind`` (its key fields; unknown keys are errors).
     seismic : bool
         Whether the kind produces a ground acceleration (else floor forces).
     """
 
     name: ClassVar[str] = ""
-    keys: ClassVar[tuple[str, ...]] = ()
     seismic: ClassVar[bool] = False
-
-    @classmethod
-    def from_table(cls, table: dict[str, Any], *, section: str = "load", base_dir: Path | None = None) -> LoadKind:
-        """Parse and validate the kind's keys (``kind`` already removed); ``base_dir`` resolves relative file
-        paths (the scenario file's folder). Raise :class:`ScenarioError` naming ``section.key``."""
-        raise NotImplementedError
+    key_style: ClassVar[str] = "bounded"
 
     def generate(self, building: BuildingGeometry, *, duration: float, dt: float,
                  rng: np.random.Generator) -> LoadRecord:
@@ -173,40 +171,21 @@ class LoadKind:
 
 
 #: Registered load kinds by scenario name.
-LOAD_KINDS: dict[str, type[LoadKind]] = {}
+LOAD_KINDS = Registry("load", section="load", sorted_names=True)
 
-
-def register(cls: type[LoadKind]) -> type[LoadKind]:
-    """Class decorator: add a load kind to :data:`LOAD_KINDS` under ``cls.name``."""
-    if not cls.name or cls.name in LOAD_KINDS:
-        raise ValueError(f"load kind name {cls.name!r} missing or registered twice")
-    LOAD_KINDS[cls.name] = cls
-    return cls
+#: Class decorator: make a load kind a frozen dataclass and add it to :data:`LOAD_KINDS` under ``cls.name``.
+register = LOAD_KINDS.register
 
 
 def load_kind(name: str) -> type[LoadKind]:
     """The registered kind ``name``, or a ScenarioError listing the kinds."""
-    return registered_kind(LOAD_KINDS, name, key="load.kind", order=sorted(LOAD_KINDS))
+    return LOAD_KINDS.lookup(name)
 
 
 def parse_load(table: dict[str, Any], *, section: str = "load", base_dir: Path | None = None) -> LoadKind:
-    """A ``[load]`` table -> its validated load kind instance."""
-    if not isinstance(table, dict):
-        raise ScenarioError(f"{section}: expected a table, got {type(table).__name__}")
-    if "kind" not in table:
-        raise ScenarioError(f"{section}.kind: required, one of {', '.join(sorted(LOAD_KINDS))}")
-    cls = load_kind(table["kind"])
-    rest = {k: v for k, v in table.items() if k != "kind"}
-    check_keys(section, rest, cls.keys)
-    return cls.from_table(rest, section=section, base_dir=base_dir)
-
-
-def check_keys(section: str, table: dict, allowed) -> None:
-    """Unknown keys are errors, with a "did you mean" hint."""
-    for key in table:
-        if key not in allowed:
-            raise ScenarioError(f"{section}.{key}: unknown key{did_you_mean(key, allowed)}; expected one of "
-                                f"{', '.join(allowed) or '(none)'}")
+    """A ``[load]`` table -> its validated load kind instance; ``base_dir`` resolves relative file paths (the
+    scenario file's folder)."""
+    return LOAD_KINDS.parse(table, section=section, context={"base_dir": base_dir})
 
 
 def n_samples(duration: float, dt: float) -> int:
@@ -217,15 +196,9 @@ def n_samples(duration: float, dt: float) -> int:
 def time_grid(duration, dt, *, min_steps: int = 10) -> tuple[float, float, int]:
     """Validated ``(duration, dt, n_samples)`` of a generator's time grid (each a finite number > 0 s, at
     least ``min_steps`` samples), or a ScenarioError naming the argument."""
-    import math
+    from .keys import interval
 
-    out = []
-    for name, v in (("duration", duration), ("dt", dt)):
-        if isinstance(v, bool) or not isinstance(v, int | float | np.integer | np.floating) or not (
-                math.isfinite(v) and v > 0):
-            raise ScenarioError(f"{name}: expected a finite number in (0, inf) s, received {v!r}")
-        out.append(float(v))
-    duration, dt = out
+    duration, dt = (interval("", name, v, unit="s") for name, v in (("duration", duration), ("dt", dt)))
     n = n_samples(duration, dt)
     if n < min_steps:
         raise ScenarioError(f"duration: expected at least {min_steps} time steps at dt = {dt:g} s, received "

@@ -64,7 +64,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
@@ -72,8 +71,9 @@ import scipy.linalg
 import scipy.signal
 
 from ..errors import ScenarioError
+from ..registry import key
 from .base import BuildingGeometry, LoadKind, LoadRecord, register
-from .white_noise import STANDARD_GRAVITY, _choice, _generator, _grid, _number, _one_of, _target_pga
+from .keys import STANDARD_GRAVITY, checked, generator, grid, one_of, scale_to_peak
 
 __all__ = [
     "ENVELOPES",
@@ -215,61 +215,55 @@ class _FilteredNoise(LoadKind):
     """Shared part of :class:`KanaiTajimi` and :class:`CloughPenzien` (see the module docstring)."""
 
     seismic: ClassVar[bool] = True
-    _amplitude_keys: ClassVar[tuple[str, ...]] = ("pga", "pga_g", "s0")
     _filter_keys: ClassVar[tuple[str, ...]] = ("omega_g", "zeta_g")
 
-    omega_g: float = 15.6
-    zeta_g: float = 0.6
-    pga: float | None = None
-    s0: float | None = None
-    envelope: str = "jennings"
-    rise_time: float = 2.0
-    strong_duration: float = 12.0
-    decay_rate: float = 0.3
-    envelope_duration: float = 20.0
-    peak_fraction: float = 0.2
-    end_amplitude: float = 0.05
+    omega_g: float = key(15.6, unit="rad/s", positive=True, doc="soil filter frequency")
+    zeta_g: float = key(0.6, positive=True, doc="soil filter damping ratio")
+    pga: float | None = key(None, unit="m/s^2", positive=True, doc="target peak ground acceleration")
+    pga_g: float | None = key(None, unit="g", positive=True, doc="the target PGA in g (instead of pga)")
+    s0: float | None = key(None, unit="m^2/s^3", positive=True, doc="bedrock white-noise intensity (instead)")
+    envelope: str = key("jennings", choices=ENVELOPES)
+    rise_time: float = key(2.0, unit="s", minimum=0.0, doc="jennings")
+    strong_duration: float = key(12.0, unit="s", minimum=0.0, doc="jennings")
+    decay_rate: float = key(0.3, unit="1/s", minimum=0.0, doc="jennings")
+    envelope_duration: float = key(20.0, unit="s", positive=True, doc="saragoni_hart")
+    peak_fraction: float = key(0.2, positive=True, doc="saragoni_hart, in (0, 1)")
+    end_amplitude: float = key(0.05, positive=True, doc="saragoni_hart, in (0, 1)")
 
     def __post_init__(self) -> None:
         s = "load"
         for k in self._filter_keys:
-            object.__setattr__(self, k, _number(s, k, getattr(self, k), unit="rad/s" if "omega" in k else ""))
-        table = {k: getattr(self, k) for k in ("pga", "s0") if getattr(self, k) is not None}
-        key = _one_of(s, table, ("pga", "s0"), required=True)
-        unit = "m/s^2" if key == "pga" else "m^2/s^3"
-        object.__setattr__(self, key, _number(s, key, table[key], unit=unit))
-        _choice(s, "envelope", self.envelope, ENVELOPES)
+            object.__setattr__(self, k, checked(s, k, getattr(self, k), unit="rad/s" if "omega" in k else ""))
+        amplitude = {k: getattr(self, k) for k in ("pga", "pga_g", "s0")}
+        name = one_of(s, amplitude, ("pga", "pga_g", "s0"), required=True)
+        unit = {"pga": "m/s^2", "pga_g": "g", "s0": "m^2/s^3"}[name]
+        object.__setattr__(self, name, checked(s, name, amplitude[name], unit=unit))
+        if name == "pga_g":  # the target in m/s^2 (the record of the kind holds pga only)
+            object.__setattr__(self, "pga", self.pga_g * STANDARD_GRAVITY)
+            object.__setattr__(self, "pga_g", None)
+        if self.envelope not in ENVELOPES:
+            raise ScenarioError(f"{s}.envelope: expected one of {', '.join(map(repr, ENVELOPES))}, got "
+                                f"{self.envelope!r}")
         for k, unit, strict in (("rise_time", "s", False), ("strong_duration", "s", False),
                                 ("decay_rate", "1/s", False), ("envelope_duration", "s", True)):
-            object.__setattr__(self, k, _number(s, k, getattr(self, k), unit=unit, strict=strict))
+            object.__setattr__(self, k, checked(s, k, getattr(self, k), unit=unit, strict=strict))
         for k in ("peak_fraction", "end_amplitude"):
-            v = _number(s, k, getattr(self, k), unit="")
+            v = checked(s, k, getattr(self, k), unit="")
             if v >= 1.0:
                 raise ScenarioError(f"{s}.{k}: expected a number in (0, 1), got {v!r}")
             object.__setattr__(self, k, v)
 
     @classmethod
-    def from_table(cls, table: dict[str, Any], *, section: str = "load", base_dir: Path | None = None):
-        args: dict[str, Any] = {}
-        amp = _one_of(section, table, cls._amplitude_keys, required=True)
-        if amp == "s0":
-            args["s0"] = _number(section, "s0", table["s0"], unit="m^2/s^3")
-        else:
-            args["pga"] = _target_pga(section, table)
-        for k in cls._filter_keys:
-            if k in table:
-                args[k] = _number(section, k, table[k], unit="rad/s" if "omega" in k else "")
-        env = _choice(section, "envelope", table.get("envelope", "jennings"), ENVELOPES)
-        args["envelope"] = env
+    def from_values(cls, values: dict[str, Any], *, section: str, context: dict[str, Any]) -> _FilteredNoise:
+        """One amplitude key; the envelope keys only of the chosen envelope."""
+        one_of(section, values, ("pga", "pga_g", "s0"), required=True)
+        env = values.get("envelope", "jennings")
         for other, keys in _ENVELOPE_KEYS.items():
             for k in keys:
-                if k in table:
-                    if other != env:
-                        raise ScenarioError(
-                            f"{section}.{k}: applies to envelope {other!r}, got envelope {env!r}")
-                    args[k] = table[k]
+                if k in values and other != env:
+                    raise ScenarioError(f"{section}.{k}: applies to envelope {other!r}, got envelope {env!r}")
         try:
-            return cls(**args)
+            return cls(**values)
         except ScenarioError as err:
             raise ScenarioError(str(err).replace("load.", f"{section}.", 1)) from None
 
@@ -301,17 +295,13 @@ class _FilteredNoise(LoadKind):
         ``stationary_std_m_s2`` (of the unmodulated process at that intensity), ``arias_intensity_m_s``
         (``pi / (2 g) int a^2 dt``), ``significant_duration_s`` (5-95 % of the Arias intensity), ``envelope``.
         """
-        n = _grid(duration, dt)
-        gen = _generator(rng)
+        n = grid(duration, dt)
+        gen = generator(rng)
         A, b, c = self.system()
         raw = _stationary_samples(A, b, c, dt=float(dt), n=n, q=2.0 * math.pi, gen=gen)  # S0 = 1
         acc = self.envelope_at(np.arange(n) * dt) * raw
         if self.pga is not None:
-            peak = float(np.max(np.abs(acc)))
-            if not peak > 0.0:
-                raise ScenarioError(f"load.pga: the envelope is zero over the {duration:g} s record; cannot "
-                                    "scale")
-            scale = self.pga / peak
+            scale = scale_to_peak(acc, self.pga, f"the envelope is zero over the {duration:g} s record")
         else:
             scale = math.sqrt(self.s0)
         acc *= scale
@@ -387,9 +377,6 @@ class KanaiTajimi(_FilteredNoise):
     """
 
     name: ClassVar[str] = "kanai_tajimi"
-    keys: ClassVar[tuple[str, ...]] = (
-        "omega_g", "zeta_g", "pga", "pga_g", "s0", "envelope",
-        *(k for v in _ENVELOPE_KEYS.values() for k in v))
 
 
 @register
@@ -409,12 +396,9 @@ class CloughPenzien(_FilteredNoise):
 
     name: ClassVar[str] = "clough_penzien"
     _filter_keys: ClassVar[tuple[str, ...]] = ("omega_g", "zeta_g", "omega_f", "zeta_f")
-    keys: ClassVar[tuple[str, ...]] = (
-        "omega_g", "zeta_g", "omega_f", "zeta_f", "pga", "pga_g", "s0", "envelope",
-        *(k for v in _ENVELOPE_KEYS.values() for k in v))
 
-    omega_f: float = 1.6
-    zeta_f: float = 0.6
+    omega_f: float = key(1.6, unit="rad/s", positive=True, doc="high-pass filter frequency")
+    zeta_f: float = key(0.6, positive=True, doc="high-pass filter damping ratio")
 
     def system(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         return filter_system(omega_g=self.omega_g, zeta_g=self.zeta_g, omega_f=self.omega_f,

@@ -1,66 +1,45 @@
 """Recorded loads from files: ground accelerograms and floor forces, resampled to the scenario's step.
 
-Kinds
------
-* ``accelerogram``: a recorded ground acceleration (m/s^2 inside). Files:
+Kinds (the files, their reading and the resampling: :mod:`scenarios.loads.record_files`, whose names this
+module also exports, their old import path):
 
-  - CSV (``.csv`` / ``.txt``): two columns, time (s) and acceleration; key ``units`` = ``"m/s2"`` or
-    ``"g"`` is required (``"m/s^2"`` is accepted for ``"m/s2"``);
-  - PEER NGA ``.AT2``: four header lines (database, event / station, units "... IN UNITS OF G", and
-    ``NPTS= n, DT= dt SEC``; the older ``n dt NPTS, DT`` form is read too), then the ``n`` values in g,
-    several per line; sample ``i`` is at ``i dt``. ``units`` may be left out (the format fixes g).
+* ``accelerogram``: a recorded ground acceleration (m/s^2 inside), CSV or PEER NGA ``.AT2``; key ``units``
+  = ``"m/s2"`` or ``"g"`` is required for CSV (``"m/s^2"`` is accepted for ``"m/s2"``; ``.AT2`` is in g).
+  Optional ``scale`` (factor) or target ``pga`` (m/s^2) / ``pga_g`` (g), applied after resampling so that
+  the PGA the plant sees is exact.
+* ``recorded_forces``: floor forces (N inside), one column per floor, floor 1 first, CSV, ``.npz`` or
+  ``.mat`` (array names ``time_variable`` / ``force_variable``). Key ``units`` = ``"N"`` or ``"kN"`` is
+  required; optional ``scale``. The column count is checked against the building's floor count when the
+  load is generated. ``include_mean`` (default false, as for the wind kinds): the record's time mean per
+  floor goes to ``LoadRecord.mean_force`` and ``force`` is the fluctuating part; true applies the record as
+  it is.
 
-  Optional ``scale`` (factor) or target ``pga`` (m/s^2) / ``pga_g`` (g), applied after resampling so
-  that the PGA the plant sees is exact.
-* ``recorded_forces``: floor forces (N inside), one column per floor, floor 1 first. Files:
-
-  - CSV: a time column (s) then one column per floor;
-  - ``.npz`` (``numpy.savez``) or MATLAB ``.mat`` (v4-v7, ``scipy.io.loadmat``; v7.3 files are HDF5 and
-    need ``save -v7``): named arrays ``time`` (n,) and ``force`` (n, n_floors) (names changeable with
-    ``time_variable`` / ``force_variable``).
-
-  Key ``units`` = ``"N"`` or ``"kN"`` is required; optional ``scale``. The column count is checked against
-  the building's floor count when the load is generated. ``include_mean`` (default false, as for the wind
-  kinds): the record's time mean per floor goes to ``LoadRecord.mean_force`` and ``force`` is the
-  fluctuating part; true applies the record as it is.
-
-CSV files: values separated by commas, semicolons, tabs or spaces; blank lines and lines starting with
-``#`` are skipped; the first remaining line may be a header (any non-numeric field). Every row must have
-the same number of values, all finite; the time column must increase strictly. Errors name the file and
-the line (CSV, AT2) or the array and index (npz, mat). Both kinds take ``delay`` (s, default 0): the record's
-time axis is shifted by it (its first sample must not fall before t = 0); before the first and after the
-last sample the load is zero (padded), a record longer than the run is cut.
-
-Resampling to the scenario grid ``t_k = k dt`` (:func:`resample`):
-
-1. a record with non-uniform time stamps is first interpolated linearly onto its median step;
-2. when the scenario step is coarser than the record's (downsampling) the record is low-passed first
-   (anti-alias): an 8th-order Butterworth filter at 0.8 times the new Nyquist frequency ``1 / (2 dt)``,
-   applied forward and backward (``scipy.signal.sosfiltfilt``: zero phase, -6 dB at the corner, -31 dB at
-   the new Nyquist frequency), over the record padded with zeros on both sides (the ground is at rest, the
-   load off, outside the record);
-3. linear interpolation onto ``t_k``. A record whose samples already lie on the grid (same step, start a
-   multiple of ``dt``) is copied without interpolation.
-
-Relative file paths resolve against ``base_dir`` (the scenario file's folder) in :meth:`from_table`, else
+Both kinds take ``delay`` (s, default 0): the record's time axis is shifted by it. Relative file paths
+resolve against the scenario file's folder (``base_dir`` of :func:`scenarios.loads.parse_load`), else
 against the working folder.
 """
 
 from __future__ import annotations
 
-import math
-import re
-import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
-import scipy.signal
 
 from ..errors import ScenarioError
+from ..registry import key
 from .base import BuildingGeometry, LoadKind, LoadRecord, register
-from .white_noise import STANDARD_GRAVITY, _boolean, _choice, _grid, _number, _resolve, _target_pga
+from .keys import STANDARD_GRAVITY, checked, grid, parse_path, scale_to_peak
+from .record_files import (
+    ACCELERATION_UNITS,
+    FORCE_UNITS,
+    RecordedSeries,
+    Resampled,
+    read_accelerogram,
+    read_floor_forces,
+    resample,
+)
 
 __all__ = [
     "Accelerogram",
@@ -72,408 +51,11 @@ __all__ = [
     "resample",
 ]
 
-_ACC_UNITS = {"m/s2": 1.0, "m/s^2": 1.0, "g": STANDARD_GRAVITY}
-_FORCE_UNITS = {"N": 1.0, "kN": 1e3}
-_ANTI_ALIAS_ORDER = 8
-_ANTI_ALIAS_FRACTION = 0.8  # of the new Nyquist frequency
-_UNIFORM_RTOL = 1e-6  # time steps within this fraction of the median are uniform
 
-
-@dataclass(frozen=True, eq=False)
-class RecordedSeries:
-    """A record read from a file, in SI units.
-
-    Attributes
-    ----------
-    time : ndarray, shape (n,)
-        Sample times, s, strictly increasing.
-    values : ndarray, shape (n, n_channels)
-        The recorded quantity (m/s^2 for an accelerogram, one channel; N per floor for floor forces).
-    source : str
-        The file, for messages.
-    """
-
-    time: np.ndarray
-    values: np.ndarray
-    source: str
-
-    def __post_init__(self) -> None:
-        self.time.setflags(write=False)
-        self.values.setflags(write=False)
-
-    @property
-    def n_channels(self) -> int:
-        return int(self.values.shape[1])
-
-    @property
-    def duration(self) -> float:
-        """Last minus first sample time, s."""
-        return float(self.time[-1] - self.time[0])
-
-
-@dataclass(frozen=True, eq=False)
-class Resampled:
-    """A record on the scenario grid.
-
-    Attributes
-    ----------
-    values : ndarray, shape (n_steps, n_channels)
-        Values at ``t_k = k dt`` (zero outside the record).
-    method : str
-        What was done (for logs).
-    truncated : bool
-        Whether the record (after ``delay``) ran past the end of the grid.
-    """
-
-    values: np.ndarray
-    method: str
-    truncated: bool
-
-
-# ------------------------------------------------------------------------------------- reading
-def _err(source: str, where: str, what: str) -> ScenarioError:
-    return ScenarioError(f"{source}: {where}: {what}" if where else f"{source}: {what}")
-
-
-def _read_text(path: Path, source: str) -> list[str]:
-    if not path.is_file():
-        raise ScenarioError(f"{source}: no such file")
-    try:
-        return path.read_text(encoding="utf-8", errors="replace").splitlines()
-    except OSError as e:
-        raise ScenarioError(f"{source}: cannot read ({e.strerror})") from None
-
-
-_SPLIT = re.compile(r"[,;\s]+")
-
-
-def _read_csv(path: Path, source: str, *, min_columns: int) -> tuple[np.ndarray, np.ndarray]:
-    """Time column and value columns of a CSV file, with line numbers in every error."""
-    rows: list[list[float]] = []
-    lines_no: list[int] = []
-    header_seen = False
-    for no, raw in enumerate(_read_text(path, source), start=1):
-        line = raw.strip()
-        if not line or line.startswith("#"):
-            continue
-        fields = [f for f in _SPLIT.split(line) if f]
-        try:
-            vals = [float(f) for f in fields]
-        except ValueError:
-            if rows or header_seen:
-                bad = next(f for f in fields if not _is_float(f))
-                raise _err(source, f"line {no}", f"expected numbers, got {bad!r}") from None
-            header_seen = True  # the first non-comment line is a header
-            continue
-        if rows and len(vals) != len(rows[0]):
-            raise _err(source, f"line {no}",
-                       f"expected {len(rows[0])} values like line {lines_no[0]}, got {len(vals)}")
-        if len(vals) < min_columns:
-            raise _err(source, f"line {no}", f"expected at least {min_columns} columns (time first), got "
-                                             f"{len(vals)}")
-        for j, v in enumerate(vals):
-            if not math.isfinite(v):
-                raise _err(source, f"line {no}, column {j + 1}", f"expected a finite number, got "
-                                                                 f"{fields[j]!r}")
-        rows.append(vals)
-        lines_no.append(no)
-    if not rows:
-        raise ScenarioError(f"{source}: no data rows (empty file or only header and comments)")
-    data = np.array(rows, dtype=float)
-    _check_time(data[:, 0], source, lambda i: f"line {lines_no[i]}")
-    return data[:, 0], data[:, 1:]
-
-
-def _is_float(s: str) -> bool:
-    try:
-        float(s)
-    except ValueError:
-        return False
-    return True
-
-
-def _check_time(t: np.ndarray, source: str, where) -> None:
-    """Strictly increasing time; ``where(i)`` names sample i for the message."""
-    if t.size < 2:
-        raise _err(source, "", f"expected at least 2 samples, got {t.size}")
-    bad = np.flatnonzero(np.diff(t) <= 0)
-    if bad.size:
-        i = int(bad[0]) + 1
-        raise _err(source, where(i),
-                   f"time {float(t[i]):g} s is not after the previous sample's {float(t[i - 1]):g} s "
-                   "(time must increase strictly)")
-
-
-_NPTS = re.compile(r"NPTS\s*=\s*(\d+)", re.IGNORECASE)
-_DT = re.compile(r"DT\s*=\s*([-+0-9.eE]+)", re.IGNORECASE)
-
-
-def _read_at2(path: Path, source: str) -> tuple[np.ndarray, np.ndarray]:
-    """A PEER NGA ``.AT2`` accelerogram: (time, values in g) with line numbers in every error."""
-    lines = _read_text(path, source)
-    if not any(line.strip() for line in lines):
-        raise ScenarioError(f"{source}: empty file (expected a PEER NGA .AT2 record)")
-    if len(lines) < 4:
-        raise _err(source, "", f"expected 4 header lines then the values (PEER NGA .AT2), got {len(lines)} "
-                               "lines")
-    units = lines[2].upper()
-    if "VELOCITY" in units or "DISPLACEMENT" in units or ("UNITS OF G" not in units and "IN G" not in units):
-        raise _err(source, "line 3", f"expected an acceleration time series in units of g, got "
-                                     f"{lines[2].strip()!r}")
-    head = lines[3]
-    m_n, m_dt = _NPTS.search(head), _DT.search(head)
-    if m_n and m_dt:
-        npts_s, dt_s = m_n.group(1), m_dt.group(1)
-    else:  # old format: "  3930   0.01000   NPTS, DT"
-        parts = head.replace(",", " ").split()
-        if len(parts) >= 2 and "NPTS" in head.upper():
-            npts_s, dt_s = parts[0], parts[1]
-        else:
-            raise _err(source, "line 4", f"expected 'NPTS= n, DT= dt SEC', got {head.strip()!r}")
-    try:
-        npts, dt = int(npts_s), float(dt_s)
-    except ValueError:
-        raise _err(source, "line 4",
-                   f"expected an integer NPTS and a number DT, got {head.strip()!r}") from None
-    if npts < 2 or not (math.isfinite(dt) and dt > 0):
-        raise _err(source, "line 4", f"expected NPTS >= 2 and DT > 0 s, got NPTS={npts}, DT={dt!r}")
-    values: list[float] = []
-    for no, raw in enumerate(lines[4:], start=5):
-        for tok in raw.split():
-            try:
-                v = float(tok)
-            except ValueError:
-                raise _err(source, f"line {no}",
-                           f"expected numbers (acceleration in g), got {tok!r}") from None
-            if not math.isfinite(v):
-                raise _err(source, f"line {no}", f"expected a finite number, got {tok!r}")
-            values.append(v)
-        if len(values) > npts:
-            raise _err(source, f"line {no}", f"more values than NPTS = {npts}")
-    if len(values) != npts:
-        raise _err(source, "", f"expected NPTS = {npts} values, got {len(values)}")
-    return np.arange(npts) * dt, np.array(values, dtype=float)[:, None]
-
-
-def read_accelerogram(path: str | Path, *, units: str | None = None) -> RecordedSeries:
-    """Read a ground acceleration record (CSV or PEER NGA ``.AT2``; module docstring) in m/s^2.
-
-    Parameters
-    ----------
-    path : str or Path
-        The file; ``.at2`` (any case) is read as PEER NGA, ``.csv`` / ``.txt`` as two columns.
-    units : {"m/s2", "g"}, optional
-        Units of the acceleration column; required for CSV; for AT2 only ``"g"`` is allowed.
-
-    Returns
-    -------
-    RecordedSeries
-        ``values`` of shape (n, 1), m/s^2.
-
-    Raises
-    ------
-    ScenarioError
-        On a missing or empty file, a bad line (named), non-increasing time, a non-finite value, or
-        missing / wrong ``units``.
-    """
-    p = Path(path)
-    source = str(p)
-    suffix = p.suffix.lower()
-    if suffix == ".at2":
-        if units is not None and units != "g":
-            raise ScenarioError(f"units: a PEER NGA .AT2 file is in g, got units = {units!r} for {source}")
-        t, v = _read_at2(p, source)
-        return RecordedSeries(time=t, values=v * STANDARD_GRAVITY, source=source)
-    if suffix not in (".csv", ".txt"):
-        raise ScenarioError(f"file: expected a .csv, .txt or .AT2 accelerogram, got {source}")
-    if units is None:
-        raise ScenarioError(f"units: required for the CSV accelerogram {source} (\"m/s2\" or \"g\")")
-    if units not in _ACC_UNITS:
-        raise ScenarioError(f"units: expected \"m/s2\" or \"g\" for {source}, got {units!r}")
-    t, v = _read_csv(p, source, min_columns=2)
-    if v.shape[1] != 1:
-        raise ScenarioError(f"{source}: expected 2 columns (time, acceleration), got {v.shape[1] + 1}")
-    return RecordedSeries(time=t, values=v * _ACC_UNITS[units], source=source)
-
-
-def _read_arrays(p: Path, source: str, time_variable: str,
-                 force_variable: str) -> tuple[np.ndarray, np.ndarray]:
-    if not p.is_file():
-        raise ScenarioError(f"{source}: no such file")
-    if p.suffix.lower() == ".npz":
-        try:
-            with np.load(p, allow_pickle=False) as z:
-                arrays = {k: z[k] for k in z.files}
-        except (OSError, ValueError, EOFError, zipfile.BadZipFile) as e:
-            raise ScenarioError(f"{source}: not a readable .npz file ({type(e).__name__}: {e})") from None
-    else:
-        import scipy.io
-
-        try:
-            arrays = scipy.io.loadmat(str(p))
-        except NotImplementedError:
-            raise ScenarioError(f"{source}: MATLAB v7.3 (HDF5) file; save it with -v7") from None
-        except (OSError, ValueError, TypeError) as e:
-            raise ScenarioError(f"{source}: not a readable MATLAB .mat file ({e})") from None
-    names = sorted(k for k in arrays if not k.startswith("__"))
-    if not names:
-        raise ScenarioError(f"{source}: empty file (no arrays)")
-    for key, name in (("time_variable", time_variable), ("force_variable", force_variable)):
-        if name not in arrays:
-            raise ScenarioError(f"{source}: no array {name!r} ({key}); the file holds {', '.join(names)}")
-    try:
-        t = np.asarray(arrays[time_variable], dtype=float)
-        f = np.asarray(arrays[force_variable], dtype=float)
-    except (TypeError, ValueError):
-        raise ScenarioError(
-            f"{source}: arrays {time_variable!r} and {force_variable!r} must be numeric") from None
-    if t.ndim == 2 and 1 in t.shape:
-        t = t.reshape(-1)
-    if t.ndim != 1:
-        raise ScenarioError(f"{source}: array {time_variable!r}: expected shape (n,), got {t.shape}")
-    if t.size == 0 or f.size == 0:
-        raise ScenarioError(f"{source}: empty arrays ({time_variable!r} {t.shape}, {force_variable!r} "
-                            f"{f.shape})")
-    if f.ndim == 1:
-        f = f[:, None]
-    if f.ndim != 2 or f.shape[0] != t.size:
-        hint = " (transpose it: one row per time sample)" if f.ndim == 2 and f.shape[1] == t.size else ""
-        raise ScenarioError(f"{source}: array {force_variable!r}: expected shape ({t.size}, n_floors), "
-                            f"got {f.shape}{hint}")
-    for name, a in ((time_variable, t), (force_variable, f)):
-        bad = np.argwhere(~np.isfinite(a))
-        if bad.size:
-            idx = tuple(int(i) for i in bad[0])
-            raise ScenarioError(f"{source}: array {name!r}: expected finite values, got {float(a[idx])} at "
-                                f"index {idx}")
-    _check_time(t, source, lambda i: f"array {time_variable!r} index {i}")
-    return t, f
-
-
-def read_floor_forces(path: str | Path, *, units: str, time_variable: str = "time",
-                      force_variable: str = "force") -> RecordedSeries:
-    """Read recorded floor forces (CSV, ``.npz`` or MATLAB ``.mat``; module docstring) in N.
-
-    Parameters
-    ----------
-    path : str or Path
-        The file.
-    units : {"N", "kN"}
-        Units of the forces in the file.
-    time_variable, force_variable : str
-        Array names in ``.npz`` / ``.mat`` files (time (n,) in s, forces (n, n_floors)).
-
-    Returns
-    -------
-    RecordedSeries
-        ``values`` of shape (n, n_floors), N.
-
-    Raises
-    ------
-    ScenarioError
-        On a missing or empty file, a bad line or array (named), non-increasing time, a non-finite value,
-        or missing / wrong ``units``.
-    """
-    p = Path(path)
-    source = str(p)
-    if units is None:
-        raise ScenarioError(f"units: required for the floor forces {source} (\"N\" or \"kN\")")
-    if units not in _FORCE_UNITS:
-        raise ScenarioError(f"units: expected \"N\" or \"kN\" for {source}, got {units!r}")
-    suffix = p.suffix.lower()
-    if suffix in (".csv", ".txt"):
-        t, f = _read_csv(p, source, min_columns=2)
-    elif suffix in (".npz", ".mat"):
-        t, f = _read_arrays(p, source, time_variable, force_variable)
-    else:
-        raise ScenarioError(f"file: expected a .csv, .txt, .npz or .mat file of floor forces, got {source}")
-    return RecordedSeries(time=t, values=f * _FORCE_UNITS[units], source=source)
-
-
-# ----------------------------------------------------------------------------------- resampling
-def resample(series: RecordedSeries, *, dt: float, n_steps: int, delay: float = 0.0) -> Resampled:
-    """The record on ``t_k = k dt``, ``k = 0 .. n_steps - 1`` (method in the module docstring).
-
-    Parameters
-    ----------
-    series : RecordedSeries
-        The record.
-    dt : float
-        Scenario step, s.
-    n_steps : int
-        Number of samples of the grid.
-    delay : float
-        Shift of the record's time axis, s.
-
-    Raises
-    ------
-    ScenarioError
-        If the shifted record starts before t = 0.
-    """
-    t = np.asarray(series.time, dtype=float) + delay
-    v = np.asarray(series.values, dtype=float)
-    if t[0] < -1e-9 * dt:
-        raise ScenarioError(f"{series.source}: the record starts at {t[0]:g} s after the delay of {delay:g} "
-                            "s; "
-                            "expected >= 0 (increase delay)")
-    steps = np.diff(t)
-    h = float(np.median(steps))
-    notes = []
-    if np.max(np.abs(steps - h)) > _UNIFORM_RTOL * h:
-        m = int(math.floor((t[-1] - t[0]) / h + 1e-9)) + 1
-        tu = t[0] + h * np.arange(m)
-        v = _interp(t, v, tu)
-        t = tu
-        notes.append(f"non-uniform time stamps interpolated linearly to their median step {h:g} s")
-    if dt > h * (1.0 + 1e-9):
-        fc = _ANTI_ALIAS_FRACTION * 0.5 / dt
-        sos = scipy.signal.butter(_ANTI_ALIAS_ORDER, fc, fs=1.0 / h, output="sos")
-        pad = int(math.ceil(8.0 / (fc * h))) + 16  # ~8 periods of the corner: the filter's memory
-        v = np.concatenate([np.zeros((pad, v.shape[1])), v, np.zeros((pad, v.shape[1]))])
-        v = scipy.signal.sosfiltfilt(sos, v, axis=0, padtype=None)
-        t = t[0] + h * np.arange(-pad, t.size + pad)
-        notes.append(f"anti-alias low-pass (Butterworth order {_ANTI_ALIAS_ORDER}, zero-phase, {fc:g} Hz)")
-    tk = np.arange(n_steps) * dt
-    start = t[0] / dt
-    aligned = abs(h - dt) <= 1e-9 * dt and abs(start - round(start)) <= 1e-6 and not notes
-    if aligned:
-        out = np.zeros((n_steps, v.shape[1]))
-        i0 = int(round(start))
-        stop = min(n_steps, i0 + t.size)
-        if stop > i0:
-            out[i0:stop] = v[: stop - i0]
-        notes.append("on the grid as recorded")
-    else:
-        out = _interp(t, v, tk)
-        notes.append(f"linear interpolation from {h:g} s to {dt:g} s")
-    truncated = bool(t[-1] > tk[-1] + 1e-9 * dt)
-    return Resampled(values=out, method="; ".join(notes), truncated=truncated)
-
-
-def _interp(t: np.ndarray, v: np.ndarray, tq: np.ndarray) -> np.ndarray:
-    """Linear interpolation of every column of ``v`` (n, c) at ``tq``; zero outside ``[t[0], t[-1]]``."""
-    i = np.clip(np.searchsorted(t, tq, side="right") - 1, 0, t.size - 2)
-    w = ((tq - t[i]) / (t[i + 1] - t[i]))[:, None]
-    out = (1.0 - w) * v[i] + w * v[i + 1]
-    tol = 1e-9 * float(np.min(np.diff(t)))
-    out[(tq < t[0] - tol) | (tq > t[-1] + tol)] = 0.0
-    return out
-
-
-# ------------------------------------------------------------------------------------ the kinds
-def _shared_args(cls, table: dict[str, Any], section: str, base_dir: Path | None) -> dict[str, Any]:
-    if "file" not in table:
-        raise ScenarioError(f"{section}.file: required (path of the record, relative to the scenario file)")
-    args: dict[str, Any] = {"file": _resolve(section, "file", table["file"], base_dir)}
-    if "units" in table:
-        if not isinstance(table["units"], str):
-            raise ScenarioError(f"{section}.units: expected a string, got {table['units']!r}")
-        args["units"] = table["units"]
-    if "scale" in table:
-        args["scale"] = _number(section, "scale", table["scale"], unit="")
-    if "delay" in table:
-        args["delay"] = _number(section, "delay", table["delay"], unit="s", strict=False)
-    return args
+def _array_name(where: str, value, meta=None, context=None) -> str:
+    if not isinstance(value, str) or not value:
+        raise ScenarioError(f"{where}: expected an array name (string), got {value!r}")
+    return value
 
 
 def _reraise(section: str, key: str, err: ScenarioError) -> ScenarioError:
@@ -487,9 +69,49 @@ def _reraise(section: str, key: str, err: ScenarioError) -> ScenarioError:
     return ScenarioError(f"{section}.{key} {msg}")
 
 
+@dataclass(frozen=True, kw_only=True, eq=False)
+class _Recorded(LoadKind):
+    """What both recorded kinds share: the file, its units, a scale factor and a delay (their keys, checks and
+    the reading of the file, :meth:`read`)."""
+
+    file: Path = key(parse=parse_path, doc="the record, relative to the scenario file (required)")
+    units: str | None = key(None)
+    scale: float | None = key(None, positive=True, doc="factor applied to the record")
+    delay: float = key(0.0, unit="s", minimum=0.0, doc="time of the record's t = 0 on the scenario clock")
+    series: RecordedSeries = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "file", Path(self.file))
+        self._check()
+        if self.scale is not None:
+            checked("load", "scale", self.scale, unit="")
+        checked("load", "delay", self.delay, unit="s", strict=False)
+        object.__setattr__(self, "series", self.read())
+
+    def _check(self) -> None:
+        """The kind's own checks, before the file is read."""
+
+    def read(self) -> RecordedSeries:
+        """The record of :attr:`file` (SI units)."""
+        raise NotImplementedError
+
+    @classmethod
+    def from_values(cls, values: dict[str, Any], *, section: str, context: dict[str, Any]):
+        if "file" not in values:
+            raise ScenarioError(f"{section}.file: required (path of the record, relative to the scenario file)")
+        cls._check_values(values, section)
+        try:
+            return cls(**values)
+        except ScenarioError as err:
+            raise _reraise(section, "file", err) from None
+
+    @classmethod
+    def _check_values(cls, values: dict[str, Any], section: str) -> None:
+        """Checks between the kind's keys (``values`` may be changed in place)."""
+
 @register
 @dataclass(frozen=True, kw_only=True, eq=False)
-class Accelerogram(LoadKind):
+class Accelerogram(_Recorded):
     """A recorded ground acceleration (CSV or PEER NGA ``.AT2``), resampled to the step (module docstring).
 
     Parameters
@@ -512,42 +134,32 @@ class Accelerogram(LoadKind):
     """
 
     name: ClassVar[str] = "accelerogram"
-    keys: ClassVar[tuple[str, ...]] = ("file", "units", "scale", "pga", "pga_g", "delay")
     seismic: ClassVar[bool] = True
 
-    file: Path
-    units: str | None = None
-    scale: float | None = None
-    pga: float | None = None
-    delay: float = 0.0
-    series: RecordedSeries = field(init=False, repr=False)
+    units: str | None = key(None, choices=tuple(ACCELERATION_UNITS), doc="of a CSV record (required there)")
+    pga: float | None = key(None, unit="m/s^2", positive=True, doc="target PGA on the scenario grid")
+    pga_g: float | None = key(None, unit="g", positive=True, doc="the target PGA in g (instead of pga)")
 
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "file", Path(self.file))
+    def _check(self) -> None:
+        if self.pga_g is not None:  # the target in m/s^2 (the kind holds pga only)
+            if self.pga is not None:
+                raise ScenarioError("load: give pga (m/s^2) or pga_g (g), not both")
+            object.__setattr__(self, "pga", checked("load", "pga_g", self.pga_g, unit="g") * STANDARD_GRAVITY)
+            object.__setattr__(self, "pga_g", None)
         if self.scale is not None and self.pga is not None:
             raise ScenarioError("load: give scale or pga (pga_g), not both")
-        if self.scale is not None:
-            _number("load", "scale", self.scale, unit="")
         if self.pga is not None:
-            _number("load", "pga", self.pga, unit="m/s^2")
-        _number("load", "delay", self.delay, unit="s", strict=False)
-        object.__setattr__(self, "series", read_accelerogram(self.file, units=self.units))
+            checked("load", "pga", self.pga, unit="m/s^2")
+
+    def read(self) -> RecordedSeries:
+        return read_accelerogram(self.file, units=self.units)
 
     @classmethod
-    def from_table(cls, table: dict[str, Any], *, section: str = "load",
-                   base_dir: Path | None = None) -> Accelerogram:
-        args = _shared_args(cls, table, section, base_dir)
-        pga = _target_pga(section, table)
-        if pga is not None:
-            if "scale" in args:
-                raise ScenarioError(f"{section}: give scale or pga (pga_g), not both")
-            args["pga"] = pga
-        if "units" in args:
-            _choice(section, "units", args["units"], tuple(_ACC_UNITS))
-        try:
-            return cls(**args)
-        except ScenarioError as err:
-            raise _reraise(section, "file", err) from None
+    def _check_values(cls, values: dict[str, Any], section: str) -> None:
+        if "pga" in values and "pga_g" in values:
+            raise ScenarioError(f"{section}: give pga (m/s^2) or pga_g (g), not both")
+        if "scale" in values and ("pga" in values or "pga_g" in values):
+            raise ScenarioError(f"{section}: give scale or pga (pga_g), not both")
 
     def generate(self, building: BuildingGeometry, *, duration: float, dt: float,
                  rng: np.random.Generator | None = None) -> LoadRecord:
@@ -556,16 +168,12 @@ class Accelerogram(LoadKind):
         ``info``: ``pga_m_s2``, ``pga_g``, ``record_pga_m_s2`` (of the file), ``scale``, ``record_dt_s``,
         ``record_duration_s``, ``resampling``, ``truncated``, ``file``.
         """
-        n = _grid(duration, dt)
+        n = grid(duration, dt)
         rs = resample(self.series, dt=float(dt), n_steps=n, delay=self.delay)
         acc = rs.values[:, 0].copy()
         scale = 1.0 if self.scale is None else self.scale
         if self.pga is not None:
-            peak = float(np.max(np.abs(acc)))
-            if not peak > 0:
-                raise ScenarioError(f"load.pga: {self.series.source} is zero on the {duration:g} s grid; "
-                                    "cannot scale")
-            scale = self.pga / peak
+            scale = scale_to_peak(acc, self.pga, f"{self.series.source} is zero on the {duration:g} s grid")
         acc *= scale
         pga = float(np.max(np.abs(acc)))
         info = {
@@ -586,7 +194,7 @@ class Accelerogram(LoadKind):
 
 @register
 @dataclass(frozen=True, kw_only=True, eq=False)
-class RecordedForces(LoadKind):
+class RecordedForces(_Recorded):
     """Recorded floor forces (CSV, ``.npz``, ``.mat``), resampled to the step (module docstring).
 
     Parameters
@@ -612,47 +220,25 @@ class RecordedForces(LoadKind):
     """
 
     name: ClassVar[str] = "recorded_forces"
-    keys: ClassVar[tuple[str, ...]] = ("file", "units", "scale", "delay", "include_mean", "time_variable",
-                                       "force_variable")
     seismic: ClassVar[bool] = False
 
-    file: Path
-    units: str | None = None
-    scale: float | None = None
-    delay: float = 0.0
-    include_mean: bool = False
-    time_variable: str = "time"
-    force_variable: str = "force"
-    series: RecordedSeries = field(init=False, repr=False)
+    units: str | None = key(None, choices=tuple(FORCE_UNITS), doc="of the forces in the file (required)")
+    include_mean: bool = key(False, doc="apply the record with its time mean")
+    time_variable: str = key("time", parse=_array_name, doc="array name in .npz / .mat files")
+    force_variable: str = key("force", parse=_array_name, doc="array name in .npz / .mat files")
 
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "file", Path(self.file))
-        if self.scale is not None:
-            _number("load", "scale", self.scale, unit="")
-        _number("load", "delay", self.delay, unit="s", strict=False)
-        _boolean("load", "include_mean", self.include_mean)
-        object.__setattr__(self, "series", read_floor_forces(
-            self.file, units=self.units, time_variable=self.time_variable,
-            force_variable=self.force_variable))
+    def _check(self) -> None:
+        if not isinstance(self.include_mean, bool):
+            raise ScenarioError(f"load.include_mean: expected true or false, got {self.include_mean!r}")
+
+    def read(self) -> RecordedSeries:
+        return read_floor_forces(self.file, units=self.units, time_variable=self.time_variable,
+                                 force_variable=self.force_variable)
 
     @classmethod
-    def from_table(cls, table: dict[str, Any], *, section: str = "load",
-                   base_dir: Path | None = None) -> RecordedForces:
-        args = _shared_args(cls, table, section, base_dir)
-        if "units" not in args:
-            raise ScenarioError(f"{section}.units: required (\"N\" or \"kN\") for {args['file']}")
-        _choice(section, "units", args["units"], tuple(_FORCE_UNITS))
-        if "include_mean" in table:
-            args["include_mean"] = _boolean(section, "include_mean", table["include_mean"])
-        for k in ("time_variable", "force_variable"):
-            if k in table:
-                if not isinstance(table[k], str) or not table[k]:
-                    raise ScenarioError(f"{section}.{k}: expected an array name (string), got {table[k]!r}")
-                args[k] = table[k]
-        try:
-            return cls(**args)
-        except ScenarioError as err:
-            raise _reraise(section, "file", err) from None
+    def _check_values(cls, values: dict[str, Any], section: str) -> None:
+        if "units" not in values:
+            raise ScenarioError(f"{section}.units: required (\"N\" or \"kN\") for {values['file']}")
 
     def generate(self, building: BuildingGeometry, *, duration: float, dt: float,
                  rng: np.random.Generator | None = None) -> LoadRecord:
@@ -663,7 +249,7 @@ class RecordedForces(LoadKind):
         ScenarioError
             If the record's column count is not the building's floor count.
         """
-        n = _grid(duration, dt)
+        n = grid(duration, dt)
         nf = building.n_floors
         if self.series.n_channels != nf:
             raise ScenarioError(f"load.file {self.series.source}: expected {nf} force columns (one per "

@@ -34,114 +34,23 @@ over a draw of the next fast FFT length ``>= n_steps``, of which the first ``n_s
 window of a stationary periodic process, so there is no filter transient);
 the PSD below the cutoff keeps the level ``G0_i`` and the variance becomes ``G0_i cutoff``. Then results
 converge as ``dt -> 0``. Without ``cutoff`` (the default) the record is the paper's white noise at the step.
-
-This module also holds the ``[load]``-table parsing helpers shared by the kinds ``white_noise``,
-``kanai_tajimi``, ``clough_penzien``, ``accelerogram`` and ``recorded_forces``.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
 import scipy.fft
 
 from ..errors import ScenarioError
-from .base import BuildingGeometry, LoadKind, LoadRecord, n_samples, register
+from ..registry import key
+from .base import BuildingGeometry, LoadKind, LoadRecord, register
+from .keys import STANDARD_GRAVITY, checked, generator, grid, one_of, parse_numbers
 
 __all__ = ["WhiteNoise", "STANDARD_GRAVITY"]
-
-#: Standard gravity, m/s^2 (CGPM 1901), for accelerations given in g.
-STANDARD_GRAVITY = 9.80665
-
-
-# ------------------------------------------------------------------ [load] table helpers (shared)
-def _where(section: str, key: str) -> str:
-    return f"{section}.{key}" if section else key
-
-
-def _number(section: str, key: str, value, *, unit: str, lower: float = 0.0, strict: bool = True) -> float:
-    """``value`` as a finite float ``> lower`` (``>= lower`` if not ``strict``), or a ScenarioError."""
-    bound = f"{'>' if strict else '>='} {lower:g}"
-    expected = f"a finite number {bound}{' ' + unit if unit else ''}"
-    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
-        raise ScenarioError(f"{_where(section, key)}: expected {expected}, got {value!r}")
-    v = float(value)
-    if not math.isfinite(v) or (v <= lower if strict else v < lower):
-        raise ScenarioError(f"{_where(section, key)}: expected {expected}, got {value!r}")
-    return v
-
-
-def _numbers(section: str, key: str, value, *, unit: str) -> tuple[float, ...]:
-    """One positive number or a non-empty list of them, as a tuple."""
-    if isinstance(value, list | tuple | np.ndarray):
-        if len(value) == 0:
-            raise ScenarioError(f"{_where(section, key)}: expected a number or a non-empty list ({unit}), "
-                                "got []")
-        return tuple(_number(section, f"{key}[{i}]", v, unit=unit) for i, v in enumerate(value))
-    return (_number(section, key, value, unit=unit),)
-
-
-def _choice(section: str, key: str, value, choices: tuple[str, ...]) -> str:
-    if not isinstance(value, str) or value not in choices:
-        raise ScenarioError(f"{_where(section, key)}: expected one of {', '.join(map(repr, choices))}, got "
-                            f"{value!r}")
-    return value
-
-
-def _boolean(section: str, key: str, value) -> bool:
-    if not isinstance(value, bool):
-        raise ScenarioError(f"{_where(section, key)}: expected true or false, got {value!r}")
-    return value
-
-
-def _one_of(section: str, table: dict, keys: tuple[str, ...], *, required: bool) -> str | None:
-    """The one key of ``keys`` present in ``table`` (None if none and not ``required``)."""
-    given = [k for k in keys if k in table]
-    if len(given) > 1:
-        raise ScenarioError(f"{section}: give one of {', '.join(keys)}, got {', '.join(given)}")
-    if not given and required:
-        raise ScenarioError(f"{section}: one of {', '.join(keys)} is required")
-    return given[0] if given else None
-
-
-def _target_pga(section: str, table: dict) -> float | None:
-    """``pga`` (m/s^2) or ``pga_g`` (g) as m/s^2, or None when neither is given."""
-    if "pga" in table and "pga_g" in table:
-        raise ScenarioError(f"{section}: give pga (m/s^2) or pga_g (g), not both")
-    if "pga" in table:
-        return _number(section, "pga", table["pga"], unit="m/s^2")
-    if "pga_g" in table:
-        return _number(section, "pga_g", table["pga_g"], unit="g") * STANDARD_GRAVITY
-    return None
-
-
-def _resolve(section: str, key: str, value, base_dir: Path | None) -> Path:
-    """A file path key: a non-empty string, relative paths against ``base_dir`` (else the working folder)."""
-    if not isinstance(value, str | Path) or not str(value):
-        raise ScenarioError(f"{_where(section, key)}: expected a file path (string), got {value!r}")
-    p = Path(value).expanduser()
-    if not p.is_absolute() and base_dir is not None:
-        p = Path(base_dir) / p
-    return p
-
-
-def _generator(rng) -> np.random.Generator:
-    if isinstance(rng, np.random.Generator):
-        return rng
-    if isinstance(rng, int | np.integer) and not isinstance(rng, bool) and rng >= 0:
-        return np.random.default_rng(int(rng))
-    raise ScenarioError(f"rng: expected a numpy.random.Generator or a non-negative int seed, got {rng!r}")
-
-
-def _grid(duration, dt) -> int:
-    """Number of samples of ``t_k = k dt`` over ``duration``, validated."""
-    _number("", "duration", duration, unit="s", strict=False)
-    _number("", "dt", dt, unit="s")
-    return n_samples(float(duration), float(dt))
 
 
 # ------------------------------------------------------------------------------------ the kind
@@ -168,41 +77,37 @@ class WhiteNoise(LoadKind):
     """
 
     name: ClassVar[str] = "white_noise"
-    keys: ClassVar[tuple[str, ...]] = ("intensity", "std", "cutoff")
     seismic: ClassVar[bool] = False
 
-    intensity: float | tuple[float, ...] | None = None
-    std: float | tuple[float, ...] | None = None
-    cutoff: float | None = None
+    intensity: float | tuple[float, ...] | None = key(None, unit="N/sqrt(Hz)", parse=parse_numbers,
+                                                      doc="diffusion coefficient per floor (one, or one per floor)")
+    std: float | tuple[float, ...] | None = key(None, unit="N", parse=parse_numbers,
+                                                doc="force std at the step (instead of intensity)")
+    cutoff: float | None = key(None, unit="Hz", positive=True, doc="band limit (ideal low-pass), below Nyquist")
 
     def __post_init__(self) -> None:
         table = {k: getattr(self, k) for k in ("intensity", "std") if getattr(self, k) is not None}
-        key = _one_of("load", table, ("intensity", "std"), required=True)
-        unit = "N/sqrt(Hz)" if key == "intensity" else "N"
-        object.__setattr__(self, key, _numbers("load", key, table[key], unit=unit))
+        name = one_of("load", table, ("intensity", "std"), required=True)
+        unit = "N/sqrt(Hz)" if name == "intensity" else "N"
+        object.__setattr__(self, name, parse_numbers(f"load.{name}", table[name], {"unit": unit}))
         if self.cutoff is not None:
-            object.__setattr__(self, "cutoff", _number("load", "cutoff", self.cutoff, unit="Hz"))
+            object.__setattr__(self, "cutoff", checked("load", "cutoff", self.cutoff, unit="Hz"))
 
     @classmethod
-    def from_table(cls, table: dict[str, Any], *, section: str = "load",
-                   base_dir: Path | None = None) -> WhiteNoise:
-        key = _one_of(section, table, ("intensity", "std"), required=True)
-        unit = "N/sqrt(Hz)" if key == "intensity" else "N"
-        args: dict[str, Any] = {key: _numbers(section, key, table[key], unit=unit)}
-        if "cutoff" in table:
-            args["cutoff"] = _number(section, "cutoff", table["cutoff"], unit="Hz")
-        return cls(**args)
+    def from_values(cls, values: dict[str, Any], *, section: str, context: dict[str, Any]) -> WhiteNoise:
+        one_of(section, values, ("intensity", "std"), required=True)
+        return cls(**values)
 
     def sigma(self, n_floors: int, dt: float) -> np.ndarray:
         """Diffusion coefficient per floor, N/sqrt(Hz), shape (n_floors,), at the step ``dt`` (s)."""
-        key = "intensity" if self.intensity is not None else "std"
-        values = np.asarray(getattr(self, key), dtype=float)
+        name = "intensity" if self.intensity is not None else "std"
+        values = np.asarray(getattr(self, name), dtype=float)
         if values.shape[0] not in (1, n_floors):
             raise ScenarioError(
-                f"load.{key}: expected one value or {n_floors} (one per floor), got {values.shape[0]} values"
+                f"load.{name}: expected one value or {n_floors} (one per floor), got {values.shape[0]} values"
             )
         values = np.broadcast_to(values, (n_floors,))
-        return values * math.sqrt(dt) if key == "std" else values.copy()
+        return values * math.sqrt(dt) if name == "std" else values.copy()
 
     def check_grid(self, *, dt: float, duration: float) -> None:
         """``cutoff`` below the Nyquist frequency ``1 / (2 dt)``."""
@@ -220,8 +125,8 @@ class WhiteNoise(LoadKind):
         ScenarioError
             If the intensity list does not match the floor count, or ``cutoff`` is not below Nyquist.
         """
-        n = _grid(duration, dt)
-        gen = _generator(rng)
+        n = grid(duration, dt)
+        gen = generator(rng)
         nf = building.n_floors
         sigma = self.sigma(nf, dt)
         self.check_grid(dt=dt, duration=duration)
@@ -241,10 +146,10 @@ class WhiteNoise(LoadKind):
         return LoadRecord(kind=self.name, dt=float(dt), force=force, info=info)
 
     def describe(self) -> str:
-        key = "intensity" if self.intensity is not None else "std"
-        vals = getattr(self, key)
-        unit = "N/sqrt(Hz)" if key == "intensity" else "N at the step"
+        name = "intensity" if self.intensity is not None else "std"
+        vals = getattr(self, name)
+        unit = "N/sqrt(Hz)" if name == "intensity" else "N at the step"
         level = f"{vals[0]:.4g} {unit} at every floor" if len(vals) == 1 else (
             f"{min(vals):.4g}..{max(vals):.4g} {unit} over {len(vals)} floors")
         band = "no band limit" if self.cutoff is None else f"low-passed at {self.cutoff:g} Hz"
-        return f"white noise at the floors: {key} {level}, {band}"
+        return f"white noise at the floors: {name} {level}, {band}"
