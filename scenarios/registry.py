@@ -12,7 +12,8 @@ Field metadata (:func:`key`): ``unit`` (str), ``minimum`` (inclusive), ``positiv
 ``choices`` (strings), ``table`` (a TOML table of ``name = value``: ``str`` or ``"scalar"`` values), ``parse``
 (a callable ``parse(where, value, meta, context) -> value`` replacing the generic check, for file names and values
 of their own shape), ``nested`` (the field is a dataclass whose own fields are keys of the same table),
-``internal`` (not a scenario key) and ``doc`` (one line for ``masmpc scenarios --keys``).
+``internal`` (not a scenario key), ``required`` (the key must be given: the end of the message saying so,
+checked before any value) and ``doc`` (one line for ``masmpc scenarios --keys``).
 
 Error messages name the key (``section.key``), what was expected and what was received. A kind family words
 them in its style (:attr:`Kind.key_style`): ``"plain"`` (controllers, buildings: ``expected a number in m,
@@ -39,13 +40,14 @@ __all__ = ["Kind", "Registry", "key", "check_keys", "key_fields", "table_keys", 
 def key(default=MISSING, *, unit: str = "", minimum: float | None = None, positive: bool = False,
         below: float | None = None, length: int | str | None = None, choices: tuple | None = None,
         table: Any = None, parse: Callable | None = None, nested: bool = False, internal: bool = False,
-        doc: str = "", default_factory=MISSING, **options):
+        required: str | None = None, doc: str = "", default_factory=MISSING, **options):
     """A dataclass field that is a scenario key, with the parser's metadata (module docstring).
 
     ``options`` go to :func:`dataclasses.field` (``repr``, ``compare``, ``init``).
     """
     meta = {"unit": unit, "minimum": minimum, "positive": positive, "below": below, "length": length,
-            "choices": choices, "table": table, "parse": parse, "nested": nested, "internal": internal, "doc": doc}
+            "choices": choices, "table": table, "parse": parse, "nested": nested, "internal": internal,
+            "required": required, "doc": doc}
     if default_factory is not MISSING:
         return field(default_factory=default_factory, metadata=meta, **options)
     return field(default=default, metadata=meta, **options)
@@ -229,8 +231,13 @@ def value(where: str, v, tp, meta, *, style: str = "plain", context: dict | None
 def parse_values(cls, table: dict, *, section: str, context: dict | None = None) -> dict[str, Any]:
     """The given keys of ``table`` (``kind`` removed, unknown keys already refused) checked by their fields, in
     the fields' order (``nested`` fields' keys at the top level)."""
+    items = _key_items(cls)
+    for f, _tp in items:
+        text = f.metadata.get("required")
+        if text is not None and f.name not in table:
+            raise ScenarioError(f"{section}.{f.name}: required{text}")
     out: dict[str, Any] = {}
-    for f, tp in _key_items(cls):
+    for f, tp in items:
         if f.name in table:
             out[f.name] = value(f"{section}.{f.name}", table[f.name], tp, f.metadata, style=cls.key_style,
                                 context=context)

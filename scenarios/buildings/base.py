@@ -1,7 +1,9 @@
 """The interface of the building kinds and their registry (:data:`BUILDING_KINDS`).
 
-A building kind is a frozen dataclass derived from :class:`BuildingKind` and registered with :func:`register`;
-its dataclass fields are its ``[building]`` keys (besides ``kind``). A kind reads and checks its files when it
+A building kind is a frozen dataclass derived from :class:`BuildingKind` and registered with :func:`register`
+(the generic :class:`scenarios.registry.Registry`); its dataclass fields are its ``[building]`` keys (besides
+``kind``), with their units and checks as :func:`scenarios.registry.key` metadata; the ``parse`` callables the
+kinds share (:func:`file_key`, :func:`parse_damping_ratios`, :func:`parse_rayleigh`, ...) are below. A kind reads and checks its files when it
 is made (a scenario with a bad floor table or matrices file is refused when it is loaded, before anything is
 built) and builds the bare structural model (SI units, floor 1 at the bottom) on demand.
 """
@@ -15,10 +17,11 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from .._checks import registered_kind
 from ..criteria_floors import CriteriaFloors
 from ..errors import ScenarioError
 from ..loads import BuildingGeometry
+from ..registry import Kind, Registry, key
+from ..registry import number as _checked_number
 
 __all__ = ["BUILDING_KINDS", "BuildingKind", "building_kind", "floor_names", "parse_building", "register"]
 
@@ -32,7 +35,7 @@ def floor_names(labels) -> tuple[str, ...]:
                  for k, lab in enumerate(labels))
 
 
-class BuildingKind:
+class BuildingKind(Kind):
     """Base of the building kinds.
 
     Class attributes
@@ -40,20 +43,13 @@ class BuildingKind:
     name : str
         The ``[building] kind`` value.
     keys : tuple of str
-        Every key the kind's ``[building]`` table accepts besides ``kind``.
+        Every key the kind's ``[building]`` table accepts besides ``kind`` (its key fields).
     summary : str
         One line for ``masmpc scenarios --kinds``.
     """
 
     name: ClassVar[str] = ""
-    keys: ClassVar[tuple[str, ...]] = ()
     summary: ClassVar[str] = ""
-
-    @classmethod
-    def from_table(cls, table: dict[str, Any], *, section: str = "building",
-                   base_dir: Path | None = None) -> BuildingKind:
-        """Parse and validate the kind's keys (``kind`` removed); ``base_dir`` resolves relative files."""
-        raise NotImplementedError
 
     # what every kind provides -------------------------------------------------------------------------
     @property
@@ -120,52 +116,33 @@ class BuildingKind:
 
 
 #: Registered building kinds by scenario name.
-BUILDING_KINDS: dict[str, type[BuildingKind]] = {}
+BUILDING_KINDS = Registry("building", section="building", default="benchmark76")
 
-
-def register(cls: type[BuildingKind]) -> type[BuildingKind]:
-    """Class decorator: add a building kind to :data:`BUILDING_KINDS` under ``cls.name``."""
-    if not cls.name or cls.name in BUILDING_KINDS:
-        raise ValueError(f"building kind name {cls.name!r} missing or registered twice")
-    BUILDING_KINDS[cls.name] = cls
-    return cls
+#: Class decorator: make a building kind a frozen dataclass and add it to :data:`BUILDING_KINDS`.
+register = BUILDING_KINDS.register
 
 
 def building_kind(name) -> type[BuildingKind]:
     """The registered kind ``name``, or a ScenarioError listing the kinds."""
-    return registered_kind(BUILDING_KINDS, name, key="building.kind")
+    return BUILDING_KINDS.lookup(name)
 
 
 def parse_building(table: dict[str, Any], *, section: str = "building", base_dir: Path | None = None) -> BuildingKind:
-    """A ``[building]`` table -> its validated kind (``kind`` defaults to ``"benchmark76"``)."""
-    from ..loads.base import check_keys
-
-    if not isinstance(table, dict):
-        raise ScenarioError(f"{section}: expected a table, got {type(table).__name__}")
-    cls = building_kind(table.get("kind", "benchmark76"))
-    rest = {k: v for k, v in table.items() if k != "kind"}
-    check_keys(section, rest, cls.keys)
-    return cls.from_table(rest, section=section, base_dir=base_dir)
+    """A ``[building]`` table -> its validated kind (``kind`` defaults to ``"benchmark76"``); ``base_dir``
+    resolves relative files (the scenario file's folder)."""
+    return BUILDING_KINDS.parse(table, section=section, context={"base_dir": base_dir})
 
 
 # --------------------------------------------------------------------------- helpers shared by the kinds
 def fmu_stem(text: str) -> str:
     """``text`` as the start of a C identifier: ASCII letters, digits and ``_``, at most 40 characters."""
-    import re
-
     stem = re.sub(r"[^A-Za-z0-9_]", "_", str(text))[:40] or "building"
     return f"b_{stem}"[:40] if stem[0].isdigit() else stem
 
 
 def number(where: str, value, *, unit: str = "", minimum: float | None = None, positive: bool = True) -> float:
     """A finite number (> 0 with ``positive``, >= ``minimum``), or a ScenarioError naming ``where``."""
-    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
-        raise ScenarioError(f"{where}: expected a number{' in ' + unit if unit else ''}, got {value!r}")
-    v = float(value)
-    if not math.isfinite(v) or (positive and v <= 0) or (minimum is not None and v < minimum):
-        bound = "> 0" if positive else f">= {minimum:g}" if minimum is not None else "finite"
-        raise ScenarioError(f"{where}: expected a finite number {bound}{' ' + unit if unit else ''}, got {value!r}")
-    return v
+    return _checked_number(where, value, {"unit": unit, "minimum": minimum, "positive": positive})
 
 
 def resolve_file(where: str, value, base_dir: Path | None, suffixes: tuple[str, ...]) -> Path:
@@ -183,34 +160,60 @@ def resolve_file(where: str, value, base_dir: Path | None, suffixes: tuple[str, 
     return path
 
 
-def parse_damping(section: str, table: dict[str, Any]) -> dict[str, Any]:
-    """``damping_ratios = [..]`` (modal, the last repeated for the higher modes) or ``rayleigh = [[f1_hz,
-    zeta1], [f2_hz, zeta2]]``, at most one; returns the kind's fields (absent keys absent)."""
-    out: dict[str, Any] = {}
-    if "damping_ratios" in table and "rayleigh" in table:
-        raise ScenarioError(f"{section}.rayleigh: give damping_ratios or rayleigh, not both")
-    if "damping_ratios" in table:
-        v = table["damping_ratios"]
-        if isinstance(v, int | float) and not isinstance(v, bool):
-            v = [v]
-        if not isinstance(v, list) or not v:
-            raise ScenarioError(f"{section}.damping_ratios: expected a list of modal damping ratios (-), got {v!r}")
-        out["damping_ratios"] = tuple(number(f"{section}.damping_ratios[{i}]", z, positive=False, minimum=0.0)
-                                      for i, z in enumerate(v))
-        if any(z >= 1 for z in out["damping_ratios"]):
-            raise ScenarioError(f"{section}.damping_ratios: expected ratios below 1 (critical), got {v!r}")
-    if "rayleigh" in table:
-        v = table["rayleigh"]
-        if not (isinstance(v, list) and len(v) == 2 and all(isinstance(p, list) and len(p) == 2 for p in v)):
-            raise ScenarioError(f"{section}.rayleigh: expected [[f1_hz, zeta1], [f2_hz, zeta2]], got {v!r}")
-        pairs = tuple((number(f"{section}.rayleigh[{i}][0]", p[0], unit="Hz"),
-                       number(f"{section}.rayleigh[{i}][1]", p[1], positive=False, minimum=0.0))
-                      for i, p in enumerate(v))
-        if pairs[0][0] == pairs[1][0]:
-            raise ScenarioError(f"{section}.rayleigh: expected two different frequencies, got {pairs[0][0]:g} Hz "
-                                f"twice")
-        out["rayleigh"] = pairs
+def file_key(suffixes: tuple[str, ...]):
+    """A ``parse`` callable for a file key: :func:`resolve_file` against ``context["base_dir"]``."""
+    def parse(where, value, meta=None, context=None) -> Path:
+        return resolve_file(where, value, (context or {}).get("base_dir"), suffixes)
+    return parse
+
+
+def parse_damping_ratios(where: str, v, meta=None, context=None) -> tuple[float, ...]:
+    """``damping_ratios = [..]``: modal damping ratios in [0, 1) (-), mode 1 first (a number: one mode)."""
+    if isinstance(v, int | float) and not isinstance(v, bool):
+        v = [v]
+    if not isinstance(v, list | tuple) or not v:
+        raise ScenarioError(f"{where}: expected a list of modal damping ratios (-), got {v!r}")
+    out = tuple(number(f"{where}[{i}]", z, positive=False, minimum=0.0) for i, z in enumerate(v))
+    if any(z >= 1 for z in out):
+        raise ScenarioError(f"{where}: expected ratios below 1 (critical), got {v!r}")
     return out
+
+
+def parse_rayleigh(where: str, v, meta=None, context=None) -> tuple[tuple[float, float], tuple[float, float]]:
+    """``rayleigh = [[f1_hz, zeta1], [f2_hz, zeta2]]`` at two different frequencies."""
+    if not (isinstance(v, list | tuple) and len(v) == 2 and all(isinstance(p, list | tuple) and len(p) == 2
+                                                               for p in v)):
+        raise ScenarioError(f"{where}: expected [[f1_hz, zeta1], [f2_hz, zeta2]], got {v!r}")
+    pairs = tuple((number(f"{where}[{i}][0]", p[0], unit="Hz"),
+                   number(f"{where}[{i}][1]", p[1], positive=False, minimum=0.0))
+                  for i, p in enumerate(v))
+    if pairs[0][0] == pairs[1][0]:
+        raise ScenarioError(f"{where}: expected two different frequencies, got {pairs[0][0]:g} Hz twice")
+    return pairs
+
+
+def check_damping(section: str, values: dict[str, Any]) -> None:
+    """At most one of ``damping_ratios`` and ``rayleigh`` given."""
+    if "damping_ratios" in values and "rayleigh" in values:
+        raise ScenarioError(f"{section}.rayleigh: give damping_ratios or rayleigh, not both")
+
+
+# The key fields the file-based kinds share (each call a new field): damping (modal or Rayleigh), plan size.
+def damping_ratios_key():
+    return key(None, parse=parse_damping_ratios, doc="modal damping ratios, mode 1 first (the last repeated)")
+
+
+def rayleigh_key():
+    return key(None, parse=parse_rayleigh, doc="[[f1_hz, zeta1], [f2_hz, zeta2]] (instead of damping_ratios)")
+
+
+def plan_key(along: bool):
+    return key(42.0, unit="m", positive=True, doc=f"plan dimension {'along' if along else 'across'} the wind")
+
+
+def parse_dof_labels(where: str, value, meta=None, context=None) -> tuple[str, ...]:
+    """A ``parse`` callable: :func:`check_dof_labels`."""
+    return check_dof_labels(where, value)
 
 
 def rayleigh_coefficients(pairs) -> tuple[float, float]:

@@ -9,7 +9,6 @@ Without a ``[tmd]`` mass the TMD is the benchmark's 500 t.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
@@ -17,11 +16,18 @@ import numpy as np
 from ..criteria_floors import CriteriaFloors
 from ..errors import ScenarioError
 from ..loads import BuildingGeometry
+from ..registry import key
 from .base import BuildingKind, register
 
 __all__ = ["Benchmark76"]
 
 _SOURCES = ("rebuilt", "published")
+
+
+def _source(where: str, value, meta=None, context=None) -> str:
+    if value not in _SOURCES:
+        raise ScenarioError(f"{where}: expected 'rebuilt' or 'published', got {value!r}")
+    return value
 
 
 @register
@@ -37,22 +43,14 @@ class Benchmark76(BuildingKind):
     """
 
     name: ClassVar[str] = "benchmark76"
-    keys: ClassVar[tuple[str, ...]] = ("source",)
     summary: ClassVar[str] = "the 76-storey wind-excited benchmark (Yang et al. 2004), 306 m, 42 m x 42 m"
 
-    source: str = "rebuilt"
+    source: str = key("rebuilt", parse=_source, doc="rebuilt | published")
 
     def __post_init__(self) -> None:
         if self.source not in _SOURCES:
             raise ScenarioError(f"building.source: expected one of {', '.join(map(repr, _SOURCES))}, got "
                                 f"{self.source!r}")
-
-    @classmethod
-    def from_table(cls, table: dict[str, Any], *, section: str = "building",
-                   base_dir: Path | None = None) -> Benchmark76:
-        if "source" in table and table["source"] not in _SOURCES:
-            raise ScenarioError(f"{section}.source: expected 'rebuilt' or 'published', got {table['source']!r}")
-        return cls(**table)
 
     @property
     def fmu_stem(self) -> str:

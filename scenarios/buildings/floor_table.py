@@ -44,7 +44,17 @@ import numpy as np
 
 from .._checks import file_digest
 from ..errors import ScenarioError
-from .base import BuildingKind, damping_for, number, parse_damping, register, resolve_file
+from ..registry import key
+from .base import (
+    BuildingKind,
+    check_damping,
+    damping_for,
+    damping_ratios_key,
+    file_key,
+    plan_key,
+    rayleigh_key,
+    register,
+)
 
 __all__ = ["FloorTable", "read_floor_table"]
 
@@ -169,15 +179,15 @@ class FloorTable(BuildingKind):
     """
 
     name: ClassVar[str] = "floor_table"
-    keys: ClassVar[tuple[str, ...]] = ("file", "damping_ratios", "rayleigh", "width", "depth")
     summary: ClassVar[str] = ("a CSV of storey height, floor mass and EI (cantilever) or storey stiffness (shear "
                               "building), columns with units; modal or Rayleigh damping")
 
-    file: Path
-    damping_ratios: tuple[float, ...] | None = None
-    rayleigh: tuple[tuple[float, float], tuple[float, float]] | None = None
-    width: float = 42.0
-    depth: float = 42.0
+    file: Path = key(parse=file_key((".csv",)), required=', the floor table (CSV) of kind = "floor_table"',
+                     doc="the floor table (CSV), relative to the scenario file")
+    damping_ratios: tuple[float, ...] | None = damping_ratios_key()
+    rayleigh: tuple[tuple[float, float], tuple[float, float]] | None = rayleigh_key()
+    width: float = plan_key(along=False)
+    depth: float = plan_key(along=True)
 
     def __post_init__(self) -> None:
         if (self.damping_ratios is None) == (self.rayleigh is None):
@@ -186,16 +196,9 @@ class FloorTable(BuildingKind):
         object.__setattr__(self, "_table", read_floor_table(Path(self.file)))
 
     @classmethod
-    def from_table(cls, table: dict[str, Any], *, section: str = "building",
-                   base_dir: Path | None = None) -> FloorTable:
-        if "file" not in table:
-            raise ScenarioError(f"{section}.file: required, the floor table (CSV) of kind = \"floor_table\"")
-        args: dict[str, Any] = {"file": resolve_file(f"{section}.file", table["file"], base_dir, (".csv",))}
-        args.update(parse_damping(section, table))
-        for k in ("width", "depth"):
-            if k in table:
-                args[k] = number(f"{section}.{k}", table[k], unit="m")
-        return cls(**args)
+    def from_values(cls, values: dict[str, Any], *, section: str, context: dict[str, Any]) -> FloorTable:
+        check_damping(section, values)
+        return cls(**values)
 
     @property
     def table(self) -> dict[str, np.ndarray]:

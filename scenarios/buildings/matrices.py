@@ -33,14 +33,18 @@ import numpy as np
 
 from .._checks import file_digest
 from ..errors import ScenarioError
+from ..registry import key
 from .base import (
     BuildingKind,
-    check_dof_labels,
+    check_damping,
     damping_for,
+    damping_ratios_key,
+    file_key,
     number,
-    parse_damping,
+    parse_dof_labels,
+    plan_key,
+    rayleigh_key,
     register,
-    resolve_file,
 )
 
 __all__ = ["Matrices", "read_matrices"]
@@ -122,9 +126,9 @@ def read_matrices(path: Path, *, units: str, mass_matrix: str = "M", stiffness_m
         raise ScenarioError(f"building.units: expected one of {', '.join(map(repr, UNITS))}, got {units!r}")
     fm, fk, fc = UNITS[units]
     data = _variables(Path(path), where)
-    for key, var in (("building.mass_matrix", mass_matrix), ("building.stiffness_matrix", stiffness_matrix)):
+    for what, var in (("building.mass_matrix", mass_matrix), ("building.stiffness_matrix", stiffness_matrix)):
         if var not in data:
-            raise ScenarioError(f"{name}: no variable {var!r} ({key}); the file has {', '.join(sorted(data)) or 'none'}")
+            raise ScenarioError(f"{name}: no variable {var!r} ({what}); the file has {', '.join(sorted(data)) or 'none'}")
     M = _matrix(name, data[mass_matrix], mass_matrix, "building.mass_matrix", None) * fm
     n = M.shape[0]
     K = _matrix(name, data[stiffness_matrix], stiffness_matrix, "building.stiffness_matrix", n) * fk
@@ -149,6 +153,27 @@ def _check_elevations(where: str, z, n: int) -> tuple[float, ...]:
     return tuple(float(v) for v in z)
 
 
+def _units(where: str, value, meta=None, context=None) -> str:
+    if value not in UNITS:
+        raise ScenarioError(f"{where}: expected one of {', '.join(map(repr, UNITS))}, got {value!r}")
+    return value
+
+
+def _variable(where: str, value, meta=None, context=None) -> str:
+    if not isinstance(value, str) or not value:
+        raise ScenarioError(f"{where}: expected the name of a variable in the file, got {value!r}")
+    return value
+
+
+def _elevations(where: str, z, meta=None, context=None) -> tuple[float, ...] | str:
+    if isinstance(z, str):
+        return z
+    if isinstance(z, list) and z:
+        return tuple(number(f"{where}[{i}]", v, unit="m") for i, v in enumerate(z))
+    raise ScenarioError(f"{where}: expected a list of floor elevations (m) or the name of a variable in the file, "
+                        f"got {z!r}")
+
+
 @register
 @dataclass(frozen=True)
 class Matrices(BuildingKind):
@@ -171,22 +196,22 @@ class Matrices(BuildingKind):
     """
 
     name: ClassVar[str] = "matrices"
-    keys: ClassVar[tuple[str, ...]] = ("file", "units", "elevations", "mass_matrix", "stiffness_matrix",
-                                       "damping_matrix", "damping_ratios", "rayleigh", "dof_labels", "width", "depth")
     summary: ClassVar[str] = ("M, K and C (or modal / Rayleigh damping) from a .npz or MATLAB .mat file, units SI "
                               "or t-kN-m, with the floor elevations")
 
-    file: Path
-    units: str
-    elevations: tuple[float, ...] | str = "elevations"
-    mass_matrix: str = "M"
-    stiffness_matrix: str = "K"
-    damping_matrix: str = "C"
-    damping_ratios: tuple[float, ...] | None = None
-    rayleigh: tuple[tuple[float, float], tuple[float, float]] | None = None
-    dof_labels: tuple[str, ...] | None = None
-    width: float = 42.0
-    depth: float = 42.0
+    file: Path = key(parse=file_key((".npz", ".mat")), required=' for kind = "matrices" (the .npz or .mat file)',
+                     doc="the .npz or .mat file")
+    units: str = key(parse=_units, required=" for kind = \"matrices\" ('SI' or 't-kN-m')", doc="'SI' or 't-kN-m'")
+    elevations: tuple[float, ...] | str = key("elevations", unit="m", parse=_elevations,
+                                              doc="floor elevations, or the file's variable holding them")
+    mass_matrix: str = key("M", parse=_variable, doc="variable name in the file")
+    stiffness_matrix: str = key("K", parse=_variable, doc="variable name in the file")
+    damping_matrix: str = key("C", parse=_variable, doc="variable name in the file")
+    damping_ratios: tuple[float, ...] | None = damping_ratios_key()
+    rayleigh: tuple[tuple[float, float], tuple[float, float]] | None = rayleigh_key()
+    dof_labels: tuple[str, ...] | None = key(None, parse=parse_dof_labels, doc="default floor_1..floor_n")
+    width: float = plan_key(along=False)
+    depth: float = plan_key(along=True)
 
     def __post_init__(self) -> None:
         given_damping = self.damping_ratios is not None or self.rayleigh is not None
@@ -216,41 +241,12 @@ class Matrices(BuildingKind):
         object.__setattr__(self, "_data", d)
 
     @classmethod
-    def from_table(cls, table: dict[str, Any], *, section: str = "building",
-                   base_dir: Path | None = None) -> Matrices:
-        for k in ("file", "units"):
-            if k not in table:
-                what = "the .npz or .mat file" if k == "file" else "'SI' or 't-kN-m'"
-                raise ScenarioError(f"{section}.{k}: required for kind = \"matrices\" ({what})")
-        args: dict[str, Any] = {"file": resolve_file(f"{section}.file", table["file"], base_dir, (".npz", ".mat"))}
-        if table["units"] not in UNITS:
-            raise ScenarioError(f"{section}.units: expected one of {', '.join(map(repr, UNITS))}, got "
-                                f"{table['units']!r}")
-        args["units"] = table["units"]
-        for k in ("mass_matrix", "stiffness_matrix", "damping_matrix"):
-            if k in table:
-                if not isinstance(table[k], str) or not table[k]:
-                    raise ScenarioError(f"{section}.{k}: expected the name of a variable in the file, got {table[k]!r}")
-                args[k] = table[k]
-        if "damping_matrix" in table and ("damping_ratios" in table or "rayleigh" in table):
+    def from_values(cls, values: dict[str, Any], *, section: str, context: dict[str, Any]) -> Matrices:
+        if "damping_matrix" in values and ("damping_ratios" in values or "rayleigh" in values):
             raise ScenarioError(f"{section}.damping_matrix: give the file's damping matrix or damping_ratios / "
                                 f"rayleigh, not both")
-        args.update(parse_damping(section, table))
-        if "elevations" in table:
-            z = table["elevations"]
-            if isinstance(z, str):
-                args["elevations"] = z
-            elif isinstance(z, list) and z:
-                args["elevations"] = tuple(number(f"{section}.elevations[{i}]", v, unit="m") for i, v in enumerate(z))
-            else:
-                raise ScenarioError(f"{section}.elevations: expected a list of floor elevations (m) or the name of a "
-                                    f"variable in the file, got {z!r}")
-        if "dof_labels" in table:
-            args["dof_labels"] = check_dof_labels(f"{section}.dof_labels", table["dof_labels"])
-        for k in ("width", "depth"):
-            if k in table:
-                args[k] = number(f"{section}.{k}", table[k], unit="m")
-        return cls(**args)
+        check_damping(section, values)
+        return cls(**values)
 
     @property
     def data(self) -> dict[str, np.ndarray]:

@@ -81,9 +81,6 @@ class AlongWind(LoadKind):
     @classmethod
     def from_values(cls, values: dict[str, Any], *, section: str, context: dict[str, Any]) -> AlongWind:
         """The wind field from its keys (``mean_speed`` required), the drag width the scenario's if given."""
-        if "mean_speed" not in values:
-            raise ScenarioError(f"{section}.mean_speed: required (mean wind speed at the reference height, "
-                                "m/s)")
         include_mean = values.pop("include_mean", False)
         return cls(field=WindField(**values), include_mean=include_mean, own_width="width" in values)
 

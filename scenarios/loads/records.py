@@ -74,7 +74,8 @@ class _Recorded(LoadKind):
     """What both recorded kinds share: the file, its units, a scale factor and a delay (their keys, checks and
     the reading of the file, :meth:`read`)."""
 
-    file: Path = key(parse=parse_path, doc="the record, relative to the scenario file (required)")
+    file: Path = key(parse=parse_path, required=" (path of the record, relative to the scenario file)",
+                     doc="the record, relative to the scenario file")
     units: str | None = key(None)
     scale: float | None = key(None, positive=True, doc="factor applied to the record")
     delay: float = key(0.0, unit="s", minimum=0.0, doc="time of the record's t = 0 on the scenario clock")
@@ -97,8 +98,6 @@ class _Recorded(LoadKind):
 
     @classmethod
     def from_values(cls, values: dict[str, Any], *, section: str, context: dict[str, Any]):
-        if "file" not in values:
-            raise ScenarioError(f"{section}.file: required (path of the record, relative to the scenario file)")
         cls._check_values(values, section)
         try:
             return cls(**values)

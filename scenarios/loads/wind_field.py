@@ -135,7 +135,8 @@ class WindField:
         A field is not finite, out of range, or ``spectrum`` is not one of :data:`SPECTRA`.
     """
 
-    mean_speed: float = key(unit="m/s", positive=True, doc="U_ref at reference_height (required)")
+    mean_speed: float = key(unit="m/s", positive=True, required=" (mean wind speed at the reference height, m/s)",
+                            doc="U_ref at reference_height")
     reference_height: float = key(10.0, unit="m", positive=True)
     profile_exponent: float = key(0.25, minimum=0.0, below=1.0, doc="power-law exponent alpha")
     turbulence_intensity: float = key(0.30, positive=True, below=1.0, doc="sigma_u / U_ref at reference_height")
