@@ -13,7 +13,7 @@ import numpy as np
 from .errors import ScenarioError
 
 __all__ = ["float_array", "check_finite", "readonly", "positive", "non_negative", "available_memory",
-           "format_bytes", "did_you_mean", "registered_kind", "file_digest"]
+           "format_bytes", "did_you_mean", "file_digest"]
 
 
 def file_digest(path) -> str:
@@ -35,15 +35,6 @@ def did_you_mean(name, choices) -> str:
 
     close = difflib.get_close_matches(str(name), [str(c) for c in choices], n=1)
     return f" (did you mean {close[0]!r}?)" if close else ""
-
-
-def registered_kind(registry: dict, name, *, key: str, order=None, where: str = ""):
-    """``registry[name]``, or a ScenarioError naming ``key``, the kinds (in ``order``, default the
-    registry's), what was received, the closest kind and ``where`` (appended, e.g. the scenario file)."""
-    if not isinstance(name, str) or name not in registry:
-        names = ", ".join(registry if order is None else order)
-        raise ScenarioError(f"{key}: expected one of {names}, got {name!r}{did_you_mean(name, registry)}{where}")
-    return registry[name]
 
 
 def float_array(name: str, value) -> np.ndarray:

@@ -16,8 +16,9 @@
     [damper.parameters]         # optional: replace values of the published set before scaling (SI units:
     eta = 100.0                 #   alpha_a, alpha_b, c0_a, c0_b, c1_a, c1_b, k0, k1, x0, gamma, beta, A, n, eta, u_max)
 
-Each kind is a registry entry (:data:`DAMPER_KINDS`, :func:`register`) that declares its keys and the hooks the
-run (:mod:`scenarios.run`) calls: the plant exported for the TMD runs, the extra FMU, the wiring of the damping
+Each kind is a registry entry (:data:`DAMPER_KINDS`, :func:`register`, the generic
+:class:`scenarios.registry.Registry`) whose dataclass fields are its keys, and that declares the hooks the run
+(:mod:`scenarios.run`) calls: the plant exported for the TMD runs, the extra FMU, the wiring of the damping
 command, the signals the criteria take the damper's force and power from.
 
 The MR damper in a run (docs/mr_damper.md, "Scenario wiring")
@@ -51,14 +52,13 @@ import json
 import math
 import os
 import threading
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any, ClassVar
 
-import numpy as np
-
-from ._checks import registered_kind
+from ._checks import did_you_mean
 from .errors import ScenarioError
+from .registry import Kind, Registry, check_keys, key, number
 
 __all__ = ["DAMPER_KINDS", "DamperKind", "IdealDamper", "MRDamperKind", "MRDevice", "damper_kinds_lines",
            "parse_damper", "register"]
@@ -72,27 +72,14 @@ def _path(sc) -> Path | None:
     return getattr(sc, "path", None)
 
 
-def _number(key: str, value, *, unit: str, path=None, positive: bool = True) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating) \
-            or not math.isfinite(value) or (positive and value <= 0) or value < 0:
-        bound = "> 0" if positive else ">= 0"
-        raise ScenarioError(f"{key}: expected a finite number {bound}{' ' + unit if unit else ''}, got {value!r}"
-                            f"{_where(path)}")
-    return float(value)
-
-
-class DamperKind:
+class DamperKind(Kind):
     """Base of the damper kinds (class attributes ``name``, ``keys``, ``summary``; the hooks of :mod:`scenarios.run`)."""
 
     name: ClassVar[str] = ""
-    keys: ClassVar[tuple[str, ...]] = ()
     summary: ClassVar[str] = ""
+    key_style: ClassVar[str] = "bounded"
     #: Signals the TMD runs record besides :data:`scenarios.run._TMD_RECORD`.
     record: ClassVar[tuple[str, ...]] = ()
-
-    @classmethod
-    def from_table(cls, table: dict, *, section: str = "damper", path=None) -> DamperKind:
-        raise NotImplementedError
 
     def check(self, sc) -> None:
         """What needs the whole scenario (its step, controllers, connections); called when it is built."""
@@ -123,15 +110,10 @@ class DamperKind:
 
 
 #: Registered damper kinds by scenario name.
-DAMPER_KINDS: dict[str, type[DamperKind]] = {}
+DAMPER_KINDS = Registry("damper", section="damper", default="ideal")
 
-
-def register(cls: type[DamperKind]) -> type[DamperKind]:
-    """Class decorator: add a damper kind to :data:`DAMPER_KINDS` under ``cls.name``."""
-    if not cls.name or cls.name in DAMPER_KINDS:
-        raise ValueError(f"damper kind name {cls.name!r} missing or registered twice")
-    DAMPER_KINDS[cls.name] = cls
-    return cls
+#: Class decorator: make a damper kind a frozen dataclass and add it to :data:`DAMPER_KINDS` under ``cls.name``.
+register = DAMPER_KINDS.register
 
 
 @register
@@ -141,10 +123,6 @@ class IdealDamper(DamperKind):
 
     name: ClassVar[str] = "ideal"
     summary: ClassVar[str] = "the variable viscous dashpot of the plant FMU (c_cmd clipped to the [tmd] bounds)"
-
-    @classmethod
-    def from_table(cls, table, *, section="damper", path=None):
-        return cls()
 
 
 @dataclass(frozen=True)
@@ -173,6 +151,21 @@ _PARAMETER_NAMES = ("alpha_a", "alpha_b", "c0_a", "c0_b", "c1_a", "c1_b", "k0", 
                     "n", "eta", "u_max")
 
 
+def _parameters(where: str, pars, meta=None, context=None) -> tuple[tuple[str, float], ...]:
+    """``[damper.parameters]``: values of the published set by name (SI units)."""
+    if not isinstance(pars, dict):
+        raise ScenarioError(f"{where}: expected a table of name = value (SI), got {pars!r}")
+    out = []
+    for k, v in pars.items():
+        if k not in _PARAMETER_NAMES:
+            raise ScenarioError(f"{where}.{k}: unknown parameter{did_you_mean(k, _PARAMETER_NAMES)}; expected one of "
+                                f"{', '.join(_PARAMETER_NAMES)}")
+        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+            raise ScenarioError(f"{where}.{k}: expected a finite number (SI units), got {v!r}")
+        out.append((k, float(v)))
+    return tuple(out)
+
+
 @register
 @dataclass(frozen=True)
 class MRDamperKind(DamperKind):
@@ -194,24 +187,25 @@ class MRDamperKind(DamperKind):
         Internal RK4 step of the FMU, s (None: the default of the module docstring).
     """
 
-    design_stroke: float = 0.5
-    force_ratio: float = 2.0
-    scaled: bool = True
-    parameters: tuple[tuple[str, float], ...] = ()
-    v_max: float | None = None
-    step: float | None = None
+    design_stroke: float = key(0.5, unit="m", positive=True, doc="the TMD's design stroke amplitude")
+    force_ratio: float = key(2.0, positive=True, doc="peak force at full voltage over the tuned c omega X")
+    scaled: bool = key(True, doc="scale the parameters to the TMD")
+    parameters: tuple[tuple[str, float], ...] = key((), parse=_parameters,
+                                                    doc="values replacing the published set's (SI)")
+    v_max: float | None = key(None, unit="V", positive=True, doc="full voltage of the law (default u_max)")
+    step: float | None = key(None, unit="s", positive=True, doc="the FMU's RK4 step, a divisor of simulation.dt")
 
     name: ClassVar[str] = "mr"
-    keys: ClassVar[tuple[str, ...]] = ("design_stroke", "force_ratio", "scaled", "parameters", "v_max", "step")
     summary: ClassVar[str] = ("MR damper (Spencer et al. 1997 Bouc-Wen) as its own FMU, damping commands mapped to "
                               "its voltage by the clipped-optimal law (Dyke et al. 1996)")
     record: ClassVar[tuple[str, ...]] = ("mr.F", "mr.u", "ctrl.c_cmd", "plant.actuator_power",
                                          "plant.stroke_velocity")
 
     def __post_init__(self) -> None:  # what the parser checks, again for a kind built in Python
-        for k, unit in (("design_stroke", "m"), ("force_ratio", ""), ("v_max", "V"), ("step", "s")):
-            if getattr(self, k) is not None or k in ("design_stroke", "force_ratio"):
-                _number(f"damper.{k}", getattr(self, k), unit=unit)
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if f.name in ("design_stroke", "force_ratio") or (f.name in ("v_max", "step") and v is not None):
+                number(f"damper.{f.name}", v, f.metadata, style="bounded")
         if not isinstance(self.scaled, bool):
             raise ScenarioError(f"damper.scaled: expected true or false, got {self.scaled!r}")
         if not (isinstance(self.parameters, tuple) and all(isinstance(p, tuple) and len(p) == 2 and p[0] in
@@ -220,37 +214,9 @@ class MRDamperKind(DamperKind):
                                 f"{', '.join(_PARAMETER_NAMES)}, got {self.parameters!r}")
 
     @classmethod
-    def from_table(cls, table, *, section="damper", path=None):
-        args: dict[str, Any] = {}
-        for k in ("design_stroke", "force_ratio", "step", "v_max"):
-            if k in table:
-                unit = {"design_stroke": "m", "force_ratio": "", "step": "s", "v_max": "V"}[k]
-                args[k] = _number(f"{section}.{k}", table[k], unit=unit, path=path)
-        if "scaled" in table:
-            if not isinstance(table["scaled"], bool):
-                raise ScenarioError(f"{section}.scaled: expected true or false, got {table['scaled']!r}{_where(path)}")
-            args["scaled"] = table["scaled"]
-        if "parameters" in table:
-            pars = table["parameters"]
-            if not isinstance(pars, dict):
-                raise ScenarioError(f"{section}.parameters: expected a table of name = value (SI), got {pars!r}"
-                                    f"{_where(path)}")
-            out = []
-            for k, v in pars.items():
-                if k not in _PARAMETER_NAMES:
-                    import difflib
-
-                    close = difflib.get_close_matches(k, _PARAMETER_NAMES, n=1)
-                    hint = f" (did you mean {close[0]!r}?)" if close else ""
-                    raise ScenarioError(f"{section}.parameters.{k}: unknown parameter{hint}; expected one of "
-                                        f"{', '.join(_PARAMETER_NAMES)}{_where(path)}")
-                if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-                    raise ScenarioError(f"{section}.parameters.{k}: expected a finite number (SI units), got {v!r}"
-                                        f"{_where(path)}")
-                out.append((k, float(v)))
-            args["parameters"] = tuple(out)
-        kind = cls(**args)
-        kind.base_parameters(path=path)  # the overrides make a valid damper
+    def from_values(cls, values: dict[str, Any], *, section: str, context: dict[str, Any]) -> MRDamperKind:
+        kind = cls(**values)
+        kind.base_parameters()  # the overrides make a valid damper
         return kind
 
     # ---- parameters ---------------------------------------------------------------------------------
@@ -392,19 +358,22 @@ class MRDamperKind(DamperKind):
 
 
 def parse_damper(table, *, section: str = "damper", path=None) -> DamperKind:
-    """A ``[damper]`` table -> its kind (``kind = "ideal"`` by default; unknown kinds and keys refused)."""
-    from .loads.base import check_keys
-
+    """A ``[damper]`` table -> its kind (``kind = "ideal"`` by default; unknown kinds and keys refused); the
+    errors end with the scenario file ``path``."""
+    where = _where(path)
     if not isinstance(table, dict):
-        raise ScenarioError(f"{section}: expected a table, got {type(table).__name__}{_where(path)}")
+        raise ScenarioError(f"{section}: expected a table, got {type(table).__name__}{where}")
     kind = table.get("kind", "ideal")
-    cls = registered_kind(DAMPER_KINDS, kind, key=f"{section}.kind", where=_where(path))
+    cls = DAMPER_KINDS.lookup(kind, key=f"{section}.kind", where=where)
     rest = {k: v for k, v in table.items() if k != "kind"}
     try:
         check_keys(section, rest, cls.keys)
     except ScenarioError as exc:
-        raise ScenarioError(f"{exc} (kind {kind!r}){_where(path)}") from None
-    return cls.from_table(rest, section=section, path=path)
+        raise ScenarioError(f"{exc} (kind {kind!r}){where}") from None
+    try:
+        return Registry.build(cls, rest, section=section)
+    except ScenarioError as exc:
+        raise ScenarioError(f"{exc}{where}") from None
 
 
 def check_damper(sc) -> None:
@@ -417,10 +386,4 @@ def check_damper(sc) -> None:
 
 def damper_kinds_lines() -> list[str]:
     """The damper kinds and their keys (``masmpc scenarios --kinds``)."""
-    lines = ["", "damper kinds ([damper] kind = ..., default ideal):"]
-    for name, cls in DAMPER_KINDS.items():
-        lines.append(f"  {name:<16s} {cls.summary}")
-        if cls.keys:
-            lines.append(f"  {'':<16s} keys: {', '.join(cls.keys)}")
-    return lines
-
+    return DAMPER_KINDS.kinds_lines("damper kinds ([damper] kind = ..., default ideal):")

@@ -34,7 +34,8 @@ from typing import Any, ClassVar
 from ._checks import did_you_mean
 from .errors import ScenarioError
 
-__all__ = ["Kind", "Registry", "key", "check_keys", "key_fields", "table_keys", "key_lines", "number"]
+__all__ = ["Kind", "Registry", "key", "check_keys", "key_fields", "table_keys", "key_lines", "number", "parse_spec",
+           "parse_values", "value"]
 
 
 def key(default=MISSING, *, unit: str = "", minimum: float | None = None, positive: bool = False,
@@ -239,9 +240,18 @@ def parse_values(cls, table: dict, *, section: str, context: dict | None = None)
     out: dict[str, Any] = {}
     for f, tp in items:
         if f.name in table:
-            out[f.name] = value(f"{section}.{f.name}", table[f.name], tp, f.metadata, style=cls.key_style,
+            out[f.name] = value(f"{section}.{f.name}", table[f.name], tp, f.metadata, style=getattr(cls, "key_style", "plain"),
                                 context=context)
     return out
+
+
+def parse_spec(cls, table, *, section: str) -> dict[str, Any]:
+    """A table without a ``kind`` (``[simulation]``, ``[sensors]``, ...) checked against the key fields of the
+    dataclass ``cls``: the given keys' values (the caller makes the instance)."""
+    if not isinstance(table, dict):
+        raise ScenarioError(f"{section}: expected a table, got {type(table).__name__}")
+    check_keys(section, table, table_keys(cls))
+    return parse_values(cls, table, section=section)
 
 
 # --------------------------------------------------------------------------- the registry

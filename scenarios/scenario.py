@@ -53,7 +53,7 @@ import difflib
 import math
 import re
 import tomllib
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -66,8 +66,10 @@ from .controllers.registry import CONTROLLER_KINDS, ControllerKind, parse_contro
 from .damper import DamperKind, IdealDamper, check_damper, parse_damper
 from .errors import ScenarioError
 from .loads import LoadKind, parse_load
+from .registry import key as spec_key
+from .registry import number, parse_spec
 
-__all__ = ["Scenario", "SensorSpec", "TrainingSpec", "load", "parse", "parse_table", "shipped", "sensor_names"]
+__all__ = ["Scenario", "SensorSpec", "SimulationSpec", "TrainingSpec", "load", "parse", "parse_table", "shipped", "sensor_names"]
 
 
 def sensor_names(floor: int) -> tuple[str, str, str, str]:
@@ -101,6 +103,46 @@ def _check_keys(section: str, table: dict, allowed) -> None:
                                 f"{', '.join(allowed)}")
 
 
+def _warmup(where: str, value, meta=None, context=None) -> float | None:
+    if value == "auto":
+        return None
+    try:
+        return number(where, value, {"unit": "s", "minimum": 0.0})
+    except ScenarioError:
+        raise ScenarioError(f"{where}: expected 'auto' or a number of seconds >= 0, got {value!r}") from None
+
+
+def _fmi_version(where: str, value, meta=None, context=None) -> str:
+    if value not in ("2.0", "3.0"):
+        raise ScenarioError(f"{where}: expected '2.0' or '3.0', got {value!r}")
+    return value
+
+
+@dataclass(frozen=True)
+class SimulationSpec:
+    """The ``[simulation]`` keys (their defaults are those of :class:`Scenario`'s fields of the same names).
+
+    Attributes
+    ----------
+    dt : float
+        The master's and the FMUs' step, s.
+    duration : float
+        Length of each evaluated run after its warm-up, s.
+    skip : float
+        Start of the evaluated run left out of the criteria, s.
+    warmup : float or None
+        Warm-up before each run, s (None: ``'auto'``).
+    fmi_version : {"2.0", "3.0"}
+        FMI version of the exported plant FMUs.
+    """
+
+    dt: float = spec_key(0.01, unit="s", positive=True, doc="the master's and the FMUs' step")
+    duration: float = spec_key(300.0, unit="s", positive=True, doc="each evaluated run, after its warm-up")
+    skip: float = spec_key(0.0, unit="s", minimum=0.0, doc="start left out of the criteria")
+    warmup: float | None = spec_key(None, unit="s", parse=_warmup, doc="'auto' (None) or seconds before each run")
+    fmi_version: str = spec_key("2.0", parse=_fmi_version, doc="'2.0' or '3.0'")
+
+
 @dataclass(frozen=True)
 class SensorSpec:
     """What the controllers measure: the TMD floor's displacement and velocity, the TMD's.
@@ -113,8 +155,9 @@ class SensorSpec:
         Dead time in master steps.
     """
 
-    noise_std: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
-    delay: int = 0
+    noise_std: tuple[float, float, float, float] = spec_key((0.0, 0.0, 0.0, 0.0), unit="m or m/s", minimum=0.0,
+                                                       length=4, doc="of x_floor, v_floor, x_tmd, v_tmd")
+    delay: int = spec_key(0, unit="steps", minimum=0, doc="dead time in master steps")
 
 
 @dataclass(frozen=True)
@@ -145,15 +188,15 @@ class TrainingSpec:
         and the fallback is reported.
     """
 
-    duration: float = 600.0
-    probe_hold: float = 0.5
-    window: float = 5.0
-    skip: float = 20.0
-    sample_dt: float = 0.2
-    min_order: int = 18
-    max_order: int = 30
-    validation: float = 0.25
-    gate: float = 0.01
+    duration: float = spec_key(600.0, unit="s", positive=True, doc="the training run, after its warm-up")
+    probe_hold: float = spec_key(0.5, unit="s", positive=True, doc="holding time of each random damping level")
+    window: float = spec_key(5.0, unit="s", positive=True, doc="paper_smpc: the SDE ensemble's path length")
+    skip: float = spec_key(20.0, unit="s", minimum=0.0, doc="paper_smpc: start of the record left out")
+    sample_dt: float = spec_key(0.2, unit="s", positive=True, doc="lq / smpc: the predictor's sample interval")
+    min_order: int = spec_key(18, minimum=1, doc="lq / smpc: smallest predictor order")
+    max_order: int = spec_key(30, minimum=1, doc="lq / smpc: largest predictor order")
+    validation: float = spec_key(0.25, positive=True, doc="fraction of the record held out, below 0.9")
+    gate: float = spec_key(0.01, minimum=0.0, doc="predicted improvement over the passive TMD required")
 
 
 @dataclass(frozen=True)
@@ -365,68 +408,18 @@ def _legacy_changes(sc: Scenario, changes: dict) -> dict:
 
 
 def _parse_simulation(t: dict) -> dict:
-    _check_keys("simulation", t, ("dt", "duration", "skip", "warmup", "fmi_version"))
-    out: dict[str, Any] = {}
-    for k in ("dt", "duration"):
-        if k in t:
-            out[k] = _number("simulation", k, t[k], unit="s")
-    if "skip" in t:
-        out["skip"] = _number("simulation", "skip", t["skip"], unit="s", positive=False, minimum=0.0)
-    if "warmup" in t:
-        if t["warmup"] == "auto":
-            out["warmup"] = None
-        else:
-            try:
-                out["warmup"] = _number("simulation", "warmup", t["warmup"], unit="s", positive=False, minimum=0.0)
-            except ScenarioError:
-                raise ScenarioError(f"simulation.warmup: expected 'auto' or a number of seconds >= 0, got "
-                                    f"{t['warmup']!r}") from None
-    if "fmi_version" in t:
-        if t["fmi_version"] not in ("2.0", "3.0"):
-            raise ScenarioError(f"simulation.fmi_version: expected '2.0' or '3.0', got {t['fmi_version']!r}")
-        out["fmi_version"] = t["fmi_version"]
-    return out
-
-
-def _four(section, key, value, unit):
-    if isinstance(value, int | float) and not isinstance(value, bool):
-        value = [value] * 4
-    if not isinstance(value, list) or len(value) != 4:
-        raise ScenarioError(f"{section}.{key}: expected a number or 4 numbers (x_floor, v_floor, x_tmd, v_tmd), "
-                            f"got {value!r}")
-    return tuple(_number(section, f"{key}[{i}]", v, unit=unit, positive=False, minimum=0.0)
-                 for i, v in enumerate(value))
+    """The given ``[simulation]`` keys, checked (:class:`SimulationSpec`), as Scenario fields."""
+    return parse_spec(SimulationSpec, t, section="simulation")
 
 
 def _parse_sensors(t: dict) -> SensorSpec:
-    _check_keys("sensors", t, ("noise_std", "delay"))
-    args = {}
-    if "noise_std" in t:
-        args["noise_std"] = _four("sensors", "noise_std", t["noise_std"], "m or m/s")
-    if "delay" in t:
-        args["delay"] = _number("sensors", "delay", t["delay"], unit="steps", positive=False, minimum=0,
-                                integer=True)
-    return SensorSpec(**args)
-
-
-_TRAINING_INT = ("min_order", "max_order")
+    return SensorSpec(**parse_spec(SensorSpec, t, section="sensors"))
 
 
 def _parse_training(t: dict) -> TrainingSpec:
-    names = tuple(f.name for f in fields(TrainingSpec))
-    _check_keys("training", t, names)
-    args: dict[str, Any] = {}
-    for k, v in t.items():
-        if k in _TRAINING_INT:
-            args[k] = _number("training", k, v, integer=True, positive=False, minimum=1)
-        elif k in ("validation",):
-            args[k] = _number("training", k, v)
-            if not args[k] < 0.9:
-                raise ScenarioError(f"training.validation: expected a fraction in (0, 0.9), got {v!r}")
-        elif k == "gate":
-            args[k] = _number("training", k, v, positive=False, minimum=0.0)
-        else:
-            args[k] = _number("training", k, v, unit="s", positive=(k != "skip"), minimum=0.0)
+    args = parse_spec(TrainingSpec, t, section="training")
+    if "validation" in args and not args["validation"] < 0.9:
+        raise ScenarioError(f"training.validation: expected a fraction in (0, 0.9), got {t['validation']!r}")
     out = TrainingSpec(**args)
     if out.min_order > out.max_order:
         raise ScenarioError(f"training.max_order: expected >= min_order = {out.min_order}, got {out.max_order}")
