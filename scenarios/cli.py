@@ -149,6 +149,21 @@ def _manifest(out: Path):
         return None
 
 
+def _writable_folder(out: Path, *, check_file: bool = False) -> str | None:
+    """Make the output folder ``out`` and try writing into it: None, or the ``--out`` error (also when ``out``
+    is a file, with ``check_file``)."""
+    if check_file and out.exists() and not out.is_dir():
+        return f"--out: expected a folder, got the file {out}"
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / ".masmpc-write-test"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as exc:
+        return f"--out: cannot write to {out} ({exc.strerror or exc})"
+    return None
+
+
 def _cmd_run_ssp(args: argparse.Namespace) -> int:
     """``masmpc run system.ssp``: run an SSP system (scenarios.ssp_export.run_ssp)."""
     from .ssp_export import run_ssp
@@ -161,13 +176,9 @@ def _cmd_run_ssp(args: argparse.Namespace) -> int:
         return _fail("masmpc run", f"--out: expected a folder, got the file {out}", 2)
     if not Path(args.scenario).is_file():
         return _fail("masmpc run", f"system: expected an .ssp or .ssd file, got {args.scenario!r} (no such file)", 2)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        probe = out / ".masmpc-write-test"
-        probe.write_text("")
-        probe.unlink()
-    except OSError as exc:
-        return _fail("masmpc run", f"--out: cannot write to {out} ({exc.strerror or exc})", 2)
+    problem = _writable_folder(out)
+    if problem:
+        return _fail("masmpc run", problem, 2)
     try:
         res = run_ssp(args.scenario, out, stop_time=args.duration, step=args.dt, figures=not args.no_figures,
                       rrd=not args.no_rrd, log=print)
@@ -209,15 +220,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
     except _errors() as exc:
         return _fail("masmpc run", exc, 2)
     out = Path(args.out or f"masmpc-{sc.name}")
-    if out.exists() and not out.is_dir():
-        return _fail("masmpc run", f"--out: expected a folder, got the file {out}", 2)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        probe = out / ".masmpc-write-test"
-        probe.write_text("")
-        probe.unlink()
-    except OSError as exc:
-        return _fail("masmpc run", f"--out: cannot write to {out} ({exc.strerror or exc})", 2)
+    problem = _writable_folder(out, check_file=True)
+    if problem:
+        return _fail("masmpc run", problem, 2)
     before = _manifest(out)
     try:
         result = run_scenario(sc, out, log=print, figures=not args.no_figures, rrd=not args.no_rrd,
@@ -373,47 +378,25 @@ def _cmd_scenarios(args: argparse.Namespace) -> int:
 
 
 def kinds_text() -> str:
-    """The registered load and controller kinds with their scenario keys."""
-    from dataclasses import MISSING, fields
-
+    """Every table's keys with their defaults and units (``masmpc scenarios --kinds`` / ``--keys``): the kinds of
+    ``[building]``, ``[damper]``, ``[load]`` and ``[[controllers]]`` (each kind's summary and keys), ``[tmd]``,
+    ``[simulation]``, ``[sensors]``, ``[training]``, and the ``[[components]]`` / ``[[connections]]`` sections."""
+    from .buildings import BUILDING_KINDS, TMDSpec
+    from .components import keys_text
     from .controllers import CONTROLLER_KINDS
     from .damper import damper_kinds_lines
     from .loads import LOAD_KINDS
+    from .registry import key_lines
+    from .scenario import SensorSpec, SimulationSpec, TrainingSpec
 
-    lines = _building_kinds_lines() + damper_kinds_lines()
-    lines += ["", "load kinds ([load] kind = ...):"]
-    for name, cls in LOAD_KINDS.items():
-        doc = (cls.__doc__ or "").strip().splitlines()[0] if cls.__doc__ else ""
-        lines.append(f"  {name:<16s} {doc}")
-        lines.append(f"  {'':<16s} keys: {', '.join(cls.keys)}")
-    lines += ["", "controller kinds ([[controllers]] kind = ...):"]
-    for name, cls in CONTROLLER_KINDS.items():
-        ref = " [full-knowledge reference]" if cls.reference else ""
-        lines.append(f"  {name:<16s} {cls.summary}{ref}")
-        for f in fields(cls):
-            if f.name == "label":
-                continue
-            meta = f.metadata
-            default = "" if f.default is MISSING else f" = {f.default!r}"
-            unit = f" [{meta['unit']}]" if meta.get("unit") else ""
-            lines.append(f"  {'':<16s}   {f.name}{default}{unit}  {meta.get('doc', '')}")
-    from .components import keys_text
-
+    lines = BUILDING_KINDS.kinds_lines("building kinds ([building] kind = ..., default benchmark76):")
+    lines += ["", "the TMD ([tmd]):", *key_lines(TMDSpec)]
+    lines += damper_kinds_lines()
+    lines += LOAD_KINDS.kinds_lines("load kinds ([load] kind = ...):")
+    lines += CONTROLLER_KINDS.kinds_lines("controller kinds ([[controllers]] kind = ...):")
+    for table, spec in (("[simulation]", SimulationSpec), ("[sensors]", SensorSpec), ("[training]", TrainingSpec)):
+        lines += ["", f"{table}:", *key_lines(spec)]
     return "\n".join([*lines, "", keys_text()])
-
-
-def _building_kinds_lines() -> list[str]:
-    """The building kinds and the [tmd] keys, for :func:`kinds_text`."""
-    from .buildings import BUILDING_KINDS
-
-    lines = ["", "building kinds ([building] kind = ..., default benchmark76):"]
-    for name, cls in BUILDING_KINDS.items():
-        lines.append(f"  {name:<16s} {cls.summary}")
-        lines.append(f"  {'':<16s} keys: {', '.join(cls.keys)}")
-    lines += ["", "the TMD ([tmd]):", "  floor (default the top floor), mass [kg] or mass_ratio [-], rule = "
-              "'den_hartog' | 'warburton', mode = 1, c_min, c_max [N s/m] or c_bounds [multiples of the tuned "
-              "damping]"]
-    return lines
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -473,10 +456,11 @@ def build_parser() -> argparse.ArgumentParser:
     p_vw.add_argument("--host", help="--web: host name the browser uses, in the printed address (default "
                                      "localhost)")
     p_vw.set_defaults(func=_cmd_view)
-    p_sc = sub.add_parser("scenarios", help="list the shipped scenarios (and with --kinds the load and controller "
-                          "kinds with their keys)")
-    p_sc.add_argument("--kinds", "--keys", action="store_true", help="also list the load and controller kinds and "
-                      "their keys, and the [[components]] / [[connections]] sections")
+    p_sc = sub.add_parser("scenarios", help="list the shipped scenarios (and with --kinds / --keys every table's "
+                          "kinds and keys)")
+    p_sc.add_argument("--kinds", "--keys", action="store_true", help="also list every table's keys with their "
+                      "defaults and units: the kinds of [building], [damper], [load] and [[controllers]], [tmd], "
+                      "[simulation], [sensors], [training], [[components]] and [[connections]]")
     p_sc.set_defaults(func=_cmd_scenarios)
     p_re = sub.add_parser("reproduce", help="re-measure the paper's experiments on the true systems and write our "
                           "values beside the paper's (table2, noise, setpoint, deadtime, satmd or all)")

@@ -75,6 +75,11 @@ class Kind:
     key_style: ClassVar[str] = "plain"
 
     @classmethod
+    def listing(cls) -> str:
+        """The kind's line in ``masmpc scenarios --kinds``: its summary, else its docstring's first line."""
+        return cls.__dict__.get("summary") or cls.summary or _first_line(cls.__doc__)
+
+    @classmethod
     def from_values(cls, values: dict[str, Any], *, section: str, context: dict[str, Any]):
         """The instance from the validated ``values`` of the keys given (checks between keys go here)."""
         return cls(**values)
@@ -318,21 +323,14 @@ class Registry(dict):
         return cls.from_values(values, section=section, context=context)
 
     def kinds_lines(self, title: str) -> list[str]:
-        """``title`` then one line per kind (summary) and its keys (``masmpc scenarios --kinds``)."""
+        """``title`` then per kind: its summary, its keys, and one line per key with its default, unit and doc
+        (``masmpc scenarios --kinds`` / ``--keys``)."""
         lines = ["", title]
         for name, cls in self.items():
-            summary = cls.__dict__.get("summary") or cls.summary or _first_line(cls.__doc__)
-            lines.append(f"  {name:<16s} {summary}")
+            lines.append(f"  {name:<16s} {cls.listing()}")
             if cls.keys:
                 lines.append(f"  {'':<16s} keys: {', '.join(cls.keys)}")
-        return lines
-
-    def keys_lines(self, title: str) -> list[str]:
-        """``title`` then, per kind, its keys with defaults, units and docs (``masmpc scenarios --keys``)."""
-        lines = ["", title]
-        for name, cls in self.items():
-            lines.append(f"  {name}")
-            lines += key_lines(cls, indent="    ")
+                lines += key_lines(cls, indent=f"  {'':<16s}   ")
         return lines
 
 

@@ -28,12 +28,12 @@ from typing import Any
 import numpy as np
 
 from ..errors import ScenarioError
+from ..registry import check_keys, key, table_keys
 from .base import BuildingKind, check_floor, number
 
 __all__ = ["LEGACY_KEYS", "TMDSpec", "legacy_key_error", "parse_tmd"]
 
 _RULES = ("den_hartog", "warburton")
-_KEYS = ("floor", "mass", "mass_ratio", "rule", "mode", "c_min", "c_max", "c_bounds")
 #: The old ``[building]`` keys and the ``[tmd]`` keys that replace them.
 LEGACY_KEYS = {"tmd_mass": "tmd.mass", "tmd_rule": "tmd.rule", "tmd_floor": "tmd.floor"}
 
@@ -59,14 +59,14 @@ class TMDSpec:
         The bounds as multiples of the tuned damping (instead of ``c_min``, ``c_max``).
     """
 
-    floor: int | None = None
-    mass: float | None = None
-    mass_ratio: float | None = None
-    rule: str = "den_hartog"
-    mode: int = 1
-    c_min: float | None = None
-    c_max: float | None = None
-    c_bounds: tuple[float, float] | None = None
+    floor: int | None = key(None, minimum=1, doc="the floor it acts on (default the top floor)")
+    mass: float | None = key(None, unit="kg", positive=True, doc="default the building kind's (benchmark: 500 t)")
+    mass_ratio: float | None = key(None, positive=True, doc="over the tuned mode's modal mass (instead of mass)")
+    rule: str = key("den_hartog", choices=_RULES)
+    mode: int = key(1, minimum=1, doc="the mode it is tuned to")
+    c_min: float | None = key(None, unit="N s/m", minimum=0.0, doc="default 0")
+    c_max: float | None = key(None, unit="N s/m", minimum=0.0, doc="default 3 x the tuned damping")
+    c_bounds: tuple[float, float] | None = key(None, doc="[lo, hi] multiples of the tuned damping (instead)")
 
     def __post_init__(self) -> None:
         if self.floor is not None and (isinstance(self.floor, bool) or not isinstance(self.floor, int | np.integer)
@@ -157,10 +157,12 @@ class TMDSpec:
                 for k in _KEYS}
 
 
+#: The ``[tmd]`` keys: the fields of :class:`TMDSpec`.
+_KEYS = table_keys(TMDSpec)
+
+
 def parse_tmd(table: dict[str, Any], *, section: str = "tmd") -> TMDSpec:
     """A ``[tmd]`` table -> :class:`TMDSpec` (unknown keys refused)."""
-    from ..loads.base import check_keys
-
     if not isinstance(table, dict):
         raise ScenarioError(f"{section}: expected a table, got {type(table).__name__}")
     check_keys(section, table, _KEYS)

@@ -115,7 +115,7 @@ class ControllerKind(Kind):
         One line for ``masmpc scenarios``.
     """
 
-    label: str = ""
+    label: str = key("", doc="the run's name in tables and files (default the kind)")
     name: ClassVar[str] = ""
     needs: ClassVar[tuple[str, ...]] = ()
     reference: ClassVar[bool] = False
@@ -124,6 +124,10 @@ class ControllerKind(Kind):
     @property
     def kind(self) -> str:
         return self.name
+
+    @classmethod
+    def listing(cls) -> str:
+        return cls.summary + (" [full-knowledge reference]" if cls.reference else "")
 
     @property
     def control_dt(self) -> float | None:
