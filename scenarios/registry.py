@@ -35,7 +35,7 @@ from ._checks import did_you_mean
 from .errors import ScenarioError
 
 __all__ = ["Kind", "Registry", "key", "check_keys", "key_fields", "table_keys", "key_lines", "number", "parse_spec",
-           "parse_values", "value"]
+           "parse_values", "value", "import_kind_modules"]
 
 
 def key(default=MISSING, *, unit: str = "", minimum: float | None = None, positive: bool = False,
@@ -332,6 +332,18 @@ class Registry(dict):
                 lines.append(f"  {'':<16s} keys: {', '.join(cls.keys)}")
                 lines += key_lines(cls, indent=f"  {'':<16s}   ")
         return lines
+
+
+def import_kind_modules(package: str, path) -> None:
+    """Import every module of ``package`` (its ``__path__``) not imported yet and not starting with ``_``: the
+    package's ``__init__`` imports its shipped kinds first (their order is the listing order), then calls this,
+    so a new kind is one new module of the package."""
+    import importlib
+    import pkgutil
+
+    for info in pkgutil.iter_modules(path):
+        if not info.name.startswith("_"):
+            importlib.import_module(f"{package}.{info.name}")
 
 
 def _first_line(doc: str | None) -> str:

@@ -10,12 +10,15 @@
 * :mod:`~scenarios.controllers.mr_voltage`: ``mr_voltage``, an MR damper at a constant voltage.
 """
 
-from . import fmu_kind, kinds, mr_voltage, predictive  # noqa: F401 -- registers the kinds
+from ..registry import import_kind_modules
+from . import fmu_kind, kinds, mr_voltage, predictive  # noqa: F401 -- the shipped kinds, in listing order
 from .clipped_lqg import ClippedLQGDamping, ClippedLQGDesign, design_clipped_lqg, reduce_plant
 from .damping import GroundhookDamping, PassiveDamping, RandomDampingProbe, Sensors, SMPCDamping
 from .predictive import PredictorDamping
 from .registry import CONTROLLER_KINDS, BuildContext, Built, ControllerKind, parse_controller, register
 from .shaping import ComponentFit, LoadShaping, fit_load_shaping
+
+import_kind_modules(__name__, __path__)  # any other module of the package: a new kind is one new module
 
 __all__ = ["CONTROLLER_KINDS", "BuildContext", "Built", "ClippedLQGDamping", "ClippedLQGDesign", "ComponentFit",
            "ControllerKind", "GroundhookDamping", "LoadShaping", "PassiveDamping", "PredictorDamping",

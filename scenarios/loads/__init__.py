@@ -15,7 +15,13 @@ kind                   what                                                    m
 =====================  ======================================================  ==================================
 """
 
-from . import across_wind, along_wind, ground_motion, records, white_noise  # noqa: F401 -- registers the kinds
+from ..registry import import_kind_modules
+
+# isort: off
+from . import along_wind, across_wind, white_noise, ground_motion, records  # noqa: F401 -- the shipped kinds, in listing order
+# isort: on
 from .base import LOAD_KINDS, BuildingGeometry, LoadKind, LoadRecord, load_kind, parse_load, register
+
+import_kind_modules(__name__, __path__)  # any other module of the package: a new kind is one new module
 
 __all__ = ["LOAD_KINDS", "BuildingGeometry", "LoadKind", "LoadRecord", "load_kind", "parse_load", "register"]

@@ -28,8 +28,7 @@ lines spaced ``<= 1 / T``). Lines up to ``f_s (1 + 8 beta)`` by default: above i
 Defaults: ``St = 0.10`` (a square section in turbulent boundary-layer flow; about 0.12 in smooth flow),
 ``beta = 0.2``, ``sigma_CL = 0.12``, ``L = 100 m`` (about 2.4 widths), ``rho = 1.225 kg/m^3`` and
 ``U_ref = 26.8 m/s`` at 10 m with ``alpha = 0.25``: ``U_H = 63.0 m/s`` at the benchmark's 306.1 m and
-``f_s = 0.150 Hz = 0.94 f1`` (``f1 = 0.160 Hz``), the setting in which a tuned mass damper matters most
-(its bandwidth and coefficients are the team's earlier study's, NOTES.md).
+``f_s = 0.150 Hz = 0.94 f1`` (``f1 = 0.160 Hz``), the setting in which a tuned mass damper matters most.
 
 What could not be verified here: the Vickery-Clark formula is written from memory of its common
 restatements, not checked against the 1972 paper; ``beta``, ``sigma_CL`` and ``L`` are typical values, not
@@ -37,14 +36,8 @@ fitted to wind-tunnel data of a square building (e.g. Liang et al., J. Wind Eng.
 1757, or the NatHaz aerodynamic loads database, whose coefficients were not available); the
 benchmark's own across-wind loads (wind-tunnel records of the University of Sydney) are not public, so the
 responses this load gives are **not calibrated** against the benchmark's published uncontrolled responses
-(Yang et al., J. Eng. Mech. 130 (2004) 404).
-
-Measured under the defaults (``bench/bench_loads_wind.py``: seed 7, 0.01 s, 900 s after a 300 s warm-up):
-the bare benchmark (1 % damping) has an RMS roof displacement of 0.375 m and an RMS floor-75 acceleration of
-0.370 m/s^2; with the passive 500 t TMD at its nominal damping 0.168 m and 0.162 m/s^2 (ratios 0.45 and
-0.44), with an RMS stroke of 0.97 m. The response is linear in ``lift_coefficient``. An earlier study of the
-team (NOTES.md) reported about 0.15 m uncontrolled for nominally the same setting (St 0.11, U_H 57 m/s);
-its force model is not recorded, so the factor 2.5 between them is not explained.
+(Yang et al., J. Eng. Mech. 130 (2004) 404). The response is linear in ``lift_coefficient``; the responses
+under the defaults are in ``docs/decisions.md`` ("scenarios: loads").
 """
 
 from __future__ import annotations

@@ -19,8 +19,7 @@ Filters (bedrock white-noise acceleration ``w`` with two-sided PSD ``S0``, m^2 s
 
 The one-sided PSD in Hz is ``G(f) = 4 pi S(2 pi f)``. Defaults: ``omega_g = 15.6`` rad/s, ``zeta_g = 0.6``
 (the firm-ground values usually quoted with Tajimi's model), ``omega_f = 1.6`` rad/s, ``zeta_f = 0.6``
-(the common choice ``omega_f ~ omega_g / 10``, ``zeta_f = zeta_g``); these are the values of the study in
-``shared/NOTES.md``. They are defaults, not site data.
+(the common choice ``omega_f ~ omega_g / 10``, ``zeta_f = zeta_g``). They are defaults, not site data.
 
 Exact discrete generation. Both filters are one linear system ``z' = A z + b w``, ``a = c z`` (states
 ``[x_g, x_g', x_f, x_f']``, no feedthrough of ``w``). Sampled at ``t_k = k dt`` it is exactly
@@ -33,7 +32,7 @@ are those of the stationary continuous process: no discretisation error, no star
 spectrum is therefore the analytic one folded about the Nyquist frequency, ``sum_j G(f + j / dt)``: the
 KT spectrum falls only as ``omega^-2``, so at ``dt = 0.01`` s the folded part is 0.2-0.3 % of the KT PSD
 from 0 to 2 Hz and 3 % at 10 Hz; under CP's vanishing low-frequency spectrum it is 11 % at 0.1 Hz,
-0.8 % at 0.2 Hz (near the benchmark's first mode) and 190 % at 0.05 Hz (measured from the sums).
+0.8 % at 0.2 Hz (near the benchmark's first mode) and 190 % at 0.05 Hz (computed from the sums).
 ``eta_k = L xi_k`` with ``L L' = Q`` from an eigenvalue square root (Q is nearly singular at small ``dt``).
 The recursion runs as linear filters of the independent normal sequences ``xi`` through
 ``c (zI - Phi)^-1 L = num(z) / den(z)`` (the moving-average parts per input with ``numpy.convolve``, then

@@ -22,12 +22,10 @@ process is exactly Gaussian for any number of lines (the random-amplitude form o
 representation; Shinozuka & Deodatis 1991, Sec. 3; Grigoriu, Probab. Eng. Mech. 8 (1993) 75, who shows that
 the random-phase form with fixed amplitudes is Gaussian only as N grows).
 
-Why not the double-indexed frequencies of Deodatis (J. Eng. Mech. 122 (1996) 778), which this package
-used before: they make the field ergodic over its period ``n / df``, but the ``n`` lines of a cell are
-``df / n`` apart, closer than a record shorter than the period resolves. Over a 600 s record the cell then
-acts at every point as one random sinusoid, and the coherence estimated from one record (Welch) was
-0.25 between floors 1 and 76 at 0.5 Hz (target 0) and 0.33 between floors 75 and 76 at 2 Hz (target
-0.006). Here the step is tied to the record length instead: ``df = 1 / (n_fft dt)`` with
+Line spacing: the double-indexed frequencies of Deodatis (J. Eng. Mech. 122 (1996) 778) make the field ergodic
+over its period ``n / df``, but the ``n`` lines of a cell are ``df / n`` apart, closer than a record shorter
+than the period resolves (why they are not used: ``docs/decisions.md``, "scenarios: loads"). Here the step is
+tied to the record length instead: ``df = 1 / (n_fft dt)`` with
 ``n_fft >= n_samples`` (a fast FFT length), so ``df <= 1 / T`` and consecutive lines are resolved by the
 record. A band of width ``W`` of one record then carries about ``W T`` independent spectral estimates,
 as for a record of a genuinely Gaussian process, and Welch coherence estimates of one record scatter

@@ -43,9 +43,7 @@ point in every band of whole cells is the target's, and the cell ``[0, df]`` get
 low-frequency power exactly), ``L(f_l)`` the Cholesky factor of the coherence at the line (one per line)
 and ``xi`` independent standard complex Gaussians. Each record is a window of an exactly Gaussian field
 whose lines the record resolves: its Welch spectra and coherences scatter and are biased as those of a
-record of a Gaussian process (Carter, Knapp & Nuttall 1973), which the double-indexed scheme of Deodatis
-(1996) used before did not achieve on records shorter than its period (see :mod:`scenarios.loads.spectral`;
-one 600 s record gave a coherence of 0.25 between floors 1 and 76 at 0.5 Hz against a target of 0).
+record of a Gaussian process (Carter, Knapp & Nuttall 1973); see :mod:`scenarios.loads.spectral`.
 
 Implementation notes:
 
@@ -57,10 +55,8 @@ Implementation notes:
   hour or less the Kaimal roof spectrum has 10-15 % of its variance below ``1 / T``: that is how real
   records behave (the hourly mean absorbs it), so the variance *about the record's own mean* is less than
   ``sigma_u^2`` by that part.
-* Cost (``python bench/bench_loads_wind.py``, one core of a shared machine): 76 floors, 900 s at 0.01 s,
-  cutoff 10 Hz: 9,000 lines sharing 145 Cholesky factors of 76 x 76 (lines within 5 % of a frequency share
-  one, see ``_GROUP_WIDTH``), and 76 inverse FFTs of length 90,000: 0.5-1.7 s, against 2.4-5 s with one
-  factor per line (``bench/bench_wind.py``).
+* Cost: lines within 5 % of a frequency share one Cholesky factor of the coherence (``_GROUP_WIDTH``), and
+  one inverse FFT per point; the times are in ``docs/decisions.md`` ("scenarios: loads").
 """
 
 from __future__ import annotations
@@ -397,7 +393,7 @@ def along_wind_loads(
     -----
     Cost: one Cholesky factor of the ``n_points x n_points`` coherence per line up to the cutoff
     (``cutoff / df``, about ``cutoff * duration`` lines) and one inverse FFT of length ``>= n_steps`` per
-    point; measured figures in ``bench/bench_loads_wind.py``.
+    point (``bench/bench_loads_wind.py`` times it).
 
     Examples
     --------
