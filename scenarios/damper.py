@@ -78,6 +78,7 @@ class DamperKind(Kind):
     name: ClassVar[str] = ""
     summary: ClassVar[str] = ""
     key_style: ClassVar[str] = "bounded"
+    section: ClassVar[str] = "damper"
     #: Signals the TMD runs record besides :data:`scenarios.run._TMD_RECORD`.
     record: ClassVar[tuple[str, ...]] = ()
 

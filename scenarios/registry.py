@@ -31,11 +31,13 @@ from collections.abc import Callable, Iterable
 from dataclasses import MISSING, dataclass, field, fields
 from typing import Any, ClassVar
 
+import numpy as np
+
 from ._checks import did_you_mean
 from .errors import ScenarioError
 
 __all__ = ["Kind", "Registry", "key", "check_keys", "key_fields", "table_keys", "key_lines", "number", "parse_spec",
-           "parse_values", "value", "import_kind_modules"]
+           "parse_values", "check_value", "import_kind_modules"]
 
 
 def key(default=MISSING, *, unit: str = "", minimum: float | None = None, positive: bool = False,
@@ -67,12 +69,15 @@ class Kind:
         The table's keys besides ``kind`` (set by :meth:`Registry.register` from the fields).
     key_style : str
         Wording of the generic error messages: ``"plain"``, ``"bounded"`` or ``"interval"``.
+    section : str
+        The table's name in scenario files (``"load"``, ...): the default ``section`` of :meth:`from_table`.
     """
 
     name: ClassVar[str] = ""
     summary: ClassVar[str] = ""
     keys: ClassVar[tuple[str, ...]] = ()
     key_style: ClassVar[str] = "plain"
+    section: ClassVar[str] = ""
 
     @classmethod
     def listing(cls) -> str:
@@ -85,9 +90,10 @@ class Kind:
         return cls(**values)
 
     @classmethod
-    def from_table(cls, table: dict[str, Any], *, section: str, **context):
+    def from_table(cls, table: dict[str, Any], *, section: str | None = None, **context):
         """The kind's table (``kind`` removed) -> its instance: unknown keys refused, each key checked by its
         field, then :meth:`from_values`; ``context`` holds what the checks may use (``base_dir``, ...)."""
+        section = section or cls.section
         check_keys(section, table, cls.keys)
         return Registry.build(cls, table, section=section, context=context)
 
@@ -169,8 +175,6 @@ def number(where: str, value, meta: dict, *, style: str = "plain", integer: bool
 
 
 def _is_number(value) -> bool:
-    import numpy as np
-
     return isinstance(value, int | float | np.integer | np.floating)
 
 
@@ -208,7 +212,7 @@ def _table(where: str, value, item) -> tuple[tuple[str, Any], ...]:
     return tuple(out)
 
 
-def value(where: str, v, tp, meta, *, style: str = "plain", context: dict | None = None) -> Any:
+def check_value(where: str, v, tp, meta, *, style: str = "plain", context: dict | None = None) -> Any:
     """One key's value checked against its type ``tp`` and field metadata ``meta`` (module docstring)."""
     context = context or {}
     if meta.get("parse") is not None:
@@ -220,7 +224,7 @@ def value(where: str, v, tp, meta, *, style: str = "plain", context: dict | None
         args = [a for a in typing.get_args(tp) if a is not type(None)]
         if v is None:
             return None
-        return value(where, v, args[0], meta, style=style, context=context)
+        return check_value(where, v, args[0], meta, style=style, context=context)
     if origin is tuple:
         (item, *_rest) = typing.get_args(tp)
         n = meta.get("length")
@@ -245,7 +249,7 @@ def parse_values(cls, table: dict, *, section: str, context: dict | None = None)
     out: dict[str, Any] = {}
     for f, tp in items:
         if f.name in table:
-            out[f.name] = value(f"{section}.{f.name}", table[f.name], tp, f.metadata, style=getattr(cls, "key_style", "plain"),
+            out[f.name] = check_value(f"{section}.{f.name}", table[f.name], tp, f.metadata, style=getattr(cls, "key_style", "plain"),
                                 context=context)
     return out
 

@@ -50,6 +50,7 @@ class BuildingKind(Kind):
 
     name: ClassVar[str] = ""
     summary: ClassVar[str] = ""
+    section: ClassVar[str] = "building"
 
     # what every kind provides -------------------------------------------------------------------------
     @property

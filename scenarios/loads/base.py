@@ -148,6 +148,7 @@ class LoadKind(Kind):
     name: ClassVar[str] = ""
     seismic: ClassVar[bool] = False
     key_style: ClassVar[str] = "bounded"
+    section: ClassVar[str] = "load"
 
     def generate(self, building: BuildingGeometry, *, duration: float, dt: float,
                  rng: np.random.Generator) -> LoadRecord:
