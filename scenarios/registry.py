@@ -4,11 +4,12 @@ A *kind* is a frozen dataclass registered with :meth:`Registry.register` (a clas
 fields *are* its scenario keys (besides ``kind``): :meth:`Registry.parse` checks a TOML table against them,
 validates every given key from the field's type and metadata (:func:`key`) and makes the instance, so adding a
 kind touches one module, the kind's own. Checks between keys (one of two keys required, a key that applies
-only with another) live in the kind's :meth:`Kind.from_values`; checks of a kind built in Python in its
-``__post_init__``.
+only with another) live in the kind's :meth:`Kind.check_given` (which keys are given, before their values) and :meth:`Kind.from_values` (on
+the checked values); checks of a kind built in Python in its ``__post_init__``.
 
 Field metadata (:func:`key`): ``unit`` (str), ``minimum`` (inclusive), ``positive`` (strictly > 0), ``below``
-(exclusive upper bound), ``length`` (tuples: the number of entries; ``"sensors"`` means one per sensor signal),
+(exclusive upper bound), ``length`` (tuples: the number of entries; ``"sensors"`` means one per sensor signal;
+``entries`` names them in messages),
 ``choices`` (strings), ``table`` (a TOML table of ``name = value``: ``str`` or ``"scalar"`` values), ``parse``
 (a callable ``parse(where, value, meta, context) -> value`` replacing the generic check, for file names and values
 of their own shape), ``nested`` (the field is a dataclass whose own fields are keys of the same table),
@@ -43,14 +44,14 @@ __all__ = ["Kind", "Registry", "key", "check_keys", "key_fields", "table_keys", 
 def key(default=MISSING, *, unit: str = "", minimum: float | None = None, positive: bool = False,
         below: float | None = None, length: int | str | None = None, choices: tuple | None = None,
         table: Any = None, parse: Callable | None = None, nested: bool = False, internal: bool = False,
-        required: str | None = None, doc: str = "", default_factory=MISSING, **options):
+        required: str | None = None, entries: str = "", doc: str = "", default_factory=MISSING, **options):
     """A dataclass field that is a scenario key, with the parser's metadata (module docstring).
 
     ``options`` go to :func:`dataclasses.field` (``repr``, ``compare``, ``init``).
     """
     meta = {"unit": unit, "minimum": minimum, "positive": positive, "below": below, "length": length,
             "choices": choices, "table": table, "parse": parse, "nested": nested, "internal": internal,
-            "required": required, "doc": doc}
+            "required": required, "entries": entries, "doc": doc}
     if default_factory is not MISSING:
         return field(default_factory=default_factory, metadata=meta, **options)
     return field(default=default, metadata=meta, **options)
@@ -83,6 +84,10 @@ class Kind:
     def listing(cls) -> str:
         """The kind's line in ``masmpc scenarios --kinds``: its summary, else its docstring's first line."""
         return cls.__dict__.get("summary") or cls.summary or _first_line(cls.__doc__)
+
+    @classmethod
+    def check_given(cls, table: dict[str, Any], *, section: str) -> None:
+        """Checks of which keys the table gives (one of two keys required, ...), before any value is checked."""
 
     @classmethod
     def from_values(cls, values: dict[str, Any], *, section: str, context: dict[str, Any]):
@@ -186,12 +191,11 @@ def _scalar(where: str, value, tp, meta, style: str) -> Any:
         return value
     if tp is str or typing.get_origin(tp) is typing.Literal:
         choices = meta.get("choices") or (typing.get_args(tp) if tp is not str else None)
-        if style == "interval" and choices and value not in choices:
-            raise ScenarioError(f"{where}: expected one of {', '.join(choices)}, {got} {value!r}")
+        if choices and (not isinstance(value, str) or value not in choices):
+            listed = ", ".join(choices if style == "interval" else map(repr, choices))
+            raise ScenarioError(f"{where}: expected one of {listed}, {got} {value!r}")
         if not isinstance(value, str):
             raise ScenarioError(f"{where}: expected a string, {got} {value!r}")
-        if choices and value not in choices:
-            raise ScenarioError(f"{where}: expected one of {', '.join(map(repr, choices))}, {got} {value!r}")
         return value
     return number(where, value, meta, style=style, integer=tp is int)
 
@@ -222,7 +226,7 @@ def check_value(where: str, v, tp, meta, *, style: str = "plain", context: dict 
     origin = typing.get_origin(tp)
     if origin in (typing.Union, types.UnionType):
         args = [a for a in typing.get_args(tp) if a is not type(None)]
-        if v is None:
+        if v is None and style == "plain":  # the controllers' "not given" (TOML has no null)
             return None
         return check_value(where, v, args[0], meta, style=style, context=context)
     if origin is tuple:
@@ -233,7 +237,8 @@ def check_value(where: str, v, tp, meta, *, style: str = "plain", context: dict 
             v = [v] * n
         if not isinstance(v, list) or (n is not None and len(v) != n):
             count = f"{n} numbers" if n is not None else "a list"
-            raise ScenarioError(f"{where}: expected a number or {count}, got {v!r}")
+            entries = f" ({meta['entries']})" if meta.get("entries") else ""
+            raise ScenarioError(f"{where}: expected a number or {count}{entries}, got {v!r}")
         return tuple(_scalar(f"{where}[{i}]", x, item, meta, style) for i, x in enumerate(v))
     return _scalar(where, v, tp, meta, style)
 
@@ -323,6 +328,7 @@ class Registry(dict):
     def build(cls, rest: dict, *, section: str, context: dict | None = None):
         """The instance of kind ``cls`` from its table ``rest`` (``kind`` removed, keys already checked)."""
         context = dict(context or {})
+        cls.check_given(rest, section=section)
         values = parse_values(cls, rest, section=section, context=context)
         return cls.from_values(values, section=section, context=context)
 

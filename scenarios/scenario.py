@@ -156,7 +156,8 @@ class SensorSpec:
     """
 
     noise_std: tuple[float, float, float, float] = spec_key((0.0, 0.0, 0.0, 0.0), unit="m or m/s", minimum=0.0,
-                                                       length=4, doc="of x_floor, v_floor, x_tmd, v_tmd")
+                                                            length=4, entries="x_floor, v_floor, x_tmd, v_tmd",
+                                                            doc="of x_floor, v_floor, x_tmd, v_tmd")
     delay: int = spec_key(0, unit="steps", minimum=0, doc="dead time in master steps")
 
 

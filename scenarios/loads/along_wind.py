@@ -46,7 +46,8 @@ _MIN_STEPS = 10
 @register
 @dataclass(frozen=True)
 class AlongWind(LoadKind):
-    """Load kind ``along_wind``: turbulent along-wind drag on the floors (this module's model).
+    """Load kind ``along_wind``: turbulent along-wind drag on the floors (the model of
+    :mod:`scenarios.loads.wind_field`).
 
     Scenario keys: the fields of :class:`WindField` (``mean_speed`` required, m/s at
     ``reference_height``) and ``include_mean`` (default false).

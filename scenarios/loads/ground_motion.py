@@ -233,7 +233,7 @@ class _FilteredNoise(LoadKind):
         s = "load"
         for k in self._filter_keys:
             object.__setattr__(self, k, checked(s, k, getattr(self, k), unit="rad/s" if "omega" in k else ""))
-        amplitude = {k: getattr(self, k) for k in ("pga", "pga_g", "s0")}
+        amplitude = {k: getattr(self, k) for k in ("pga", "pga_g", "s0") if getattr(self, k) is not None}
         name = one_of(s, amplitude, ("pga", "pga_g", "s0"), required=True)
         unit = {"pga": "m/s^2", "pga_g": "g", "s0": "m^2/s^3"}[name]
         object.__setattr__(self, name, checked(s, name, amplitude[name], unit=unit))
@@ -253,14 +253,17 @@ class _FilteredNoise(LoadKind):
             object.__setattr__(self, k, v)
 
     @classmethod
-    def from_values(cls, values: dict[str, Any], *, section: str, context: dict[str, Any]) -> _FilteredNoise:
-        """One amplitude key; the envelope keys only of the chosen envelope."""
-        one_of(section, values, ("pga", "pga_g", "s0"), required=True)
-        env = values.get("envelope", "jennings")
+    def check_given(cls, table: dict[str, Any], *, section: str) -> None:
+        """One amplitude key; the envelope keys only of the chosen envelope (a bad envelope is its key's error)."""
+        one_of(section, table, ("pga", "pga_g", "s0"), required=True)
+        env = table.get("envelope", "jennings")
         for other, keys in _ENVELOPE_KEYS.items():
             for k in keys:
-                if k in values and other != env:
+                if k in table and other != env and env in ENVELOPES:
                     raise ScenarioError(f"{section}.{k}: applies to envelope {other!r}, got envelope {env!r}")
+
+    @classmethod
+    def from_values(cls, values: dict[str, Any], *, section: str, context: dict[str, Any]) -> _FilteredNoise:
         try:
             return cls(**values)
         except ScenarioError as err:

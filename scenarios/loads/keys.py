@@ -51,7 +51,7 @@ def bounds_of(meta) -> dict:
 
 def one_of(section: str, table: dict, keys: tuple[str, ...], *, required: bool) -> str | None:
     """The one key of ``keys`` present in ``table`` (None if none and not ``required``)."""
-    given = [k for k in keys if table.get(k) is not None]
+    given = [k for k in keys if k in table]
     if len(given) > 1:
         raise ScenarioError(f"{section}: give one of {', '.join(keys)}, got {', '.join(given)}")
     if not given and required:

@@ -58,6 +58,17 @@ def _array_name(where: str, value, meta=None, context=None) -> str:
     return value
 
 
+def _units(choices: tuple[str, ...]):
+    """A ``parse`` callable for ``units``: a string, then one of ``choices``."""
+    def parse(where: str, value, meta=None, context=None) -> str:
+        if not isinstance(value, str):
+            raise ScenarioError(f"{where}: expected a string, got {value!r}")
+        if value not in choices:
+            raise ScenarioError(f"{where}: expected one of {', '.join(map(repr, choices))}, got {value!r}")
+        return value
+    return parse
+
+
 def _reraise(section: str, key: str, err: ScenarioError) -> ScenarioError:
     """Prefix a reader's error with the scenario key it belongs to (``load.file`` / ``load.units``)."""
     msg = str(err)
@@ -135,7 +146,7 @@ class Accelerogram(_Recorded):
     name: ClassVar[str] = "accelerogram"
     seismic: ClassVar[bool] = True
 
-    units: str | None = key(None, choices=tuple(ACCELERATION_UNITS), doc="of a CSV record (required there)")
+    units: str | None = key(None, parse=_units(tuple(ACCELERATION_UNITS)), doc="of a CSV record (required there)")
     pga: float | None = key(None, unit="m/s^2", positive=True, doc="target PGA on the scenario grid")
     pga_g: float | None = key(None, unit="g", positive=True, doc="the target PGA in g (instead of pga)")
 
@@ -221,7 +232,7 @@ class RecordedForces(_Recorded):
     name: ClassVar[str] = "recorded_forces"
     seismic: ClassVar[bool] = False
 
-    units: str | None = key(None, choices=tuple(FORCE_UNITS), doc="of the forces in the file (required)")
+    units: str | None = key(None, parse=_units(tuple(FORCE_UNITS)), doc="of the forces in the file (required)")
     include_mean: bool = key(False, doc="apply the record with its time mean")
     time_variable: str = key("time", parse=_array_name, doc="array name in .npz / .mat files")
     force_variable: str = key("force", parse=_array_name, doc="array name in .npz / .mat files")

@@ -94,9 +94,8 @@ class WhiteNoise(LoadKind):
             object.__setattr__(self, "cutoff", checked("load", "cutoff", self.cutoff, unit="Hz"))
 
     @classmethod
-    def from_values(cls, values: dict[str, Any], *, section: str, context: dict[str, Any]) -> WhiteNoise:
-        one_of(section, values, ("intensity", "std"), required=True)
-        return cls(**values)
+    def check_given(cls, table: dict[str, Any], *, section: str) -> None:
+        one_of(section, table, ("intensity", "std"), required=True)
 
     def sigma(self, n_floors: int, dt: float) -> np.ndarray:
         """Diffusion coefficient per floor, N/sqrt(Hz), shape (n_floors,), at the step ``dt`` (s)."""
