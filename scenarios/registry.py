@@ -4,15 +4,16 @@ A *kind* is a frozen dataclass registered with :meth:`Registry.register` (a clas
 fields *are* its scenario keys (besides ``kind``): :meth:`Registry.parse` checks a TOML table against them,
 validates every given key from the field's type and metadata (:func:`key`) and makes the instance, so adding a
 kind touches one module, the kind's own. Checks between keys (one of two keys required, a key that applies
-only with another) live in the kind's :meth:`Kind.check_given` (which keys are given, before their values) and :meth:`Kind.from_values` (on
-the checked values); checks of a kind built in Python in its ``__post_init__``.
+only with another) live in the kind's :meth:`Kind.check_given` (which keys are given, before their values)
+and :meth:`Kind.from_values` (on the checked values); checks of a kind built in Python in its
+``__post_init__``.
 
 Field metadata (:func:`key`): ``unit`` (str), ``minimum`` (inclusive), ``positive`` (strictly > 0), ``below``
 (exclusive upper bound), ``length`` (tuples: the number of entries; ``"sensors"`` means one per sensor signal;
-``entries`` names them in messages),
-``choices`` (strings), ``table`` (a TOML table of ``name = value``: ``str`` or ``"scalar"`` values), ``parse``
-(a callable ``parse(where, value, meta, context) -> value`` replacing the generic check, for file names and values
-of their own shape), ``nested`` (the field is a dataclass whose own fields are keys of the same table),
+``entries`` names them in messages), ``choices`` (strings), ``table`` (a TOML table of ``name = value``:
+``str`` or ``"scalar"`` values), ``parse`` (a callable ``parse(where, value, meta, context) -> value``
+replacing the generic check, for file names and values of their own shape), ``nested`` (the field is a
+dataclass whose own fields are keys of the same table),
 ``internal`` (not a scenario key), ``required`` (the key must be given: the end of the message saying so,
 checked before any value) and ``doc`` (one line for ``masmpc scenarios --keys``).
 
@@ -25,6 +26,7 @@ got 'x'``), ``"bounded"`` (loads, dampers: ``expected a finite number > 0 m, got
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import types
 import typing
@@ -112,9 +114,10 @@ def key_fields(cls) -> list[dataclasses.Field]:
     return [f for f, _tp in _key_items(cls)]
 
 
-def _key_items(cls) -> list[tuple[dataclasses.Field, Any]]:
-    """``(field, type)`` of each key field of ``cls`` (``nested`` fields expanded)."""
-    out = []
+@functools.cache
+def _key_items(cls) -> tuple[tuple[dataclasses.Field, Any], ...]:
+    """``(field, type)`` of each key field of ``cls`` (``nested`` fields expanded), once per class."""
+    out: list[tuple[dataclasses.Field, Any]] = []
     hints = _hints(cls)
     for f in fields(cls):
         if not f.init or f.metadata.get("internal"):
@@ -123,7 +126,7 @@ def _key_items(cls) -> list[tuple[dataclasses.Field, Any]]:
             out.extend(_key_items(hints[f.name]))
         else:
             out.append((f, hints[f.name]))
-    return out
+    return tuple(out)
 
 
 def table_keys(cls) -> tuple[str, ...]:
@@ -251,11 +254,12 @@ def parse_values(cls, table: dict, *, section: str, context: dict | None = None)
         text = f.metadata.get("required")
         if text is not None and f.name not in table:
             raise ScenarioError(f"{section}.{f.name}: required{text}")
+    style = getattr(cls, "key_style", "plain")
     out: dict[str, Any] = {}
     for f, tp in items:
         if f.name in table:
-            out[f.name] = check_value(f"{section}.{f.name}", table[f.name], tp, f.metadata, style=getattr(cls, "key_style", "plain"),
-                                context=context)
+            out[f.name] = check_value(f"{section}.{f.name}", table[f.name], tp, f.metadata, style=style,
+                                      context=context)
     return out
 
 

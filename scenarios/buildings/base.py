@@ -3,9 +3,10 @@
 A building kind is a frozen dataclass derived from :class:`BuildingKind` and registered with :func:`register`
 (the generic :class:`scenarios.registry.Registry`); its dataclass fields are its ``[building]`` keys (besides
 ``kind``), with their units and checks as :func:`scenarios.registry.key` metadata; the ``parse`` callables the
-kinds share (:func:`file_key`, :func:`parse_damping_ratios`, :func:`parse_rayleigh`, ...) are below. A kind reads and checks its files when it
-is made (a scenario with a bad floor table or matrices file is refused when it is loaded, before anything is
-built) and builds the bare structural model (SI units, floor 1 at the bottom) on demand.
+kinds share (:func:`file_key`, :func:`parse_damping_ratios`, :func:`parse_rayleigh`, ...) are below. A kind
+reads and checks its files when it is made (a scenario with a bad floor table or matrices file is refused when
+it is loaded, before anything is built) and builds the bare structural model (SI units, floor 1 at the bottom)
+on demand.
 """
 
 from __future__ import annotations

@@ -1,6 +1,10 @@
 """Loads on the building: each kind produces floor forces or a base acceleration on the scenario's grid.
 
-See :mod:`scenarios.loads.base` for the interface and the registry (:data:`LOAD_KINDS`). The kinds:
+See :mod:`scenarios.loads.base` for the interface and the registry (:data:`LOAD_KINDS`); the pieces the kinds
+share are public modules: :mod:`~scenarios.loads.keys` (the checks of keys and generator arguments),
+:mod:`~scenarios.loads.spectral` (the spectral representation), :mod:`~scenarios.loads.wind_field` (the
+along-wind field) and :mod:`~scenarios.loads.record_files` (reading and resampling records). A new kind is one
+new module of this package (imported with the others). The kinds:
 
 =====================  ======================================================  ==================================
 kind                   what                                                    module
@@ -17,8 +21,9 @@ kind                   what                                                    m
 
 from ..registry import import_kind_modules
 
+# the shipped kinds, in listing order
 # isort: off
-from . import along_wind, across_wind, white_noise, ground_motion, records  # noqa: F401 -- the shipped kinds, in listing order
+from . import along_wind, across_wind, white_noise, ground_motion, records  # noqa: F401
 # isort: on
 from .base import LOAD_KINDS, BuildingGeometry, LoadKind, LoadRecord, load_kind, parse_load, register
 
