@@ -28,6 +28,7 @@ from .criteria import (
 )
 from .criteria_floors import CriteriaFloors
 from .damper import DAMPER_KINDS, DamperKind, IdealDamper, MRDamperKind, parse_damper
+from .environment import check_environment
 from .errors import ScenarioError
 from .loads import LOAD_KINDS, BuildingGeometry, LoadKind, LoadRecord
 from .loads.across_wind import AcrossWind
@@ -35,7 +36,7 @@ from .loads.along_wind import AlongWind, WindField, WindLoads, along_wind_loads,
 from .loads.ground_motion import CloughPenzien, KanaiTajimi
 from .loads.records import Accelerogram, RecordedForces, read_accelerogram, read_floor_forces
 from .loads.white_noise import WhiteNoise
-from .run import ScenarioResult, run_scenario
+from .run import RunResult, ScenarioResult, run_scenario
 from .scenario import Scenario, SensorSpec, TrainingSpec, load, shipped
 from .seismic_criteria import SeismicCriteria, SeismicResponses, seismic_criteria, seismic_responses_from
 from .ssp_export import SSPRunResult, run_ssp, write_run_systems
@@ -52,6 +53,8 @@ __all__ = [
     "PredictorDamping",
     "Scenario",
     "ScenarioResult",
+    "RunResult",
+    "check_environment",
     "SensorSpec",
     "TrainingSpec",
     "load",

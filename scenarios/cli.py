@@ -187,15 +187,15 @@ def _cmd_run_ssp(args: argparse.Namespace) -> int:
 
 def _cmd_run(args: argparse.Namespace) -> int:
     from .run import run_scenario
-    from .scenario import load
+    from .scenario import check_environment, read
 
     if str(args.scenario).lower().endswith((".ssp", ".ssd")):
         return _cmd_run_ssp(args)
 
     # bad input (exit 2) is refused here, before anything is built: the scenario with its overrides (every
-    # check of Scenario, the memory estimate included) and the output folder
+    # check of Scenario, then its files, FMUs and memory estimate: check_environment) and the output folder
     try:
-        sc = load(args.scenario)
+        sc = read(args.scenario)
         changes = {}
         if args.duration is not None:
             changes["duration"] = args.duration
@@ -206,6 +206,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
             changes["dt"] = args.dt
         if changes:
             sc = sc.replace(**changes)
+        check_environment(sc)
     except _errors() as exc:
         return _fail("masmpc run", exc, 2)
     out = Path(args.out or f"masmpc-{sc.name}")
@@ -221,7 +222,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     before = _manifest(out)
     try:
         result = run_scenario(sc, out, log=print, figures=not args.no_figures, rrd=not args.no_rrd,
-                              overwrite=args.overwrite, ssp=args.ssp)
+                              overwrite=args.overwrite, ssp=args.ssp, environment_checked=True)
     except _errors() as exc:
         # refused before it started (the folder holds another run, is locked, ...: no manifest of its own
         # written) is bad input, exit 2; failed after it started (what it had is written, run.json says
@@ -246,12 +247,12 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
     from .errors import ScenarioError
-    from .scenario import load
+    from .scenario import read
     from .sweeps import sweep
 
     out = args.out or "the results folder"
     try:
-        sc = load(args.scenario)
+        sc = read(args.scenario)  # the sweep checks the environment of its points (check_environment)
         if args.duration is not None:
             sc = sc.with_keys({"simulation.duration": args.duration,
                                "simulation.skip": min(sc.skip, 0.5 * args.duration)})

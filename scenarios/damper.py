@@ -59,6 +59,7 @@ import numpy as np
 
 from ._checks import registered_kind
 from .errors import ScenarioError
+from .model_needs import identifies_a_model
 
 __all__ = ["DAMPER_KINDS", "DamperKind", "IdealDamper", "MRDamperKind", "MRDevice", "damper_kinds_lines",
            "parse_damper", "register"]
@@ -280,7 +281,7 @@ class MRDamperKind(DamperKind):
             raise ScenarioError(f"damper.v_max: expected at most the damper's u_max = {u_max:g} V, got "
                                 f"{self.v_max!r}{_where(path)}")
         for i, c in enumerate(sc.controllers):
-            if {"sde", "predictor"} & set(c.needs):
+            if identifies_a_model(c):  # scenarios.model_needs
                 raise ScenarioError(f"controllers[{i}].kind: the kind {c.kind!r} needs an identified model whose known "
                                     f"input is the ideal damper's force; not supported with [damper] kind = 'mr' yet "
                                     f"(use passive, groundhook, clipped_lqg, mr_voltage or fmu), got {c.kind!r}"

@@ -58,16 +58,23 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from ._checks import available_memory, did_you_mean, format_bytes
+from masmpc import IdentifiedSDE
+
+from . import recording
+from ._checks import did_you_mean
 from .buildings import Benchmark76, BuildingKind, TMDSpec, parse_building, parse_tmd
 from .buildings.tmd import LEGACY_KEYS, legacy_key_error
-from .components import ComponentSpec, ConnectionSpec, check_components, parse_components, parse_connections
+from .components import ComponentSpec, ConnectionSpec, parse_components, parse_connections
 from .controllers.registry import CONTROLLER_KINDS, ControllerKind, parse_controller
 from .damper import DamperKind, IdealDamper, check_damper, parse_damper
+from .environment import check_environment, memory_use
 from .errors import ScenarioError
 from .loads import LoadKind, parse_load
+from .model_needs import need_names, needs_of
+from .training import PredictorModel
 
-__all__ = ["Scenario", "SensorSpec", "TrainingSpec", "load", "parse", "parse_table", "shipped", "sensor_names"]
+__all__ = ["Scenario", "SensorSpec", "TrainingSpec", "check_environment", "load", "parse", "parse_table", "read",
+           "shipped", "sensor_names", "table_with_keys"]
 
 
 def sensor_names(floor: int) -> tuple[str, str, str, str]:
@@ -160,6 +167,10 @@ class TrainingSpec:
 class Scenario:
     """A validated scenario of the benchmark building (SI units; see the module docstring).
 
+    Construction validates the table and the scenario's own values only (no FMU is opened, the host is not
+    asked); :func:`scenarios.environment.check_environment` checks its files, FMUs and memory (called by
+    :func:`load`, ``masmpc run``, :func:`scenarios.run_scenario` and the sweeps).
+
     Attributes
     ----------
     name, description : str
@@ -224,16 +235,17 @@ class Scenario:
     @property
     def memory_estimate(self) -> int:
         """Bytes the run keeps in memory (``run_scenario``): the recording of every run, the training run
-        included, and the load records, float64 (what construction checks against the available memory).
+        included, and the load records, float64 (what :func:`scenarios.environment.check_environment`
+        checks against the available memory).
 
         Rows: ``(warmup + duration) / dt + 1`` per evaluated run (an automatic warm-up counted as 300 s, the
-        bound of the benchmark's 299 s); channels on n floors: 2 n for the uncontrolled run (``plant.x``,
-        ``plant.a``; 152 for the benchmark), 2 n + 5 for each TMD run (also stroke, damping, damper force and
-        power, ``a_tmd``; an MR damper's 5 more; the external FMU components' Real outputs), 5 for the training
-        run (4 sensors and the damping), each plus its time column; n
-        floor forces (or 1 ground acceleration) per load sample.
+        bound of the benchmark's 299 s); columns: the signals each run records (:mod:`scenarios.recording`:
+        on n floors 2 n for the uncontrolled run, 152 for the benchmark; 2 n + 5 for each TMD run plus a damper
+        device's extras and the external FMU components' Real outputs; 5 for the training run), each plus its
+        time column, and n floor forces (or 1 ground acceleration) per load sample
+        (:func:`scenarios.environment.memory_use`).
         """
-        return int(min(_run_memory(self).nbytes, 2.0**62))
+        return int(min(memory_use(self).nbytes, 2.0**62))
 
     @property
     def labels(self) -> tuple[str, ...]:
@@ -285,12 +297,14 @@ class Scenario:
         return sensor_names(self.building.floor_names[self.tmd_floor - 1])
 
     @property
+    def model_needs(self) -> tuple[type, ...]:
+        """The model types the listed controllers need, each once (:mod:`scenarios.model_needs`)."""
+        return needs_of(self.controllers)
+
+    @property
     def needs(self) -> tuple[str, ...]:
-        """The identified models the listed controllers need (``"sde"``, ``"predictor"``)."""
-        out: list[str] = []
-        for c in self.controllers:
-            out += [n for n in c.needs if n not in out]
-        return tuple(out)
+        """The names of :attr:`model_needs` (``"sde"``, ``"predictor"``, ``"load_sample"``)."""
+        return need_names(self.model_needs)
 
     def replace(self, **changes) -> Scenario:
         """A copy with some fields changed (e.g. a shorter ``duration`` for a quick look), re-validated."""
@@ -321,12 +335,18 @@ class Scenario:
         if self.table is None:
             raise ScenarioError("with_keys: this scenario has no table (it was built in Python or a replace() "
                                 "changed an object); load it from a file or use replace()")
-        table = copy.deepcopy(self.table)
-        for k, v in changes.items():
-            if not isinstance(k, str) or not k:
-                raise ScenarioError(f"with_keys: expected dotted scenario keys, got {k!r}")
-            _set_key(table, k, v)
-        return parse_table(table, path=self.path)
+        return table_with_keys(self.table, changes, path=self.path)
+
+
+def table_with_keys(table: dict, changes: dict[str, Any], *, path: Path | None = None) -> Scenario:
+    """The scenario of the TOML table ``table`` with the dotted keys ``changes`` set (see
+    :meth:`Scenario.with_keys`), parsed and validated once."""
+    table = copy.deepcopy(table)
+    for k, v in changes.items():
+        if not isinstance(k, str) or not k:
+            raise ScenarioError(f"with_keys: expected dotted scenario keys, got {k!r}")
+        _set_key(table, k, v)
+    return parse_table(table, path=path)
 
 
 # --------------------------------------------------------------------------- parsing
@@ -507,9 +527,10 @@ def _check_consistency(sc: Scenario) -> None:
     for c in sc.controllers:
         if c.control_dt is not None:
             _multiple(f"controllers.{c.label}.dt", c.control_dt, sc.dt, "simulation.dt")
-    if sc.needs:  # the training run is stepped by the master like the others
+    needs = sc.model_needs
+    if needs:  # the training run is stepped by the master like the others
         _multiple("training.duration", t.duration, sc.dt, "simulation.dt")
-    if "predictor" in sc.needs:
+    if PredictorModel in needs:
         _multiple("training.sample_dt", t.sample_dt, sc.dt, "simulation.dt")
         _multiple("training.probe_hold", t.probe_hold, sc.dt, "simulation.dt")
         # the quality gate fits every order on each half of the record: a half's fitted part needs the lags of
@@ -521,7 +542,7 @@ def _check_consistency(sc: Scenario) -> None:
             raise ScenarioError(f"training.duration: expected at least {least:g} s (each half of the record fits "
                                 f"{t.max_order} lags of 4 outputs and 1 input on its held-in part), got "
                                 f"{t.duration:g} s")
-    if "sde" in sc.needs:
+    if IdentifiedSDE in needs:
         if t.window < 2 * sc.dt:
             raise ScenarioError(f"training.window: expected at least 2 steps of simulation.dt = {sc.dt:g} s, got "
                                 f"{t.window:g} s")
@@ -534,70 +555,10 @@ def _check_consistency(sc: Scenario) -> None:
                                 f"{t.skip:g} s, got {t.duration:g} s")
     # the load kind's own time-grid checks (e.g. a cutoff above the Nyquist frequency of dt), without drawing it
     sc.load.check_grid(dt=sc.dt, duration=sc.duration)
-    _check_memory(sc)
-    check_components(sc)  # external FMUs: files, binaries, parameters, variables (scenarios.components)
 
 
-#: Bound of the automatic warm-up of a load that is not a ground motion, s (the benchmark's is 299 s).
-_AUTO_WARMUP = 300.0
-#: Channels recorded per step (scenarios.run) on n floors: the uncontrolled run plant.x and plant.a (n floors
-#: each), a TMD run also stroke, damping, damper_force, damper_power and a_tmd, the training run the 4 sensors
-#: and the damping; each recording also keeps its time column.
-def _channels(n: int) -> dict[str, int]:
-    return {"uncontrolled": 2 * n + 1, "tmd": 2 * n + 5 + 1, "training": 4 + 1 + 1}
-
-
-_CHANNELS = _channels(76)  # the benchmark's
-#: Limit assumed when the system does not report its available memory, bytes.
-_UNKNOWN_MEMORY = 8 * 2**30
-
-
-@dataclass(frozen=True)
-class _RunMemory:
-    nbytes: float  # bytes, float64 arrays kept until the results are written
-    training_nbytes: float  # bytes of them from the training run
-    runs: int  # evaluated runs (the uncontrolled one and one per controller)
-    steps: float  # samples of each evaluated run
-    training_steps: float  # samples of the training run (0: none)
-
-
-def _run_memory(sc: Scenario) -> _RunMemory:
-    auto = 0.0 if sc.load.seismic else _AUTO_WARMUP
-    warmup = auto if sc.warmup is None else float(sc.warmup)
-    steps = (warmup + sc.duration) / sc.dt + 1  # float: no huge integers from a tiny step
-    n_floors = sc.building.n_floors
-    channels = _channels(n_floors)
-    load_cols = 1 if sc.load.seismic else n_floors
-    cols = channels["uncontrolled"] + len(sc.controllers) * (channels["tmd"] + len(sc.damper.record)) + load_cols
-    if sc.components:  # the external components' outputs, recorded in every evaluated run
-        from .components import output_count
-
-        cols += (1 + len(sc.controllers)) * output_count(sc)
-    train, cols_t = 0.0, 0
-    if sc.needs:
-        train = (warmup + sc.training.duration) / sc.dt + 1
-        cols_t = channels["training"] + (1 if sc.load.training_variant().seismic else n_floors)
-    return _RunMemory(nbytes=8.0 * (steps * cols + train * cols_t), training_nbytes=8.0 * train * cols_t,
-                      runs=1 + len(sc.controllers), steps=steps, training_steps=train)
-
-
-def _count(n: float) -> str:
-    return f"{n:,.0f}" if n < 1e12 else f"{n:.3g}"
-
-
-def _check_memory(sc: Scenario) -> None:
-    est = _run_memory(sc)
-    avail = available_memory()
-    limit = _UNKNOWN_MEMORY if avail is None else avail
-    if est.nbytes > limit:
-        train = f" and a training run of {_count(est.training_steps)} steps" if est.training_steps else ""
-        have = f"the {format_bytes(limit)} of memory available" if avail is not None else (
-            f"{format_bytes(limit)} (the system does not report its available memory)")
-        key = "training.duration" if 2 * est.training_nbytes > est.nbytes else "simulation.duration"
-        raise ScenarioError(f"{key}: the run would keep {format_bytes(est.nbytes)} of recorded arrays "
-                            f"({est.runs} runs of {_count(est.steps)} steps at dt = {sc.dt:g} s{train}, float64); "
-                            f"expected at most {have} (shorten simulation.duration or training.duration, or "
-                            f"raise simulation.dt)")
+#: Columns recorded per sample (time included) of each run of the benchmark (:mod:`scenarios.recording`).
+_CHANNELS = recording.channels_per_run(76)
 
 
 #: Scenario fields with a single key in the file (what :meth:`Scenario.replace` keeps in its table).
@@ -642,7 +603,8 @@ def _set_key(table: dict, dotted: str, value) -> None:
 
 def parse(text: str | bytes, *, path: Path | None = None) -> Scenario:
     """A :class:`Scenario` from TOML text or its UTF-8 bytes (``path``: where it was read, for messages and
-    relative files). Loading validates and builds nothing (no model, FMU or array)."""
+    relative files). Parsing validates the table and its values and builds nothing (no model, FMU or array;
+    :func:`scenarios.environment.check_environment` checks the files, FMUs and memory)."""
     where = f" in {path}" if path else ""
     if isinstance(text, bytes | bytearray):
         try:
@@ -738,7 +700,17 @@ def shipped() -> tuple[str, ...]:
 
 
 def load(name_or_path) -> Scenario:
-    """Load a shipped scenario by name (see :func:`shipped`) or a TOML file by path."""
+    """Load a shipped scenario by name (see :func:`shipped`) or a TOML file by path, and check what it needs
+    from this machine (:func:`scenarios.environment.check_environment`: its files, FMUs and memory)."""
+    sc = read(name_or_path)
+    check_environment(sc)
+    return sc
+
+
+def read(name_or_path) -> Scenario:
+    """Read a shipped scenario by name (see :func:`shipped`) or a TOML file by path, validated by its table
+    and values only (:func:`load` also checks the machine; call
+    :func:`scenarios.environment.check_environment` before running a scenario read so)."""
     text_name = str(name_or_path)
     if text_name in shipped():
         res = resources.files("scenarios").joinpath("data", f"{text_name}.toml")

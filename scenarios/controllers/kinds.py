@@ -8,9 +8,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from masmpc import SMPC
+from masmpc import SMPC, IdentifiedSDE
 
 from ..errors import ScenarioError
+from ..model_needs import LoadSample
 from .damping import GroundhookDamping, PassiveDamping, SMPCDamping
 from .registry import BuildContext, Built, ControllerKind, key, register
 
@@ -53,7 +54,7 @@ class PaperSMPC(ControllerKind):
     """
 
     name = "paper_smpc"
-    needs = ("sde",)
+    needs = (IdentifiedSDE,)
     summary = "the paper's SMPC on the SDE identified from the four sensors (kept for the record)"
     dt: float = key(0.05, unit="s", positive=True, doc="control interval")
     horizon: int = key(10, minimum=1, doc="prediction horizon, control steps")
@@ -87,7 +88,7 @@ class ClippedLQG(ControllerKind):
 
     name = "clipped_lqg"
     reference = True
-    needs = ("load_sample",)
+    needs = (LoadSample,)
     summary = "full-knowledge reference: reduced true model, load-shaping filters, Kalman filter, clipped LQR"
     dt: float = key(0.1, unit="s", positive=True, doc="control interval")
     modes: int = key(8, minimum=1, doc="building modes of the reduced model")

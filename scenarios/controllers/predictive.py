@@ -33,6 +33,7 @@ import numpy as np
 from masmpc import ControlError
 
 from ..errors import ScenarioError
+from ..training import PredictorModel
 from .damping import PassiveDamping, _OncePerInstant
 from .registry import BuildContext, Built, ControllerKind, key, register
 
@@ -157,7 +158,7 @@ class LQ(ControllerKind):
     """Clipped LQ on the identified output-only predictor (model-agnostic)."""
 
     name = "lq"
-    needs = ("predictor",)
+    needs = (PredictorModel,)
     summary = "clipped LQ on the output-only predictor identified from a probe run (model-agnostic)"
     Q: tuple[float, ...] = key((1.0, 0.0, 0.0, 0.0), minimum=0.0, length="sensors",
                                doc="output weights on outputs scaled by their training RMS")
@@ -205,7 +206,7 @@ class PredictorSMPCKind(ControllerKind):
     """Stochastic MPC on the identified output-only predictor with the bilinear damper and a stroke limit."""
 
     name = "smpc"
-    needs = ("predictor",)
+    needs = (PredictorModel,)
     summary = "stochastic MPC on the output-only predictor: damper bounds, bilinear force, stroke limit"
     horizon: int = key(15, minimum=1, doc="prediction horizon, predictor steps (15 x 0.2 s = 3 s)")
     control_horizon: int = key(5, minimum=1, doc="free moves (move blocking) over the horizon")

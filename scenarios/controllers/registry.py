@@ -119,8 +119,8 @@ class ControllerKind:
     ----------------
     name : str
         The ``kind`` value in scenario files.
-    needs : tuple of str
-        Identified models the kind needs (``"sde"``, ``"predictor"``): the run trains them first.
+    needs : tuple of type
+        The models the kind needs, as types (:mod:`scenarios.model_needs`): the training stage provides them.
     reference : bool
         A full-knowledge reference (it reads the true model): labelled so in tables.
     summary : str
@@ -129,7 +129,7 @@ class ControllerKind:
 
     label: str = ""
     name: ClassVar[str] = ""
-    needs: ClassVar[tuple[str, ...]] = ()
+    needs: ClassVar[tuple[type, ...]] = ()
     reference: ClassVar[bool] = False
     summary: ClassVar[str] = ""
 

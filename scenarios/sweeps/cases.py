@@ -44,7 +44,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..scenario import Scenario, parse_table
+from ..scenario import Scenario, table_with_keys
 
 __all__ = ["CaseSpec", "FIXED_COLUMNS", "METRICS", "CRITERIA", "case_id", "case_rows", "case_seed", "run_case"]
 
@@ -124,8 +124,8 @@ class CaseSpec:
         """The case's scenario: the base table with the point's keys and the case's seed."""
         from pathlib import Path
 
-        base = parse_table(self.table, path=None if self.path is None else Path(self.path))
-        return base.with_keys({**dict(self.point), "seed": self.run_seed})
+        return table_with_keys(self.table, {**dict(self.point), "seed": self.run_seed},
+                               path=None if self.path is None else Path(self.path))  # validated once
 
 
 def _worker_cache() -> str:
@@ -189,7 +189,8 @@ def run_case(spec: CaseSpec) -> list[dict]:
     try:
         sc = spec.scenario()
         with tempfile.TemporaryDirectory(prefix="masmpc-case-") as tmp:
-            result = run_scenario(sc, tmp, write=False, fmu_cache=spec.fmu_cache or _worker_cache())
+            result = run_scenario(sc, tmp, write=False, fmu_cache=spec.fmu_cache or _worker_cache(),
+                                  environment_checked=True)  # by the sweep, per point
         return case_rows(spec, result, case_wall_time=time.perf_counter() - t0, worker=worker)
     except Exception as exc:  # noqa: BLE001 -- a failing case is a result, the others go on
         wall = time.perf_counter() - t0

@@ -48,7 +48,7 @@ import numpy as np
 import pyarrow as pa
 
 from ..errors import ScenarioError
-from ..scenario import Scenario, load
+from ..scenario import Scenario, check_environment, read
 from .cases import CaseSpec, case_id, case_seed, run_case
 from .grid import Grid, make_grid
 from .stats import PAIRED_COLUMNS, SUMMARY_COLUMNS, paired_differences, summarize
@@ -129,7 +129,7 @@ def _scenario(scenario) -> Scenario:
     if isinstance(scenario, Scenario):
         sc = scenario
     elif isinstance(scenario, str | os.PathLike):
-        sc = load(scenario)
+        sc = read(scenario)  # its environment is checked per grid point (_cases)
     else:
         raise ScenarioError(f"scenario: expected a Scenario, a shipped name or a TOML path, got "
                             f"{type(scenario).__name__}")
@@ -165,6 +165,7 @@ def _cases(sc: Scenario, grid: Grid, n: int, explicit, fmu_cache) -> tuple[list[
     cases, point_sc = [], {}
     for point in grid.points:
         psc = sc.with_keys(dict(point)) if point else sc
+        check_environment(psc)  # files, FMUs, memory: once per point of the sweep, never per case
         plabels = (("uncontrolled", None), *((c.label, c.kind) for c in psc.controllers)) if point else labels
         for i in range(n):
             run_seed = explicit[i] if explicit is not None else case_seed(psc.seed, i)

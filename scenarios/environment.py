@@ -1,0 +1,133 @@
+"""What a scenario needs from the machine that runs it: its files, its FMUs, the memory of its recordings.
+
+A :class:`scenarios.Scenario` is valid or not by its table and its own values alone (its construction reads
+no file and asks the host nothing). :func:`check_environment` checks the rest, once, before anything is
+built: :func:`scenarios.load` (the loader of files and shipped names), ``masmpc run``,
+:func:`scenarios.run_scenario` and :func:`scenarios.sweep` (once per sweep, before its cases) call it.
+
+* **FMUs** (:func:`scenarios.components.check_components`): every ``[[components]]`` FMU and FMU controller
+  exists, is an FMI 2.0 / 3.0 co-simulation FMU with a binary for this platform, its parameters and
+  variables exist with the right causality;
+* **files**: every other file the scenario reads (:meth:`scenarios.Scenario.input_files`) exists and reads;
+* **memory** (:func:`check_memory`): the recordings the run keeps (:func:`memory_use`, counted from the
+  signals each run records, :mod:`scenarios.recording`) fit into the memory the host has available.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from . import recording
+from ._checks import available_memory, format_bytes
+from .components import check_components, output_count
+from .errors import ScenarioError
+
+__all__ = ["AUTO_WARMUP_BOUND", "MemoryUse", "check_environment", "check_input_files", "check_memory", "memory_use"]
+
+#: Bound of the automatic warm-up of a load that is not a ground motion, s (the benchmark's is 299 s).
+AUTO_WARMUP_BOUND = 300.0
+#: Limit assumed when the system does not report its available memory, bytes.
+_UNKNOWN_MEMORY = 8 * 2**30
+
+
+def check_environment(sc) -> None:
+    """Check what ``sc`` needs from this machine (see the module docstring): memory, FMUs, files.
+
+    Parameters
+    ----------
+    sc : Scenario
+
+    Raises
+    ------
+    ScenarioError
+        Naming the key (``simulation.duration``, ``components[1].fmu``, ...), the expected and the received
+        value, and the scenario file.
+    """
+    check_memory(sc)
+    check_components(sc)  # external FMUs and FMU controllers: files, binaries, parameters, variables
+    check_input_files(sc)
+
+
+def check_input_files(sc) -> None:
+    """Every file ``sc`` reads besides its own (:meth:`scenarios.Scenario.input_files`) is a readable file."""
+    where = f" (scenario {sc.path})" if sc.path is not None else ""
+    for path in sc.input_files():
+        try:
+            with open(path, "rb") as f:
+                f.read(1)
+        except OSError as exc:
+            raise ScenarioError(f"{path}: expected a readable input file of the scenario, got "
+                                f"{exc.strerror or exc}{where}") from None
+
+
+@dataclass(frozen=True)
+class MemoryUse:
+    """What the run of a scenario keeps in memory (float64 arrays kept until the results are written).
+
+    Attributes
+    ----------
+    nbytes : float
+        Bytes of every recording and load record.
+    training_nbytes : float
+        Bytes of them from the training run.
+    runs : int
+        Evaluated runs (the uncontrolled one and one per controller).
+    steps : float
+        Samples of each evaluated run.
+    training_steps : float
+        Samples of the training run (0: none).
+    """
+
+    nbytes: float
+    training_nbytes: float
+    runs: int
+    steps: float
+    training_steps: float
+
+
+def memory_use(sc) -> MemoryUse:
+    """:class:`MemoryUse` of ``sc`` (what :attr:`scenarios.Scenario.memory_estimate` reports).
+
+    Rows: ``(warmup + duration) / dt + 1`` per evaluated run (an automatic warm-up counted as
+    :data:`AUTO_WARMUP_BOUND`); columns: the signals of each run (:func:`scenarios.recording.recording`,
+    with the damper device's extras) plus the external components' Real outputs in every evaluated run, and
+    the load (n floor forces or 1 ground acceleration); the training run likewise when a controller needs it.
+    """
+    auto = 0.0 if sc.load.seismic else AUTO_WARMUP_BOUND
+    warmup = auto if sc.warmup is None else float(sc.warmup)
+    steps = (warmup + sc.duration) / sc.dt + 1  # float: no huge integers from a tiny step
+    n = sc.building.n_floors
+    signals = recording.recording(sc.damper.record)
+    load_cols = 1 if sc.load.seismic else n
+    cols = (recording.channels(signals.uncontrolled, n_floors=n)
+            + len(sc.controllers) * recording.channels(signals.tmd, n_floors=n) + load_cols)
+    if sc.components:  # the external components' outputs, recorded in every evaluated run
+        cols += (1 + len(sc.controllers)) * output_count(sc)
+    train, cols_t = 0.0, 0
+    if sc.model_needs:
+        train = (warmup + sc.training.duration) / sc.dt + 1
+        cols_t = (recording.channels(signals.training, n_floors=n, n_sensors=len(sc.sensor_names))
+                  + (1 if sc.load.training_variant().seismic else n))
+    return MemoryUse(nbytes=8.0 * (steps * cols + train * cols_t), training_nbytes=8.0 * train * cols_t,
+                     runs=1 + len(sc.controllers), steps=steps, training_steps=train)
+
+
+def _count(n: float) -> str:
+    return f"{n:,.0f}" if n < 1e12 else f"{n:.3g}"
+
+
+def check_memory(sc) -> None:
+    """The run's recordings (:func:`memory_use`) fit into the host's available memory
+    (:func:`scenarios._checks.available_memory`; 8 GiB assumed when the system does not report it)."""
+    est = memory_use(sc)
+    avail = available_memory()
+    limit = _UNKNOWN_MEMORY if avail is None else avail
+    if est.nbytes > limit:
+        train = f" and a training run of {_count(est.training_steps)} steps" if est.training_steps else ""
+        have = f"the {format_bytes(limit)} of memory available" if avail is not None else (
+            f"{format_bytes(limit)} (the system does not report its available memory)")
+        key = "training.duration" if 2 * est.training_nbytes > est.nbytes else "simulation.duration"
+        raise ScenarioError(f"{key}: the run would keep {format_bytes(est.nbytes)} of recorded arrays "
+                            f"({est.runs} runs of {_count(est.steps)} steps at dt = {sc.dt:g} s{train}, float64); "
+                            f"expected at most {have} (shorten simulation.duration or training.duration, or "
+                            f"raise simulation.dt)")
