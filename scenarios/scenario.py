@@ -64,7 +64,13 @@ from . import recording
 from ._checks import did_you_mean
 from .buildings import Benchmark76, BuildingKind, TMDSpec, parse_building, parse_tmd
 from .buildings.tmd import LEGACY_KEYS, legacy_key_error
-from .components import ComponentSpec, ConnectionSpec, parse_components, parse_connections
+from .component_specs import (
+    ComponentSpec,
+    ConnectionSpec,
+    check_component_specs,
+    parse_components,
+    parse_connections,
+)
 from .controllers.registry import CONTROLLER_KINDS, ControllerKind, parse_controller
 from .damper import DamperKind, IdealDamper, check_damper, parse_damper
 from .environment import check_environment, memory_use
@@ -555,6 +561,7 @@ def _check_consistency(sc: Scenario) -> None:
                                 f"{t.skip:g} s, got {t.duration:g} s")
     # the load kind's own time-grid checks (e.g. a cutoff above the Nyquist frequency of dt), without drawing it
     sc.load.check_grid(dt=sc.dt, duration=sc.duration)
+    check_component_specs(sc)  # [[components]]: names, an FMU or a factory (their FMUs: check_environment)
 
 
 #: Columns recorded per sample (time included) of each run of the benchmark (:mod:`scenarios.recording`).

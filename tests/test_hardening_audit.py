@@ -14,6 +14,7 @@ from pathlib import Path
 import pytest
 from scenario_testlib import MINIMAL
 
+from scenarios import assembly
 from scenarios import run as run_module
 from scenarios import scenario as scn
 from scenarios.cli import main
@@ -44,7 +45,7 @@ def test_ctrl_c_while_the_scenario_is_read_is_one_line_and_exit_130(tmp_path, ca
     def interrupted(_name):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(scn, "load", interrupted)  # cli._cmd_run imports it when it runs
+    monkeypatch.setattr(scn, "read", interrupted)  # cli._cmd_run imports it when it runs
     out = tmp_path / "out"
     assert main(["run", str(_scenario_file(tmp_path)), "--out", str(out)]) == 130
     _one_line(capsys, "masmpc run: interrupted")
@@ -67,7 +68,7 @@ def test_an_overflow_inside_a_run_is_one_line_exit_1_and_marked_failed(tmp_path,
     def overflow(_sc):  # what the along-wind load does with mean_speed = 1e300 (friction velocity squared)
         raise OverflowError(34, "Numerical result out of range")
 
-    monkeypatch.setattr(run_module, "build_building", overflow)
+    monkeypatch.setattr(assembly, "build_building", overflow)
     out = tmp_path / "out"
     assert main(["run", str(_scenario_file(tmp_path)), "--out", str(out)]) == 1
     _one_line(capsys, "masmpc run: error: OverflowError:", "Numerical result out of range")

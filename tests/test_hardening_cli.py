@@ -15,6 +15,7 @@ import pytest
 from scenario_testlib import MINIMAL
 
 import structures
+from scenarios import environment
 from scenarios import scenario as scn
 from scenarios.cli import main
 from scenarios.errors import ScenarioError
@@ -125,16 +126,16 @@ def test_memory_estimate_counts_every_recorded_array(monkeypatch):
     assert seismic.warmup is None  # an earthquake starts from rest: no warm-up counted, one load column
     n = round(seismic.duration / seismic.dt) + 1
     assert seismic.memory_estimate > 8 * n * (153 + len(seismic.controllers) * 158 + 1)  # plus its training run
-    # the limit is the available memory at construction: a small machine refuses the shipped scenario
+    # the limit is the available memory (check_environment, from load): a small machine refuses the shipped scenario
     # (450,344,808 bytes = 429.5 MiB)
-    monkeypatch.setattr(scn, "available_memory", lambda: 100 * 2**20)
+    monkeypatch.setattr(environment, "available_memory", lambda: 100 * 2**20)
     with pytest.raises(ScenarioError, match=r"would keep 429.5 MiB .* the 100 MiB of memory available"):
         scn.load("benchmark76-acrosswind")
     with pytest.raises(ScenarioError, match="would keep"):
-        sc.replace(seed=1)  # replace() and with_keys() check it too
-    monkeypatch.setattr(scn, "available_memory", lambda: None)  # not reported: 8 GiB assumed, said so
+        scn.check_environment(sc.replace(seed=1))  # replace() and with_keys() are checked there too
+    monkeypatch.setattr(environment, "available_memory", lambda: None)  # not reported: 8 GiB assumed, said so
     with pytest.raises(ScenarioError, match=r"training.duration: .* 8 GiB \(the system does not report"):
-        sc.with_keys({"training.duration": 1e6})
+        scn.check_environment(sc.with_keys({"training.duration": 1e6}))
 
 
 # --------------------------------------------------------------------------- files and folders
@@ -201,13 +202,13 @@ def test_model_with_too_many_modes_exits_2(capsys):
 
 # --------------------------------------------------------------------------- after the start: exit 1
 def test_a_run_that_fails_after_it_started_exits_1_and_a_refused_one_2(tmp_path, capsys, monkeypatch):
-    from scenarios import run
+    from scenarios import assembly
     from scenarios.outputs import read_manifest
 
     def broken(sc):
         raise structures.StructureError("building: the matrices\nare singular")  # two lines: printed as one
 
-    monkeypatch.setattr(run, "build_building", broken)
+    monkeypatch.setattr(assembly, "build_building", broken)
     path, out = _write(tmp_path, SHORT), tmp_path / "out"
     assert main(["run", str(path), "--out", str(out)]) == 1
     _one_line(capsys, "masmpc run: error: StructureError: building: the matrices are singular")
@@ -277,17 +278,17 @@ def test_console_script_bad_input_is_one_line_and_exit_2(tmp_path):
 
 @pytest.mark.slow
 def test_memory_estimate_channels_match_a_real_run(tmp_path, monkeypatch):
-    from scenarios import run
+    from scenarios import run, run_master, training_stage
 
     widths = []
 
-    class Spy(run.Master):  # the master of every run, recording what each run keeps
+    class Spy(run_master.Master):  # the master of every run, recording what each run keeps
         def run(self, *a, **k):
             rec = super().run(*a, **k)
             widths.append((len(rec), 1 + sum(v.shape[1] if v.ndim == 2 else 1 for v in rec.signals.values())))
             return rec
 
-    monkeypatch.setattr(run, "Master", Spy)
+    monkeypatch.setattr(run_master, "Master", Spy)
     sc = scn.load(_write(tmp_path, SHORT)).replace(duration=2.0, skip=0.0)
     run.run_scenario(sc, tmp_path / "out", figures=False, rrd=False)
     # rows and channels (time included) of the uncontrolled run and the passive TMD run, as the estimate counts
@@ -296,7 +297,7 @@ def test_memory_estimate_channels_match_a_real_run(tmp_path, monkeypatch):
     def stop(*_a, **_k):
         raise RuntimeError("training recorded; the identification is not needed here")
 
-    monkeypatch.setattr(run, "train_sde", stop)
+    monkeypatch.setattr(training_stage, "train_sde", stop)
     with pytest.raises(RuntimeError, match="training recorded"):
         run.run_scenario(scn.load(_write(tmp_path, PAPER)), tmp_path / "out2", figures=False, rrd=False)
     assert widths[-1] == (6001, scn._CHANNELS["training"])  # 60 s at 0.01 s after no warm-up

@@ -232,6 +232,7 @@ def test_a_stale_lock_names_its_pid_and_how_to_remove_it(tmp_path, sc):
 # --------------------------------------------------------------------------- through run_scenario and the CLI
 @pytest.mark.slow
 def test_run_scenario_failure_then_refusal_then_overwrite(tmp_path, sc, monkeypatch):
+    from scenarios import result_files
     from scenarios import run as run_mod
 
     cache, out = tmp_path / "cache", tmp_path / "out"
@@ -239,7 +240,7 @@ def test_run_scenario_failure_then_refusal_then_overwrite(tmp_path, sc, monkeypa
     def broken_rrd(*args, **kwargs):
         raise RuntimeError("rerun SDK missing")
 
-    monkeypatch.setattr(run_mod, "write_rrd", broken_rrd)
+    monkeypatch.setattr(result_files, "write_rrd", broken_rrd)
     with pytest.raises(RuntimeError, match="rerun SDK missing"):
         run_mod.run_scenario(sc, out, fmu_cache=cache)
     man = read_manifest(out)

@@ -16,11 +16,14 @@ import pytest
 from fmu_testlib import MODELS, ModelSpec, Var, build_test_fmu
 
 from fmu import Port, PythonComponent
-from scenarios import ScenarioError
+from scenarios import ScenarioError, check_environment, fmu_cache, recording
 from scenarios import components as components_mod
 from scenarios import run as run_mod
 from scenarios.cli import main
 from scenarios.components import ComponentSpec, ScenarioMaster
+from scenarios.fmu_cache import plant_fmus
+from scenarios.run_master import run_seeds, scenario_master
+from scenarios.runs import ControllerRun, record_controller
 from scenarios.scenario import load, parse
 
 MODELS.setdefault("first_order", ModelSpec("first_order", "first-order lag y' = (u - y) / tau", (
@@ -123,14 +126,14 @@ def run(sc, files):
 def test_lag_on_the_damping_command_is_a_first_order_filter_of_the_controllers_output(files, monkeypatch):
     sc = lag_scenario(files, controllers=("groundhook",))
     b = run_mod.build_building(sc)
-    fmus = run_mod._export(sc, b, None, files["cache"])
+    fmus = plant_fmus(sc, b, None, files["cache"])
     load_rec = run_mod.draw_load(sc, b, sc.duration, 1)
     kind = sc.controllers[0]
     ctx = run_mod.BuildContext(plant=b.plant, sensors=sc.sensor_names, noise_std=sc.sensors.noise_std, dt=sc.dt,
                                rng=np.random.default_rng(0))
     # the job's own controller run, recording the controller's command and the lag's output besides
-    monkeypatch.setattr(run_mod, "_TMD_RECORD", [*run_mod._TMD_RECORD, "ctrl.c_cmd", "lag.y"])
-    rec, _info, _comp = run_mod._run_controller(sc, b, fmus, load_rec, kind, ctx, 0.0, run_mod._generators(1))
+    monkeypatch.setattr(recording, "TMD_RECORD", (*recording.TMD_RECORD, "ctrl.c_cmd", "lag.y"))
+    rec, _info, _comp = record_controller(ControllerRun(sc, b, fmus, load_rec, kind, ctx, 0.0, run_seeds(1).sensors))
     assert rec.success
     c_cmd, lag = rec["ctrl.c_cmd"], rec["lag.y"]
     ref = numpy_lag(c_cmd, files["c_nominal"], sc.dt, TAU)
@@ -192,9 +195,9 @@ to = "plant.F_76"
 """
     sc = load(write(files, text))
     b = run_mod.build_building(sc)
-    fmus = run_mod._export(sc, b, None, files["cache"])
+    fmus = plant_fmus(sc, b, None, files["cache"])
     load_rec = run_mod.draw_load(sc, b, sc.duration, 2)
-    m = run_mod._master(sc, fmus["bare"], load_rec)
+    m = scenario_master(sc, fmus["bare"], load_rec)
     assert isinstance(m, ScenarioMaster)
     rec = m.run(stop_time=sc.duration, record=["load.F", "gust.y", "plant.F_75"], every=sc.dt)
     assert m.replaced == ["load.F[76] -> plant.F_76"]
@@ -239,13 +242,13 @@ parameters = {{ c0 = {c0!r}, g = {g!r} }}
 """
     sc = load(write(files, text))
     b = run_mod.build_building(sc)
-    fmus = run_mod._export(sc, b, None, files["cache"])
+    fmus = plant_fmus(sc, b, None, files["cache"])
     load_rec = run_mod.draw_load(sc, b, sc.duration, 3)
     ctx = run_mod.BuildContext(plant=b.plant, sensors=sc.sensor_names, noise_std=sc.sensors.noise_std, dt=sc.dt)
     extra = ["ctrl_fmu.v_floor", "ctrl_fmu.v_tmd", "ctrl_fmu.c", "plant.v_76", "plant.v_tmd"]
-    monkeypatch.setattr(run_mod, "_TMD_RECORD", [*run_mod._TMD_RECORD, *extra])
-    rec, _info, _comp = run_mod._run_controller(sc, b, fmus, load_rec, sc.controllers[0], ctx, 0.0,
-                                                run_mod._generators(1))
+    monkeypatch.setattr(recording, "TMD_RECORD", (*recording.TMD_RECORD, *extra))
+    rec, _info, _comp = record_controller(ControllerRun(sc, b, fmus, load_rec, sc.controllers[0], ctx, 0.0,
+                                                        run_seeds(1).sensors))
     assert rec.success
     # noise-free sensors without delay: the FMU's inputs are the plant's velocities themselves
     np.testing.assert_array_equal(rec["ctrl_fmu.v_floor"], rec["plant.v_76"])
@@ -334,7 +337,7 @@ def test_cli_exits_2_before_anything_runs(files, tmp_path, capsys, monkeypatch):
     def refuse(*_a, **_k):
         raise AssertionError("a plant FMU was exported: the input was not refused first")
 
-    monkeypatch.setattr(run_mod, "export_plant", refuse)
+    monkeypatch.setattr(fmu_cache, "export_plant", refuse)
     bad = write(files, PASSIVE + LAG.format(fmu="nowhere.fmu", tau=TAU, y0=0.0), "bad.toml")
     assert main(["run", str(bad), "--out", str(tmp_path / "a")]) == 2
     err = capsys.readouterr().err
@@ -366,12 +369,12 @@ def test_training_run_commands_the_damper_through_the_lag(files):
     """In the training run ``ctrl`` is the random damping probe: the identification sees the lagged damper."""
     sc = lag_scenario(files, controllers=("passive",))
     b = run_mod.build_building(sc)
-    fmus = run_mod._export(sc, b, None, files["cache"])
+    fmus = plant_fmus(sc, b, None, files["cache"])
     load_rec = run_mod.draw_load(sc, b, sc.duration, 4)
-    m = run_mod._master(sc, fmus["tmd"], load_rec)
+    m = scenario_master(sc, fmus["tmd"], load_rec)
     probe = run_mod.RandomDampingProbe("probe", c_min=b.plant.c_min, c_max=b.plant.c_max, hold=0.5, seed=5)
     m.add(probe)
-    m.connect("probe.c_cmd", "plant.c_cmd")  # as scenarios.run._train wires it
+    m.connect("probe.c_cmd", "plant.c_cmd")  # as scenarios.training_stage.train_models wires it
     rec = m.run(stop_time=sc.duration, record=["probe.c_cmd", "plant.damping"], every=sc.dt)
     assert m.replaced == ["probe.c_cmd -> plant.c_cmd"]
     assert m.made == ["probe.c_cmd -> lag.u", "lag.y -> plant.c_cmd"]
@@ -380,7 +383,7 @@ def test_training_run_commands_the_damper_through_the_lag(files):
     np.testing.assert_allclose(rec["plant.damping"], ref, rtol=0, atol=1e-9 * b.plant.c_max)
     # this recording run added the lag's output to what it records; the training run asks it not to
     assert "lag.y" in rec.names
-    m2 = run_mod._master(sc, fmus["tmd"], load_rec)
+    m2 = scenario_master(sc, fmus["tmd"], load_rec)
     m2.add(run_mod.RandomDampingProbe("probe", c_min=b.plant.c_min, c_max=b.plant.c_max, hold=0.5, seed=5))
     m2.connect("probe.c_cmd", "plant.c_cmd")
     quiet = m2.run(stop_time=1.0, record=["plant.damping"], every=sc.dt, record_outputs=False)
@@ -429,7 +432,7 @@ def test_a_component_parameter_is_a_sweepable_key(files):
     changed = sc.with_keys({"components.lag.parameters.tau": 1.5, "components.lag.step": 0.005})
     assert dict(changed.components[0].parameters)["tau"] == 1.5 and changed.components[0].step == 0.005
     with pytest.raises(ScenarioError, match=r"components\[0\]\.parameters\.tauu: expected a variable"):
-        sc.with_keys({"components.lag.parameters.tauu": 1.5})
+        check_environment(sc.with_keys({"components.lag.parameters.tauu": 1.5}))
     with pytest.raises(ScenarioError, match=r"components\.lagg\.step: expected components.<name>.<key> with one "
                                             r"of the component names \['lag'\]"):
         sc.with_keys({"components.lagg.step": 0.005})
@@ -487,8 +490,8 @@ def test_a_load_generator_replaces_the_whole_load_playback(files):
         components=(ComponentSpec(name="wind", factory=Wind),),
         connections=(components_mod.ConnectionSpec(src="wind.F", dst="plant.F"),))
     b = run_mod.build_building(sc)
-    fmus = run_mod._export(sc, b, None, files["cache"])
-    m = run_mod._master(sc, fmus["bare"], run_mod.draw_load(sc, b, sc.duration, 5))
+    fmus = plant_fmus(sc, b, None, files["cache"])
+    m = scenario_master(sc, fmus["bare"], run_mod.draw_load(sc, b, sc.duration, 5))
     rec = m.run(stop_time=2.0, record=["plant.F", "load.F"], every=sc.dt)
     assert len(m.replaced) == 76 and m.made == ["wind.F -> plant.F"]
     t = rec.time
