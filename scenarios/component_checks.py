@@ -18,7 +18,7 @@ from typing import Any
 from fmu import Port, PythonComponent
 from fmu.errors import TopologyError
 
-from .component_specs import BUILTIN, check_component_specs, spec_error
+from .component_specs import BUILTIN, check_component_specs, check_controller_kinds, spec_error
 from .errors import ScenarioError
 
 __all__ = ["causality", "check_components", "check_wiring", "fmu_variables", "output_count", "real_outputs"]
@@ -137,10 +137,7 @@ def check_components(sc) -> None:
         if spec.name not in named:
             raise spec_error(path, f"{spec.key}.name", "expected a component that a [[connections]] entry names (else "
                        "it takes part in no run)", spec.name)
-    for i, ctrl in enumerate(sc.controllers):
-        check = getattr(ctrl, "check_scenario", None)
-        if check is not None:
-            check(sc, f"controllers[{i}]")
+    check_controller_kinds(sc, reading_files=True)  # an FMU controller's FMU (the others: at construction)
     seismic = bool(sc.load.seismic)
     builtin_out = {"load": ("a_g",) if seismic else ("F",), "sensors": ("y",), "ctrl": ("c_cmd",)}
     driven: dict[str, str] = {}

@@ -17,7 +17,7 @@ from typing import Any
 from .errors import ScenarioError
 
 __all__ = ["BUILTIN", "NAME_PATTERN", "RESERVED", "ComponentSpec", "ConnectionSpec", "check_component_specs",
-           "keys_text", "parse_components", "parse_connections", "spec_error"]
+           "check_controller_kinds", "keys_text", "parse_components", "parse_connections", "spec_error"]
 
 #: The built-in components a connection may name.
 BUILTIN = ("plant", "load", "sensors", "ctrl")
@@ -205,6 +205,17 @@ def check_component_specs(sc) -> None:
                              f"not a built-in one ({', '.join(RESERVED)})", spec.name)
         if (spec.fmu is None) == (spec.factory is None):
             raise spec_error(path, spec.key, "expected either an fmu file or (from Python) a factory", spec)
+
+
+def check_controller_kinds(sc, *, reading_files: bool) -> None:
+    """Call the controller kinds' ``check_scenario(sc, "controllers[i]")`` hooks (a kind's checks against the
+    whole scenario): those of the kinds that name no file (``reading_files=False``: pure, when the scenario
+    is built), or of those that name one (an FMU controller's ``fmu``, opened by its hook: from
+    :func:`scenarios.environment.check_environment`)."""
+    for i, ctrl in enumerate(sc.controllers):
+        check = getattr(ctrl, "check_scenario", None)
+        if check is not None and (getattr(ctrl, "fmu", None) is not None) == reading_files:
+            check(sc, f"controllers[{i}]")
 
 
 def keys_text() -> str:

@@ -88,7 +88,7 @@ class DamperKind:
     name: ClassVar[str] = ""
     keys: ClassVar[tuple[str, ...]] = ()
     summary: ClassVar[str] = ""
-    #: Signals the TMD runs record besides :data:`scenarios.run._TMD_RECORD`.
+    #: Signals the TMD runs record besides :data:`scenarios.recording.TMD_RECORD`.
     record: ClassVar[tuple[str, ...]] = ()
 
     @classmethod
@@ -353,7 +353,7 @@ class MRDamperKind(DamperKind):
         text = json.dumps(key, sort_keys=True)
         sub = Path(cache) / f"mr_damper-{hashlib.sha256(text.encode()).hexdigest()[:16]}"
         path, stamp = sub / "mr_damper.fmu", sub / "key.json"
-        if not (stamp.is_file() and path.is_file()):  # the plant FMUs' cache protocol (scenarios.run._cached_fmu)
+        if not (stamp.is_file() and path.is_file()):  # the plant FMUs' cache protocol (scenarios.fmu_cache)
             write(path)
             tmp = sub / f".key-{os.getpid()}-{threading.get_ident()}.json"
             tmp.write_text(text)

@@ -19,12 +19,14 @@ import numpy as np
 from . import components, recording
 from .controllers import BuildContext, PassiveDamping
 from .criteria import BenchmarkResponses
+from .damper import IdealDamper
 from .errors import ScenarioError
 from .result import RunResult
 from .run_master import add_sensors, connect_measurements, run_seeds, scenario_master
 from .training_stage import Trained
 
-__all__ = ["ControllerRun", "RunRequest", "RunResult", "record_controller", "run_all", "run_one", "run_requests"]
+__all__ = ["ControllerRun", "RunRequest", "RunResult", "record_controller", "record_responses", "run_all", "run_one",
+           "run_requests"]
 
 @dataclass(frozen=True, eq=False)
 class RunRequest:
@@ -67,11 +69,33 @@ def run_one(req: RunRequest) -> RunResult:
     return _uncontrolled(req.trained) if req.kind is None else _controlled(req)
 
 
-def _window(rec, a) -> tuple[slice, int]:
-    k = min(a.n_samples, rec.time.shape[0] - a.k0)
+def record_responses(rec, k0: int, n: int, dt: float, with_tmd: bool, n_floors: int = 76, damper=None):
+    """The floor responses of a run's record ``rec`` from sample ``k0`` (t = 0), at most ``n`` samples, and
+    for a TMD run (``with_tmd``) its extras: ``damping`` (N s/m), ``a_tmd`` (m/s^2) and the damper device's
+    series (``damper``: the scenario's :class:`scenarios.damper.DamperKind`, default the ideal dashpot).
+
+    Returns
+    -------
+    responses : BenchmarkResponses
+    extras : dict of str to ndarray
+        Empty without the TMD.
+
+    Raises
+    ------
+    ScenarioError
+        The run recorded fewer than 2 samples after its warm-up.
+    """
+    k = min(n, rec.time.shape[0] - k0)
     if k < 2:
         raise ScenarioError("the run recorded fewer than 2 samples after its warm-up")
-    return slice(a.k0, a.k0 + k), k
+    s = slice(k0, k0 + k)
+    dev = (damper or IdealDamper()).series(rec, s) if with_tmd else {}  # the damper's force, power, damping
+    resp = BenchmarkResponses(displacement=rec["plant.x"][s], acceleration=rec["plant.a"][s],
+                              stroke=rec["plant.stroke"][s] if with_tmd else None,
+                              force=dev["force"] if with_tmd else None,
+                              power=dev["power"] if with_tmd else None, dt=dt, n_floors=n_floors)
+    extra = {"damping": dev["damping"], "a_tmd": rec["plant.a_tmd"][s], **dev["extra"]} if with_tmd else {}
+    return resp, extra
 
 
 def _component_series(sc, rec, a) -> dict[str, np.ndarray]:
@@ -89,9 +113,7 @@ def _uncontrolled(trained: Trained) -> RunResult:
     sc = a.scenario
     m = scenario_master(sc, trained.loaded.plant.fmus["bare"], trained.loaded.load)
     rec = m.run(stop_time=a.stop_time, record=list(recording.recording().uncontrolled), every=sc.dt)
-    s, _ = _window(rec, a)
-    resp = BenchmarkResponses(displacement=rec["plant.x"][s], acceleration=rec["plant.a"][s], dt=sc.dt,
-                              n_floors=sc.n_floors)
+    resp, _ = record_responses(rec, a.k0, a.n_samples, sc.dt, with_tmd=False, n_floors=sc.n_floors)
     return RunResult(label="uncontrolled", responses=resp, time=rec.time[a.k0:a.k0 + a.n_samples] - a.warmup,
                      components=_component_series(sc, rec, a))
 
@@ -151,15 +173,13 @@ def _controlled(req: RunRequest) -> RunResult:
         return RunResult(label=label, error=f"could not build the controller: {why}", built=False)
     error = None if getattr(rec, "error", None) is None else str(rec.error)
     try:
-        s, k = _window(rec, a)
+        resp, extra = record_responses(rec, a.k0, a.n_samples, sc.dt, with_tmd=True, n_floors=sc.n_floors,
+                                       damper=sc.damper)
     except ScenarioError as exc:
         return RunResult(label=label, info=info, error=f"{error or ''} {exc}".strip())
-    dev = sc.damper.series(rec, s)  # the damper's force, power, damping (and a device's extras)
-    resp = BenchmarkResponses(displacement=rec["plant.x"][s], acceleration=rec["plant.a"][s],
-                              stroke=rec["plant.stroke"][s], force=dev["force"], power=dev["power"], dt=sc.dt,
-                              n_floors=sc.n_floors)
     # for --ssp: a constant command (the passive TMD at its tuned damping, warm-up included), else the record
     constant = isinstance(comp, PassiveDamping) and comp.c == b.plant.c_nominal
-    return RunResult(label=label, responses=resp, time=rec.time[s] - a.warmup, damping=dev["damping"],
-                     a_tmd=rec["plant.a_tmd"][s], command=comp.c if constant else rec["plant.damping"],
-                     device=dict(dev["extra"]), components=_component_series(sc, rec, a), info=info, error=error)
+    return RunResult(label=label, responses=resp, time=rec.time[a.k0:a.k0 + resp.displacement.shape[0]] - a.warmup,
+                     damping=extra.pop("damping"), a_tmd=extra.pop("a_tmd"),
+                     command=comp.c if constant else rec["plant.damping"], device=extra,
+                     components=_component_series(sc, rec, a), info=info, error=error)

@@ -68,6 +68,7 @@ from .component_specs import (
     ComponentSpec,
     ConnectionSpec,
     check_component_specs,
+    check_controller_kinds,
     parse_components,
     parse_connections,
 )
@@ -562,6 +563,7 @@ def _check_consistency(sc: Scenario) -> None:
     # the load kind's own time-grid checks (e.g. a cutoff above the Nyquist frequency of dt), without drawing it
     sc.load.check_grid(dt=sc.dt, duration=sc.duration)
     check_component_specs(sc)  # [[components]]: names, an FMU or a factory (their FMUs: check_environment)
+    check_controller_kinds(sc, reading_files=False)  # the kinds' own checks (an FMU controller's: check_environment)
 
 
 #: Columns recorded per sample (time included) of each run of the benchmark (:mod:`scenarios.recording`).

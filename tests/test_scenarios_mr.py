@@ -14,7 +14,9 @@ from scenarios.cli import main
 from scenarios.controllers import PassiveDamping
 from scenarios.damper import IdealDamper, MRDamperKind
 from scenarios.errors import ScenarioError
-from scenarios.run import _cached_fmu, _generators, _LoadPlayback, build_building, draw_load, fmu_cache_key
+from scenarios.fmu_cache import cached_plant_fmu
+from scenarios.run import build_building, draw_load, fmu_cache_key
+from scenarios.run_master import LoadPlayback, run_seeds
 from structures.mr_damper import MRDamper, MRDamperParameters
 
 DATA = Path(__file__).parent / "data"
@@ -143,10 +145,10 @@ def test_ideal_damper_runs_are_bit_identical_to_the_plain_wiring(cache):
     assert res.device == {}
     # the run by hand, wired as before the damper kinds: load -> plant, passive damping -> plant.c_cmd
     b = build_building(ideal)
-    load = draw_load(ideal, b, ideal.duration, _generators(ideal.seed)["load"])
+    load = draw_load(ideal, b, ideal.duration, run_seeds(ideal.seed).load)
     m = Master(step=ideal.dt, scheme="jacobi")
-    m.add(FMUComponent("plant", _cached_fmu(ideal, b.plant, Path(cache), "tmd")))
-    m.add(_LoadPlayback("load", load))
+    m.add(FMUComponent("plant", cached_plant_fmu(ideal, b.plant, Path(cache), "tmd")))
+    m.add(LoadPlayback("load", load))
     m.connect("load.F", "plant.F")
     ctrl = m.add(PassiveDamping("ctrl", b.plant.c_nominal))
     ctrl.switch_on(0.0, b.plant.c_nominal)

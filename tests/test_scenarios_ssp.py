@@ -18,7 +18,7 @@ from fmu.ssp import SSD_NS
 from fmu.table_player import TABLE_RESOURCE, export_table_player
 from scenarios.cli import main
 from scenarios.criteria import benchmark_criteria
-from scenarios.run import _responses
+from scenarios.runs import record_responses
 from scenarios.ssp_export import run_ssp
 
 DATA = Path(__file__).parent / "data"
@@ -46,7 +46,7 @@ def _rerun(path: Path, *, with_tmd: bool, k0: int, n: int, dt: float):
     record = ["plant.x", "plant.a"] + (["plant.stroke", "plant.damper_force", "plant.damper_power", "plant.damping",
                                         "plant.a_tmd"] if with_tmd else [])
     rec = m.run(stop_time=stop, record=record, every=dt)
-    return _responses(rec, k0, n, dt, with_tmd=with_tmd)[0], stop
+    return record_responses(rec, k0, n, dt, with_tmd=with_tmd)[0], stop
 
 
 @pytest.mark.slow
@@ -215,7 +215,7 @@ def test_ground_motion_runs_are_written_as_a_g_players(cli_run, tmp_path):
     load player), bit for bit, for the bare building and for a constant command bound to ``plant.c_cmd``
     (no FMU export: the fixture's FMUs)."""
     from scenarios.loads import LoadRecord
-    from scenarios.run import _LoadPlayback
+    from scenarios.run_master import LoadPlayback
     from scenarios.ssp_export import write_run_systems
 
     dt, n = 0.01, 302
@@ -225,9 +225,9 @@ def test_ground_motion_runs_are_written_as_a_g_players(cli_run, tmp_path):
     paths = write_run_systems(tmp_path, fmus=fmus, load=load, dt=dt, stop_time=3.0,
                               runs={"bare": None, "stiff": 1.5e5})
     for label, key, params in (("bare", "bare", None), ("stiff", "tmd", {"c_cmd": 1.5e5})):
-        own = Master(step=dt, scheme="jacobi")  # as scenarios.run._master, with the command bound
+        own = Master(step=dt, scheme="jacobi")  # as scenarios.run_master.scenario_master, with the command bound
         own.add(FMUComponent("plant", fmus[key], parameters=params))
-        own.add(_LoadPlayback("load", load))
+        own.add(LoadPlayback("load", load))
         own.connect("load.a_g", "plant.a_g")
         record = ["plant.x", "plant.a"] + (["plant.damping"] if params else [])
         ref = own.run(stop_time=3.0, record=record, every=dt)
