@@ -51,14 +51,11 @@ from __future__ import annotations
 import copy
 import difflib
 import math
-import re
 import tomllib
 from dataclasses import dataclass, field, fields
 from importlib import resources
 from pathlib import Path
 from typing import Any
-
-from masmpc import IdentifiedSDE
 
 from . import recording
 from ._checks import did_you_mean
@@ -67,18 +64,17 @@ from .buildings.tmd import LEGACY_KEYS, legacy_key_error
 from .component_specs import (
     ComponentSpec,
     ConnectionSpec,
-    check_component_specs,
-    check_controller_kinds,
     parse_components,
     parse_connections,
 )
 from .controllers.registry import CONTROLLER_KINDS, ControllerKind, parse_controller
-from .damper import DamperKind, IdealDamper, check_damper, parse_damper
+from .damper import DamperKind, IdealDamper, parse_damper
 from .environment import check_environment, memory_use
 from .errors import ScenarioError
 from .loads import LoadKind, parse_load
 from .model_needs import need_names, needs_of
-from .training import PredictorModel
+from .scenario_checks import check_values
+from .scenario_keys import FIELD_KEYS, legacy_changes, set_key
 
 __all__ = ["Scenario", "SensorSpec", "TrainingSpec", "check_environment", "load", "parse", "parse_table", "read",
            "shipped", "sensor_names", "table_with_keys"]
@@ -237,7 +233,8 @@ class Scenario:
     table: dict | None = field(default=None, compare=False, repr=False)
 
     def __post_init__(self) -> None:
-        _check_consistency(self)
+        _check_types(self)
+        check_values(self)  # scenarios.scenario_checks
 
     @property
     def memory_estimate(self) -> int:
@@ -321,14 +318,14 @@ class Scenario:
         if table is not None:
             table = copy.deepcopy(table)
             for name, value in changes.items():
-                where = _FIELD_KEYS.get(name)
+                where = FIELD_KEYS.get(name)
                 if where is None:
                     table = None  # a changed object (load, controllers, ...) has no single key
                     break
-                _set_key(table, where, value)
+                set_key(table, where, value)
                 if name == "tmd_mass":
                     table.get("tmd", {}).pop("mass_ratio", None)
-        changes = _legacy_changes(self, changes)
+        changes = legacy_changes(self, changes)
         return replace(self, **changes, table=table)  # re-validated by __post_init__
 
     def with_keys(self, changes: dict[str, Any]) -> Scenario:
@@ -352,7 +349,7 @@ def table_with_keys(table: dict, changes: dict[str, Any], *, path: Path | None =
     for k, v in changes.items():
         if not isinstance(k, str) or not k:
             raise ScenarioError(f"with_keys: expected dotted scenario keys, got {k!r}")
-        _set_key(table, k, v)
+        set_key(table, k, v)
     return parse_table(table, path=path)
 
 
@@ -367,28 +364,6 @@ def _parse_building(t: dict, *, base_dir: Path | None, where: str = "") -> dict:
             if key in t:
                 raise legacy_key_error(key, where)
     return {"building": parse_building(t, base_dir=base_dir)}
-
-
-#: The fields of the scenario before building kinds (names :meth:`Scenario.replace` still takes).
-_LEGACY_FIELDS = {"tmd_mass": "mass", "tmd_rule": "rule", "tmd_floor": "floor"}
-
-
-def _legacy_changes(sc: Scenario, changes: dict) -> dict:
-    """``replace(source=..., tmd_mass=..., tmd_rule=..., tmd_floor=...)`` as changes of building and tmd."""
-    from dataclasses import replace
-
-    out = {k: v for k, v in changes.items() if k != "source" and k not in _LEGACY_FIELDS}
-    if "source" in changes:
-        if not isinstance(sc.building, Benchmark76):
-            raise ScenarioError(f"building.source: only the benchmark76 kind has a source, the building is "
-                                f"{sc.building.name!r}")
-        out["building"] = Benchmark76(source=changes["source"])
-    tmd = {new: changes[old] for old, new in _LEGACY_FIELDS.items() if old in changes}
-    if tmd:
-        if "mass" in tmd:
-            tmd["mass_ratio"] = None
-        out["tmd"] = replace(out.get("tmd", sc.tmd), **tmd)
-    return out
 
 
 def _parse_simulation(t: dict) -> dict:
@@ -460,15 +435,6 @@ def _parse_training(t: dict) -> TrainingSpec:
     return out
 
 
-def _multiple(where: str, value: float, dt: float, what: str) -> None:
-    k = value / dt
-    if not math.isfinite(k) or abs(k - round(k)) > 1e-9 * max(1.0, k) or round(k) < 1:
-        raise ScenarioError(f"{where}: expected a multiple of {what} = {dt:g} s, got {value:g}")
-
-
-_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,99}")
-
-
 _CHOICES = {"fmi_version": ("2.0", "3.0")}
 
 
@@ -486,7 +452,7 @@ def _check_types(sc: Scenario) -> None:
                             f"(scenarios.controllers.parse_controller), got {sc.controllers!r}")
     for name, choices in _CHOICES.items():
         if getattr(sc, name) not in choices:
-            raise ScenarioError(f"{_FIELD_KEYS[name]}: expected one of {', '.join(map(repr, choices))}, got "
+            raise ScenarioError(f"{FIELD_KEYS[name]}: expected one of {', '.join(map(repr, choices))}, got "
                                 f"{getattr(sc, name)!r}")
     if sc.warmup is not None and (isinstance(sc.warmup, bool) or not isinstance(sc.warmup, int | float)):
         raise ScenarioError(f"simulation.warmup: expected None ('auto') or a number of seconds, got {sc.warmup!r}")
@@ -494,120 +460,8 @@ def _check_types(sc: Scenario) -> None:
         raise ScenarioError(f"description: expected a string, got {sc.description!r}")
 
 
-def _check_consistency(sc: Scenario) -> None:
-    _check_types(sc)
-    if not isinstance(sc.name, str) or not _NAME.fullmatch(sc.name):
-        raise ScenarioError(f"name: expected letters, digits, '.', '_' or '-' (it names the output files), starting "
-                            f"with a letter or digit, at most 100 characters, got {sc.name!r}")
-    if isinstance(sc.seed, bool) or not isinstance(sc.seed, int) or sc.seed < 0:
-        raise ScenarioError(f"seed: expected an integer >= 0, got {sc.seed!r}")
-    sc.tmd.check(sc.building)  # the floor range, a TMD mass
-    for name, unit in (("duration", "s"), ("dt", "s"), ("skip", "s")):
-        v = getattr(sc, name)
-        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) or v < 0 or (
-                name != "skip" and v == 0):
-            raise ScenarioError(f"{_FIELD_KEYS[name]}: expected a finite number {'>= 0' if name == 'skip' else '> 0'} "
-                                f"{unit}, got {v!r}")
-    if sc.warmup is not None and not (math.isfinite(sc.warmup) and sc.warmup >= 0):
-        raise ScenarioError(f"simulation.warmup: expected 'auto' or a finite number >= 0 s, got {sc.warmup!r}")
-    if sc.skip >= sc.duration:
-        raise ScenarioError(f"simulation.skip: expected less than simulation.duration = {sc.duration:g} s, got "
-                            f"{sc.skip:g}")
-    if sc.dt > sc.duration / 10:
-        raise ScenarioError(f"simulation.dt: expected at most a tenth of simulation.duration = {sc.duration:g} s, "
-                            f"got {sc.dt:g}")
-    _multiple("simulation.duration", sc.duration, sc.dt, "simulation.dt")
-    if sc.warmup:
-        _multiple("simulation.warmup", sc.warmup, sc.dt, "simulation.dt")
-    elif sc.warmup is None and not sc.load.seismic and abs(1 / sc.dt - round(1 / sc.dt)) > 1e-9 / sc.dt:
-        # the automatic warm-up is a whole number of seconds (scenarios.run.warmup_time)
-        raise ScenarioError(f"simulation.dt: expected a step that divides 1 s with simulation.warmup = 'auto' (a "
-                            f"whole number of seconds), got {sc.dt:g}; give the warm-up in seconds")
-    labels = [c.label for c in sc.controllers]
-    dup = {x for x in labels if labels.count(x) > 1}
-    if dup:
-        raise ScenarioError(f"controllers: labels must be distinct, got {sorted(dup)} twice (set 'label')")
-    if "uncontrolled" in labels:
-        raise ScenarioError("controllers: 'uncontrolled' is reserved for the building without its TMD")
-    check_damper(sc)  # [damper]: its step against dt, the controllers and connections it supports
-    t = sc.training
-    for c in sc.controllers:
-        if c.control_dt is not None:
-            _multiple(f"controllers.{c.label}.dt", c.control_dt, sc.dt, "simulation.dt")
-    needs = sc.model_needs
-    if needs:  # the training run is stepped by the master like the others
-        _multiple("training.duration", t.duration, sc.dt, "simulation.dt")
-    if PredictorModel in needs:
-        _multiple("training.sample_dt", t.sample_dt, sc.dt, "simulation.dt")
-        _multiple("training.probe_hold", t.probe_hold, sc.dt, "simulation.dt")
-        # the quality gate fits every order on each half of the record: a half's fitted part needs the lags of
-        # max_order plus 2.2 rows per regressor (max_order lags of 4 outputs and 1 input) plus the lag history
-        n_half = 0.5 * t.duration * (1 - t.validation) / t.sample_dt
-        need = t.max_order + 2.2 * 5 * t.max_order + 10
-        if n_half < need:
-            least = 2 * need * t.sample_dt / (1 - t.validation)
-            raise ScenarioError(f"training.duration: expected at least {least:g} s (each half of the record fits "
-                                f"{t.max_order} lags of 4 outputs and 1 input on its held-in part), got "
-                                f"{t.duration:g} s")
-    if IdentifiedSDE in needs:
-        if t.window < 2 * sc.dt:
-            raise ScenarioError(f"training.window: expected at least 2 steps of simulation.dt = {sc.dt:g} s, got "
-                                f"{t.window:g} s")
-        _multiple("training.window", t.window, sc.dt, "simulation.dt")
-        if t.probe_hold < sc.dt:
-            raise ScenarioError(f"training.probe_hold: expected at least one step of simulation.dt = {sc.dt:g} s, "
-                                f"got {t.probe_hold:g} s")
-        if t.skip + 2 * t.window > t.duration:
-            raise ScenarioError(f"training.duration: expected room for at least 2 windows of {t.window:g} s after "
-                                f"{t.skip:g} s, got {t.duration:g} s")
-    # the load kind's own time-grid checks (e.g. a cutoff above the Nyquist frequency of dt), without drawing it
-    sc.load.check_grid(dt=sc.dt, duration=sc.duration)
-    check_component_specs(sc)  # [[components]]: names, an FMU or a factory (their FMUs: check_environment)
-    check_controller_kinds(sc, reading_files=False)  # the kinds' own checks (an FMU controller's: check_environment)
-
-
 #: Columns recorded per sample (time included) of each run of the benchmark (:mod:`scenarios.recording`).
 _CHANNELS = recording.channels_per_run(76)
-
-
-#: Scenario fields with a single key in the file (what :meth:`Scenario.replace` keeps in its table).
-_FIELD_KEYS = {"name": "name", "description": "description", "seed": "seed", "source": "building.source",
-               "tmd_mass": "tmd.mass", "tmd_rule": "tmd.rule", "tmd_floor": "tmd.floor",
-               "duration": "simulation.duration", "skip": "simulation.skip", "warmup": "simulation.warmup",
-               "dt": "simulation.dt", "fmi_version": "simulation.fmi_version"}
-
-
-def _set_key(table: dict, dotted: str, value) -> None:
-    parts = dotted.split(".")
-    if value is None and parts == ["simulation", "warmup"]:
-        value = "auto"
-    if parts[0] == "controllers":
-        if len(parts) != 3:
-            raise ScenarioError(f"{dotted}: expected controllers.<label>.<key>")
-        ctrls = table.get("controllers", [])
-        match = [c for c in ctrls if isinstance(c, dict) and c.get("label", c.get("kind")) == parts[1]]
-        if len(match) != 1:
-            labels = [c.get("label", c.get("kind")) for c in ctrls if isinstance(c, dict)]
-            raise ScenarioError(f"{dotted}: expected one of the controller labels {labels}, got {parts[1]!r}")
-        match[0][parts[2]] = value
-        return
-    if parts[0] == "components":  # components.<name>.<key>, e.g. components.lag.parameters.tau
-        comps = [c for c in table.get("components", []) if isinstance(c, dict)]
-        match = [c for c in comps if c.get("name") == parts[1]] if len(parts) >= 3 else []
-        if len(match) != 1:
-            raise ScenarioError(f"{dotted}: expected components.<name>.<key> with one of the component names "
-                                f"{[c.get('name') for c in comps]}")
-        node = match[0]
-        for p in parts[2:-1]:
-            node = node.setdefault(p, {})
-        node[parts[-1]] = value
-        return
-    node = table
-    for p in parts[:-1]:
-        node = node.setdefault(p, {})
-        if not isinstance(node, dict):
-            raise ScenarioError(f"{dotted}: {p!r} is not a table")
-    node[parts[-1]] = value
 
 
 def parse(text: str | bytes, *, path: Path | None = None) -> Scenario:
