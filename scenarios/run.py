@@ -32,6 +32,15 @@ stage function                                       input -> output            
 
 A run whose component fails keeps what was recorded up to the failure (its ``error`` in
 ``ScenarioResult.runs[label]``); the other runs go on.
+
+A study that needs only a prefix, e.g. the runs without criteria or files (the FMUs from a cache)::
+
+    check_environment(sc)                       # scenarios.environment: files, FMUs, memory
+    a = assemble(sc)
+    trained = train_models(draw_scenario_load(export_fmus(FMURequest(a, cache="fmu-cache"))))
+    runs = run_all(trained)                     # scenarios.runs: {label: RunResult}
+    result = evaluate(Evaluation(ScenarioResult(scenario=sc, runs=runs, time=runs["uncontrolled"].time),
+                                 a.building))
 """
 
 from __future__ import annotations
