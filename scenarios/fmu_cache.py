@@ -10,7 +10,9 @@ The cache (``run_scenario(fmu_cache=...)``, used by sweeps and studies) keeps on
     <cache>/<model>-<...>/key.json      the key (fmu_cache_key), written after the FMU
 
 ``key.json`` is written atomically after the FMU, so both present means a complete export; concurrent
-exports of one key write the same bytes (atomic replace).
+exports of one key write the same bytes (atomic replace). ``run_scenario(write=False, fmu_cache=...)`` writes
+nothing into its ``out_dir`` (no manifest either); without a cache both plant FMUs are exported into the
+run's ``fmu/`` on every call.
 """
 
 from __future__ import annotations

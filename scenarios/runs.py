@@ -28,6 +28,7 @@ from .training_stage import Trained
 __all__ = ["ControllerRun", "RunRequest", "RunResult", "record_controller", "record_responses", "run_all", "run_one",
            "run_requests"]
 
+
 @dataclass(frozen=True, eq=False)
 class RunRequest:
     """One run to do (:func:`run_one`): the training stage's output, the controller kind (None: the
@@ -69,7 +70,7 @@ def run_one(req: RunRequest) -> RunResult:
     return _uncontrolled(req.trained) if req.kind is None else _controlled(req)
 
 
-def record_responses(rec, k0: int, n: int, dt: float, with_tmd: bool, n_floors: int = 76, damper=None):
+def record_responses(rec, k0: int, n: int, dt: float, *, with_tmd: bool, n_floors: int = 76, damper=None):
     """The floor responses of a run's record ``rec`` from sample ``k0`` (t = 0), at most ``n`` samples, and
     for a TMD run (``with_tmd``) its extras: ``damping`` (N s/m), ``a_tmd`` (m/s^2) and the damper device's
     series (``damper``: the scenario's :class:`scenarios.damper.DamperKind`, default the ideal dashpot).
