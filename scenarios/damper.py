@@ -58,6 +58,7 @@ from typing import Any, ClassVar
 
 from ._checks import did_you_mean
 from .errors import ScenarioError
+from .model_needs import identifies_a_model
 from .registry import Kind, Registry, check_keys, key, number
 
 __all__ = ["DAMPER_KINDS", "DamperKind", "IdealDamper", "MRDamperKind", "MRDevice", "damper_kinds_lines",
@@ -79,7 +80,7 @@ class DamperKind(Kind):
     summary: ClassVar[str] = ""
     key_style: ClassVar[str] = "bounded"
     section: ClassVar[str] = "damper"
-    #: Signals the TMD runs record besides :data:`scenarios.run._TMD_RECORD`.
+    #: Signals the TMD runs record besides :data:`scenarios.recording.TMD_RECORD`.
     record: ClassVar[tuple[str, ...]] = ()
 
     def check(self, sc) -> None:
@@ -247,7 +248,7 @@ class MRDamperKind(DamperKind):
             raise ScenarioError(f"damper.v_max: expected at most the damper's u_max = {u_max:g} V, got "
                                 f"{self.v_max!r}{_where(path)}")
         for i, c in enumerate(sc.controllers):
-            if {"sde", "predictor"} & set(c.needs):
+            if identifies_a_model(c):  # scenarios.model_needs
                 raise ScenarioError(f"controllers[{i}].kind: the kind {c.kind!r} needs an identified model whose known "
                                     f"input is the ideal damper's force; not supported with [damper] kind = 'mr' yet "
                                     f"(use passive, groundhook, clipped_lqg, mr_voltage or fmu), got {c.kind!r}"
@@ -319,7 +320,7 @@ class MRDamperKind(DamperKind):
         text = json.dumps(key, sort_keys=True)
         sub = Path(cache) / f"mr_damper-{hashlib.sha256(text.encode()).hexdigest()[:16]}"
         path, stamp = sub / "mr_damper.fmu", sub / "key.json"
-        if not (stamp.is_file() and path.is_file()):  # the plant FMUs' cache protocol (scenarios.run._cached_fmu)
+        if not (stamp.is_file() and path.is_file()):  # the plant FMUs' cache protocol (scenarios.fmu_cache)
             write(path)
             tmp = sub / f".key-{os.getpid()}-{threading.get_ident()}.json"
             tmp.write_text(text)

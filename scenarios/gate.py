@@ -40,7 +40,7 @@ import numpy as np
 from masmpc import ControlError
 
 if TYPE_CHECKING:
-    from .training import PredictorModel
+    from .predictor_model import PredictorModel
 
 __all__ = ["GATE_BURN", "GATE_LONGEST", "GATE_SECONDS", "GATE_SIMULATED", "GATE_STARTS", "GATE_TAU_MAX",
            "INPUT_GAIN", "RHO_LADDER", "GateDecision", "gate_lq", "gate_window", "input_informative",
@@ -85,7 +85,7 @@ def gate_lq(model: PredictorModel, kind) -> GateDecision:
 
     Parameters
     ----------
-    model : scenarios.training.PredictorModel
+    model : scenarios.predictor_model.PredictorModel
         The identified predictors, their half-record models and the training record.
     kind : scenarios.controllers.predictive.LQ
         Its ``rho`` and ``design(model, rho, predictor=...)`` (a :func:`masmpc.lq.lq_gain` result).
@@ -161,7 +161,7 @@ def predicted_ratios(models, designs, pm: PredictorModel, *, seed: int = 0, n_st
         ``(order, factory)``: ``factory(n_starts)`` returns a law ``law(z (n_starts, nz)) -> dc (n_starts,)``
         giving the damping departure (N s/m, clipped here) directly (a predictive controller; a fresh law is
         made for every evaluation model).
-    pm : scenarios.training.PredictorModel
+    pm : scenarios.predictor_model.PredictorModel
         The training record (windows to start from), the stroke-velocity weights and the damping bounds.
     n_starts : int
         Windows per model, evenly spread over the training record (with windows longer than

@@ -51,25 +51,35 @@ from __future__ import annotations
 import copy
 import difflib
 import math
-import re
 import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from ._checks import available_memory, did_you_mean, format_bytes
+from . import recording
+from ._checks import did_you_mean
 from .buildings import Benchmark76, BuildingKind, TMDSpec, parse_building, parse_tmd
 from .buildings.tmd import LEGACY_KEYS, legacy_key_error
-from .components import ComponentSpec, ConnectionSpec, check_components, parse_components, parse_connections
+from .component_specs import (
+    ComponentSpec,
+    ConnectionSpec,
+    parse_components,
+    parse_connections,
+)
 from .controllers.registry import CONTROLLER_KINDS, ControllerKind, parse_controller
-from .damper import DamperKind, IdealDamper, check_damper, parse_damper
+from .damper import DamperKind, IdealDamper, parse_damper
+from .environment import check_environment, memory_use
 from .errors import ScenarioError
 from .loads import LoadKind, parse_load
+from .model_needs import need_names, needs_of
 from .registry import key as spec_key
 from .registry import number, parse_spec
+from .scenario_checks import check_values
+from .scenario_keys import FIELD_KEYS, legacy_changes, set_key
 
-__all__ = ["Scenario", "SensorSpec", "SimulationSpec", "TrainingSpec", "load", "parse", "parse_table", "shipped", "sensor_names"]
+__all__ = ["Scenario", "SensorSpec", "SimulationSpec", "TrainingSpec", "check_environment", "load", "parse",
+           "parse_table", "read", "shipped", "sensor_names", "table_with_keys"]
 
 
 def sensor_names(floor: int) -> tuple[str, str, str, str]:
@@ -204,6 +214,10 @@ class TrainingSpec:
 class Scenario:
     """A validated scenario of the benchmark building (SI units; see the module docstring).
 
+    Construction validates the table and the scenario's own values only (no FMU is opened, the host is not
+    asked); :func:`scenarios.environment.check_environment` checks its files, FMUs and memory (called by
+    :func:`load`, ``masmpc run``, :func:`scenarios.run_scenario` and the sweeps).
+
     Attributes
     ----------
     name, description : str
@@ -263,21 +277,23 @@ class Scenario:
     table: dict | None = field(default=None, compare=False, repr=False)
 
     def __post_init__(self) -> None:
-        _check_consistency(self)
+        _check_types(self)
+        check_values(self)  # scenarios.scenario_checks
 
     @property
     def memory_estimate(self) -> int:
         """Bytes the run keeps in memory (``run_scenario``): the recording of every run, the training run
-        included, and the load records, float64 (what construction checks against the available memory).
+        included, and the load records, float64 (what :func:`scenarios.environment.check_environment`
+        checks against the available memory).
 
         Rows: ``(warmup + duration) / dt + 1`` per evaluated run (an automatic warm-up counted as 300 s, the
-        bound of the benchmark's 299 s); channels on n floors: 2 n for the uncontrolled run (``plant.x``,
-        ``plant.a``; 152 for the benchmark), 2 n + 5 for each TMD run (also stroke, damping, damper force and
-        power, ``a_tmd``; an MR damper's 5 more; the external FMU components' Real outputs), 5 for the training
-        run (4 sensors and the damping), each plus its time column; n
-        floor forces (or 1 ground acceleration) per load sample.
+        bound of the benchmark's 299 s); columns: the signals each run records (:mod:`scenarios.recording`:
+        on n floors 2 n for the uncontrolled run, 152 for the benchmark; 2 n + 5 for each TMD run plus a damper
+        device's extras and the external FMU components' Real outputs; 5 for the training run), each plus its
+        time column, and n floor forces (or 1 ground acceleration) per load sample
+        (:func:`scenarios.environment.memory_use`).
         """
-        return int(min(_run_memory(self).nbytes, 2.0**62))
+        return int(min(memory_use(self).nbytes, 2.0**62))
 
     @property
     def labels(self) -> tuple[str, ...]:
@@ -329,12 +345,14 @@ class Scenario:
         return sensor_names(self.building.floor_names[self.tmd_floor - 1])
 
     @property
+    def model_needs(self) -> tuple[type, ...]:
+        """The model types the listed controllers need, each once (:mod:`scenarios.model_needs`)."""
+        return needs_of(self.controllers)
+
+    @property
     def needs(self) -> tuple[str, ...]:
-        """The identified models the listed controllers need (``"sde"``, ``"predictor"``)."""
-        out: list[str] = []
-        for c in self.controllers:
-            out += [n for n in c.needs if n not in out]
-        return tuple(out)
+        """The names of :attr:`model_needs` (``"sde"``, ``"predictor"``, ``"load_sample"``)."""
+        return need_names(self.model_needs)
 
     def replace(self, **changes) -> Scenario:
         """A copy with some fields changed (e.g. a shorter ``duration`` for a quick look), re-validated."""
@@ -344,14 +362,14 @@ class Scenario:
         if table is not None:
             table = copy.deepcopy(table)
             for name, value in changes.items():
-                where = _FIELD_KEYS.get(name)
+                where = FIELD_KEYS.get(name)
                 if where is None:
                     table = None  # a changed object (load, controllers, ...) has no single key
                     break
-                _set_key(table, where, value)
+                set_key(table, where, value)
                 if name == "tmd_mass":
                     table.get("tmd", {}).pop("mass_ratio", None)
-        changes = _legacy_changes(self, changes)
+        changes = legacy_changes(self, changes)
         return replace(self, **changes, table=table)  # re-validated by __post_init__
 
     def with_keys(self, changes: dict[str, Any]) -> Scenario:
@@ -365,12 +383,18 @@ class Scenario:
         if self.table is None:
             raise ScenarioError("with_keys: this scenario has no table (it was built in Python or a replace() "
                                 "changed an object); load it from a file or use replace()")
-        table = copy.deepcopy(self.table)
-        for k, v in changes.items():
-            if not isinstance(k, str) or not k:
-                raise ScenarioError(f"with_keys: expected dotted scenario keys, got {k!r}")
-            _set_key(table, k, v)
-        return parse_table(table, path=self.path)
+        return table_with_keys(self.table, changes, path=self.path)
+
+
+def table_with_keys(table: dict, changes: dict[str, Any], *, path: Path | None = None) -> Scenario:
+    """The scenario of the TOML table ``table`` with the dotted keys ``changes`` set (see
+    :meth:`Scenario.with_keys`), parsed and validated once."""
+    table = copy.deepcopy(table)
+    for k, v in changes.items():
+        if not isinstance(k, str) or not k:
+            raise ScenarioError(f"with_keys: expected dotted scenario keys, got {k!r}")
+        set_key(table, k, v)
+    return parse_table(table, path=path)
 
 
 # --------------------------------------------------------------------------- parsing
@@ -384,28 +408,6 @@ def _parse_building(t: dict, *, base_dir: Path | None, where: str = "") -> dict:
             if key in t:
                 raise legacy_key_error(key, where)
     return {"building": parse_building(t, base_dir=base_dir)}
-
-
-#: The fields of the scenario before building kinds (names :meth:`Scenario.replace` still takes).
-_LEGACY_FIELDS = {"tmd_mass": "mass", "tmd_rule": "rule", "tmd_floor": "floor"}
-
-
-def _legacy_changes(sc: Scenario, changes: dict) -> dict:
-    """``replace(source=..., tmd_mass=..., tmd_rule=..., tmd_floor=...)`` as changes of building and tmd."""
-    from dataclasses import replace
-
-    out = {k: v for k, v in changes.items() if k != "source" and k not in _LEGACY_FIELDS}
-    if "source" in changes:
-        if not isinstance(sc.building, Benchmark76):
-            raise ScenarioError(f"building.source: only the benchmark76 kind has a source, the building is "
-                                f"{sc.building.name!r}")
-        out["building"] = Benchmark76(source=changes["source"])
-    tmd = {new: changes[old] for old, new in _LEGACY_FIELDS.items() if old in changes}
-    if tmd:
-        if "mass" in tmd:
-            tmd["mass_ratio"] = None
-        out["tmd"] = replace(out.get("tmd", sc.tmd), **tmd)
-    return out
 
 
 def _parse_simulation(t: dict) -> dict:
@@ -427,15 +429,6 @@ def _parse_training(t: dict) -> TrainingSpec:
     return out
 
 
-def _multiple(where: str, value: float, dt: float, what: str) -> None:
-    k = value / dt
-    if not math.isfinite(k) or abs(k - round(k)) > 1e-9 * max(1.0, k) or round(k) < 1:
-        raise ScenarioError(f"{where}: expected a multiple of {what} = {dt:g} s, got {value:g}")
-
-
-_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,99}")
-
-
 _CHOICES = {"fmi_version": ("2.0", "3.0")}
 
 
@@ -453,7 +446,7 @@ def _check_types(sc: Scenario) -> None:
                             f"(scenarios.controllers.parse_controller), got {sc.controllers!r}")
     for name, choices in _CHOICES.items():
         if getattr(sc, name) not in choices:
-            raise ScenarioError(f"{_FIELD_KEYS[name]}: expected one of {', '.join(map(repr, choices))}, got "
+            raise ScenarioError(f"{FIELD_KEYS[name]}: expected one of {', '.join(map(repr, choices))}, got "
                                 f"{getattr(sc, name)!r}")
     if sc.warmup is not None and (isinstance(sc.warmup, bool) or not isinstance(sc.warmup, int | float)):
         raise ScenarioError(f"simulation.warmup: expected None ('auto') or a number of seconds, got {sc.warmup!r}")
@@ -461,182 +454,14 @@ def _check_types(sc: Scenario) -> None:
         raise ScenarioError(f"description: expected a string, got {sc.description!r}")
 
 
-def _check_consistency(sc: Scenario) -> None:
-    _check_types(sc)
-    if not isinstance(sc.name, str) or not _NAME.fullmatch(sc.name):
-        raise ScenarioError(f"name: expected letters, digits, '.', '_' or '-' (it names the output files), starting "
-                            f"with a letter or digit, at most 100 characters, got {sc.name!r}")
-    if isinstance(sc.seed, bool) or not isinstance(sc.seed, int) or sc.seed < 0:
-        raise ScenarioError(f"seed: expected an integer >= 0, got {sc.seed!r}")
-    sc.tmd.check(sc.building)  # the floor range, a TMD mass
-    for name, unit in (("duration", "s"), ("dt", "s"), ("skip", "s")):
-        v = getattr(sc, name)
-        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) or v < 0 or (
-                name != "skip" and v == 0):
-            raise ScenarioError(f"{_FIELD_KEYS[name]}: expected a finite number {'>= 0' if name == 'skip' else '> 0'} "
-                                f"{unit}, got {v!r}")
-    if sc.warmup is not None and not (math.isfinite(sc.warmup) and sc.warmup >= 0):
-        raise ScenarioError(f"simulation.warmup: expected 'auto' or a finite number >= 0 s, got {sc.warmup!r}")
-    if sc.skip >= sc.duration:
-        raise ScenarioError(f"simulation.skip: expected less than simulation.duration = {sc.duration:g} s, got "
-                            f"{sc.skip:g}")
-    if sc.dt > sc.duration / 10:
-        raise ScenarioError(f"simulation.dt: expected at most a tenth of simulation.duration = {sc.duration:g} s, "
-                            f"got {sc.dt:g}")
-    _multiple("simulation.duration", sc.duration, sc.dt, "simulation.dt")
-    if sc.warmup:
-        _multiple("simulation.warmup", sc.warmup, sc.dt, "simulation.dt")
-    elif sc.warmup is None and not sc.load.seismic and abs(1 / sc.dt - round(1 / sc.dt)) > 1e-9 / sc.dt:
-        # the automatic warm-up is a whole number of seconds (scenarios.run.warmup_time)
-        raise ScenarioError(f"simulation.dt: expected a step that divides 1 s with simulation.warmup = 'auto' (a "
-                            f"whole number of seconds), got {sc.dt:g}; give the warm-up in seconds")
-    labels = [c.label for c in sc.controllers]
-    dup = {x for x in labels if labels.count(x) > 1}
-    if dup:
-        raise ScenarioError(f"controllers: labels must be distinct, got {sorted(dup)} twice (set 'label')")
-    if "uncontrolled" in labels:
-        raise ScenarioError("controllers: 'uncontrolled' is reserved for the building without its TMD")
-    check_damper(sc)  # [damper]: its step against dt, the controllers and connections it supports
-    t = sc.training
-    for c in sc.controllers:
-        if c.control_dt is not None:
-            _multiple(f"controllers.{c.label}.dt", c.control_dt, sc.dt, "simulation.dt")
-    if sc.needs:  # the training run is stepped by the master like the others
-        _multiple("training.duration", t.duration, sc.dt, "simulation.dt")
-    if "predictor" in sc.needs:
-        _multiple("training.sample_dt", t.sample_dt, sc.dt, "simulation.dt")
-        _multiple("training.probe_hold", t.probe_hold, sc.dt, "simulation.dt")
-        # the quality gate fits every order on each half of the record: a half's fitted part needs the lags of
-        # max_order plus 2.2 rows per regressor (max_order lags of 4 outputs and 1 input) plus the lag history
-        n_half = 0.5 * t.duration * (1 - t.validation) / t.sample_dt
-        need = t.max_order + 2.2 * 5 * t.max_order + 10
-        if n_half < need:
-            least = 2 * need * t.sample_dt / (1 - t.validation)
-            raise ScenarioError(f"training.duration: expected at least {least:g} s (each half of the record fits "
-                                f"{t.max_order} lags of 4 outputs and 1 input on its held-in part), got "
-                                f"{t.duration:g} s")
-    if "sde" in sc.needs:
-        if t.window < 2 * sc.dt:
-            raise ScenarioError(f"training.window: expected at least 2 steps of simulation.dt = {sc.dt:g} s, got "
-                                f"{t.window:g} s")
-        _multiple("training.window", t.window, sc.dt, "simulation.dt")
-        if t.probe_hold < sc.dt:
-            raise ScenarioError(f"training.probe_hold: expected at least one step of simulation.dt = {sc.dt:g} s, "
-                                f"got {t.probe_hold:g} s")
-        if t.skip + 2 * t.window > t.duration:
-            raise ScenarioError(f"training.duration: expected room for at least 2 windows of {t.window:g} s after "
-                                f"{t.skip:g} s, got {t.duration:g} s")
-    # the load kind's own time-grid checks (e.g. a cutoff above the Nyquist frequency of dt), without drawing it
-    sc.load.check_grid(dt=sc.dt, duration=sc.duration)
-    _check_memory(sc)
-    check_components(sc)  # external FMUs: files, binaries, parameters, variables (scenarios.components)
-
-
-#: Bound of the automatic warm-up of a load that is not a ground motion, s (the benchmark's is 299 s).
-_AUTO_WARMUP = 300.0
-#: Channels recorded per step (scenarios.run) on n floors: the uncontrolled run plant.x and plant.a (n floors
-#: each), a TMD run also stroke, damping, damper_force, damper_power and a_tmd, the training run the 4 sensors
-#: and the damping; each recording also keeps its time column.
-def _channels(n: int) -> dict[str, int]:
-    return {"uncontrolled": 2 * n + 1, "tmd": 2 * n + 5 + 1, "training": 4 + 1 + 1}
-
-
-_CHANNELS = _channels(76)  # the benchmark's
-#: Limit assumed when the system does not report its available memory, bytes.
-_UNKNOWN_MEMORY = 8 * 2**30
-
-
-@dataclass(frozen=True)
-class _RunMemory:
-    nbytes: float  # bytes, float64 arrays kept until the results are written
-    training_nbytes: float  # bytes of them from the training run
-    runs: int  # evaluated runs (the uncontrolled one and one per controller)
-    steps: float  # samples of each evaluated run
-    training_steps: float  # samples of the training run (0: none)
-
-
-def _run_memory(sc: Scenario) -> _RunMemory:
-    auto = 0.0 if sc.load.seismic else _AUTO_WARMUP
-    warmup = auto if sc.warmup is None else float(sc.warmup)
-    steps = (warmup + sc.duration) / sc.dt + 1  # float: no huge integers from a tiny step
-    n_floors = sc.building.n_floors
-    channels = _channels(n_floors)
-    load_cols = 1 if sc.load.seismic else n_floors
-    cols = channels["uncontrolled"] + len(sc.controllers) * (channels["tmd"] + len(sc.damper.record)) + load_cols
-    if sc.components:  # the external components' outputs, recorded in every evaluated run
-        from .components import output_count
-
-        cols += (1 + len(sc.controllers)) * output_count(sc)
-    train, cols_t = 0.0, 0
-    if sc.needs:
-        train = (warmup + sc.training.duration) / sc.dt + 1
-        cols_t = channels["training"] + (1 if sc.load.training_variant().seismic else n_floors)
-    return _RunMemory(nbytes=8.0 * (steps * cols + train * cols_t), training_nbytes=8.0 * train * cols_t,
-                      runs=1 + len(sc.controllers), steps=steps, training_steps=train)
-
-
-def _count(n: float) -> str:
-    return f"{n:,.0f}" if n < 1e12 else f"{n:.3g}"
-
-
-def _check_memory(sc: Scenario) -> None:
-    est = _run_memory(sc)
-    avail = available_memory()
-    limit = _UNKNOWN_MEMORY if avail is None else avail
-    if est.nbytes > limit:
-        train = f" and a training run of {_count(est.training_steps)} steps" if est.training_steps else ""
-        have = f"the {format_bytes(limit)} of memory available" if avail is not None else (
-            f"{format_bytes(limit)} (the system does not report its available memory)")
-        key = "training.duration" if 2 * est.training_nbytes > est.nbytes else "simulation.duration"
-        raise ScenarioError(f"{key}: the run would keep {format_bytes(est.nbytes)} of recorded arrays "
-                            f"({est.runs} runs of {_count(est.steps)} steps at dt = {sc.dt:g} s{train}, float64); "
-                            f"expected at most {have} (shorten simulation.duration or training.duration, or "
-                            f"raise simulation.dt)")
-
-
-#: Scenario fields with a single key in the file (what :meth:`Scenario.replace` keeps in its table).
-_FIELD_KEYS = {"name": "name", "description": "description", "seed": "seed", "source": "building.source",
-               "tmd_mass": "tmd.mass", "tmd_rule": "tmd.rule", "tmd_floor": "tmd.floor",
-               "duration": "simulation.duration", "skip": "simulation.skip", "warmup": "simulation.warmup",
-               "dt": "simulation.dt", "fmi_version": "simulation.fmi_version"}
-
-
-def _set_key(table: dict, dotted: str, value) -> None:
-    parts = dotted.split(".")
-    if value is None and parts == ["simulation", "warmup"]:
-        value = "auto"
-    if parts[0] == "controllers":
-        if len(parts) != 3:
-            raise ScenarioError(f"{dotted}: expected controllers.<label>.<key>")
-        ctrls = table.get("controllers", [])
-        match = [c for c in ctrls if isinstance(c, dict) and c.get("label", c.get("kind")) == parts[1]]
-        if len(match) != 1:
-            labels = [c.get("label", c.get("kind")) for c in ctrls if isinstance(c, dict)]
-            raise ScenarioError(f"{dotted}: expected one of the controller labels {labels}, got {parts[1]!r}")
-        match[0][parts[2]] = value
-        return
-    if parts[0] == "components":  # components.<name>.<key>, e.g. components.lag.parameters.tau
-        comps = [c for c in table.get("components", []) if isinstance(c, dict)]
-        match = [c for c in comps if c.get("name") == parts[1]] if len(parts) >= 3 else []
-        if len(match) != 1:
-            raise ScenarioError(f"{dotted}: expected components.<name>.<key> with one of the component names "
-                                f"{[c.get('name') for c in comps]}")
-        node = match[0]
-        for p in parts[2:-1]:
-            node = node.setdefault(p, {})
-        node[parts[-1]] = value
-        return
-    node = table
-    for p in parts[:-1]:
-        node = node.setdefault(p, {})
-        if not isinstance(node, dict):
-            raise ScenarioError(f"{dotted}: {p!r} is not a table")
-    node[parts[-1]] = value
+#: Columns recorded per sample (time included) of each run of the benchmark (:mod:`scenarios.recording`).
+_CHANNELS = recording.channels_per_run(76)
 
 
 def parse(text: str | bytes, *, path: Path | None = None) -> Scenario:
     """A :class:`Scenario` from TOML text or its UTF-8 bytes (``path``: where it was read, for messages and
-    relative files). Loading validates and builds nothing (no model, FMU or array)."""
+    relative files). Parsing validates the table and its values and builds nothing (no model, FMU or array;
+    :func:`scenarios.environment.check_environment` checks the files, FMUs and memory)."""
     where = f" in {path}" if path else ""
     if isinstance(text, bytes | bytearray):
         try:
@@ -732,7 +557,17 @@ def shipped() -> tuple[str, ...]:
 
 
 def load(name_or_path) -> Scenario:
-    """Load a shipped scenario by name (see :func:`shipped`) or a TOML file by path."""
+    """Load a shipped scenario by name (see :func:`shipped`) or a TOML file by path, and check what it needs
+    from this machine (:func:`scenarios.environment.check_environment`: its files, FMUs and memory)."""
+    sc = read(name_or_path)
+    check_environment(sc)
+    return sc
+
+
+def read(name_or_path) -> Scenario:
+    """Read a shipped scenario by name (see :func:`shipped`) or a TOML file by path, validated by its table
+    and values only (:func:`load` also checks the machine; call
+    :func:`scenarios.environment.check_environment` before running a scenario read so)."""
     text_name = str(name_or_path)
     if text_name in shipped():
         res = resources.files("scenarios").joinpath("data", f"{text_name}.toml")

@@ -32,6 +32,7 @@ from masmpc import ControlError
 
 from ..errors import ScenarioError
 from ..gate import GATE_SECONDS, predicted_ratios
+from ..predictor_model import PredictorModel
 from .damping import DampingController, PassiveDamping
 from .registry import BuildContext, Built, ControllerKind, key, register
 from .shared_keys import departure_weight, increment_weight, predictor_output_weights
@@ -152,7 +153,7 @@ class LQ(ControllerKind):
     """Clipped LQ on the identified output-only predictor (model-agnostic)."""
 
     name = "lq"
-    needs = ("predictor",)
+    needs = (PredictorModel,)
     summary = "clipped LQ on the output-only predictor identified from a probe run (model-agnostic)"
     Q: tuple[float, ...] = predictor_output_weights()
     rho: float = key(0.003, positive=True, doc="force weight, force scaled by half-range x RMS stroke velocity "
@@ -205,7 +206,7 @@ class PredictorSMPCKind(ControllerKind):
     """Stochastic MPC on the identified output-only predictor with the bilinear damper and a stroke limit."""
 
     name = "smpc"
-    needs = ("predictor",)
+    needs = (PredictorModel,)
     summary = "stochastic MPC on the output-only predictor: damper bounds, bilinear force, stroke limit"
     horizon: int = key(15, minimum=1, doc="prediction horizon, predictor steps (15 x 0.2 s = 3 s)")
     control_horizon: int = key(5, minimum=1, doc="free moves (move blocking) over the horizon")

@@ -43,7 +43,7 @@ class BuildContext:
         The master's step, s.
     models : dict
         Identified models by name (``"sde"``: :class:`masmpc.IdentifiedSDE`; ``"predictor"``: a
-        :class:`scenarios.training.PredictorModel`), present when a listed kind asked for them.
+        :class:`scenarios.predictor_model.PredictorModel`), present when a listed kind asked for them.
     load_sample : ndarray or None
         A load record of the scenario's kind drawn independently of the evaluation runs (the training run's
         load), shape (n, n_floors) N, at ``dt``; for full-knowledge references.
@@ -107,8 +107,8 @@ class ControllerKind(Kind):
     ----------------
     name : str
         The ``kind`` value in scenario files.
-    needs : tuple of str
-        Identified models the kind needs (``"sde"``, ``"predictor"``): the run trains them first.
+    needs : tuple of type
+        The models the kind needs, as types (:mod:`scenarios.model_needs`): the training stage provides them.
     reference : bool
         A full-knowledge reference (it reads the true model): labelled so in tables.
     summary : str
@@ -117,7 +117,7 @@ class ControllerKind(Kind):
 
     label: str = key("", doc="the run's name in tables and files (default the kind)")
     name: ClassVar[str] = ""
-    needs: ClassVar[tuple[str, ...]] = ()
+    needs: ClassVar[tuple[type, ...]] = ()
     reference: ClassVar[bool] = False
     summary: ClassVar[str] = ""
 

@@ -27,6 +27,7 @@ import numpy as np
 
 from ..errors import ScenarioError
 from ..registry import Kind, Registry, check_keys
+from .keys import n_samples, time_grid  # noqa: F401 -- their old import path (scenarios.loads.base)
 
 __all__ = ["BuildingGeometry", "LoadKind", "LoadRecord", "LOAD_KINDS", "register", "load_kind", "parse_load",
            "check_keys"]
@@ -187,21 +188,3 @@ def parse_load(table: dict[str, Any], *, section: str = "load", base_dir: Path |
     """A ``[load]`` table -> its validated load kind instance; ``base_dir`` resolves relative file paths (the
     scenario file's folder)."""
     return LOAD_KINDS.parse(table, section=section, context={"base_dir": base_dir})
-
-
-def n_samples(duration: float, dt: float) -> int:
-    """``round(duration / dt) + 1`` samples on ``t_k = k dt``."""
-    return int(round(duration / dt)) + 1
-
-
-def time_grid(duration, dt, *, min_steps: int = 10) -> tuple[float, float, int]:
-    """Validated ``(duration, dt, n_samples)`` of a generator's time grid (each a finite number > 0 s, at
-    least ``min_steps`` samples), or a ScenarioError naming the argument."""
-    from .keys import interval
-
-    duration, dt = (interval("", name, v, unit="s") for name, v in (("duration", duration), ("dt", dt)))
-    n = n_samples(duration, dt)
-    if n < min_steps:
-        raise ScenarioError(f"duration: expected at least {min_steps} time steps at dt = {dt:g} s, received "
-                            f"{duration!r} s")
-    return duration, dt, n

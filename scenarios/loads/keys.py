@@ -17,7 +17,7 @@ from ..errors import ScenarioError
 from ..registry import number
 
 __all__ = ["STANDARD_GRAVITY", "bounds_of", "checked", "interval", "one_of", "parse_numbers", "parse_path", "generator",
-           "grid", "vector", "cutoff", "scale_to_peak", "DEFAULT_CUTOFF"]
+           "grid", "vector", "cutoff", "scale_to_peak", "DEFAULT_CUTOFF", "n_samples", "time_grid"]
 
 #: Standard gravity, m/s^2 (CGPM 1901), for accelerations given in g.
 STANDARD_GRAVITY = 9.80665
@@ -93,8 +93,6 @@ def generator(rng) -> np.random.Generator:
 
 def grid(duration, dt) -> int:
     """Number of samples ``round(duration / dt) + 1`` of ``t_k = k dt``, the arguments validated."""
-    from .base import n_samples
-
     checked("", "duration", duration, unit="s", strict=False)
     checked("", "dt", dt, unit="s")
     return n_samples(float(duration), float(dt))
@@ -140,3 +138,19 @@ def scale_to_peak(acc: np.ndarray, pga: float, why: str) -> float:
     if not peak > 0.0:
         raise ScenarioError(f"load.pga: {why}; cannot scale")
     return pga / peak
+
+
+def n_samples(duration: float, dt: float) -> int:
+    """``round(duration / dt) + 1`` samples on ``t_k = k dt``."""
+    return int(round(duration / dt)) + 1
+
+
+def time_grid(duration, dt, *, min_steps: int = 10) -> tuple[float, float, int]:
+    """Validated ``(duration, dt, n_samples)`` of a generator's time grid (each a finite number > 0 s, at
+    least ``min_steps`` samples), or a ScenarioError naming the argument."""
+    duration, dt = (interval("", name, v, unit="s") for name, v in (("duration", duration), ("dt", dt)))
+    n = n_samples(duration, dt)
+    if n < min_steps:
+        raise ScenarioError(f"duration: expected at least {min_steps} time steps at dt = {dt:g} s, received "
+                            f"{duration!r} s")
+    return duration, dt, n

@@ -80,7 +80,7 @@ _PAPER_CLAIM = "drastic reduction once control is on (Fig. 9c; no number printed
 
 def damping_half_range(sc) -> float:
     """Half the damping range ``(c_max - c_min) / 2`` of the scenario's semi-active TMD, N s/m."""
-    from ...run import build_building
+    from ...assembly import build_building
 
     p = build_building(sc).plant
     return 0.5 * (float(p.c_max) - float(p.c_min))
@@ -345,7 +345,7 @@ def run_satmd(*, seeds: int = 5, out=None, seed: int = 2026, log: Callable[[str]
                 raise ScenarioError(f"paper_units: expected R_u = {PAPER_WEIGHT} per (N s/m)^2 after the "
                                     f"conversion, got {got!r}")
             if c_nominal is None:
-                from ...run import build_building
+                from ...assembly import build_building
 
                 c_nominal = float(build_building(sc).plant.c_nominal)
             per_seed.append(_seed_metrics(res, c_nominal))

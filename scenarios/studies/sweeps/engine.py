@@ -48,7 +48,7 @@ import numpy as np
 import pyarrow as pa
 
 from ...errors import ScenarioError
-from ...scenario import Scenario, load
+from ...scenario import Scenario, check_environment, read
 from .cases import CaseSpec, case_id, case_seed, run_case
 from .grid import Grid, make_grid
 from .stats import PAIRED_COLUMNS, SUMMARY_COLUMNS, paired_differences, summarize
@@ -130,7 +130,7 @@ def _scenario(scenario) -> Scenario:
     if isinstance(scenario, Scenario):
         sc = scenario
     elif isinstance(scenario, str | os.PathLike):
-        sc = load(scenario)
+        sc = read(scenario)  # its environment is checked per grid point (_cases)
     else:
         raise ScenarioError(f"scenario: expected a Scenario, a shipped name or a TOML path, got "
                             f"{type(scenario).__name__}")
@@ -166,6 +166,7 @@ def _cases(sc: Scenario, grid: Grid, n: int, explicit, fmu_cache) -> tuple[list[
     cases, point_sc = [], {}
     for point in grid.points:
         psc = sc.with_keys(dict(point)) if point else sc
+        check_environment(psc)  # files, FMUs, memory: once per point of the sweep, never per case
         plabels = (("uncontrolled", None), *((c.label, c.kind) for c in psc.controllers)) if point else labels
         for i in range(n):
             run_seed = explicit[i] if explicit is not None else case_seed(psc.seed, i)
@@ -178,7 +179,7 @@ def _cases(sc: Scenario, grid: Grid, n: int, explicit, fmu_cache) -> tuple[list[
 
 # --------------------------------------------------------------------------- FMUs
 def _building_key(psc: Scenario) -> str:
-    from ...run import fmu_cache_key
+    from ...fmu_cache import fmu_cache_key
 
     return json.dumps([fmu_cache_key(psc, "tmd"), fmu_cache_key(psc, "bare")], sort_keys=True)
 
@@ -186,12 +187,13 @@ def _building_key(psc: Scenario) -> str:
 def prepare_fmus(table: dict, path: str | None, point: tuple, fmu_cache: str) -> str | None:
     """Export the plant FMUs of a grid point into ``fmu_cache`` (a task the point's cases depend on).
     Returns None, or the error (the cases then fail with it themselves)."""
-    from ...run import _export, build_building
+    from ...assembly import build_building
+    from ...fmu_cache import plant_fmus
 
     try:
         spec = CaseSpec(case="", table=table, path=path, point=point, seed_index=0, run_seed=0, labels=())
         sc = spec.scenario()
-        _export(sc, build_building(sc), Path(fmu_cache), fmu_cache)
+        plant_fmus(sc, build_building(sc), Path(fmu_cache), fmu_cache)
         return None
     except Exception as exc:  # noqa: BLE001 -- the cases report it
         return f"{type(exc).__name__}: {exc}"

@@ -1,0 +1,94 @@
+"""The identified output-only predictor as the controller kinds receive it: :class:`PredictorModel` (the fits
+at every candidate order, the half-record models, the training record and the quality gate's verdict) and the
+weights that read the stroke and its velocity from the four sensors.
+
+It is its own module so that the controller kinds that need it (:mod:`scenarios.controllers.predictive`) and
+the training that makes it (:mod:`scenarios.training`) both import it without importing each other.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .gate import GateDecision, gate_lq
+
+__all__ = ["PredictorModel", "STROKE_WEIGHTS", "SV_WEIGHTS"]
+
+SV_WEIGHTS = np.array([0.0, -1.0, 0.0, 1.0])  # sv = v_tmd - v_floor (m/s) from [x_floor, v_floor, x_tmd, v_tmd]
+STROKE_WEIGHTS = np.array([-1.0, 0.0, 1.0, 0.0])  # stroke = x_tmd - x_floor (m)
+
+
+@dataclass(frozen=True, eq=False)
+class PredictorModel:
+    """The identified output-only predictors of a scenario and what the controllers need with them.
+
+    Attributes
+    ----------
+    fits : dict of int to masmpc.varx.VARXFit
+        The identification on the whole training record at every candidate order.
+    halves : dict of int to tuple of masmpc.varx.LinearPredictor
+        The same orders fitted on each half of the record (the gate's evaluation models).
+    order : int
+        The order deployed by the default ``lq`` design (the smallest candidate when the gate refused).
+    y_record : ndarray, shape (n, ny)
+        The sampled training outputs (m, m/s): the gate starts its predictions from windows of it.
+    u_record : ndarray, shape (n, 1)
+        The known inputs of the same samples, N.
+    y_scale : ndarray, shape (ny,)
+        RMS of each output over the training record (m, m/s): the weights' scale.
+    u_scale : float
+        Force scale, N: ``(c_max - c_min) / 2 * RMS(sv)``.
+    sv_weights, stroke_weights : ndarray, shape (ny,)
+        ``sv = sv_weights' y`` (m/s) and ``stroke = stroke_weights' y`` (m).
+    c_nominal, c_min, c_max : float
+        Damping, N s/m.
+    gate : float
+        Predicted gain (fraction) the deployed controller must show, on average over the cross-fitted half-models.
+    informative : (bool, str)
+        Step 0 of the gate (:func:`input_informative`) and what it measured.
+    deploy : bool
+        Whether the default ``lq`` design passed the gate (the ``smpc`` kind's condition).
+    reason : str
+    default_decision : GateDecision or None
+    """
+
+    fits: dict[int, Any]
+    halves: dict[int, tuple[Any, ...]]
+    order: int
+    y_record: np.ndarray
+    u_record: np.ndarray
+    y_scale: np.ndarray
+    u_scale: float
+    sv_weights: np.ndarray
+    stroke_weights: np.ndarray
+    c_nominal: float
+    c_min: float
+    c_max: float
+    gate: float
+    informative: tuple[bool, str] = (True, "")
+    deploy: bool = True
+    reason: str = ""
+    default_decision: GateDecision | None = None
+
+    @property
+    def fit(self):
+        """The deployed order's :class:`masmpc.varx.VARXFit`."""
+        return self.fits[self.order]
+
+    @property
+    def predictor(self):
+        """The deployed order's predictor (:class:`masmpc.varx.LinearPredictor`)."""
+        return self.fits[self.order].predictor
+
+    def predictor_of(self, order: int):
+        """The predictor (:class:`masmpc.varx.LinearPredictor`) of candidate order ``order``."""
+        return self.fits[order].predictor
+
+    def gate_lq(self, kind, ctx=None) -> GateDecision:
+        """Designs of an ``lq`` kind over the candidate orders and force weights, judged across the halves of
+        the record by :func:`scenarios.gate.gate_lq`; the passive TMD when the input is not informative.
+        ``ctx`` (a :class:`scenarios.controllers.BuildContext`) is accepted and not used."""
+        return gate_lq(self, kind)
