@@ -14,6 +14,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from fmu import split_signal
+
 from .errors import ScenarioError
 
 __all__ = ["BUILTIN", "NAME_PATTERN", "RESERVED", "ComponentSpec", "ConnectionSpec", "check_component_specs",
@@ -99,19 +101,19 @@ class ConnectionSpec:
 
     @property
     def src_component(self) -> str:
-        return self.src.split(".", 1)[0]
+        return split_signal(self.src)[0]
 
     @property
     def dst_component(self) -> str:
-        return self.dst.split(".", 1)[0]
+        return split_signal(self.dst)[0]
 
     @property
     def src_variable(self) -> str:
-        return self.src.split(".", 1)[1]
+        return split_signal(self.src)[1]
 
     @property
     def dst_variable(self) -> str:
-        return self.dst.split(".", 1)[1]
+        return split_signal(self.dst)[1]
 
 
 # --------------------------------------------------------------------------- parsing

@@ -77,12 +77,11 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
-from fmu import Master
+from fmu import Master, split_signal
 from fmu.errors import TopologyError
 
 from ._checks import file_digest
 from .component_checks import (
-    causality,
     check_components,
     check_wiring,
     fmu_variables,
@@ -97,15 +96,12 @@ from .component_specs import (
     keys_text,
     parse_components,
     parse_connections,
-    spec_error,
 )
 
 __all__ = ["BUILTIN", "ComponentSpec", "ConnectionSpec", "ScenarioMaster", "check_component_specs",
            "check_components", "check_wiring", "fmu_variables", "keys_text", "master", "output_count",
            "parse_components", "parse_connections", "real_outputs"]
 
-#: The names scenarios.controllers.fmu_kind imports (kept for one release; use causality, spec_error).
-_causality, _err = causality, spec_error
 
 
 class ScenarioMaster(Master):
@@ -183,7 +179,7 @@ class ScenarioMaster(Master):
         alias = {"ctrl": "probe"} if "ctrl" not in present and "probe" in present else {}
 
         def end(signal: str):
-            comp, var = signal.split(".", 1)
+            comp, var = split_signal(signal)
             comp = alias.get(comp, comp)
             c = present.get(comp, self._external.get(comp))
             if c is None:
@@ -201,7 +197,7 @@ class ScenarioMaster(Master):
                 self.skipped.append(f"{con.src} -> {con.dst}")
             else:
                 todo.append((a, b))
-        users = {s.split(".", 1)[0] for pair in todo for s in pair}
+        users = {split_signal(s)[0] for pair in todo for s in pair}
         for spec in self._specs:
             if spec.name in users:
                 self.add(self._external[spec.name])

@@ -80,34 +80,35 @@ class FMUController(ControllerKind):
         return tuple((n, given.get(n, n)) for n in ins)
 
     def check_scenario(self, sc, where: str) -> None:
-        """Check the FMU, its output, its inputs and their sensor signals (from ``Scenario.__post_init__``)."""
-        from ..components import _causality, _err, fmu_variables
+        """Check the FMU, its output, its inputs and their sensor signals (from :func:`scenarios.check_environment`)."""
+        from ..component_checks import causality, fmu_variables
+        from ..component_specs import spec_error
 
         path = sc.path
         if not self.fmu:
-            raise _err(path, f"{where}.fmu", "expected the path of an .fmu file (required for kind 'fmu')", self.fmu)
+            raise spec_error(path, f"{where}.fmu", "expected the path of an .fmu file (required for kind 'fmu')", self.fmu)
         comp = fmu_variables(Path(self.fmu), key=where, name="ctrl_fmu", path=path, step=self.step,
                              parameters=dict(self.parameters), dt=sc.dt)
-        _causality(comp, self.output, "output", key=f"{where}.output", path=path, value=self.output)
+        causality(comp, self.output, "output", key=f"{where}.output", path=path, value=self.output)
         if len(comp.resolve(self.output)[0]) != 1:
-            raise _err(path, f"{where}.output", "expected a scalar output", self.output)
+            raise spec_error(path, f"{where}.output", "expected a scalar output", self.output)
         if comp.channels[comp.resolve(self.output)[0][0]].type != "Real":
-            raise _err(path, f"{where}.output", "expected a Real output (the damping command, N s/m)", self.output)
+            raise spec_error(path, f"{where}.output", "expected a Real output (the damping command, N s/m)", self.output)
         ins = {n for n, c in comp.channels.items() if c.causality == "input"}
         for name in sorted(ins):
             if comp.channels[name].type != "Real":
-                raise _err(path, f"{where}.inputs", f"expected Real inputs (sensor signals), {name!r} is "
+                raise spec_error(path, f"{where}.inputs", f"expected Real inputs (sensor signals), {name!r} is "
                            f"{comp.channels[name].type}", name)
         for name, signal in self.inputs:
             if name not in ins:
-                raise _err(path, f"{where}.inputs.{name}", f"expected an input of {Path(self.fmu).name} "
+                raise spec_error(path, f"{where}.inputs.{name}", f"expected an input of {Path(self.fmu).name} "
                            f"({', '.join(sorted(ins)) or 'none'})", name)
             if signal not in sc.sensor_names:
-                raise _err(path, f"{where}.inputs.{name}", f"expected a sensor signal "
+                raise spec_error(path, f"{where}.inputs.{name}", f"expected a sensor signal "
                            f"({', '.join(sc.sensor_names)})", signal)
         for name, signal in self.wiring(sc.sensor_names, comp):
             if signal not in sc.sensor_names:
-                raise _err(path, f"{where}.inputs", f"expected every input of {Path(self.fmu).name} fed by a "
+                raise spec_error(path, f"{where}.inputs", f"expected every input of {Path(self.fmu).name} fed by a "
                            f"sensor signal ({', '.join(sc.sensor_names)}): map input {name!r} in inputs", name)
 
     def build(self, ctx: BuildContext) -> Built:

@@ -65,7 +65,7 @@ class PaperSMPC(ControllerKind):
     R_du: float = increment_weight()
 
     def build(self, ctx: BuildContext) -> Built:
-        sde = ctx.models.get("sde")
+        sde = ctx.model(IdentifiedSDE)
         if sde is None:
             raise ScenarioError(f"controllers.{self.label}: no identified SDE (the training run did not run)")
         p = ctx.plant

@@ -138,7 +138,7 @@ def _port(name):
 
 
 def _model(ctx: BuildContext, label: str):
-    model = ctx.models.get("predictor")
+    model = ctx.model(PredictorModel)
     if model is None:
         raise ScenarioError(f"controllers.{label}: no identified predictor (the training run did not run)")
     return model

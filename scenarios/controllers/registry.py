@@ -19,6 +19,7 @@ import numpy as np
 
 from .._checks import did_you_mean
 from ..errors import ScenarioError
+from ..model_needs import MODEL_NAMES
 from ..registry import Kind, Registry, key, parse_values, table_keys
 
 __all__ = ["Built", "BuildContext", "ControllerKind", "CONTROLLER_KINDS", "register", "parse_controller",
@@ -67,6 +68,11 @@ class BuildContext:
 
     def sensor_index(self, name: str) -> int:
         return self.sensors.index(name)
+
+    def model(self, need: type):
+        """The identified model of type ``need`` (one of a kind's ``needs``, e.g.
+        :class:`scenarios.predictor_model.PredictorModel`), or None when the training stage did not make it."""
+        return self.models.get(MODEL_NAMES[need])
 
 
 @dataclass(frozen=True)
