@@ -1,5 +1,4 @@
-"""Regression tests of issue 11, item 5 (the small defects): SMPC bounds with no room, a tampered sde.json,
-and DiscretePlant.step on NaN/inf input."""
+"""IdentifiedSDE's sde.json: an exact round trip, and a tampered or unreadable file refused by key."""
 
 import copy
 import json
@@ -7,60 +6,10 @@ import math
 
 import numpy as np
 import pytest
+from masmpc_testlib import oscillator_sde as _sde
 
-from masmpc import SMPC, ControlError, IdentificationError, IdentifiedSDE, Library
-from structures import StructureError
+from masmpc import IdentificationError, IdentifiedSDE, Library
 
-# --------------------------------------------------------------------------- SMPC: bounds without room
-
-
-def _sde(q: int = 1, *, diffusion_term: str = "1", noise_std=None, rhat_max=None, sigma2=None,
-         timings=None) -> IdentifiedSDE:
-    """A damped oscillator x1' = x2, x2' = -4 x1 - 0.2 x2 + sum_k u_k with Gamma = diag(0.01, 0.04) times
-    ``diffusion_term``, on Library.polynomial(degree=1) for 2 states and ``q`` controls."""
-    lib = Library.polynomial(degree=1).bind(2, q)
-    names = lib.names
-    K = lib.n_terms
-    f = np.zeros((2, K))
-    f[0, names.index("x2")] = 1.0
-    f[1, names.index("x1")] = -4.0
-    f[1, names.index("x2")] = -0.2
-    for k in range(q):
-        f[1, names.index(f"u{k + 1}")] = 1.0
-    g = np.zeros((3, K))
-    g[0, names.index(diffusion_term)] = 0.01
-    g[2, names.index(diffusion_term)] = 0.04
-    extra = {k: v for k, v in (("noise_std", noise_std), ("rhat_max", rhat_max), ("sigma2", sigma2),
-                               ("timings", timings)) if v is not None}
-    return IdentifiedSDE(library=lib, drift_coef=f, drift_std=0.1 * np.abs(f), drift_pip=(f != 0) * 1.0,
-                         diffusion_coef=g, diffusion_std=0.1 * np.abs(g), diffusion_pip=(g != 0) * 0.9,
-                         pairs=((0, 0), (0, 1), (1, 1)), dt=1e-3, **extra)
-
-
-@pytest.mark.parametrize("solver", ["sqp", "slsqp"])
-@pytest.mark.parametrize(("q", "kwargs", "match"), [
-    (1, {"u_bounds": (0.5, 0.5)}, r"u_bounds: expected lo < hi for every command .*lo = 0\.5, hi = 0\.5 at index 0"),
-    (2, {"u_bounds": ([-1.0, 0.3], [1.0, 0.3])}, r"u_bounds: .*lo = 0\.3, hi = 0\.3 at index 1"),
-    (1, {"u_bounds": (np.inf, np.inf)}, r"u_bounds: .*lo = inf, hi = inf at index 0"),
-    (1, {"u_bounds": (-np.inf, -np.inf)}, r"u_bounds: .*lo = -inf, hi = -inf at index 0"),
-    (1, {"du_bounds": (0.0, 0.0)}, r"du_bounds: expected lo < hi for every increment .*lo = 0\.0, hi = 0\.0"),
-    (2, {"du_bounds": ([-0.1, -0.2], [0.1, -0.2])}, r"du_bounds: .*at index 1"),
-], ids=["fixed", "fixed-second", "plus-inf", "minus-inf", "du-zero", "du-fixed-second"])
-def test_smpc_bounds_without_room_are_refused_at_construction(solver, q, kwargs, match):
-    # was: AttributeError: nit from scipy's SLSQP at the first step (all variables fixed)
-    with pytest.raises(ControlError, match=match):
-        SMPC(_sde(q), dt=0.1, horizon=4, n_paths=4, solver=solver, rng=0, **kwargs)
-
-
-def test_smpc_bounds_with_room_still_solve():
-    # the narrowest range still works under both solvers and keeps the command inside it
-    for solver in ("sqp", "slsqp"):
-        ctrl = SMPC(_sde(), dt=0.1, horizon=4, n_paths=4, solver=solver, u_bounds=(0.5, 0.5 + 1e-9), rng=0)
-        u = ctrl.step([0.1, 0.0], [0.0, 0.0]).u
-        assert 0.5 <= u[0] <= 0.5 + 1e-9
-
-
-# --------------------------------------------------------------------------- sde.json: round trip and tampering
 SDE = _sde(noise_std=np.array([0.0, 1e-3]), rhat_max=np.array([1.01, np.nan, 1.2, 1.0, 1.05]),
            sigma2=np.array([1e-3, 2e-3, 3e-3, 4e-3, 5e-3]), timings={"library": 0.1, "sampling": 1.5})
 X_PROBE = np.random.default_rng(0).standard_normal((6, 2))
@@ -228,85 +177,3 @@ def test_direct_construction_checks_the_same_values():
 def _fields(sde):
     return {k: getattr(sde, k) for k in ("library", "drift_coef", "drift_std", "drift_pip", "diffusion_coef",
                                          "diffusion_std", "diffusion_pip", "pairs", "dt", "lag")}
-
-
-# --------------------------------------------------------------------------- DiscretePlant.step on bad input
-@pytest.fixture(scope="module")
-def disc(b76_tmd):
-    # 4 modes + TMD keeps the plant small (10 states); the checks do not depend on its size
-    return b76_tmd.plant(modes=4).discretize(0.01)
-
-
-def _args(disc, **bad):
-    n, nw = disc.n_states, disc.Gamma_w.shape[1]
-    args = {"x": np.full(n, 1e-3), "w": np.full(nw, 1e3), "c": 1e5, "f_a": 0.0, "a_g": 0.0}
-    for key, (index, value) in bad.items():
-        arr = np.array(args[key], dtype=float)
-        if arr.ndim == 0:
-            arr = np.asarray(value, dtype=float)
-        else:
-            arr[index] = value
-        args[key] = arr
-    return args
-
-
-@pytest.mark.parametrize(("bad", "match"), [
-    ({"x": (5, np.nan)}, r"x must be a finite state, got nan at index 5"),
-    ({"x": (0, -np.inf)}, r"x must be a finite state, got -inf at index 0"),
-    ({"w": (10, np.inf)}, r"w must be a finite floor force \(N\), got inf at index 10"),
-    ({"w": (75, np.nan)}, r"w must be a finite floor force \(N\), got nan at index 75"),
-    ({"c": (None, np.inf)}, r"c must be a finite damping command \(N s/m\), got inf$"),
-    ({"c": (None, np.nan)}, r"c must be a finite damping command \(N s/m\), got nan$"),
-    ({"f_a": (None, np.nan)}, r"f_a must be a finite active force \(N\), got nan$"),
-    ({"a_g": (None, -np.inf)}, r"a_g must be a finite ground acceleration \(m/s\^2\), got -inf$"),
-], ids=["x-nan", "x-inf", "w-inf", "w-nan", "c-inf", "c-nan", "f_a-nan", "a_g-inf"])
-@pytest.mark.filterwarnings("ignore:invalid value encountered:RuntimeWarning")  # inf * 0 on the way to the error
-def test_step_rejects_non_finite_input_like_simulate(disc, bad, match):
-    with pytest.raises(StructureError, match=match):
-        disc.step(**_args(disc, **bad))
-
-
-def test_step_rejects_non_finite_input_in_a_batch(disc):
-    n = disc.n_states
-    x = np.zeros((3, n))
-    x[2, 4] = np.nan
-    with pytest.raises(StructureError, match=r"x must be a finite state, got nan at index \(2, 4\)"):
-        disc.step(x, np.zeros((3, 76)), 1e5)
-    with pytest.raises(StructureError, match=r"c must be a finite damping command \(N s/m\), got inf at index 1"):
-        disc.step(np.zeros((3, n)), np.zeros((3, 76)), np.array([1e4, np.inf, 1e4]))
-    # simulate refuses the same command (it used to be clipped to c_max by step only)
-    with pytest.raises(StructureError, match="c must be finite, got inf at index 1"):
-        disc.simulate(np.zeros((3, 76)), np.array([1e4, np.inf, 1e4]))
-
-
-@pytest.mark.parametrize(("x", "w", "match"), [
-    (np.zeros(9), np.zeros(76), r"x must have shape \(\.\.\., 10\), got \(9,\)"),
-    (np.zeros(10), np.zeros(75), r"w must have shape \(\.\.\., 76\), got \(75,\)"),
-    (np.zeros((2, 10)), np.zeros((3, 76)), r"leading axes must broadcast, got shapes \(2, 10\), \(3, 76\)"),
-    (0.0, np.zeros(76), r"x must have shape \(\.\.\., 10\), got \(\)"),
-], ids=["x-length", "w-length", "leading", "scalar-x"])
-def test_step_rejects_wrong_shapes(disc, x, w, match):
-    with pytest.raises(StructureError, match=match):
-        disc.step(x, w, 1e5)
-
-
-def test_step_overflow_is_not_silent(disc):
-    x = np.full(disc.n_states, 1e307)
-    with np.errstate(over="ignore", invalid="ignore"), \
-            pytest.raises(StructureError, match=r"x: finite inputs gave a non-finite state .*overflow"):
-        disc.step(x, np.zeros(76), 1e5)
-
-
-def test_step_results_unchanged_by_the_checks(disc):
-    rng = np.random.default_rng(3)
-    x = 1e-3 * rng.standard_normal(disc.n_states)
-    w = 1e4 * rng.standard_normal(76)
-    plant = disc.plant
-    ref = disc._advance(x, w, np.clip(np.asarray(7e4), plant.c_min, plant.c_max), np.asarray(12.0),
-                        np.asarray(0.3))
-    # a command as float, numpy scalar or 0-d array: the same arithmetic, to the bit
-    for c in (7e4, np.float64(7e4), np.asarray(7e4), 70000):
-        np.testing.assert_array_equal(disc.step(x, w, c, 12.0, 0.3), ref)
-    # a finite command outside the bounds is still clipped
-    np.testing.assert_array_equal(disc.step(x, w, 1e12), disc.step(x, w, plant.c_max))
-    np.testing.assert_array_equal(disc.step(x, w, -5.0), disc.step(x, w, plant.c_min))
