@@ -1,55 +1,33 @@
-"""Output folders that never mix runs or look complete when they are not (issue 11, item 3 and Ctrl-C):
-scenarios.outputs, run_scenario's folder, ``masmpc run --overwrite`` and SIGINT."""
+"""scenarios.outputs: run folders that never mix runs or look complete when they are not (atomic writes, the
+manifest, the lock, ``--overwrite``). The end-to-end runs into a folder (a failed run, Ctrl-C) are in
+``tests/acceptance/test_run_folder_end_to_end.py``."""
 
 import hashlib
 import json
 import os
-import signal
 import subprocess
 import sys
-import time
 from datetime import UTC, datetime
 from importlib.metadata import version
-from pathlib import Path
 
 import pytest
+from scenario_testlib import SHORT, file_names, tmp_names
 
 from scenarios import ScenarioError
 from scenarios import scenario as scn
 from scenarios.outputs import LOCK, MANIFEST, RunFolder, read_manifest, remove_run, scenario_digest
 
-TOML = """
-name = "t"
-[load]
-kind = "along_wind"
-mean_speed = 12.0
-[simulation]
-duration = 4.0
-skip = 1.0
-warmup = 0.0
-[[controllers]]
-kind = "passive"
-"""
-
 
 @pytest.fixture
 def sc_file(tmp_path):
     path = tmp_path / "s.toml"
-    path.write_text(TOML)
+    path.write_text(SHORT)
     return path
 
 
 @pytest.fixture
 def sc(sc_file):
     return scn.load(sc_file)
-
-
-def _names(folder: Path) -> set[str]:
-    return {p.relative_to(folder).as_posix() for p in folder.rglob("*")}
-
-
-def _tmp_names(folder: Path) -> list[str]:
-    return [n for n in _names(folder) if ".tmp-" in n]
 
 
 # --------------------------------------------------------------------------- atomic writes and the manifest
@@ -65,7 +43,7 @@ def test_atomic_writes_leave_no_temporary_files(tmp_path, sc):
             (d / "a.png").write_bytes(b"png")
             (d / "b.png").write_bytes(b"png2")
         assert (out / LOCK).is_file()  # held while the run writes
-    assert _names(out) == {"criteria.txt", "sde.json", "figures", "figures/a.png", "figures/b.png", MANIFEST}
+    assert file_names(out) == {"criteria.txt", "sde.json", "figures", "figures/a.png", "figures/b.png", MANIFEST}
     assert (out / "figures" / "b.png").read_bytes() == b"png2"
 
 
@@ -77,7 +55,7 @@ def test_a_writer_that_fails_leaves_the_old_file_and_no_temporary(tmp_path, sc):
             tmp.write_text("half of the new")
             raise RuntimeError("disk full")
         assert (out / "results.json").read_text() == "old"
-        assert _tmp_names(out) == []
+        assert tmp_names(out) == []
 
 
 def test_manifest_contents(tmp_path, sc, sc_file):
@@ -145,7 +123,7 @@ def test_second_run_refuses_then_overwrite_removes_only_the_old_runs_files(tmp_p
     assert (out / "sde.json").is_file() and not (out / LOCK).exists()  # refused before anything changed
     with RunFolder(out, scenario=sc, overwrite=True) as f:  # a run without an SMPC
         f.write_text("results.json", '{"new": 1}')
-    assert _names(out) == {"results.json", "notes.txt", MANIFEST}  # no stale sde.json, no old figures
+    assert file_names(out) == {"results.json", "notes.txt", MANIFEST}  # no stale sde.json, no old figures
     assert read_manifest(out).files == (("results.json", 10),)
 
 
@@ -158,7 +136,7 @@ def test_a_folder_of_a_run_without_manifest_is_refused_and_cleared(tmp_path, sc)
         RunFolder(out, scenario=sc).__enter__()
     with RunFolder(out, scenario=sc, overwrite=True):
         pass
-    assert _names(out) == {"data.csv", MANIFEST}  # a file no run writes is not ours to remove
+    assert file_names(out) == {"data.csv", MANIFEST}  # a file no run writes is not ours to remove
 
 
 def test_overwrite_never_removes_outside_the_folder(tmp_path, sc):
@@ -230,77 +208,3 @@ def test_a_stale_lock_names_its_pid_and_how_to_remove_it(tmp_path, sc):
 
 
 # --------------------------------------------------------------------------- through run_scenario and the CLI
-@pytest.mark.slow
-def test_run_scenario_failure_then_refusal_then_overwrite(tmp_path, sc, monkeypatch):
-    from scenarios import run as run_mod
-
-    cache, out = tmp_path / "cache", tmp_path / "out"
-
-    def broken_rrd(*args, **kwargs):
-        raise RuntimeError("rerun SDK missing")
-
-    monkeypatch.setattr(run_mod, "write_rrd", broken_rrd)
-    with pytest.raises(RuntimeError, match="rerun SDK missing"):
-        run_mod.run_scenario(sc, out, fmu_cache=cache)
-    man = read_manifest(out)
-    assert man.status == "failed: RuntimeError: rerun SDK missing"
-    assert (out / "criteria.txt").read_text().startswith("INCOMPLETE: the run was failed: RuntimeError")
-    assert json.loads((out / "results.json").read_text())["incomplete"].startswith("failed")
-    assert {n for n, _ in man.files} >= {"criteria.txt", "results.json", "figures/time_histories.png"}
-    assert _tmp_names(out) == [] and not (out / LOCK).exists()
-    monkeypatch.undo()
-
-    with pytest.raises(ScenarioError, match="--overwrite"):
-        run_mod.run_scenario(sc, out, fmu_cache=cache)
-    res = run_mod.run_scenario(sc, out, fmu_cache=cache, overwrite=True, figures=False, rrd=False)
-    assert read_manifest(out).status == "complete" and "passive" in res.criteria
-    assert _names(out) == {"criteria.txt", "results.json", MANIFEST}  # the failed run's figures are gone
-
-    from scenarios import controllers
-
-    def explode(self, t):
-        if t > 2.0:
-            raise RuntimeError("damper driver lost")
-        return self.c
-
-    monkeypatch.setattr(controllers.PassiveDamping, "command", explode)
-    res = run_mod.run_scenario(sc, out, fmu_cache=cache, overwrite=True, figures=False, rrd=False)
-    assert set(res.errors) == {"passive"}  # a run that failed: its results written, the manifest says so
-    assert read_manifest(out).status.startswith("failed: run passive: ") and "damper driver lost" in \
-        read_manifest(out).status
-
-
-@pytest.mark.slow
-def test_sigint_stops_the_run_marks_it_interrupted_and_exits_130(tmp_path, sc_file):
-    from scenarios.cli import main
-
-    out = tmp_path / "out"
-    cmd = [sys.executable, "-u", "-m", "scenarios.cli", "run", str(sc_file), "--out", str(out), "--duration",
-           "1200", "--no-figures", "--no-rrd"]
-    # a test run launched in the background inherits SIGINT ignored, and so would the child: restore the default
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path,
-                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
-    try:
-        for line in proc.stdout:
-            if "uncontrolled:" in line:  # the uncontrolled run is finished, the passive run started (1200 s of
-                break  # simulated time: with 120 s the passive run once ended before the signal, exit 0)
-        time.sleep(0.1)
-        sent = time.monotonic()
-        proc.send_signal(signal.SIGINT)
-        rc = proc.wait(timeout=60)
-        stopped = time.monotonic() - sent
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-    err = proc.stderr.read()
-    assert rc == 130, err
-    # "within a second" plus the incomplete results written and the interpreter's exit: 0.5 s measured; 5 s
-    # leaves room for a loaded machine
-    assert stopped < 5.0
-    assert "interrupted" in err and "Traceback" not in err
-    man = read_manifest(out)
-    assert man.status == "interrupted" and not (out / LOCK).exists() and _tmp_names(out) == []
-    listed = {n for n, _ in man.files}
-    assert {"fmu/b76_tmd.fmu", "fmu/b76_bare.fmu", "criteria.txt", "results.json"} <= listed
-    assert (out / "criteria.txt").read_text().startswith("INCOMPLETE: the run was interrupted")
-    assert main(["run", str(sc_file), "--out", str(out), "--duration", "2"]) == 2  # refused: not --overwrite
