@@ -16,8 +16,26 @@ warmup = 0.0
 kind = "passive"
 """
 
+# a paper-SMPC scenario on white noise with a short training run (60 s) and no warm-up
+PAPER = """
+name = "p"
+[load]
+kind = "white_noise"
+intensity = 1e5
+[simulation]
+duration = 20.0
+warmup = 0.0
+[training]
+duration = 60.0
+window = 5.0
+skip = 0.0
+[[controllers]]
+kind = "paper_smpc"
+dt = 0.05
+"""
+
 # the output-folder tests' scenario: 4 s of along-wind load, passive TMD only
-SHORT = """
+PASSIVE_4S = """
 name = "t"
 [load]
 kind = "along_wind"
@@ -39,3 +57,10 @@ def file_names(folder: Path) -> set[str]:
 def tmp_names(folder: Path) -> list[str]:
     """The temporary files of the atomic writes left below ``folder``."""
     return [n for n in file_names(folder) if ".tmp-" in n]
+
+
+def write_scenario(tmp_path: Path, text: str, name: str = "s.toml") -> Path:
+    """Write the scenario ``text`` to ``tmp_path / name`` and return the path."""
+    path = tmp_path / name
+    path.write_text(text)
+    return path

@@ -9,11 +9,13 @@ import subprocess
 import sys
 from datetime import UTC, datetime
 from importlib.metadata import version
+from pathlib import Path
 
 import pytest
-from scenario_testlib import SHORT, file_names, tmp_names
+from scenario_testlib import MINIMAL, PASSIVE_4S, file_names, tmp_names, write_scenario
 
 from scenarios import ScenarioError
+from scenarios import run as run_module
 from scenarios import scenario as scn
 from scenarios.outputs import LOCK, MANIFEST, RunFolder, read_manifest, remove_run, scenario_digest
 
@@ -21,7 +23,7 @@ from scenarios.outputs import LOCK, MANIFEST, RunFolder, read_manifest, remove_r
 @pytest.fixture
 def sc_file(tmp_path):
     path = tmp_path / "s.toml"
-    path.write_text(SHORT)
+    path.write_text(PASSIVE_4S)
     return path
 
 
@@ -208,3 +210,14 @@ def test_a_stale_lock_names_its_pid_and_how_to_remove_it(tmp_path, sc):
 
 
 # --------------------------------------------------------------------------- through run_scenario and the CLI
+
+
+# an existing folder in which no file can be created, even by root (permission bits do not stop root)
+UNWRITABLE = Path("/proc/self")
+
+
+@pytest.mark.skipif(not UNWRITABLE.is_dir(), reason="needs /proc")
+def test_run_scenario_into_an_unwritable_folder_is_refused_before_anything_is_built(tmp_path, nothing_built):
+    sc = scn.load(write_scenario(tmp_path, MINIMAL))
+    with pytest.raises(ScenarioError, match=f"out: cannot create the lock {UNWRITABLE}/.masmpc.lock"):
+        run_module.run_scenario(sc, UNWRITABLE)

@@ -6,7 +6,7 @@ import subprocess
 import sys
 
 import pytest
-from scenario_testlib import SHORT, file_names, tmp_names
+from scenario_testlib import PASSIVE_4S, file_names, tmp_names
 
 from scenarios import ScenarioError
 from scenarios import scenario as scn
@@ -16,7 +16,7 @@ from scenarios.outputs import LOCK, MANIFEST, read_manifest
 @pytest.fixture
 def sc_file(tmp_path):
     path = tmp_path / "s.toml"
-    path.write_text(SHORT)
+    path.write_text(PASSIVE_4S)
     return path
 
 

@@ -1,9 +1,9 @@
-"""Issue 11, item 4: the command line refuses bad input early, in one line, with the right exit code.
+"""The command line refuses bad input early, in one line, with the right exit code.
 
-Every defect of the item has a regression test here: each bad input is refused before anything is built
-(no model, no FMU, no array; the output folder is not even created) with exit 2 and one line on stderr;
-a run that fails after it started exits 1 with one line. Code users get the same checks from
-:class:`scenarios.Scenario` itself (construction, ``replace``, ``with_keys``).
+Each bad input is refused before anything is built (no model, no FMU, no array; the output folder is not
+even created) with exit 2 and one line on stderr; a run that fails after it started exits 1 with one line;
+Ctrl-C before a run or in another command is one line and exit 130. Code users get the same checks from
+:class:`scenarios.Scenario` itself (``tests/test_scenarios_scenario.py``).
 """
 
 import os
@@ -12,38 +12,14 @@ import sys
 from pathlib import Path
 
 import pytest
-from scenario_testlib import MINIMAL
+from scenario_testlib import MINIMAL, PAPER, write_scenario
 
 import structures
+from scenarios import run as run_module
 from scenarios import scenario as scn
 from scenarios.cli import main
 from scenarios.errors import ScenarioError
-
-SHORT = MINIMAL
-
-
-PAPER = """
-name = "p"
-[load]
-kind = "white_noise"
-intensity = 1e5
-[simulation]
-duration = 20.0
-warmup = 0.0
-[training]
-duration = 60.0
-window = 5.0
-skip = 0.0
-[[controllers]]
-kind = "paper_smpc"
-dt = 0.05
-"""
-
-
-def _write(tmp_path: Path, text: str, name: str = "s.toml") -> Path:
-    path = tmp_path / name
-    path.write_text(text)
-    return path
+from scenarios.outputs import read_manifest
 
 
 def _one_line(capsys, *needles: str) -> str:
@@ -74,14 +50,14 @@ def _one_line(capsys, *needles: str) -> str:
 ])
 def test_bad_overrides_exit_2_before_anything_is_built(tmp_path, capsys, nothing_built, args, needle):
     out = tmp_path / "out"
-    assert main(["run", str(_write(tmp_path, SHORT)), "--out", str(out), *args]) == 2
+    assert main(["run", str(write_scenario(tmp_path, MINIMAL)), "--out", str(out), *args]) == 2
     _one_line(capsys, needle)
     assert not out.exists()  # refused before the output folder was made
 
 
 def test_auto_warmup_needs_a_step_dividing_one_second(tmp_path, capsys, nothing_built):
     # the automatic warm-up is a whole number of seconds: 299 s at 0.03 s would not be a whole number of steps
-    path = _write(tmp_path, SHORT.replace("warmup = 0.0", 'warmup = "auto"').replace("20.0", "30.0"))
+    path = write_scenario(tmp_path, MINIMAL.replace("warmup = 0.0", 'warmup = "auto"').replace("20.0", "30.0"))
     assert main(["run", str(path), "--out", str(tmp_path / "out"), "--dt", "0.03"]) == 2
     _one_line(capsys, "simulation.dt: expected a step that divides 1 s with simulation.warmup = 'auto'")
 
@@ -97,7 +73,7 @@ def test_auto_warmup_needs_a_step_dividing_one_second(tmp_path, capsys, nothing_
     (("duration = 60.0", "duration = 60.005"), "training.duration: expected a multiple of simulation.dt"),
 ])
 def test_training_keys_below_the_step_exit_2(tmp_path, capsys, nothing_built, edit, needle):
-    path = _write(tmp_path, PAPER.replace(*edit))
+    path = write_scenario(tmp_path, PAPER.replace(*edit))
     assert main(["run", str(path), "--out", str(tmp_path / "out")]) == 2
     _one_line(capsys, needle)
     # code users get the same error from the scenario itself
@@ -115,32 +91,10 @@ def test_a_run_that_cannot_fit_in_memory_is_refused_with_the_estimate_and_the_li
     assert "expected at most the" in line
 
 
-def test_memory_estimate_counts_every_recorded_array(monkeypatch):
-    sc = scn.load("benchmark76-acrosswind")
-    # 480 s (300 s automatic warm-up bound + 180 s) at 0.01 s: 48,001 rows x (153 uncontrolled + 5 x 158 TMD
-    # runs + 76 load forces); training 900 s: 90,001 rows x (6 + 76); 8 bytes each
-    expect = 8 * (48_001 * (153 + 5 * 158 + 76) + 90_001 * (6 + 76))
-    assert sc.memory_estimate == expect
-    seismic = scn.load("benchmark76-seismic")
-    assert seismic.warmup is None  # an earthquake starts from rest: no warm-up counted, one load column
-    n = round(seismic.duration / seismic.dt) + 1
-    assert seismic.memory_estimate > 8 * n * (153 + len(seismic.controllers) * 158 + 1)  # plus its training run
-    # the limit is the available memory at construction: a small machine refuses the shipped scenario
-    # (450,344,808 bytes = 429.5 MiB)
-    monkeypatch.setattr(scn, "available_memory", lambda: 100 * 2**20)
-    with pytest.raises(ScenarioError, match=r"would keep 429.5 MiB .* the 100 MiB of memory available"):
-        scn.load("benchmark76-acrosswind")
-    with pytest.raises(ScenarioError, match="would keep"):
-        sc.replace(seed=1)  # replace() and with_keys() check it too
-    monkeypatch.setattr(scn, "available_memory", lambda: None)  # not reported: 8 GiB assumed, said so
-    with pytest.raises(ScenarioError, match=r"training.duration: .* 8 GiB \(the system does not report"):
-        sc.with_keys({"training.duration": 1e6})
-
-
 # --------------------------------------------------------------------------- files and folders
 def test_non_utf8_scenario_exits_2_in_one_line(tmp_path, capsys, nothing_built):
     path = tmp_path / "bad.toml"
-    path.write_bytes(SHORT.encode().replace(b'"t"', b'"\xff\xfe"'))
+    path.write_bytes(MINIMAL.encode().replace(b'"t"', b'"\xff\xfe"'))
     assert main(["run", str(path), "--out", str(tmp_path / "out")]) == 2
     _one_line(capsys, "expected UTF-8 text, got an undecodable byte at offset")
 
@@ -157,7 +111,7 @@ def test_a_folder_as_scenario_exits_2(tmp_path, capsys, nothing_built):
 
 @pytest.mark.skipif(os.name != "posix" or os.geteuid() == 0, reason="root reads files without read permission")
 def test_unreadable_scenario_file_exits_2(tmp_path, capsys, nothing_built):
-    path = _write(tmp_path, SHORT)
+    path = write_scenario(tmp_path, MINIMAL)
     path.chmod(0o000)
     try:
         assert main(["run", str(path), "--out", str(tmp_path / "out")]) == 2
@@ -169,14 +123,14 @@ def test_unreadable_scenario_file_exits_2(tmp_path, capsys, nothing_built):
 def test_out_on_a_file_exits_2(tmp_path, capsys, nothing_built):
     f = tmp_path / "file"
     f.write_text("mine")
-    assert main(["run", str(_write(tmp_path, SHORT)), "--out", str(f)]) == 2
+    assert main(["run", str(write_scenario(tmp_path, MINIMAL)), "--out", str(f)]) == 2
     _one_line(capsys, "--out: expected a folder, got the file")
     assert f.read_text() == "mine"
 
 
 def test_out_where_nothing_can_be_written_exits_2(tmp_path, capsys, nothing_built):
     # /proc refuses new folders even to root (whom a read-only mode does not stop)
-    assert main(["run", str(_write(tmp_path, SHORT)), "--out", "/proc/masmpc-out"]) == 2
+    assert main(["run", str(write_scenario(tmp_path, MINIMAL)), "--out", "/proc/masmpc-out"]) == 2
     _one_line(capsys, "--out: cannot write to /proc/masmpc-out")
 
 
@@ -186,7 +140,7 @@ def test_out_on_a_read_only_folder_exits_2(tmp_path, capsys, nothing_built):
     ro.mkdir()
     ro.chmod(0o500)
     try:
-        assert main(["run", str(_write(tmp_path, SHORT)), "--out", str(ro)]) == 2
+        assert main(["run", str(write_scenario(tmp_path, MINIMAL)), "--out", str(ro)]) == 2
         _one_line(capsys, f"--out: cannot write to {ro}")
     finally:
         ro.chmod(0o700)
@@ -208,7 +162,7 @@ def test_a_run_that_fails_after_it_started_exits_1_and_a_refused_one_2(tmp_path,
         raise structures.StructureError("building: the matrices\nare singular")  # two lines: printed as one
 
     monkeypatch.setattr(run, "build_building", broken)
-    path, out = _write(tmp_path, SHORT), tmp_path / "out"
+    path, out = write_scenario(tmp_path, MINIMAL), tmp_path / "out"
     assert main(["run", str(path), "--out", str(out)]) == 1
     _one_line(capsys, "masmpc run: error: StructureError: building: the matrices are singular")
     assert read_manifest(out).status.startswith("failed: StructureError")
@@ -237,32 +191,6 @@ def test_argument_errors_are_one_line_without_usage(capsys):
 
 
 # --------------------------------------------------------------------------- code users
-def test_scenario_built_in_python_is_checked_like_a_file(tmp_path):
-    sc = scn.load(_write(tmp_path, SHORT))
-    for change, needle in [({"fmi_version": "4.0"}, "simulation.fmi_version: expected one of '2.0', '3.0'"),
-                           ({"source": "guessed"}, "building.source: expected one of"),
-                           ({"tmd_floor": 3.5}, "tmd.floor: expected an integer floor"),
-                           ({"controllers": ()}, "controllers: expected a non-empty tuple"),
-                           ({"load": {"kind": "white_noise"}}, "load: expected a load kind"),
-                           ({"warmup": "auto"}, "simulation.warmup: expected None"),
-                           ({"dt": 0.03}, "simulation.duration: expected a multiple of simulation.dt = 0.03 s")]:
-        with pytest.raises(ScenarioError, match=needle):
-            sc.replace(**change)
-    with pytest.raises(ScenarioError, match="training.duration: expected a multiple of simulation.dt"):
-        scn.Scenario(name="x", load=sc.load, controllers=scn.load("benchmark76-acrosswind").controllers,
-                     duration=20.0, warmup=0.0, training=scn.TrainingSpec(duration=600.005))
-
-
-@pytest.mark.parametrize("text, needle", [
-    ('name = "t"\nseed = 99999999999999999999\n', "seed: expected a 64-bit integer (TOML), got 99999999999999999999"),
-    ('name = "t"\n[load]\nkind = ["along_wind"]\n', "load.kind: expected a string"),
-    (SHORT + '[[controllers]]\nkind = {a = 1}\n', "controllers[1].kind: expected a string"),
-    (SHORT.replace("duration = 20.0", "duration = 1e308"), "simulation"),
-])
-def test_loader_type_defects_are_scenario_errors(text, needle):
-    # each was a TypeError or OverflowError out of the loader (found by tests/test_scenarios_fuzz.py)
-    with pytest.raises(ScenarioError, match=needle.replace("[", r"\[").replace("(", r"\(").replace(")", r"\)")):
-        scn.parse(text)
 
 
 # --------------------------------------------------------------------------- the console script
@@ -275,50 +203,6 @@ def test_console_script_bad_input_is_one_line_and_exit_2(tmp_path):
     assert r.stderr.strip().count("\n") == 0 and "expected UTF-8 text" in r.stderr
 
 
-@pytest.mark.slow
-def test_memory_estimate_channels_match_a_real_run(tmp_path, monkeypatch):
-    from scenarios import run
-
-    widths = []
-
-    class Spy(run.Master):  # the master of every run, recording what each run keeps
-        def run(self, *a, **k):
-            rec = super().run(*a, **k)
-            widths.append((len(rec), 1 + sum(v.shape[1] if v.ndim == 2 else 1 for v in rec.signals.values())))
-            return rec
-
-    monkeypatch.setattr(run, "Master", Spy)
-    sc = scn.load(_write(tmp_path, SHORT)).replace(duration=2.0, skip=0.0)
-    run.run_scenario(sc, tmp_path / "out", figures=False, rrd=False)
-    # rows and channels (time included) of the uncontrolled run and the passive TMD run, as the estimate counts
-    assert widths == [(201, scn._CHANNELS["uncontrolled"]), (201, scn._CHANNELS["tmd"])]
-
-    def stop(*_a, **_k):
-        raise RuntimeError("training recorded; the identification is not needed here")
-
-    monkeypatch.setattr(run, "train_sde", stop)
-    with pytest.raises(RuntimeError, match="training recorded"):
-        run.run_scenario(scn.load(_write(tmp_path, PAPER)), tmp_path / "out2", figures=False, rrd=False)
-    assert widths[-1] == (6001, scn._CHANNELS["training"])  # 60 s at 0.01 s after no warm-up
-
-
-def test_a_load_kind_time_grid_check_runs_at_construction(tmp_path):
-    from dataclasses import dataclass
-
-    from scenarios.loads import LOAD_KINDS
-
-    @dataclass(frozen=True)
-    class Picky(LOAD_KINDS["white_noise"]):  # a kind whose band needs dt <= 0.005 s
-        def check_grid(self, *, dt, duration):
-            if dt > 0.005:
-                raise ScenarioError(f"load.cutoff: expected at most the Nyquist frequency of dt, got dt = {dt:g} s")
-
-    sc = scn.load(_write(tmp_path, SHORT))
-    with pytest.raises(ScenarioError, match="load.cutoff: expected at most the Nyquist frequency of dt"):
-        sc.replace(load=Picky(intensity=1e5))
-    assert sc.replace(load=Picky(intensity=1e5), dt=0.005).dt == 0.005
-
-
 @pytest.mark.parametrize("load, needle", [
     ('kind = "across_wind"\ncutoff_frequency = 4.0', "load.cutoff_frequency: expected at most the Nyquist"),
     ('kind = "white_noise"\nintensity = 1e5\ncutoff = 2.5', "load.cutoff: expected a band limit below the Nyquist"),
@@ -327,6 +211,63 @@ def test_a_band_limit_above_nyquist_exits_2_before_anything_is_built(tmp_path, c
     """At dt = 0.2 s the Nyquist frequency is 2.5 Hz: the load kind's check runs when the scenario is made
     (it used to fire after the FMU build, exit 1 after 7 s)."""
     text = MINIMAL.replace('kind = "along_wind"\nmean_speed = 12.0', load)
-    assert main(["run", str(_write(tmp_path, text)), "--out", str(tmp_path / "o"), "--dt", "0.2"]) == 2
+    assert main(["run", str(write_scenario(tmp_path, text)), "--out", str(tmp_path / "o"), "--dt", "0.2"]) == 2
     err = capsys.readouterr().err.strip()
     assert needle in err and len(err.splitlines()) == 1, err
+
+
+# an existing folder in which no file can be created, even by root (permission bits do not stop root)
+UNWRITABLE = Path("/proc/self")
+
+
+def _the_line(capsys, *needles: str) -> str:
+    """The one line on stderr (no traceback) holding every needle (an interrupt line has no ``error:``)."""
+    err = capsys.readouterr().err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    for n in needles:
+        assert n in lines[0], err
+    return lines[0]
+
+
+# --------------------------------------------------------------------------- Ctrl-C before the run
+def test_ctrl_c_while_the_scenario_is_read_is_one_line_and_exit_130(tmp_path, capsys, monkeypatch, nothing_built):
+    def interrupted(_name):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(scn, "load", interrupted)  # cli._cmd_run imports it when it runs
+    out = tmp_path / "out"
+    assert main(["run", str(write_scenario(tmp_path, MINIMAL)), "--out", str(out)]) == 130
+    _the_line(capsys, "masmpc run: interrupted")
+    assert not out.exists()  # interrupted before the folder was made
+
+
+def test_ctrl_c_in_the_model_command_is_one_line_and_exit_130(capsys, monkeypatch):
+    from scenarios import cli
+
+    def interrupted():
+        raise KeyboardInterrupt
+
+    monkeypatch.setitem(cli.MODELS, "benchmark76", interrupted)
+    assert main(["model", "benchmark76"]) == 130
+    _the_line(capsys, "masmpc model: interrupted")
+
+
+# --------------------------------------------------------------------------- arithmetic failures in a run
+def test_an_overflow_inside_a_run_is_one_line_exit_1_and_marked_failed(tmp_path, capsys, monkeypatch):
+    def overflow(_sc):  # what the along-wind load does with mean_speed = 1e300 (friction velocity squared)
+        raise OverflowError(34, "Numerical result out of range")
+
+    monkeypatch.setattr(run_module, "build_building", overflow)
+    out = tmp_path / "out"
+    assert main(["run", str(write_scenario(tmp_path, MINIMAL)), "--out", str(out)]) == 1
+    _the_line(capsys, "masmpc run: error: OverflowError:", "Numerical result out of range")
+    assert read_manifest(out).status.startswith("failed: OverflowError")
+
+
+# --------------------------------------------------------------------------- an unwritable existing folder
+@pytest.mark.skipif(not UNWRITABLE.is_dir(), reason="needs /proc")
+def test_out_on_an_existing_folder_without_write_access_exits_2(tmp_path, capsys, nothing_built):
+    # a read-only existing folder, in a form that also holds as root
+    assert main(["run", str(write_scenario(tmp_path, MINIMAL)), "--out", str(UNWRITABLE)]) == 2
+    _the_line(capsys, f"masmpc run: error: --out: cannot write to {UNWRITABLE}")

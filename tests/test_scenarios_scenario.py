@@ -1,0 +1,76 @@
+"""scenarios.Scenario built in Python or parsed: the same checks as a file (types, the time grid of a load kind),
+and the memory estimate that refuses a run the machine cannot hold."""
+
+
+import pytest
+from scenario_testlib import MINIMAL, write_scenario
+
+from scenarios import scenario as scn
+from scenarios.errors import ScenarioError
+
+
+def test_memory_estimate_counts_every_recorded_array(monkeypatch):
+    sc = scn.load("benchmark76-acrosswind")
+    # 480 s (300 s automatic warm-up bound + 180 s) at 0.01 s: 48,001 rows x (153 uncontrolled + 5 x 158 TMD
+    # runs + 76 load forces); training 900 s: 90,001 rows x (6 + 76); 8 bytes each
+    expect = 8 * (48_001 * (153 + 5 * 158 + 76) + 90_001 * (6 + 76))
+    assert sc.memory_estimate == expect
+    seismic = scn.load("benchmark76-seismic")
+    assert seismic.warmup is None  # an earthquake starts from rest: no warm-up counted, one load column
+    n = round(seismic.duration / seismic.dt) + 1
+    assert seismic.memory_estimate > 8 * n * (153 + len(seismic.controllers) * 158 + 1)  # plus its training run
+    # the limit is the available memory at construction: a small machine refuses the shipped scenario
+    # (450,344,808 bytes = 429.5 MiB)
+    monkeypatch.setattr(scn, "available_memory", lambda: 100 * 2**20)
+    with pytest.raises(ScenarioError, match=r"would keep 429.5 MiB .* the 100 MiB of memory available"):
+        scn.load("benchmark76-acrosswind")
+    with pytest.raises(ScenarioError, match="would keep"):
+        sc.replace(seed=1)  # replace() and with_keys() check it too
+    monkeypatch.setattr(scn, "available_memory", lambda: None)  # not reported: 8 GiB assumed, said so
+    with pytest.raises(ScenarioError, match=r"training.duration: .* 8 GiB \(the system does not report"):
+        sc.with_keys({"training.duration": 1e6})
+
+
+def test_scenario_built_in_python_is_checked_like_a_file(tmp_path):
+    sc = scn.load(write_scenario(tmp_path, MINIMAL))
+    for change, needle in [({"fmi_version": "4.0"}, "simulation.fmi_version: expected one of '2.0', '3.0'"),
+                           ({"source": "guessed"}, "building.source: expected one of"),
+                           ({"tmd_floor": 3.5}, "tmd.floor: expected an integer floor"),
+                           ({"controllers": ()}, "controllers: expected a non-empty tuple"),
+                           ({"load": {"kind": "white_noise"}}, "load: expected a load kind"),
+                           ({"warmup": "auto"}, "simulation.warmup: expected None"),
+                           ({"dt": 0.03}, "simulation.duration: expected a multiple of simulation.dt = 0.03 s")]:
+        with pytest.raises(ScenarioError, match=needle):
+            sc.replace(**change)
+    with pytest.raises(ScenarioError, match="training.duration: expected a multiple of simulation.dt"):
+        scn.Scenario(name="x", load=sc.load, controllers=scn.load("benchmark76-acrosswind").controllers,
+                     duration=20.0, warmup=0.0, training=scn.TrainingSpec(duration=600.005))
+
+
+@pytest.mark.parametrize("text, needle", [
+    ('name = "t"\nseed = 99999999999999999999\n', "seed: expected a 64-bit integer (TOML), got 99999999999999999999"),
+    ('name = "t"\n[load]\nkind = ["along_wind"]\n', "load.kind: expected a string"),
+    (MINIMAL + '[[controllers]]\nkind = {a = 1}\n', "controllers[1].kind: expected a string"),
+    (MINIMAL.replace("duration = 20.0", "duration = 1e308"), "simulation"),
+])
+def test_loader_type_defects_are_scenario_errors(text, needle):
+    # each was a TypeError or OverflowError out of the loader (found by tests/test_scenarios_fuzz.py)
+    with pytest.raises(ScenarioError, match=needle.replace("[", r"\[").replace("(", r"\(").replace(")", r"\)")):
+        scn.parse(text)
+
+
+def test_a_load_kind_time_grid_check_runs_at_construction(tmp_path):
+    from dataclasses import dataclass
+
+    from scenarios.loads import LOAD_KINDS
+
+    @dataclass(frozen=True)
+    class Picky(LOAD_KINDS["white_noise"]):  # a kind whose band needs dt <= 0.005 s
+        def check_grid(self, *, dt, duration):
+            if dt > 0.005:
+                raise ScenarioError(f"load.cutoff: expected at most the Nyquist frequency of dt, got dt = {dt:g} s")
+
+    sc = scn.load(write_scenario(tmp_path, MINIMAL))
+    with pytest.raises(ScenarioError, match="load.cutoff: expected at most the Nyquist frequency of dt"):
+        sc.replace(load=Picky(intensity=1e5))
+    assert sc.replace(load=Picky(intensity=1e5), dt=0.005).dt == 0.005
