@@ -1,4 +1,4 @@
-"""Shared fixtures: the benchmark models are built once per session (about 50 ms each)."""
+"""Shared fixtures: the benchmark models are built once per session, the C test FMUs on first use."""
 
 import numpy as np
 import pytest
@@ -37,3 +37,24 @@ def nothing_built(monkeypatch):
     monkeypatch.setattr(structures.benchmark76, "building", refuse)
     monkeypatch.setattr(structures.benchmark76, "with_tmd", refuse)
     monkeypatch.setattr(fmu, "export_plant", refuse)
+
+
+class _BuiltFMUs(dict):
+    """``c_fmus[name, fmi_version]``: the C test FMU ``name`` of ``tests/fmu_sources/``, built on first use."""
+
+    def __init__(self, directory):
+        super().__init__()
+        self.directory = directory
+
+    def __missing__(self, key):
+        from fmu_testlib import build_test_fmu
+
+        name, fmi_version = key
+        path = self[key] = build_test_fmu(name, self.directory, fmi_version=fmi_version)
+        return path
+
+
+@pytest.fixture(scope="session")
+def c_fmus(tmp_path_factory) -> _BuiltFMUs:
+    """The small C test FMUs (``tests/fmu_testlib.py``), each built once per session when a test first asks."""
+    return _BuiltFMUs(tmp_path_factory.mktemp("c_fmus"))
