@@ -2,6 +2,8 @@
 
 from pathlib import Path
 
+from scenarios import scenario as scn
+
 # the smallest runnable scenario: 20 s of along-wind load, passive TMD only, no warm-up
 MINIMAL = """
 name = "t"
@@ -64,3 +66,11 @@ def write_scenario(tmp_path: Path, text: str, name: str = "s.toml") -> Path:
     path = tmp_path / name
     path.write_text(text)
     return path
+
+
+def short_scenario(name: str = "benchmark76-acrosswind", **changes) -> scn.Scenario:
+    """The shipped scenario ``name`` shortened: 30 s of warm-up, 20 s evaluated, a 200 s training run
+    (5 s windows, predictor orders 10..20); ``changes`` go to :meth:`Scenario.replace`."""
+    sc = scn.load(name)
+    tr = scn.TrainingSpec(duration=200.0, window=5.0, skip=5.0, min_order=10, max_order=20)
+    return sc.replace(duration=20.0, warmup=30.0, training=tr, **changes)

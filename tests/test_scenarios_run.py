@@ -1,16 +1,11 @@
 """Scenario files and the main job (scenarios.scenario, scenarios.run, ``masmpc run``)."""
 
-import json
 
-import numpy as np
 import pytest
 from scenario_testlib import MINIMAL
 
 from scenarios import ScenarioError
 from scenarios import scenario as scn
-from scenarios.cli import main
-from scenarios.report import read_rrd_entities
-from scenarios.run import run_scenario
 
 
 def test_shipped_scenarios_load_with_their_values():
@@ -77,123 +72,6 @@ def test_bad_scenarios_are_rejected(edit, match):
 def test_unknown_scenario_name_suggests_a_shipped_one():
     with pytest.raises(ScenarioError, match=r"did you mean 'benchmark76-wind'"):
         scn.load("benchmark76-wnd")
-
-
-def _short(name="benchmark76-acrosswind", **kw):
-    sc = scn.load(name)
-    tr = scn.TrainingSpec(duration=200.0, window=5.0, skip=5.0, min_order=10, max_order=20)
-    return sc.replace(duration=20.0, warmup=30.0, training=tr, **kw)
-
-
-@pytest.mark.slow
-def test_main_job_end_to_end(tmp_path):
-    sc = _short()
-    res = run_scenario(sc, tmp_path, log=None)
-    assert not res.errors
-    labels = {"passive", "groundhook", "lq", "smpc", "clipped_lqg"}
-    assert set(res.responses) == labels | {"uncontrolled"} and set(res.criteria) == labels
-    n = int(round(20.0 / 0.01)) + 1
-    assert all(r.displacement.shape == (n, 76) for r in res.responses.values())
-    # the evaluation starts after the warm-up: the building is already moving at t = 0
-    assert res.warmup == 30.0 and res.time[0] == pytest.approx(0.0) and res.time[-1] == pytest.approx(20.0)
-    assert np.abs(res.responses["uncontrolled"].displacement[0, 75]) > 1e-4
-    # the tuned TMD must reduce the roof response of the building it was tuned for: J3 < 1
-    assert res.criteria["passive"].J3 < 1.0
-    # the commands stay in the damper's range [0, 3 c_opt]
-    for label in labels - {"passive"}:
-        assert np.all(res.damping[label] >= 0.0) and np.all(res.damping[label] <= 208.6e3)
-    assert len(np.unique(res.damping["groundhook"])) == 2
-    np.testing.assert_allclose(res.damping["passive"], 69530.857, rtol=1e-6)
-    # the predictor was identified and either deployed or replaced by the passive TMD, said so either way
-    assert "predictor" in res.models and res.models["predictor"].fit.order in range(10, 21)
-    assert "rho" in res.info["lq"] or "fallback" in res.info["lq"]
-    # files
-    summary = json.loads((tmp_path / "results.json").read_text())
-    assert set(summary["criteria"]) == labels and summary["warmup_s"] == 30.0
-    assert "J1" in (tmp_path / "criteria.txt").read_text()
-    assert (tmp_path / "predictor.json").is_file() and (tmp_path / "fmu" / "b76_tmd.fmu").is_file()
-    pngs = sorted(p.name for p in (tmp_path / "figures").glob("*.png"))
-    assert pngs == ["criteria.png", "device.png", "profiles.png", "time_histories.png"]
-    rows = read_rrd_entities(res.files["rrd"])
-    # 0.05 s per recorded sample over 20 s: 401 rows per signal; every run has its displacement table
-    for label in labels | {"uncontrolled"}:
-        assert rows[f"/runs/{label}/displacement"] == 401
-    assert rows["/runs/lq/damping"] == 401 and "/runs/uncontrolled/damping" not in rows
-
-
-@pytest.mark.slow
-def test_paper_smpc_identifies_the_tmd_equation(tmp_path):
-    sc = _short("benchmark76-whitenoise")
-    sc = sc.replace(controllers=tuple(c for c in sc.controllers if c.kind == "paper_smpc"))
-    res = run_scenario(sc, tmp_path, write=False)
-    assert not res.errors
-    # the SMPC's SDE has the TMD's physics in its 4th equation: k/m = 491.97 kN/m / 500 t = 0.9839 1/s^2
-    f4 = res.sde.drift_terms[3]
-    assert f4["x1"] == pytest.approx(0.9839, rel=0.05) and f4["x3"] == pytest.approx(-0.9839, rel=0.05)
-    assert f4["x4*u1"] == pytest.approx(-1 / 500e3, rel=0.05)  # the damping departure acting on the TMD
-    assert np.all(res.damping["paper_smpc"] >= 0.0) and np.all(res.damping["paper_smpc"] <= 208.6e3)
-    # the paper's weights are now on the damping scaled by its half-range; R_u = 0 is the old behaviour exactly
-    assert res.info["paper_smpc"]["R_u_physical"] == 0.0 and res.info["paper_smpc"]["R_du_physical"] == 0.0
-
-
-@pytest.mark.slow
-def test_seismic_scenario_reports_seismic_criteria(tmp_path):
-    sc = scn.load("benchmark76-seismic")
-    sc = sc.replace(duration=20.0, controllers=sc.controllers[:2])
-    res = run_scenario(sc, tmp_path, figures=False, rrd=False)
-    assert not res.errors and res.warmup == 0.0
-    # an earthquake from rest: the building starts at rest
-    assert np.all(res.responses["uncontrolled"].displacement[0] == 0.0)
-    s = res.seismic["passive"]
-    d = s.to_dict()
-    assert d and all(np.isfinite(v) for v in d.values() if isinstance(v, float))
-    assert "seismic" in json.loads((tmp_path / "results.json").read_text())
-
-
-@pytest.mark.slow
-def test_a_failing_controller_keeps_what_was_recorded(tmp_path, monkeypatch):
-    from scenarios import controllers
-
-    def explode(self, t):
-        if t > 38.0:  # master time: 30 s of warm-up (passive, the law is not called), then 8 s
-            raise RuntimeError("damper driver lost")
-        return self.c_max
-
-    monkeypatch.setattr(controllers.GroundhookDamping, "command", explode)
-    sc = _short("benchmark76-wind", controllers=scn.load("benchmark76-wind").controllers[:2])
-    res = run_scenario(sc, tmp_path, figures=False, rrd=False)
-    assert set(res.errors) == {"groundhook"} and "damper driver lost" in res.errors["groundhook"]
-    # the run stopped near t = 8 s and keeps its samples up to there; the passive run is complete
-    k = res.responses["groundhook"].displacement.shape[0]
-    assert 790 <= k <= 802
-    assert res.responses["passive"].displacement.shape[0] == 2001
-    assert "groundhook" in res.criteria  # 8 s > skip of 5 s: evaluated on what exists
-    assert "run groundhook failed" in (tmp_path / "criteria.txt").read_text()
-
-
-@pytest.mark.slow
-def test_cli_run_writes_results_and_exit_codes(tmp_path, capsys):
-    path = tmp_path / "s.toml"
-    path.write_text(MINIMAL)
-    assert main(["run", str(path), "--out", str(tmp_path / "out"), "--duration", "10", "--no-rrd"]) == 0
-    out = capsys.readouterr().out
-    assert "criteria against the uncontrolled building (evaluated from t = 5 s to 10 s" in out
-    assert (tmp_path / "out" / "results.json").is_file() and (tmp_path / "out" / "figures").is_dir()
-    assert not (tmp_path / "out" / "t.rrd").exists()
-    assert main(["run", "no-such-scenario"]) == 2
-    assert "expected a shipped name" in capsys.readouterr().err
-
-
-@pytest.mark.slow
-def test_fmi3_fmus_give_the_same_runs_as_fmi2(tmp_path):
-    sc = scn.load("benchmark76-wind")
-    sc = sc.replace(duration=5.0, skip=1.0, warmup=2.0, controllers=sc.controllers[:2])
-    r2 = run_scenario(sc, tmp_path / "fmi2", figures=False, rrd=False)
-    r3 = run_scenario(sc.replace(fmi_version="3.0"), tmp_path / "fmi3", figures=False, rrd=False)
-    for label in ("uncontrolled", "passive", "groundhook"):
-        x2, x3 = r2.responses[label].displacement, r3.responses[label].displacement
-        # one generated C core behind both FMI wrappers: identical arithmetic
-        np.testing.assert_array_equal(x2, x3)
 
 
 def test_with_keys_edits_the_scenario_table_like_a_file():

@@ -27,3 +27,10 @@ def pytest_collection_modifyitems(config, items):
     for item in items:
         if _HERE in Path(str(item.fspath)).resolve().parents:
             item.add_marker(pytest.mark.acceptance)
+
+
+@pytest.fixture(scope="session")
+def fmu_cache(tmp_path_factory):
+    """One plant-FMU cache for the acceptance runs (``run_scenario(..., fmu_cache=...)``): each building, step
+    and FMI version is exported once per session instead of once per run."""
+    return tmp_path_factory.mktemp("fmu_cache")
