@@ -1,15 +1,10 @@
-"""README's Python examples run as written (a stale example is a bug)."""
+"""README's quickstart holds exactly its two commands (its Python examples run in
+``tests/acceptance/test_readme_examples.py``)."""
 
 import re
 from pathlib import Path
 
-import pytest
-
 README = Path(__file__).resolve().parents[1] / "README.md"
-
-
-def _python_blocks() -> list[str]:
-    return re.findall(r"```python\n(.*?)```", README.read_text(), flags=re.S)
 
 
 def test_readme_has_two_quickstart_commands():
@@ -20,11 +15,3 @@ def test_readme_has_two_quickstart_commands():
         "pip install -e . && masmpc run benchmark76-acrosswind",
         "pip install -e '.[test]' && pytest -q",
     ]
-
-
-@pytest.mark.slow
-def test_readme_python_examples_run(tmp_path, monkeypatch):
-    monkeypatch.chdir(tmp_path)  # examples that write files write them here
-    namespace: dict = {}
-    for block in _python_blocks():  # the blocks build on each other, in order
-        exec(compile(block, str(README), "exec"), namespace)
