@@ -3,48 +3,33 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
 import pytest
-from tower20_scenario import tower20_text
+from tower20_scenario import TOWER_SCENARIO, builder_tower, tower20_text, tower_columns, tower_scenario
 
 import scenarios as scn
 import structures as st
 from scenarios.buildings import Benchmark76, FloorTable, Matrices, parse_building, parse_tmd
 from scenarios.criteria_floors import CriteriaFloors
 from scenarios.errors import ScenarioError
-from scenarios.run import build_building, draw_load
+from scenarios.run import build_building
 
 DATA = Path(__file__).parent / "data"
 TOWER = DATA / "tower20.csv"
 SHEAR = DATA / "tower20_shear.csv"
 
 
-def _tower_columns():
-    """tower20.csv read independently of the package (numpy), SI units."""
-    lines = [ln for ln in TOWER.read_text().splitlines() if ln and not ln.startswith("#")]
-    head = lines[0].split(",")
-    a = np.array([[float(v) for v in ln.split(",")] for ln in lines[1:]])
-    col = lambda name: a[:, head.index(name)]  # noqa: E731
-    return col("storey_height_m"), col("floor_mass_kg"), col("EI_Nm2"), col("mass_per_length_kg_per_m")
-
-
-def _builder_tower(zeta=0.02):
-    h, m, ei, mb = _tower_columns()
-    return st.cantilever(h, ei, mb, m, damping=st.ModalDamping([zeta]))
-
-
 # --------------------------------------------------------------------------- floor tables
 def test_floor_table_is_the_cantilever_builders_model():
     kind = parse_building({"kind": "floor_table", "file": "tower20.csv", "damping_ratios": [0.02]}, base_dir=DATA)
     assert isinstance(kind, FloorTable) and kind.builder == "cantilever" and kind.n_floors == 20
-    ref, got = _builder_tower(), kind.model()
+    ref, got = builder_tower(), kind.model()
     for name in "MKC":  # the same builder on the same numbers: bit-identical
         np.testing.assert_array_equal(getattr(got, name), getattr(ref, name))
     np.testing.assert_array_equal(got.frequencies_hz(), ref.frequencies_hz())
-    np.testing.assert_allclose(kind.floor_elevations, np.cumsum(_tower_columns()[0]), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(kind.floor_elevations, np.cumsum(tower_columns()[0]), rtol=0, atol=1e-12)
     assert kind.floor_names == tuple(str(i) for i in range(1, 21))
     assert 0.3 < ref.frequencies_hz(1)[0] < 0.6  # a tall-building first mode (0.45 Hz), not a unit mix-up
 
@@ -60,7 +45,7 @@ def test_shear_table_in_tonnes_and_kn_is_the_shear_builders_model_in_si():
 
 
 def test_rayleigh_pairs_give_their_ratios_at_their_frequencies():
-    f = _builder_tower().frequencies_hz(3)
+    f = builder_tower().frequencies_hz(3)
     kind = parse_building({"kind": "floor_table", "file": str(TOWER),
                            "rayleigh": [[float(f[0]), 0.02], [float(f[2]), 0.03]]})
     z = kind.model().damping_ratios(3)
@@ -88,8 +73,8 @@ def test_benchmark_matrices_file_equals_the_published_benchmark():
 
 
 def test_npz_in_si_with_modal_damping_equals_the_floor_table(tmp_path):
-    ref = _builder_tower()
-    np.savez(tmp_path / "tower.npz", M=ref.M, K=ref.K, z=np.cumsum(_tower_columns()[0]))
+    ref = builder_tower()
+    np.savez(tmp_path / "tower.npz", M=ref.M, K=ref.K, z=np.cumsum(tower_columns()[0]))
     kind = parse_building({"kind": "matrices", "file": "tower.npz", "units": "SI", "elevations": "z",
                            "damping_ratios": [0.02], "dof_labels": [f"L{i}" for i in range(1, 21)]},
                           base_dir=tmp_path)
@@ -200,17 +185,6 @@ def test_missing_matrices_file_and_suffix_are_refused(tmp_path):
 
 
 # --------------------------------------------------------------------------- scenarios with a building and a TMD
-TOWER_SCENARIO = tower20_text(name="tower20", duration=60.0, warmup=20.0, tail="""[[controllers]]
-kind = "passive"
-[[controllers]]
-kind = "groundhook"
-""")
-
-
-def _scenario(text=TOWER_SCENARIO, folder=DATA):
-    return scn.scenario.parse(text, path=folder / "tower20.toml")
-
-
 @pytest.mark.parametrize("edit, match", [
     (("[tmd]\n", "[tmd]\nfloor = 21\n"), r"tmd.floor: expected a floor 1..20 \(the building has 20 floors\), got 21"),
     (("[tmd]\n", "[tmd]\nfloor = 0\n"), r"tmd.floor: expected an integer floor >= 1, got 0"),
@@ -226,11 +200,11 @@ def _scenario(text=TOWER_SCENARIO, folder=DATA):
 ])
 def test_bad_tmd_and_building_keys_are_refused(edit, match):
     with pytest.raises(ScenarioError, match=match):
-        _scenario(TOWER_SCENARIO.replace(*edit))
+        tower_scenario(TOWER_SCENARIO.replace(*edit))
 
 
 def test_tmd_defaults_follow_the_building_and_its_floor_names():
-    sc = _scenario()
+    sc = tower_scenario()
     assert sc.tmd_floor == 20 and sc.n_floors == 20 and sc.source is None
     assert sc.sensor_names == ("x_20", "v_20", "x_tmd", "v_tmd")
     moved = sc.with_keys({"tmd.floor": 15})
@@ -276,71 +250,20 @@ def test_kinds_listing_names_the_building_kinds_their_keys_and_the_tmd_keys():
 
 
 # --------------------------------------------------------------------------- end to end
-@pytest.fixture(scope="module")
-def tower_runs(tmp_path_factory):
-    """The tower scenario run with its TMD on the top floor (default) and on floor 15 (one FMU cache: the bare
-    building's FMU is exported once)."""
-    cache = tmp_path_factory.mktemp("fmu")
-    out = {}
-    for floor in (20, 15):
-        sc = _scenario() if floor == 20 else _scenario().with_keys({"tmd.floor": 15})
-        folder = tmp_path_factory.mktemp(f"tower_{floor}")
-        out[floor] = (sc, scn.run_scenario(sc, folder, fmu_cache=cache, figures=floor == 20, rrd=floor == 20), folder)
-    return out
-
-
-@pytest.mark.slow  # two runs with their FMU exports: about 10 s on an idle core
-@pytest.mark.parametrize("floor", [20, 15])
-def test_tower_from_a_floor_table_runs_end_to_end(tower_runs, floor):
-    sc, res, folder = tower_runs[floor]
-    assert not res.errors and set(res.criteria) == {"passive", "groundhook"}
-    ref = _builder_tower()
-    b = build_building(sc)
-    # the model the run exported is the builder's: same frequencies (bit-identical: same builder, same numbers)
-    np.testing.assert_array_equal(b.bare_model.frequencies_hz(), ref.frequencies_hz())
-    # its TMD is SemiActiveTMD.tuned on the builder's model at that floor, with mass_ratio = 0.02 of the modal mass
-    modal = float(ref.modal_masses(1, dof=floor)[0])
-    tuned = st.SemiActiveTMD.tuned(ref, mass=0.02 * modal, dof=floor)
-    dev = b.model.tmd.device
-    assert (dev.mass, dev.stiffness, dev.damping, dev.c_max) == (tuned.mass, tuned.stiffness, tuned.damping,
-                                                                   tuned.c_max)
-    assert dev.tuning.mass_ratio == pytest.approx(0.02, rel=1e-12)  # mu = (0.02 m_modal) / m_modal, round-off
-    assert b.model.tmd.floor_index == floor - 1 and sc.sensor_names[0] == f"x_{floor}"
-    # the passive run applied that damping at every step
-    np.testing.assert_allclose(res.damping["passive"], tuned.damping, rtol=1e-12)
-    # the load had the tower's 20 floors
-    assert draw_load(sc, b, 1.0, 0).force.shape[1] == 20
-    # the criteria are on its floors: 20-floor tables, the generic floor sets, finite values
-    for label, crit in res.criteria.items():
-        assert crit.floors == CriteriaFloors.generic(20)
-        assert crit.rms_displacement.shape == (20,) and crit.peak_acceleration_uncontrolled.shape == (20,)
-        vals = [v for v in crit.criteria.values() if v is not None]
-        assert len(vals) == 12 and np.all(np.isfinite(vals)), label
-    p = res.criteria["passive"]
-    # the passive TMD (2 % of the modal mass, Den Hartog) lowers the RMS displacement of its own floor: the
-    # first mode dominates the along-wind response of this tower (measured 0.92 at floor 20 on this seed; the
-    # check holds with a wide margin on the deterministic draw of seed 7)
-    assert p.rms_displacement[floor - 1] < p.rms_displacement_uncontrolled[floor - 1]
-    summary = json.loads((folder / "results.json").read_text())
-    assert summary["criteria"]["passive"]["floors"] == list(range(1, 21))
-    if floor == 20:
-        assert {f.name for f in (folder / "figures").iterdir()} >= {"profiles.png", "time_histories.png"}
-        assert (folder / "tower20.rrd").is_file()
-        assert "floors 1..20 / uncontrolled floor 20" in (folder / "criteria.txt").read_text()
 
 
 def test_plant_fmus_are_named_after_the_building():
     from scenarios.buildings.base import fmu_stem
     from scenarios.run import fmu_cache_key, plant_fmu_names
 
-    assert plant_fmu_names(_scenario()) == {"tmd": "tower20_tmd", "bare": "tower20_bare"}  # the floor table's name
+    assert plant_fmu_names(tower_scenario()) == {"tmd": "tower20_tmd", "bare": "tower20_bare"}  # the floor table's name
     assert plant_fmu_names(scn.load("benchmark76-wind")) == {"tmd": "b76_tmd", "bare": "b76_bare"}
-    assert fmu_cache_key(_scenario(), "bare")["model"] == "tower20_bare"
+    assert fmu_cache_key(tower_scenario(), "bare")["model"] == "tower20_bare"
     # a C identifier whatever the file is called
     assert fmu_stem("20-storey tower (v2)") == "b_20_storey_tower__v2_"
     assert fmu_stem("x" * 60) == "x" * 40
     with pytest.raises(ScenarioError, match=r"fmu_cache_key: which must be 'tmd' or 'bare', got 'b76_tmd'"):
-        fmu_cache_key(_scenario(), "b76_tmd")
+        fmu_cache_key(tower_scenario(), "b76_tmd")
 
 
 def test_run_json_records_the_building_file_and_its_digest(tmp_path):
