@@ -4,6 +4,9 @@ from pathlib import Path
 
 from scenarios import scenario as scn
 
+# N s/m, the tuned (Den Hartog) damping of the benchmark's 500 t TMD, to the 8 digits the tests compare
+C_NOMINAL = 69530.857
+
 # the smallest runnable scenario: 20 s of along-wind load, passive TMD only, no warm-up
 MINIMAL = """
 name = "t"
