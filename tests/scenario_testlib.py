@@ -77,3 +77,25 @@ def short_scenario(name: str = "benchmark76-acrosswind", **changes) -> scn.Scena
     sc = scn.load(name)
     tr = scn.TrainingSpec(duration=200.0, window=5.0, skip=5.0, min_order=10, max_order=20)
     return sc.replace(duration=20.0, warmup=30.0, training=tr, **changes)
+
+
+def write_small_recording(folder: Path) -> Path:
+    """Write a small rerun recording ``folder / "t.rrd"`` (one run, 20 samples, like a run's output); return
+    ``folder``."""
+    import numpy as np
+
+    from scenarios.report import RunRecord, write_rrd
+
+    t = np.arange(20) * 0.05
+    x = np.outer(np.sin(t), np.linspace(0.0, 0.1, 76))
+    write_rrd(folder / "t.rrd", [RunRecord(label="uncontrolled", time=t, displacement=x, acceleration=-x)])
+    return folder
+
+
+def free_port() -> int:
+    """A TCP port on 127.0.0.1 that was free a moment ago."""
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]

@@ -138,7 +138,7 @@ def test_modal_plant_matches_numpy_with_ground_feedthrough(modal, rng):
 
 
 # one FMI version in the fast set (the C core is shared; each build of the 76-DOF FMU takes ~2 s of gcc)
-@pytest.mark.parametrize("version", [pytest.param("2.0", marks=pytest.mark.slow), "3.0"],
+@pytest.mark.parametrize("version", ["2.0", "3.0"],
                          ids=lambda v: f"fmi{v[0]}")
 def test_plant_without_tmd_takes_the_ground_acceleration(version, b76, tmp_path, rng):
     plant = b76.plant()
@@ -151,7 +151,6 @@ def test_plant_without_tmd_takes_the_ground_acceleration(version, b76, tmp_path,
     assert worst["x_76"] < 1e-12, worst
 
 
-@pytest.mark.slow
 def test_both_implementations_are_near_extended_precision(built, b76_plant, rng):
     """Backs ACC_TOL: numpy and the FMU against the same stepper run in np.longdouble (80-bit)."""
     plant, n = b76_plant, 500

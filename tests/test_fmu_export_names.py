@@ -190,7 +190,7 @@ def test_export_to_a_read_only_place_names_the_destination_not_a_temp_file(tmp_p
 # ------------------------------------------------------------------------------------------ scenario names
 
 
-# ------------------------------------------------------------------------------------------ slow: real FMUs
+# ------------------------------------------------------------------------------------------ real FMUs
 def _check_fmu(path, fmi_version: str, tmp_path) -> None:
     """fmpy validates the FMU and its shipped C compiles with -Wall -Werror (syntax only)."""
     from fmpy.validation import validate_fmu

@@ -31,7 +31,6 @@ def b76_fmu(tmp_path_factory, b76_plant):
                         model_identifier="b76")
 
 
-@pytest.mark.slow
 def test_master_runs_exported_benchmark_like_numpy(b76_fmu, b76_plant, rng):
     n = 2000  # 20 s
     w = 1e5 * rng.standard_normal((n + 1, 76))

@@ -65,7 +65,6 @@ def _check_constant_diffusion(sde, sigma2, rtol=0.10):
             assert terms == {}
 
 
-@pytest.mark.slow
 def test_lotka_volterra_noise_free(lv):
     s, _, sde = lv
     # all LV coefficients within 2 %: their posterior std are 0.1-1 %, so 3 std never exceeds 2 % here
@@ -74,7 +73,6 @@ def test_lotka_volterra_noise_free(lv):
     assert np.nanmax(sde.rhat_max) < 1.1
 
 
-@pytest.mark.slow
 def test_lorenz_noise_free(lorenz):
     s, _, sde = lorenz
     # 5 % from the issue; the x2 coefficient of equation 2 (-1) has a posterior std of ~7 % with this data,
@@ -84,7 +82,6 @@ def test_lorenz_noise_free(lorenz):
     assert sde.timings["total"] > 0 and set(sde.timings) >= {"library", "statistics", "sampling"}
 
 
-@pytest.mark.slow
 def test_lorenz_coefficients_equal_least_squares_on_the_true_support(lorenz):
     """Selecting among 84 candidates costs no accuracy: the posterior means equal the least-squares fit on
     the true support (the maximum-likelihood estimate of Euler-Maruyama data, so no estimator does better
@@ -111,7 +108,6 @@ def test_lorenz_coefficients_equal_least_squares_on_the_true_support(lorenz):
         np.testing.assert_allclose(sde.drift_std[i, idx], se, rtol=0.10)
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("name", ["lotka_volterra", "lorenz"])
 def test_control_terms_are_learned(name):
     s, x, u = _data(name, probe=True)
@@ -155,7 +151,6 @@ def test_noise_aware_estimator_on_the_true_support(lv_noisy):
             assert sde.drift_terms[eq][name] == pytest.approx(s.true_drift[eq][name], rel=0.10)
 
 
-@pytest.mark.slow
 def test_lotka_volterra_with_5_percent_measurement_noise(lv_noisy):
     """The issue's requirement: at 5 % noise, the full degree-6 library gives the true support, coefficients
     within 10 % (measured errors 0.1-0.2 % on this draw). The data (one initial state) leave little margin:
@@ -289,7 +284,6 @@ def test_identify_errors(x, kwargs, match):
         identify_sde(x, dt, **args)
 
 
-@pytest.mark.slow
 def test_lotka_volterra_5_percent_noise_from_spread_initial_states():
     """Training paths from initial states spread +-20 % around Table 1's widen the thin tube of the
     paper's design; then 5 % noise leaves a clear margin (measured over 5 draws: true support in 5,

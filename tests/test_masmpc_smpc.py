@@ -321,7 +321,6 @@ def _lv_controller(sde, **kw):
                 state_bounds=([-np.inf, 10.0], [np.inf, np.inf]), rng=0, **kw)
 
 
-@pytest.mark.slow
 def test_lotka_volterra_is_stabilised_by_the_identified_model(lv_identified):
     s, sde = lv_identified
     res = run_closed_loop(s, _lv_controller(sde), x0=s.x0, n_steps=200, reference=LV_REF, substeps=100, rng=1)
@@ -337,7 +336,6 @@ def test_lotka_volterra_is_stabilised_by_the_identified_model(lv_identified):
     assert res.x_fine[:, 1].min() > 10.0 - 1.0
 
 
-@pytest.mark.slow
 def test_lotka_volterra_with_dead_time_and_set_point_change(lv_identified):
     """The paper's Fig. 7 cases: a 0.5 s dead time, and a change of set point."""
     s, sde = lv_identified
@@ -361,7 +359,6 @@ def test_lotka_volterra_with_dead_time_and_set_point_change(lv_identified):
     assert res.u[-50:].mean() == pytest.approx(-2.0, abs=0.2)
 
 
-@pytest.mark.slow
 def test_lorenz_is_driven_to_a_fixed_point():
     s = systems.lorenz()
     sde = _identified(s, 50.0)

@@ -7,7 +7,6 @@ negative, nan, inf, out-of-range integers, strings, arrays, inline tables, dates
 (typos, or another section's key) and stray table headers.
 """
 
-import time
 from importlib import resources
 
 import numpy as np
@@ -141,15 +140,12 @@ def test_shipped_scenarios_load_unmutated(nothing_built):
 
 
 def test_fuzzed_scenarios_give_a_scenario_or_a_scenario_error(nothing_built):
-    t0 = time.perf_counter()
-    counts = _fuzz(seed=11, n=220)
+    counts = _fuzz(seed=11, n=220)  # nothing_built: loading builds nothing
     # the mutations must exercise both outcomes, else the mutator is too weak or too strong (measured at
     # this seed: about 1 in 6 mutated files still loads)
     assert counts["scenario"] >= 10 and counts["error"] >= 100, counts
-    assert time.perf_counter() - t0 < 20.0  # 0.3 s measured: loading builds nothing (20 s: a loaded machine)
 
 
-@pytest.mark.slow
-def test_fuzzed_scenarios_slow_set(nothing_built):
+def test_fuzzed_scenarios_3000_cases(nothing_built):
     counts = _fuzz(seed=2026, n=3000)
     assert counts["scenario"] >= 100 and counts["error"] >= 1500, counts

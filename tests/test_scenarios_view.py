@@ -1,34 +1,22 @@
-"""``masmpc view OUT_DIR [--web]``: the recording found, the viewer command line, the refusals, and (slow) the
-web viewer really served over HTTP and stopped."""
+"""``masmpc view OUT_DIR [--web]``: the recording found, the viewer command line, the refusals (the web viewer
+really served over HTTP is in ``tests/acceptance/test_web_viewer.py``)."""
 
 import json
 import socket
 import urllib.parse
 import urllib.request
 
-import numpy as np
 import pytest
+from scenario_testlib import free_port, write_small_recording
 
 from scenarios import ScenarioError
 from scenarios.cli import main
-from scenarios.report import RunRecord, write_rrd
 from scenarios.view import find_recording, find_rerun, serve_web, view, viewer_command
 
 
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory):
-    """A folder holding a small recording (one run, 20 samples), like a run's output."""
-    folder = tmp_path_factory.mktemp("run")
-    t = np.arange(20) * 0.05
-    x = np.outer(np.sin(t), np.linspace(0.0, 0.1, 76))
-    write_rrd(folder / "t.rrd", [RunRecord(label="uncontrolled", time=t, displacement=x, acceleration=-x)])
-    return folder
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+    return write_small_recording(tmp_path_factory.mktemp("run"))
 
 
 def test_native_command_is_rerun_on_the_file(run_dir):
@@ -97,25 +85,6 @@ def test_cli_refusals_exit_2_with_one_line(tmp_path, run_dir, capsys, monkeypatc
     assert main(["view", str(run_dir), "--web", "--port", "0"]) == 2
 
 
-@pytest.mark.slow
-def test_web_viewer_serves_the_page_and_stops(run_dir):
-    port, grpc = _free_port(), _free_port()
-    with serve_web(run_dir / "t.rrd", port=port, grpc_port=grpc, timeout=30.0) as server:
-        with urllib.request.urlopen(f"http://127.0.0.1:{port}/", timeout=10) as resp:
-            page = resp.read().decode()
-            assert resp.status == 200
-        assert "Rerun" in page and "<html" in page  # rerun's bundled web viewer, not some other server
-        # the gRPC server holding the recording listens too
-        with socket.create_connection(("127.0.0.1", grpc), timeout=5):
-            pass
-        assert server.process.poll() is None
-    # stopped: the process is gone and the port is free again
-    assert server.process.poll() is not None
-    with socket.socket() as s:
-        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-        s.bind(("127.0.0.1", port))
-
-
 @pytest.mark.parametrize("which", ["port", "grpc_port"])
 def test_a_busy_port_is_refused_before_rerun_starts(run_dir, which, monkeypatch):
     def no_spawn(*_a, **_k):
@@ -125,7 +94,7 @@ def test_a_busy_port_is_refused_before_rerun_starts(run_dir, which, monkeypatch)
     with socket.socket() as busy:
         busy.bind(("127.0.0.1", 0))
         busy.listen()
-        ports = {"port": _free_port(), "grpc_port": _free_port(), which: busy.getsockname()[1]}
+        ports = {"port": free_port(), "grpc_port": free_port(), which: busy.getsockname()[1]}
         with pytest.raises(ScenarioError, match=rf"{which}: 127.0.0.1:{ports[which]} is not free \(Address already in "
                                                 rf"use\): pick another with --{which.replace('_', '-')}"):
             serve_web(run_dir / "t.rrd", **ports)

@@ -253,15 +253,11 @@ def test_forces_follow_the_drag_formula():
     np.testing.assert_allclose(r.force - lin.force, k * r.fluctuation**2, rtol=1e-9, atol=1e-6)
 
 
-@pytest.mark.slow
-def test_benchmark_field_generates_in_seconds():
-    import time
-
-    t0 = time.perf_counter()
+def test_benchmark_field_generates_at_full_length():
+    # 900 s at 0.01 s on the 76 floors: the field of a whole training run (its generation time is a figure in
+    # docs/decisions.md, not a claim of the suite)
     loads = benchmark76_loads(WindField(mean_speed=15.0), duration=900.0, dt=0.01, rng=0)
-    elapsed = time.perf_counter() - t0
-    assert loads.speed.shape == (90_000, 76)
-    assert elapsed < 10.0  # measured 0.9-1.8 s on this machine (bench/bench_loads_wind.py); generous for CI
+    assert loads.speed.shape == (90_000, 76) and np.all(np.isfinite(loads.speed))
 
 
 # --------------------------------------------------------------------------- bad inputs

@@ -69,7 +69,6 @@ def test_switching_damping_against_exact_piecewise_reference(b76_plant, rng):
     assert err < 1e-4
 
 
-@pytest.mark.slow
 def test_switching_damping_against_100x_smaller_steps(b76_plant, rng):
     n, seg = 2000, 50  # 20 s (40 switches); the reference takes 200,000 steps
     w = _wind_like(rng, n, 76)
