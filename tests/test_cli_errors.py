@@ -41,7 +41,7 @@ def _one_line(capsys, *needles: str) -> str:
     (["--dt", "0"], "--dt must be a finite number > 0 s, got 0"),
     (["--seed", "-1"], "--seed must be an integer >= 0, got -1"),
     (["--seed", "abc"], "argument --seed: invalid int value: 'abc'"),
-    # a step that does not divide the duration (was a TopologyError after the FMU build)
+    # a step that does not divide the duration: refused before the FMU build
     (["--duration", "10.005"], "simulation.duration: expected a multiple of simulation.dt = 0.01 s, got 10.005"),
     (["--dt", "0.03"], "simulation.duration: expected a multiple of simulation.dt = 0.03 s, got 20"),
     # dt larger than the duration
@@ -69,7 +69,7 @@ def test_auto_warmup_needs_a_step_dividing_one_second(tmp_path, capsys, nothing_
     (("window = 5.0", "window = 5.005"), "training.window: expected a multiple of simulation.dt = 0.01 s"),
     (("skip = 0.0", "skip = 0.0\nprobe_hold = 0.005"), "training.probe_hold: expected at least one step of "
                                                        "simulation.dt = 0.01 s, got 0.005 s"),
-    # a training run that is not a whole number of steps was a TopologyError after the first runs
+    # a training run that is not a whole number of steps: refused before the first run
     (("duration = 60.0", "duration = 60.005"), "training.duration: expected a multiple of simulation.dt"),
 ])
 def test_training_keys_below_the_step_exit_2(tmp_path, capsys, nothing_built, edit, needle):
@@ -84,7 +84,7 @@ def test_training_keys_below_the_step_exit_2(tmp_path, capsys, nothing_built, ed
 # --------------------------------------------------------------------------- the memory estimate
 def test_a_run_that_cannot_fit_in_memory_is_refused_with_the_estimate_and_the_limit(tmp_path, capsys,
                                                                                       nothing_built):
-    # was a MemoryError ("5.53 TiB") after the FMUs were built
+    # refused before the FMUs are built (the recorded arrays would take 5.53 TiB)
     assert main(["run", "benchmark76-acrosswind", "--out", str(tmp_path / "out"), "--duration", "1e7"]) == 2
     line = _one_line(capsys, "simulation.duration: the run would keep", "TiB of recorded arrays",
                      "6 runs of 1,000,030,001 steps at dt = 0.01 s", "of memory available")
@@ -209,7 +209,7 @@ def test_console_script_bad_input_is_one_line_and_exit_2(tmp_path):
 ])
 def test_a_band_limit_above_nyquist_exits_2_before_anything_is_built(tmp_path, capsys, nothing_built, load, needle):
     """At dt = 0.2 s the Nyquist frequency is 2.5 Hz: the load kind's check runs when the scenario is made
-    (it used to fire after the FMU build, exit 1 after 7 s)."""
+    (before anything is built)."""
     text = MINIMAL.replace('kind = "along_wind"\nmean_speed = 12.0', load)
     assert main(["run", str(write_scenario(tmp_path, text)), "--out", str(tmp_path / "o"), "--dt", "0.2"]) == 2
     err = capsys.readouterr().err.strip()

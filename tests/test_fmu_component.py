@@ -26,7 +26,7 @@ def test_each_fmu_log_reaches_its_own_component(c_fmus, version):
 
 @pytest.mark.parametrize("version", VERSIONS)
 def test_a_failing_fmu_error_carries_its_own_last_log_messages(c_fmus, version):
-    # the failing FMU is added first: before the fix every message went to the component added last
+    # the failing FMU is added first: its messages reach it, not the component added last
     m = Master(0.01)
     m.add(FMUComponent("b", c_fmus["chatter", version], parameters={"tag": 2, "fail_at": 0.03}))
     m.add(FMUComponent("a", c_fmus["chatter", version], parameters={"tag": 1}))

@@ -17,7 +17,7 @@ from masmpc import SMPC, ControlError
     (2, {"du_bounds": ([-0.1, -0.2], [0.1, -0.2])}, r"du_bounds: .*at index 1"),
 ], ids=["fixed", "fixed-second", "plus-inf", "minus-inf", "du-zero", "du-fixed-second"])
 def test_smpc_bounds_without_room_are_refused_at_construction(solver, q, kwargs, match):
-    # was: AttributeError: nit from scipy's SLSQP at the first step (all variables fixed)
+    # refused at construction, not left to the solvers (SLSQP fails at the first step when every variable is fixed)
     with pytest.raises(ControlError, match=match):
         SMPC(_sde(q), dt=0.1, horizon=4, n_paths=4, solver=solver, rng=0, **kwargs)
 

@@ -1,4 +1,4 @@
-"""Fuzz test of the scenario loader (issue 11): random mutations of the shipped TOML files give a Scenario
+"""Fuzz test of the scenario loader: random mutations of the shipped TOML files give a Scenario
 or a ScenarioError, nothing else, and loading builds nothing.
 
 The mutator is seeded (every case is reproducible from its index, printed on a failure): byte flips,

@@ -29,7 +29,7 @@ DATA = Path(__file__).parent / "data"
 DT = 0.01  # s
 G = STANDARD_GRAVITY
 B76 = BuildingGeometry.benchmark76()
-# the study's setting (shared/NOTES.md): CP 15.6 rad/s / 0.6, corner 1.6 rad/s / 0.6, 2 s + 12 s, 0.3 g
+# the earthquake study's setting: CP 15.6 rad/s / 0.6, corner 1.6 rad/s / 0.6, 2 s + 12 s, 0.3 g
 STUDY = {"kind": "clough_penzien", "omega_g": 15.6, "zeta_g": 0.6, "omega_f": 1.6, "zeta_f": 0.6,
          "envelope": "jennings", "rise_time": 2.0, "strong_duration": 12.0, "pga_g": 0.3}
 

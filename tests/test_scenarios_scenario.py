@@ -54,7 +54,7 @@ def test_scenario_built_in_python_is_checked_like_a_file(tmp_path):
     (MINIMAL.replace("duration = 20.0", "duration = 1e308"), "simulation"),
 ])
 def test_loader_type_defects_are_scenario_errors(text, needle):
-    # each was a TypeError or OverflowError out of the loader (found by tests/test_scenarios_fuzz.py)
+    # each a ScenarioError, not a TypeError or OverflowError out of the loader (cases found by the fuzz test)
     with pytest.raises(ScenarioError, match=needle.replace("[", r"\[").replace("(", r"\(").replace(")", r"\)")):
         scn.parse(text)
 

@@ -87,7 +87,7 @@ def test_scaled_damper_is_similar():
 
 
 def test_for_tmd_covers_the_tuned_damper_force():
-    # the benchmark's 500 t Den Hartog TMD damping (NOTES.md) and a 0.5 m design stroke; 0.5 Hz instead of
+    # the benchmark's 500 t Den Hartog TMD damping (69.53 kN s/m, rounded) and a 0.5 m design stroke; 0.5 Hz instead of
     # the benchmark's 0.158 Hz keeps the run short (the claim holds at any frequency)
     c, stroke, f = 69.5e3, 0.5, 0.5
     p = MRDamperParameters.for_tmd(damping=c, stroke=stroke, frequency_hz=f)

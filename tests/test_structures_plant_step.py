@@ -49,7 +49,7 @@ def test_step_rejects_non_finite_input_in_a_batch(disc):
         disc.step(x, np.zeros((3, 76)), 1e5)
     with pytest.raises(StructureError, match=r"c must be a finite damping command \(N s/m\), got inf at index 1"):
         disc.step(np.zeros((3, n)), np.zeros((3, 76)), np.array([1e4, np.inf, 1e4]))
-    # simulate refuses the same command (it used to be clipped to c_max by step only)
+    # simulate refuses the same command (step does not clip a non-finite one to c_max either)
     with pytest.raises(StructureError, match="c must be finite, got inf at index 1"):
         disc.simulate(np.zeros((3, 76)), np.array([1e4, np.inf, 1e4]))
 

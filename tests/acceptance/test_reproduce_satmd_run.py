@@ -24,7 +24,7 @@ def test_short_satmd_run_paper_units_switch_control_off(tmp_path):
         for q in ("RMS x_76 / passive", "RMS a_75 / passive", "RMS x_76 / uncontrolled", "J1", "J3"):
             row = res.row(f"{title}: {q}")
             assert row.ours_text is None and row.ours_mean > 0
-    # R_u = 0.1 per (N s/m)^2 switches the control off (issue 8): the damping stays at the tuned value to
+    # R_u = 0.1 per (N s/m)^2 switches the control off: the damping stays at the tuned value to
     # below 1 N s/m (1.4e-5 of it), so the roof response equals the passive TMD's to far better than 1e-6
     assert res.row(f"{UNITS}: RMS damping departure (N s/m)").ours_mean < 1.0
     assert res.row(f"{UNITS}: RMS x_76 / passive").ours_mean == pytest.approx(1.0, abs=1e-6)
