@@ -129,7 +129,9 @@ def test_static_response_equals_k_inverse(b76_tmd, b76_plant):
     dc = control.dcgain(ss)
     labels = list(ss.output_labels)
     x76 = dc[labels.index("x_76"), :] @ f
-    assert x76 == pytest.approx(q[75], rel=1e-9)
+    # two different solves of one ill-conditioned system (cond(K) = 6.9e8): round-off up to cond(K) eps = 1.5e-7
+    # relative; 1e-7 keeps the claim (the static response is K^-1 f) and admits the BLAS's last bits
+    assert x76 == pytest.approx(q[75], rel=1e-7)
     assert dc[labels.index("a_76"), :] @ f == pytest.approx(0.0, abs=1e-9)
 
 
