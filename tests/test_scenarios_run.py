@@ -1,4 +1,5 @@
-"""Scenario files and the main job (scenarios.scenario, scenarios.run, ``masmpc run``)."""
+"""Scenario files: the shipped ones, defaults, refusals, ``with_keys`` (scenarios.scenario). The main job end to
+end and one run per load family are in ``tests/acceptance/`` (``test_main_job.py``, ``test_load_families.py``)."""
 
 
 import pytest

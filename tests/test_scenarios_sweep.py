@@ -1,4 +1,6 @@
-"""Sweeps on Dask (scenarios.sweeps, ``masmpc sweep``): grid parsing, seeds, statistics, resume, failures."""
+"""Sweeps (scenarios.sweeps, ``masmpc sweep``): grid parsing, seeds, statistics, the store, figures, argument
+errors. The sweeps run on a Dask cluster (equality with run_scenario, resume, failures) are in
+``tests/acceptance/test_sweep_end_to_end.py``."""
 
 import math
 import sys
@@ -26,7 +28,7 @@ def tiny(tmp_path_factory):
     return path
 
 
-# --------------------------------------------------------------------------- grid (fast)
+# --------------------------------------------------------------------------- grid
 def test_values_lists_and_inclusive_ranges():
     assert parse_values("k", "10:40:5") == (10, 15, 20, 25, 30, 35, 40)
     assert parse_values("k", "40:10:-15") == (40, 25, 10)
@@ -84,7 +86,7 @@ def test_case_seeds_are_spawned_and_do_not_depend_on_the_number_of_draws():
     assert case_id(point, 3) != case_id(point, 4)
 
 
-# --------------------------------------------------------------------------- statistics (fast)
+# --------------------------------------------------------------------------- statistics
 def _fixed_rows():
     rng = np.random.default_rng(5)
     rows = []
