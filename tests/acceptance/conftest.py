@@ -4,9 +4,11 @@ Every test collected under ``tests/acceptance/`` is marked ``acceptance``; ``pyp
 deselect that marker (``-m "not acceptance"``), so the README's ``pytest -q`` runs the unit set only.
 Run this set with ``pytest -q -m acceptance tests/acceptance`` (``.ci/run`` does, after the unit set).
 
-The shared helpers of ``tests/`` (``fmu_testlib``, ``scenario_testlib``, ``tower20_scenario``) and the
-fixtures of ``tests/conftest.py`` serve these tests as well: ``tests/`` is put on ``sys.path`` here, and
-pytest applies the parent conftest to this directory.
+The shared helpers of ``tests/`` (the ``*_testlib`` modules, ``tower20_scenario``) and the fixtures of
+``tests/conftest.py`` serve these tests as well: ``tests/`` is put on ``sys.path`` here, and pytest applies
+the parent conftest to this directory. ``fmu_cache`` (below) is one plant-FMU cache for the whole session.
+A file here must not share its basename with one in ``tests/`` (no ``__init__.py``: pytest imports both
+as top-level modules).
 """
 
 import sys
