@@ -69,7 +69,6 @@ def test_switching_damping_against_exact_piecewise_reference(b76_plant, rng):
     assert err < 1e-4
 
 
-@pytest.mark.slow
 def test_switching_damping_against_100x_smaller_steps(b76_plant, rng):
     n, seg = 2000, 50  # 20 s (40 switches); the reference takes 200,000 steps
     w = _wind_like(rng, n, 76)
@@ -130,9 +129,8 @@ def test_static_response_equals_k_inverse(b76_tmd, b76_plant):
     dc = control.dcgain(ss)
     labels = list(ss.output_labels)
     x76 = dc[labels.index("x_76"), :] @ f
-    # dcgain solves the first-order system A x = B u, whose condition number is about
-    # (omega_max / omega_1)^2 = (11090 / 0.94)^2 ~ 1.4e8: rounding allows ~1.4e8 * 2.2e-16 ~ 3e-8 relative
-    # (the result moves by 1.1e-9 between single- and multi-threaded BLAS), so 1e-7
+    # two different solves of one ill-conditioned system (cond(K) = 6.9e8): round-off up to cond(K) eps = 1.5e-7
+    # relative; 1e-7 keeps the claim (the static response is K^-1 f) and admits the BLAS's last bits
     assert x76 == pytest.approx(q[75], rel=1e-7)
     assert dc[labels.index("a_76"), :] @ f == pytest.approx(0.0, abs=1e-9)
 
