@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 import fmu
+import scenarios.fmu_cache
 import structures
 import structures as st
 
@@ -37,6 +38,7 @@ def nothing_built(monkeypatch):
     monkeypatch.setattr(structures.benchmark76, "building", refuse)
     monkeypatch.setattr(structures.benchmark76, "with_tmd", refuse)
     monkeypatch.setattr(fmu, "export_plant", refuse)
+    monkeypatch.setattr(scenarios.fmu_cache, "export_plant", refuse)  # the run's own reference to it
 
 
 class _BuiltFMUs(dict):
