@@ -1,13 +1,16 @@
-"""The full-knowledge clipped-LQG reference (scenarios.controllers.clipped_lqg) and its load-shaping filters."""
+"""The full-knowledge clipped-LQG reference (scenarios.controllers.clipped_lqg) and its load-shaping filters.
+
+The runs on the true plant (FMU + master) are in ``tests/acceptance/test_clipped_lqg_true_plant.py``.
+"""
 
 import control
 import numpy as np
 import pytest
 import scipy.signal as ssig
+from clipped_lqg_testlib import NOISE, SENSORS, WARM, H, T, across_wind, make_designs, white_floors
 from scipy.linalg import solve_continuous_lyapunov
 
-import structures as st
-from fmu import FMUComponent, Master, Port, PythonComponent, export_plant
+from fmu import Master, Port, PythonComponent
 from scenarios import ScenarioError, load
 from scenarios.controllers.clipped_lqg import (
     ClippedLQGDamping,
@@ -16,66 +19,13 @@ from scenarios.controllers.clipped_lqg import (
     design_clipped_lqg,
     reduce_plant,
 )
-from scenarios.controllers.damping import PassiveDamping, Sensors
 from scenarios.controllers.shaping import fit_load_shaping
 from scenarios.loads.base import BuildingGeometry
-
-SENSORS = ("x_76", "v_76", "x_tmd", "v_tmd")
-NOISE = 1e-4  # sensor noise std, m and m/s
-# Master step of the true-plant runs. The FMU integrates at 0.01 s inside (5 internal steps per exchange); the
-# loads are held over 0.05 s, so the "white" noise is flat up to 10 Hz (the first five building modes) and the
-# runs cost a fifth of the master's per-exchange overhead of a 0.01 s exchange.
-H = 0.05
-WARM, T = 300.0, 150.0  # s: stationary warm-up under the passive TMD, evaluated run from t = 0
-
-
-def across_wind(n, rng, *, amplitude=6e4, f0=0.15, zeta=0.1, coherence_length=100.0):
-    """Narrow-band across-wind-like floor forces (N), shape (n, 76), every H s.
-
-    A second-order band-pass ``2 zeta w0 s / (s^2 + 2 zeta w0 s + w0^2)`` at f0 = 0.15 Hz = 0.94 f1 (the
-    Strouhal peak of the benchmark's across-wind load) filters white noise whose vertical coherence is
-    exp(-dz / 100 m) (Cholesky factor of the floors' correlation). The amplitude gives a bare-building RMS
-    roof displacement of 0.14 m on average over the three evaluation draws (0.07-0.23 m per 150 s window;
-    checked in test_the_test_loads_meet_their_spec).
-    """
-    z = np.asarray(st.benchmark76.floor_table()["elevation"], dtype=float)
-    chol = np.linalg.cholesky(np.exp(-np.abs(z[:, None] - z[None, :]) / coherence_length))
-    w0 = 2 * np.pi * f0
-    b, a = ssig.bilinear([2 * zeta * w0, 0.0], [1.0, 2 * zeta * w0, w0 * w0], fs=1 / H)
-    return amplitude * ssig.lfilter(b, a, rng.standard_normal((n, z.size)) @ chol.T / np.sqrt(H), axis=0)
-
-
-def white_floors(n, rng, *, sigma=1e6):
-    """Independent white-noise forces at every floor (N), shape (n, 76), held over H."""
-    return sigma * rng.standard_normal((n, 76))
-
-
-def ground_motion(n, rng, *, omega_g=15.6, zeta_g=0.6, omega_f=1.6, zeta_f=0.6, rms=1.0):
-    """Stationary Clough-Penzien base acceleration (m/s^2), shape (n,), every H s.
-
-    Kanai-Tajimi filter (omega_g 15.6 rad/s, zeta_g 0.6) followed by the Clough-Penzien high-pass (corner
-    1.6 rad/s, 0.6) on white noise, scaled to an RMS of ``rms``; no envelope (a stationary record).
-    """
-    num = np.polymul([2 * zeta_g * omega_g, omega_g**2], [1.0, 0.0, 0.0])
-    den = np.polymul([1.0, 2 * zeta_g * omega_g, omega_g**2], [1.0, 2 * zeta_f * omega_f, omega_f**2])
-    b, a = ssig.bilinear(num, den, fs=1 / H)
-    x = ssig.lfilter(b, a, rng.standard_normal(n))
-    return rms * x / x.std()
-
-
-LOADS = {"across_wind": across_wind, "white_noise": white_floors}
 
 
 @pytest.fixture(scope="module")
 def designs(b76_plant):
-    """One design per load, from a 600 s sample drawn independently of the evaluation runs."""
-    out = {}
-    for name, gen in [*LOADS.items(), ("ground_motion", ground_motion)]:
-        sample = gen(int(600 / H), np.random.default_rng(1000))
-        out[name] = design_clipped_lqg(b76_plant, load_sample=sample, dt_load=H, control_dt=0.1, sensors=SENSORS,
-                                       noise_std=NOISE, weights={"x_76": 1.0, "a_75": 1.0},
-                                       ground_motion=name == "ground_motion")
-    return out
+    return make_designs(b76_plant)
 
 
 # --------------------------------------------------------------------------- design (fast)
@@ -286,87 +236,3 @@ def test_the_test_loads_meet_their_spec(b76):
     assert 0.1 < np.mean(roof) < 0.2 and all(0.05 < r < 0.3 for r in roof), roof
     fr, G = ssig.welch(f[:, -1], fs=1 / H, nperseg=2048)
     assert fr[np.argmax(G)] == pytest.approx(0.15, abs=0.02)  # the peak, to the estimate's resolution and scatter
-
-
-# --------------------------------------------------------------------------- on the true plant (slow)
-class _Playback(PythonComponent):
-    """Plays ``load[k]`` at t = t0 + k H: floor forces (N) on the vector port ``F``, or a base acceleration
-    (m/s^2, a 1-D record) on ``a_g``."""
-
-    def __init__(self, name, load, t0):
-        self.load, self.t0 = load, t0
-        self.port = "a_g" if load.ndim == 1 else "F"
-        port = Port("a_g", unit="m/s2") if load.ndim == 1 else Port("F", size=load.shape[1], unit="N")
-        super().__init__(name, outputs=(port,))
-
-    def initialize(self, t):
-        self.y[self.port] = self.load[0]
-
-    def do_step(self, t, h):
-        self.y[self.port] = self.load[min(int(round((t + h - self.t0) / H)), self.load.shape[0] - 1)]
-
-
-@pytest.fixture(scope="module")
-def tmd_fmu(tmp_path_factory, b76_plant):
-    return export_plant(b76_plant, tmp_path_factory.mktemp("fmu") / "b76.fmu", step=0.01, model_identifier="b76lqg")
-
-
-def _run(fmu_path, ctrl, load, c_nominal):
-    """One run from t = -WARM (passive TMD until t = 0) to T; the responses from t = 0."""
-    m = Master(step=H, scheme="jacobi")
-    m.add(FMUComponent("plant", fmu_path))
-    play = m.add(_Playback("load", load, -WARM))
-    m.connect(f"load.{play.port}", f"plant.{play.port}")
-    m.add(ctrl)
-    m.connect("ctrl.c_cmd", "plant.c_cmd")
-    if ctrl.inputs:
-        ctrl.switch_on(0.0, c_nominal)
-        m.add(Sensors("sensors", len(SENSORS), noise_std=NOISE, seed=7))
-        for i, s in enumerate(SENSORS, start=1):
-            m.connect(f"plant.{s}", f"sensors.x[{i}]")
-            m.connect(f"sensors.y[{i}]", f"ctrl.{s}")
-    rec = m.run(start_time=-WARM, stop_time=T, record=["plant.x_76", "plant.a_75", "plant.damping"], every=H)
-    k = rec.time >= -1e-9
-    return {s: rec[f"plant.{s}"][k] for s in ("x_76", "a_75", "damping")}
-
-
-def _ratios(fmu_path, plant, design, load):
-    """RMS of x_76 and a_75 under the clipped LQG over the passive TMD's, on the same load record."""
-    rp = _run(fmu_path, PassiveDamping("ctrl", plant.c_nominal), load, plant.c_nominal)
-    rl = _run(fmu_path, ClippedLQGDamping("ctrl", design), load, plant.c_nominal)
-    assert np.all(rp["damping"] == plant.c_nominal) and np.ptp(rl["damping"]) > 0
-    rms = lambda r, s: np.sqrt(np.mean(r[s] ** 2))  # noqa: E731
-    return rms(rl, "x_76") / rms(rp, "x_76"), rms(rl, "a_75") / rms(rp, "a_75")
-
-
-@pytest.mark.slow
-@pytest.mark.parametrize("load", list(LOADS))
-def test_clipped_lqg_beats_the_passive_tmd_on_the_true_plant(load, tmd_fmu, b76_plant, designs):
-    """RMS roof displacement and floor-75 acceleration below the passive TMD's on 3 fixed seeds.
-
-    Each run starts stationary: 300 s of the same load under the passive TMD before t = 0 (the slowest mode
-    with the TMD, 4 % at 0.15 Hz, decays in 1 / (zeta omega) = 27 s and the 1 % second mode in 21 s, so 300 s
-    is more than 10 decay times; the load's own filter, 11 s); the controller's filter follows the plant during
-    the warm-up and switches on at t = 0; the criteria are taken over 150 s from t = 0.
-    """
-    r = np.array([_ratios(tmd_fmu, b76_plant, designs[load], LOADS[load](int((WARM + T) / H) + 2,
-                                                                        np.random.default_rng(seed)))
-                  for seed in (1, 2, 3)])
-    print(f"\n{load}: clipped LQG / passive TMD, RMS x_76 {np.round(r[:, 0], 3)}, RMS a_75 {np.round(r[:, 1], 3)}")
-    # deterministic runs (fixed seeds). Measured: across-wind x_76 0.77-0.80, a_75 0.76-0.80; white noise
-    # x_76 0.84-0.88 but a_75 0.999: under white floor forces the floor acceleration is dominated by the
-    # forces' direct feedthrough and the modes above the first, which a roof TMD cannot touch
-    assert np.all(r < 1.0), r
-    if load == "across_wind":
-        assert np.all(r < 0.9), r
-
-
-@pytest.mark.slow
-def test_clipped_lqg_on_a_stationary_ground_motion(tmd_fmu, b76_plant, designs):
-    """The base-acceleration variant through the FMU's a_g input, one seed (the option is secondary)."""
-    a_g = ground_motion(int((WARM + T) / H) + 2, np.random.default_rng(1))
-    rx, ra = _ratios(tmd_fmu, b76_plant, designs["ground_motion"], a_g)
-    print(f"\nground motion: clipped LQG / passive TMD, RMS x_76 {rx:.3f}, RMS a_75 {ra:.3f}")
-    # measured 0.91 and 0.995 (3 seeds: x_76 0.88-0.92): the roof TMD acts on the first mode only, which
-    # holds most of the roof displacement and little of the absolute floor acceleration
-    assert rx < 0.97 and ra < 1.0

@@ -1,5 +1,9 @@
 """The model-agnostic controllers ``lq`` and ``smpc`` (scenarios.controllers.predictive) and their training
-and quality gate (scenarios.training), on synthetic records and on the true plant (FMU + master)."""
+and quality gate (scenarios.training), on synthetic records.
+
+The runs on the true plant (FMU + master) and the gate's statistics over many training runs are in
+``tests/acceptance/`` (``test_predictive_*.py``, ``test_gate_statistics.py``).
+"""
 
 import numpy as np
 import pytest
@@ -8,9 +12,7 @@ from scipy.linalg import expm
 from scenarios.controllers import BuildContext, parse_controller
 from scenarios.controllers.predictive import PredictorDamping
 from scenarios.errors import ScenarioError
-from scenarios.loads import parse_load
-from scenarios.run import run_scenario
-from scenarios.scenario import Scenario, SensorSpec, TrainingSpec
+from scenarios.scenario import TrainingSpec
 from scenarios.training import SV_WEIGHTS, candidate_orders, predicted_ratios, predictor_data, train_predictor
 
 C_NOM, C_MIN, C_MAX = 69.5e3, 0.0, 208.6e3
@@ -156,104 +158,3 @@ def test_predicted_ratios_of_gains_equal_the_same_laws_one_by_one():
     b = predicted_ratios(models, laws, pm, seed=1, n_starts=4)
     assert np.all(np.isfinite(a)) and not np.allclose(a, 1.0)  # the designs act
     np.testing.assert_allclose(a, b, rtol=1e-12)  # same arithmetic up to summation order
-
-
-# --------------------------------------------------------------------------- slow: the true plant
-ACROSS = {"kind": "across_wind", "lift_coefficient": 0.04}  # the shipped scenario's load: 0.125 m bare roof RMS
-WHITE = {"kind": "white_noise", "intensity": 1e5}
-STROKE_LIMIT = 0.6  # m: the shipped load's passive peak strokes are 0.42-0.56 m, the lq's 0.53-0.8 m
-
-
-def _scenario(load, seed, controllers, *, training=600.0):
-    ctrls = tuple(parse_controller(i, t, n_sensors=4) for i, t in enumerate([{"kind": "passive"}, *controllers]))
-    return Scenario(name="t", load=parse_load(load), controllers=ctrls, seed=seed, duration=100.0, warmup=60.0,
-                    sensors=SensorSpec(noise_std=(1e-4,) * 4),
-                    training=TrainingSpec(duration=training, sample_dt=0.2, min_order=18, max_order=30))
-
-
-def _ratios(res, label):
-    """RMS x_76 and a_75 ratios to passive and the peak |stroke| after the first 20 s (m)."""
-    p, r = res.responses["passive"], res.responses[label]
-    rms = lambda a: float(np.sqrt(np.mean(a**2)))  # noqa: E731
-    k = int(round(20.0 / 0.01))
-    return (rms(r.displacement[:, 75]) / rms(p.displacement[:, 75]),
-            rms(r.acceleration[:, 74]) / rms(p.acceleration[:, 74]), float(np.max(np.abs(r.stroke[k:]))))
-
-
-@pytest.fixture(scope="module")
-def across_wind_runs(tmp_path_factory):
-    """Eight independent training runs on the across-wind load; smpc with a stroke limit on the first three."""
-    cache = tmp_path_factory.mktemp("fmu")  # the plant FMUs are the same for every seed: exported once
-    out = {}
-    for seed in range(8):
-        ctrls = [{"kind": "lq"}]
-        if seed < 3:
-            ctrls.append({"kind": "smpc", "horizon": 15, "control_horizon": 5, "stroke_limit": STROKE_LIMIT})
-        res = run_scenario(_scenario(ACROSS, seed, ctrls), None, write=False, fmu_cache=cache)
-        assert not res.errors
-        out[seed] = res
-    return out
-
-
-@pytest.mark.slow
-@pytest.mark.parametrize("seed", [0, 1, 2])
-def test_lq_and_smpc_beat_passive_across_wind(across_wind_runs, seed):
-    res = across_wind_runs[seed]
-    for label in ("lq", "smpc"):
-        assert "fallback" not in res.info[label], res.info[label]
-        x, a, _ = _ratios(res, label)
-        assert x < 1.0 and a < 1.0, (label, x, a)
-
-
-@pytest.mark.slow
-def test_smpc_meets_its_stroke_limit_where_lq_exceeds_it(across_wind_runs):
-    peaks = {seed: (_ratios(across_wind_runs[seed], "lq")[2], _ratios(across_wind_runs[seed], "smpc")[2])
-             for seed in (0, 1, 2)}
-    # the limit binds: the clipped LQ (which knows no stroke limit) passes it on at least one draw
-    assert any(lq > STROKE_LIMIT for lq, _ in peaks.values()), peaks
-    # the limit is on the predicted mean plus one standard deviation at every instant of the horizon; the
-    # realised peak may pass it by what the prediction error adds within one sample: 2 % of the limit
-    assert all(smpc <= 1.02 * STROKE_LIMIT for _, smpc in peaks.values()), peaks
-
-
-@pytest.mark.slow
-def test_gate_over_eight_training_runs(across_wind_runs):
-    """The issue's must-hold: never more than 2 % worse than passive on RMS roof displacement, better on at least
-    6 of 8 independent training runs (a fallback to the passive TMD counts as not better)."""
-    x = np.array([_ratios(res, "lq")[0] for res in across_wind_runs.values()])
-    assert np.all(x <= 1.02), x
-    assert np.sum(x < 1.0) >= 6, x
-
-
-@pytest.fixture(scope="module")
-def white_noise_runs(tmp_path_factory):
-    """White forces at every floor (the paper's setup), the shipped scenario's 7200 s probe runs, 3 fixed seeds,
-    600 s evaluated. The damper's effect on the building is faint under broadband forcing (numpy study, 3 draws
-    x 2 evaluation loads: 600 s of probe gave designs 0.92-1.18 of passive, 1800 s 0.90-0.97, 3600 s 0.91-0.96),
-    and the gate judges designs made on half the record: with 3600 s of probe it refused seed 1 (best mean
-    cross-fitted ratio 1.05), with 7200 s it deploys all three (0.871-0.921). 100 s evaluated runs gave seed 1
-    0.989 of passive for lq and 0.977 for the full-knowledge clipped LQG: one 100 s draw of a building with a 6 s
-    period holds too few cycles to tell a 5-10 % gain, so the runs are 600 s (seed 1: lq 0.911, clipped LQG
-    0.907)."""
-    ctrls = [{"kind": "lq"}, {"kind": "smpc", "horizon": 15, "control_horizon": 5}]
-    cache = tmp_path_factory.mktemp("fmu")  # the plant FMUs are the same for every seed: exported once
-    out = {}
-    for seed in (0, 1, 2):
-        sc = _scenario(WHITE, seed, ctrls, training=7200.0).replace(duration=600.0)
-        res = run_scenario(sc, None, write=False, fmu_cache=cache)
-        assert not res.errors
-        out[seed] = res
-    return out
-
-
-@pytest.mark.slow
-@pytest.mark.parametrize("seed", [0, 1, 2])
-def test_lq_and_smpc_on_white_noise_beat_passive(white_noise_runs, seed):
-    """The issue's must-hold on the white-noise load: both predictor kinds deployed by the gate (no fallback) and
-    below passive on RMS x_76 and a_75 (measured: lq 0.888 / 0.911 / 0.834, smpc 0.877 / 0.903 / 0.828 on x_76;
-    a_75 0.99986-0.99995)."""
-    res = white_noise_runs[seed]
-    for label in ("lq", "smpc"):
-        assert "fallback" not in res.info[label], res.info[label]
-        x, a, _ = _ratios(res, label)
-        assert x < 1.0 and a < 1.0, (label, x, a, res.info[label])

@@ -1,0 +1,66 @@
+"""The quality gate over many independent training runs (scenarios.training), on the cheapest plant that
+shows it: the numpy DiscretePlant of the first 10 modes and the TMD in the master, the shipped across-wind
+load, the package's own training, gate and ``lq`` component (tests/numpy_loop_testlib.py).
+
+The gate's must-hold: the deployed controller is never more than 2 % worse than the passive TMD on RMS roof
+displacement, and better on at least 3 draws in 4 (a fallback to the passive TMD counts as not better). One
+candidate order (18 at 0.2 s: 3.6 s of memory, the shipped range's shortest) instead of the shipped five
+(18-30): the gate's steps (input check, designs on each half, cross-fitted predictions, mean score against
+``1 - gate``) are the same, and its 40 LQ designs of up to 149 states, most of a training's cost, become 8
+of 89. The figures measured and the configuration where the claim does not hold: docs/decisions.md, tests.
+"""
+
+import numpy as np
+import pytest
+from numpy_loop_testlib import DT, run_draw
+from predictive_testlib import ACROSS
+
+import structures as st
+from scenarios.loads import parse_load
+from scenarios.scenario import TrainingSpec
+
+SEEDS = range(24)
+SPEC = TrainingSpec(duration=600.0, sample_dt=0.2, min_order=18, max_order=18)
+# RMS x_76 ratios to passive per seed (1.0: the gate fell back to the passive TMD)
+GOLDEN = [0.9198, 0.839, 0.878, 0.8645, 0.8271, 0.8447, 0.9981, 0.8608, 1.0, 0.901, 0.8618, 0.9157, 0.9688,
+          0.9382, 0.8076, 0.9254, 0.9777, 0.9183, 1.0, 0.849, 0.9058, 0.8387, 0.8958, 0.9261]
+
+
+@pytest.fixture(scope="module")
+def draws():
+    disc = st.benchmark76.with_tmd().plant(modes=10).discretize(DT)
+    kind = parse_load(ACROSS)
+    out = [run_draw(disc, kind, seed, SPEC) for seed in SEEDS]
+    print("\nRMS x_76 ratios to passive:", repr(_x(out)))
+    return out
+
+
+def _x(draws):
+    return np.array([d.ratio_x76 for d in draws])
+
+
+def test_the_gate_never_deploys_a_design_worse_than_passive(draws):
+    # measured on the 24 draws: the deployed designs 0.81-0.998 of passive (mean 0.894, std 0.051); 1.02 is
+    # the claim, 2.4 standard deviations above the worst measured draw
+    x = _x(draws)
+    assert np.all(x <= 1.02), x
+
+
+def test_the_gate_deploys_a_better_design_on_most_draws(draws):
+    # measured: 22 of 24 deployed and better (2 fallbacks); the claim's rate, 3 in 4, is 18 of 24: for a rate of
+    # 22 / 24 the count of better draws scatters by sqrt(24 p (1 - p)) = 1.4, so 18 is 3 standard deviations
+    # below what was measured
+    better = [d.model.deploy and d.ratio_x76 < 1.0 for d in draws]
+    assert sum(better) >= 18, _x(draws)
+
+
+def test_a_fallback_deploys_the_passive_tmd(draws):
+    refused = [d for d in draws if not d.model.deploy]
+    for d in refused:  # the same damping as the passive reference: the same run up to round-off of two steppers
+        assert d.info["deployed"] == "passive" and d.ratio_x76 == pytest.approx(1.0, abs=1e-12)
+
+
+def test_golden_figures_of_the_fixed_seeds(draws):
+    """The fixed-seed ratios, pinned at the 4 digits they were recorded with (deterministic runs,
+    single-threaded BLAS): a change here is a change of arithmetic, not necessarily of the claims above."""
+    np.testing.assert_allclose(_x(draws), GOLDEN, atol=6e-5)

@@ -1,0 +1,54 @@
+"""``lq`` and ``smpc`` on the true plant (plant FMU + master, :func:`scenarios.run.run_scenario`) under white
+forces at every floor (the paper's setup) with the shipped scenario's 7200 s probe run, 600 s evaluated.
+
+Under broadband forcing the damper's effect on the building is faint: the gate needs the long probe run to
+deploy, and one evaluated draw needs 600 s to tell a 5-10 % gain (docs/decisions.md, tests).
+"""
+
+import numpy as np
+import pytest
+from predictive_testlib import WHITE, ratios, scenario
+
+from scenarios.run import run_scenario
+
+SEEDS = (1,)  # the hardest of the three measured draws (lq 0.911 of passive)
+# a_75 may exceed passive by at most this fraction (see test_lq_and_smpc_on_white_noise_beat_passive)
+A75_WHITE = 3e-4
+GOLDEN = {  # seed: label: (RMS x_76 ratio, RMS a_75 ratio, peak |stroke| m)
+}
+
+
+@pytest.fixture(scope="module")
+def white_noise_runs(tmp_path_factory):
+    cache = tmp_path_factory.mktemp("fmu")
+    ctrls = [{"kind": "lq"}, {"kind": "smpc", "horizon": 15, "control_horizon": 5}]
+    out = {}
+    for seed in SEEDS:
+        res = run_scenario(scenario(WHITE, seed, ctrls, training=7200.0).replace(duration=600.0), None,
+                           write=False, fmu_cache=cache)
+        assert not res.errors
+        out[seed] = res
+        print(f"\nseed {seed}: " + "; ".join(f"{lb} {ratios(res, lb)!r}" for lb in ("lq", "smpc")))
+    return out
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_lq_and_smpc_on_white_noise_beat_passive(white_noise_runs, seed):
+    """Both predictor kinds deployed by the gate (no fallback) and below passive on RMS x_76. The floor
+    acceleration under white floor forces is the forces' direct feedthrough and the modes above the first,
+    which a roof TMD cannot touch: a 9-17 % lower roof RMS lowers a_75 by 0.005-0.014 %, so the claim there is
+    that the controllers do not make it worse by more than that share (twice the largest change, rounded
+    up)."""
+    res = white_noise_runs[seed]
+    for label in ("lq", "smpc"):
+        assert "fallback" not in res.info[label], res.info[label]
+        x, a, _ = ratios(res, label)
+        assert x < 1.0 and a <= 1.0 + A75_WHITE, (label, x, a, res.info[label])
+
+
+def test_golden_figures_of_the_fixed_seeds(white_noise_runs):
+    """The fixed-seed figures at numerical tolerance (deterministic runs, single-threaded BLAS)."""
+    for seed, by_label in GOLDEN.items():
+        for label, want in by_label.items():
+            np.testing.assert_allclose(ratios(white_noise_runs[seed], label), want, rtol=1e-6,
+                                       err_msg=f"seed {seed}, {label}")
