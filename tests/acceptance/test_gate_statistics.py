@@ -22,8 +22,9 @@ from scenarios.scenario import TrainingSpec
 SEEDS = range(24)
 SPEC = TrainingSpec(duration=600.0, sample_dt=0.2, min_order=18, max_order=18)
 # RMS x_76 ratios to passive per seed (1.0: the gate fell back to the passive TMD)
-GOLDEN = [0.9198, 0.839, 0.878, 0.8645, 0.8271, 0.8447, 0.9981, 0.8608, 1.0, 0.901, 0.8618, 0.9157, 0.9688,
-          0.9382, 0.8076, 0.9254, 0.9777, 0.9183, 1.0, 0.849, 0.9058, 0.8387, 0.8958, 0.9261]
+GOLDEN = [0.91984567, 0.83897268, 0.87804005, 0.86445532, 0.82711474, 0.84468648, 0.99805598, 0.86078404, 1.0,
+          0.90104495, 0.86184549, 0.91568449, 0.96881772, 0.93818891, 0.80758686, 0.92536432, 0.97766216,
+          0.91827847, 1.0, 0.84899581, 0.90584575, 0.83870768, 0.89580088, 0.9261359]
 
 
 @pytest.fixture(scope="module")
@@ -61,6 +62,6 @@ def test_a_fallback_deploys_the_passive_tmd(draws):
 
 
 def test_golden_figures_of_the_fixed_seeds(draws):
-    """The fixed-seed ratios, pinned at the 4 digits they were recorded with (deterministic runs,
-    single-threaded BLAS): a change here is a change of arithmetic, not necessarily of the claims above."""
-    np.testing.assert_allclose(_x(draws), GOLDEN, atol=6e-5)
+    """The fixed-seed ratios at numerical tolerance (deterministic runs, single-threaded BLAS): a change here is
+    a change of arithmetic, not necessarily of the claims above."""
+    np.testing.assert_allclose(_x(draws), GOLDEN, rtol=1e-6)

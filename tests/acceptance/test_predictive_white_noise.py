@@ -15,6 +15,8 @@ SEEDS = (1,)  # the hardest of the three measured draws (lq 0.911 of passive)
 # a_75 may exceed passive by at most this fraction (see test_lq_and_smpc_on_white_noise_beat_passive)
 A75_WHITE = 3e-4
 GOLDEN = {  # seed: label: (RMS x_76 ratio, RMS a_75 ratio, peak |stroke| m)
+    1: {"lq": (0.9111437360788491, 0.9999529969445026, 0.6314401415141868),
+        "smpc": (0.9028120759040933, 0.9999522211369617, 0.6366197694208012)},
 }
 
 
