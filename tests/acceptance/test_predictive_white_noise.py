@@ -11,38 +11,44 @@ from predictive_testlib import WHITE, ratios, scenario
 
 from scenarios.run import run_scenario
 
-SEEDS = (1,)  # the hardest of the three measured draws (lq 0.911 of passive)
+SEEDS = (0, 1, 2)
+SMPC_SEEDS = (1,)  # the hardest draw for lq (0.911 of passive); the SMPC's 600 s run is a third of a draw's cost
 # a_75 may exceed passive by at most this fraction (see test_lq_and_smpc_on_white_noise_beat_passive)
 A75_WHITE = 3e-4
 GOLDEN = {  # seed: label: (RMS x_76 ratio, RMS a_75 ratio, peak |stroke| m)
+    0: {"lq": (0.8878780616111855, 0.9999386637833652, 0.971712801307139)},
     1: {"lq": (0.9111437360788491, 0.9999529969445026, 0.6314401415141868),
         "smpc": (0.9028120759040933, 0.9999522211369617, 0.6366197694208012)},
+    2: {"lq": (0.8343338300737474, 0.9998610564057063, 0.5882421617744027)},
 }
 
 
 @pytest.fixture(scope="module")
 def white_noise_runs(tmp_path_factory):
     cache = tmp_path_factory.mktemp("fmu")
-    ctrls = [{"kind": "lq"}, {"kind": "smpc", "horizon": 15, "control_horizon": 5}]
     out = {}
     for seed in SEEDS:
+        ctrls = [{"kind": "lq"}]
+        if seed in SMPC_SEEDS:
+            ctrls.append({"kind": "smpc", "horizon": 15, "control_horizon": 5})
         res = run_scenario(scenario(WHITE, seed, ctrls, training=7200.0).replace(duration=600.0), None,
                            write=False, fmu_cache=cache)
         assert not res.errors
         out[seed] = res
-        print(f"\nseed {seed}: " + "; ".join(f"{lb} {ratios(res, lb)!r}" for lb in ("lq", "smpc")))
+        print(f"\nseed {seed}: " + "; ".join(f"{lb} {ratios(res, lb)!r}" for lb in ("lq", "smpc") if lb in res.info))
     return out
 
 
 @pytest.mark.parametrize("seed", SEEDS)
 def test_lq_and_smpc_on_white_noise_beat_passive(white_noise_runs, seed):
-    """Both predictor kinds deployed by the gate (no fallback) and below passive on RMS x_76. The floor
+    """The predictor kinds deployed by the gate (no fallback) and below passive on RMS x_76 (``lq`` on every
+    draw, ``smpc`` on SMPC_SEEDS). The floor
     acceleration under white floor forces is the forces' direct feedthrough and the modes above the first,
     which a roof TMD cannot touch: a 9-17 % lower roof RMS lowers a_75 by 0.005-0.014 %, so the claim there is
     that the controllers do not make it worse by more than that share (twice the largest change, rounded
     up)."""
     res = white_noise_runs[seed]
-    for label in ("lq", "smpc"):
+    for label in ("lq", "smpc") if seed in SMPC_SEEDS else ("lq",):
         assert "fallback" not in res.info[label], res.info[label]
         x, a, _ = ratios(res, label)
         assert x < 1.0 and a <= 1.0 + A75_WHITE, (label, x, a, res.info[label])
