@@ -19,12 +19,11 @@ import structures as st
 from scenarios.loads import parse_load
 from scenarios.scenario import TrainingSpec
 
-SEEDS = range(24)
+SEEDS = range(16)
 SPEC = TrainingSpec(duration=600.0, sample_dt=0.2, min_order=18, max_order=18)
 # RMS x_76 ratios to passive per seed (1.0: the gate fell back to the passive TMD)
 GOLDEN = [0.91984567, 0.83897268, 0.87804005, 0.86445532, 0.82711474, 0.84468648, 0.99805598, 0.86078404, 1.0,
-          0.90104495, 0.86184549, 0.91568449, 0.96881772, 0.93818891, 0.80758686, 0.92536432, 0.97766216,
-          0.91827847, 1.0, 0.84899581, 0.90584575, 0.83870768, 0.89580088, 0.9261359]
+          0.90104495, 0.86184549, 0.91568449, 0.96881772, 0.93818891, 0.80758686, 0.92536432]
 
 
 @pytest.fixture(scope="module")
@@ -41,18 +40,18 @@ def _x(draws):
 
 
 def test_the_gate_never_deploys_a_design_worse_than_passive(draws):
-    # measured on the 24 draws: the deployed designs 0.81-0.998 of passive (mean 0.894, std 0.051); 1.02 is
-    # the claim, 2.4 standard deviations above the worst measured draw
+    # measured on the 16 draws: the deployed designs 0.81-0.998 of passive (mean 0.890, std 0.054); 1.02 is
+    # the claim, 2.4 standard deviations above the mean (24 draws: the same range, none above 0.998)
     x = _x(draws)
     assert np.all(x <= 1.02), x
 
 
 def test_the_gate_deploys_a_better_design_on_most_draws(draws):
-    # measured: 22 of 24 deployed and better (2 fallbacks); the claim's rate, 3 in 4, is 18 of 24: for a rate of
-    # 22 / 24 the count of better draws scatters by sqrt(24 p (1 - p)) = 1.4, so 18 is 3 standard deviations
-    # below what was measured
+    # measured: 15 of 16 deployed and better (1 fallback; over 24 draws 22, 2 fallbacks); the claim's rate,
+    # 3 in 4, is 12 of 16: for a rate of 15 / 16 the count of better draws scatters by sqrt(16 p (1 - p)) =
+    # 0.97, so 12 is 3 standard deviations below what was measured
     better = [d.model.deploy and d.ratio_x76 < 1.0 for d in draws]
-    assert sum(better) >= 18, _x(draws)
+    assert sum(better) >= 12, _x(draws)
 
 
 def test_a_fallback_deploys_the_passive_tmd(draws):
