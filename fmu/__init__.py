@@ -3,7 +3,8 @@
 Public API
 ----------
 - :class:`Master` -- fixed-step Jacobi / Gauss-Seidel multi-rate master; :class:`Connection`;
-  :func:`split_signal` (``"component.variable"`` into its parts).
+  :func:`split_signal` (``"component.variable"`` into its parts); :class:`SignalEnds` (the parts of a
+  connection's ``src`` and ``dst``, a mixin).
 - :class:`FMUComponent` (FMI 2.0 / 3.0 Co-Simulation FMUs via fmpy), :class:`PythonComponent`
   with :class:`Port`; the base :class:`Component`; :class:`StopRequest` (a component or an FMU asks to
   end the run: FMI 2 Discard + Terminated, FMI 3 ``terminateSimulation``; the run ends normally).
@@ -27,12 +28,12 @@ from .master import Master
 from .recording import Recording
 from .ssp import read_ssp, write_ssd, write_ssp
 from .table_player import export_table_player
-from .topology import Connection, split_signal
+from .topology import Connection, SignalEnds, split_signal
 
 __all__ = [
     "export_mr_damper",
     "export_table_player",
-    "Master", "Connection", "split_signal", "Component", "FMUComponent", "PythonComponent", "Port", "Channel",
+    "Master", "Connection", "SignalEnds", "split_signal", "Component", "FMUComponent", "PythonComponent", "Port", "Channel",
     "StopRequest", "Recording", "build_fmu", "fmi_headers_dir", "read_ssp", "write_ssd", "write_ssp",
     "CosimError", "FMUBuildError", "PlantExportError", "TopologyError", "export_plant",
 ]

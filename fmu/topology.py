@@ -1,6 +1,8 @@
 """The connection graph of the co-simulation master: signals, connections, orders, step ratios.
 
 - :func:`split_signal` -- ``"component.variable"`` into its two parts (the variable may hold dots).
+- :class:`SignalEnds` -- the component and variable parts of the ``src`` and ``dst`` signals of a connection
+  (a mixin of :class:`Connection` and of the scenario's ``ConnectionSpec``).
 - :class:`Connection` -- one connection ``src -> dst`` with the scalar channels it resolves to and its
   linear transformation ``dst = factor * src + offset``.
 - :func:`stable_order` -- a topological order (Kahn's algorithm) with ties broken by position.
@@ -15,7 +17,7 @@ from dataclasses import dataclass
 
 from .errors import TopologyError
 
-__all__ = ["Connection", "split_signal", "stable_order", "find_cycle", "step_ratio", "RTOL"]
+__all__ = ["Connection", "SignalEnds", "split_signal", "stable_order", "find_cycle", "step_ratio", "RTOL"]
 
 RTOL = 1e-9  #: relative tolerance on "H / h is an integer" and "T / H is an integer"
 
@@ -34,8 +36,42 @@ def split_signal(signal: str) -> tuple[str, str]:
     return component, variable
 
 
+class SignalEnds:
+    """The parts of the two ends of a connection: a mixin for a class with the ``str`` attributes ``src`` and
+    ``dst``, each ``"component.variable"`` (e.g. a frozen dataclass with those fields).
+
+    The properties split the signals with :func:`split_signal` when read (a signal without a dot raises
+    TopologyError then); they add no fields, so the dataclass's fields, equality and hash are its own.
+    """
+
+    __slots__ = ()
+
+    src: str
+    dst: str
+
+    @property
+    def src_component(self) -> str:
+        """The component of ``src`` (before its first dot)."""
+        return split_signal(self.src)[0]
+
+    @property
+    def dst_component(self) -> str:
+        """The component of ``dst`` (before its first dot)."""
+        return split_signal(self.dst)[0]
+
+    @property
+    def src_variable(self) -> str:
+        """The variable of ``src`` (after its first dot; it may hold dots)."""
+        return split_signal(self.src)[1]
+
+    @property
+    def dst_variable(self) -> str:
+        """The variable of ``dst`` (after its first dot; it may hold dots)."""
+        return split_signal(self.dst)[1]
+
+
 @dataclass(frozen=True)
-class Connection:
+class Connection(SignalEnds):
     """One connection ``src -> dst`` as given, with the scalar channels it resolves to.
 
     ``factor`` and ``offset`` (in the destination's unit) define ``dst = factor * src + offset``;
@@ -52,14 +88,6 @@ class Connection:
     @property
     def transformed(self) -> bool:
         return self.factor != 1.0 or self.offset != 0.0
-
-    @property
-    def src_component(self) -> str:
-        return split_signal(self.src)[0]
-
-    @property
-    def dst_component(self) -> str:
-        return split_signal(self.dst)[0]
 
 
 def step_ratio(big: float, small: float) -> int | None:

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 
-from ._smpc_checks import _symmetric_psd
+from ._smpc_checks import psd_eigh
 from .errors import ControlError
 
 
@@ -306,7 +306,7 @@ def _terminal_rows(value, F, G, Eroot, N: int):
     if T is None or T.shape != (nz, nz) or not np.all(np.isfinite(T)):
         raise ControlError(f"terminal: expected a finite ({nz}, {nz}) array, got "
                            f"{getattr(T, 'shape', type(value).__name__)}")
-    lam, vec = _symmetric_psd(T, "terminal", rtol=1e-8, atol=1e-12)
+    lam, vec = psd_eigh(T, "terminal", rtol=1e-8, atol=1e-12)
     keep = lam > 1e-12 * max(lam.max(), 1e-300)
     Lt = (vec[:, keep] * np.sqrt(lam[keep])).T  # (nt, nz): Lt' Lt = T
     powers = [np.eye(nz)]

@@ -4,7 +4,7 @@ The Kramers-Moyal rows for clean data (one-step Ito, or trapezoid-averaged windo
 "corrected" rows for data with measurement noise (causal state prediction and errors-in-variables
 corrected sufficient statistics), the lag choice, the likelihood calibration of overlapping windows, the
 positive-definite projection of a corrected Gram matrix and the removal of duplicate library columns.
-Internal to :mod:`masmpc`.
+Internal to :mod:`masmpc` (the module is private; :mod:`masmpc.identify` uses the names in ``__all__``).
 """
 
 from __future__ import annotations
@@ -17,6 +17,9 @@ import numpy as np
 from .gibbs import greedy_support
 from .library import Library
 
+__all__ = ["RegressionRows", "choose_lag", "duplicate_columns", "hac_inflation", "project_gram",
+           "row_inflation"]
+
 _ROWS_PER_CHUNK_TIMES_K = 4_000_000  # about 32 MB of library per chunk
 #: Samples of the causal state prediction of the noise-aware ("corrected") rows, per step of lag. Wider
 #: windows lower the regressor noise (s^2 sum w^2 ~ 9 s^2 / W) but raise the extrapolation error (how the
@@ -24,7 +27,7 @@ _ROWS_PER_CHUNK_TIMES_K = 4_000_000  # about 32 MB of library per chunk
 _SMOOTHER_WIDTH = 3.75
 
 
-def _choose_lag(x: np.ndarray, noise_std: np.ndarray) -> int:
+def choose_lag(x: np.ndarray, noise_std: np.ndarray) -> int:
     """Lag for noisy data.
 
     L0 is the number of steps over which the drift moves a state by the measurement noise ``s_i / sqrt(2)``
@@ -63,7 +66,7 @@ def _process_var_upper(x: np.ndarray, lag: int = 10) -> np.ndarray:
     return np.maximum(g.mean(axis=0) + 3 * g.std(axis=0, ddof=1) / math.sqrt(n_paths), 0.0)
 
 
-def _row_inflation(noise, noise_std, lag: int, dt: float, weak: bool, pairs):
+def row_inflation(noise, noise_std, lag: int, dt: float, weak: bool, pairs):
     """Variance inflation of the overlapping windowed rows, per drift and diffusion regression.
 
     With lag L every increment overlaps L - 1 others. The process-noise part of the drift residual
@@ -89,7 +92,7 @@ def _row_inflation(noise, noise_std, lag: int, dt: float, weak: bool, pairs):
     return rho_f, np.asarray(rho_g)
 
 
-def _hac_inflation(rows, x, drift_stats, keep, scale, weights, offsets, prior, lag, T):
+def hac_inflation(rows, x, drift_stats, keep, scale, weights, offsets, prior, lag, T):
     """Calibrate the likelihood of windowed (overlapping, noisy) drift rows, per equation.
 
     The Gaussian likelihood treats rows as independent, but windowed residuals are correlated: the
@@ -120,8 +123,8 @@ def _hac_inflation(rows, x, drift_stats, keep, scale, weights, offsets, prior, l
     union = np.unique(np.concatenate([s for s in supports] + [np.zeros(0, dtype=int)])).astype(int)
     if union.size == 0:
         return np.ones(m)
-    sub = _Rows(rows.library.select(keep[union]), rows.x, rows.u, rows.dt, rows.lag, rows.mode,
-                rows.measurement_var)
+    sub = RegressionRows(rows.library.select(keep[union]), rows.x, rows.u, rows.dt, rows.lag, rows.mode,
+                         rows.measurement_var)
     pos = {int(k): j for j, k in enumerate(union)}
     bw = 2 * lag
     hac = [np.zeros((s.size, s.size)) for s in supports]
@@ -156,7 +159,7 @@ def _hac_inflation(rows, x, drift_stats, keep, scale, weights, offsets, prior, l
 
 
 # --------------------------------------------------------------------------- rows
-class _Rows:
+class RegressionRows:
     """Library rows and drift targets of chunks of paths.
 
     Row k has the target ``(x_{k+L} - x_k) / (L dt)`` and, by ``mode``:
@@ -177,7 +180,7 @@ class _Rows:
       Stefanski, Biometrika 76 (1989) 583; Nakamura, Biometrika 77 (1990) 127). Plain evaluation at
       noisy states instead attenuates exactly the small cross-path differences that tell candidate
       supports apart when all paths start from one state. The corrected Gram matrix is made positive
-      definite by :func:`_project_gram`. The control is averaged over the window (it is exact). Costs: an
+      definite by :func:`project_gram`. The control is averaged over the window (it is exact). Costs: an
       O((W dt)^3) extrapolation error and rows starting at k = W.
     """
 
@@ -215,7 +218,7 @@ class _Rows:
         """Sum over the rows of the chunk of ``phi phi^T``, shape (K, K).
 
         In ``"corrected"`` mode the unbiased estimate from the product terms; their per-path sums are kept
-        in ``path_sums`` (n_chunk, n_products) for :func:`_project_gram`.
+        in ``path_sums`` (n_chunk, n_products) for :func:`project_gram`.
         """
         if self.mode != "corrected":
             Lr = self.library_rows(sl).reshape(-1, self.library.n_terms)
@@ -319,7 +322,7 @@ def _causal_smoother(lag: int, width: int) -> tuple[np.ndarray, np.ndarray]:
     return off, w
 
 
-def _project_gram(gram: np.ndarray, per_path: np.ndarray, n_se: float = 3.0, floor: float = 1e-12):
+def project_gram(gram: np.ndarray, per_path: np.ndarray, n_se: float = 3.0, floor: float = 1e-12):
     """Positive definite Gram matrix from the errors-in-variables corrected one.
 
     The corrected Gram matrix is unbiased but not positive definite by construction: in directions the
@@ -340,7 +343,7 @@ def _project_gram(gram: np.ndarray, per_path: np.ndarray, n_se: float = 3.0, flo
     return (vec * lam) @ vec.T * np.outer(d, d)
 
 
-def _duplicates(gram: np.ndarray, names, tol: float = 1e-9):
+def duplicate_columns(gram: np.ndarray, names, tol: float = 1e-9):
     """Columns that vanish on the data or duplicate an earlier kept column (|correlation| > 1 - tol)."""
     d = np.sqrt(np.maximum(np.diag(gram), 0.0))
     keep: list[int] = []

@@ -1,5 +1,6 @@
-"""Argument normalisers of :class:`masmpc.SMPC` and :class:`masmpc.PredictorSMPC` (weights, bounds, counts,
-model matrices, move blocks); each raises ControlError (internal)."""
+"""Argument normalisers of :class:`masmpc.SMPC`, :class:`masmpc.PredictorSMPC` and :class:`masmpc.LSTMMPC`
+(weights, bounds, counts, horizons, model matrices, move blocks, references); each raises ControlError naming
+the argument. The module is internal to :mod:`masmpc`; the controllers use the names in ``__all__``."""
 
 from __future__ import annotations
 
@@ -7,8 +8,11 @@ import numpy as np
 
 from .errors import ControlError
 
+__all__ = ["as_bounds", "as_horizons", "as_nonneg", "as_positive_int", "as_reference", "as_room_bounds", "as_weight",
+           "decision_index", "model_matrix", "move_blocks", "psd_eigh"]
 
-def _weight(value, n: int, name: str, *, positive: bool = False) -> np.ndarray:
+
+def as_weight(value, n: int, name: str, *, positive: bool = False) -> np.ndarray:
     """A symmetric PSD (PD if ``positive``) weight of shape (n, n) from a scalar, (n,) diagonal or (n, n)."""
     if value is None:
         return np.zeros((n, n))
@@ -33,7 +37,7 @@ def _weight(value, n: int, name: str, *, positive: bool = False) -> np.ndarray:
     return 0.5 * (arr + arr.T)
 
 
-def _bounds(value, n: int, name: str) -> tuple[np.ndarray, np.ndarray]:
+def as_bounds(value, n: int, name: str) -> tuple[np.ndarray, np.ndarray]:
     """(lo, hi) of shape (n,) each from None, (lo, hi) scalars or arrays; +-inf allowed."""
     if value is None:
         return np.full(n, -np.inf), np.full(n, np.inf)
@@ -49,13 +53,13 @@ def _bounds(value, n: int, name: str) -> tuple[np.ndarray, np.ndarray]:
     return lo, hi
 
 
-def _room_bounds(value, n: int, name: str, *, what: str, hint: str) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`_bounds` of a decision that must keep room to move: ``lo < hi``, ``lo < inf`` and ``hi > -inf``.
+def as_room_bounds(value, n: int, name: str, *, what: str, hint: str) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`as_bounds` of a decision that must keep room to move: ``lo < hi``, ``lo < inf``, ``hi > -inf``.
 
     A bound pair with ``lo == hi`` leaves the optimiser nothing to choose (scipy's SLSQP then returns a result
     without ``nit``); it is refused here with the first such index, its values and ``hint`` (what to do).
     """
-    lo, hi = _bounds(value, n, name)
+    lo, hi = as_bounds(value, n, name)
     bad = np.flatnonzero((lo >= hi) | (lo == np.inf) | (hi == -np.inf))
     if bad.size:
         i = int(bad[0])
@@ -64,22 +68,23 @@ def _room_bounds(value, n: int, name: str, *, what: str, hint: str) -> tuple[np.
     return lo, hi
 
 
-def _positive_int(value, name: str, *, minimum: int = 1) -> int:
+def as_positive_int(value, name: str, *, minimum: int = 1) -> int:
+    """``value`` as an int if it is an integer (not a bool) ``>= minimum``."""
     if not (isinstance(value, int | np.integer) and not isinstance(value, bool) and value >= minimum):
         raise ControlError(f"{name}: expected an integer >= {minimum}, got {value!r}")
     return int(value)
 
 
-def _horizons(horizon, control_horizon) -> tuple[int, int]:
+def as_horizons(horizon, control_horizon) -> tuple[int, int]:
     """The prediction horizon mp and the control horizon mc <= mp (default mp), in control steps."""
-    mp = _positive_int(horizon, "horizon")
-    mc = mp if control_horizon is None else _positive_int(control_horizon, "control_horizon")
+    mp = as_positive_int(horizon, "horizon")
+    mc = mp if control_horizon is None else as_positive_int(control_horizon, "control_horizon")
     if mc > mp:
         raise ControlError(f"control_horizon: expected at most horizon = {mp}, got {mc}")
     return mp, mc
 
 
-def _decision_index(horizon: int, delay: int, mc: int) -> np.ndarray:
+def decision_index(horizon: int, delay: int, mc: int) -> np.ndarray:
     """The decision acting at each of the ``horizon`` control steps (-1: a command in flight), the last of
     the ``mc`` decisions held to the end."""
     idx = np.minimum(np.arange(horizon) - delay, mc - 1)
@@ -87,7 +92,7 @@ def _decision_index(horizon: int, delay: int, mc: int) -> np.ndarray:
     return idx
 
 
-def _matrix(model, name: str, shape: tuple[int, int]) -> np.ndarray:
+def model_matrix(model, name: str, shape: tuple[int, int]) -> np.ndarray:
     """``model.<name>`` as a finite float array of the given shape."""
     try:
         arr = np.asarray(getattr(model, name), dtype=float)
@@ -100,7 +105,7 @@ def _matrix(model, name: str, shape: tuple[int, int]) -> np.ndarray:
     return arr
 
 
-def _symmetric_psd(arr: np.ndarray, name: str, *, rtol: float, atol: float) -> tuple[np.ndarray, np.ndarray]:
+def psd_eigh(arr: np.ndarray, name: str, *, rtol: float, atol: float) -> tuple[np.ndarray, np.ndarray]:
     """Eigenvalues and vectors of the symmetric part of ``arr``, checked symmetric (``rtol``, ``atol`` times
     its largest entry) and positive semi-definite (smallest eigenvalue >= ``-rtol`` times the largest)."""
     if not np.allclose(arr, arr.T, rtol=rtol, atol=atol * max(np.abs(arr).max(), 1e-300)):
@@ -112,7 +117,7 @@ def _symmetric_psd(arr: np.ndarray, name: str, *, rtol: float, atol: float) -> t
     return lam, vec
 
 
-def _nonneg(value, name: str, n: int) -> np.ndarray:
+def as_nonneg(value, name: str, n: int) -> np.ndarray:
     """(n,) finite non-negative weights from a number or n entries."""
     try:
         arr = np.broadcast_to(np.asarray(value, dtype=float), (n,)).copy()
@@ -123,7 +128,7 @@ def _nonneg(value, name: str, n: int) -> np.ndarray:
     return arr
 
 
-def _blocks(control_horizon, horizon: int) -> np.ndarray:
+def move_blocks(control_horizon, horizon: int) -> np.ndarray:
     """Lengths of the move blocks (n_blocks,), summing to ``horizon``."""
     if control_horizon is None:
         return np.ones(horizon, dtype=int)
@@ -146,7 +151,7 @@ def _blocks(control_horizon, horizon: int) -> np.ndarray:
     return np.array(lengths, dtype=int)
 
 
-def _reference(reference, m: int, horizon: int) -> np.ndarray:
+def as_reference(reference, m: int, horizon: int) -> np.ndarray:
     """(horizon + 1, m) reference at the control instants k = 0..horizon from (m,) or (horizon + 1, m)."""
     mp = horizon
     try:

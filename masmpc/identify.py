@@ -17,7 +17,7 @@ import warnings
 
 import numpy as np
 
-from ._rows import _choose_lag, _duplicates, _hac_inflation, _project_gram, _row_inflation, _Rows
+from ._rows import RegressionRows, choose_lag, duplicate_columns, hac_inflation, project_gram, row_inflation
 from .errors import IdentificationError
 from .gibbs import SpikeSlabPrior, SufficientStats, spike_slab
 from .kramers_moyal import diffusion_pairs, estimate_measurement_noise, second_moments
@@ -100,12 +100,12 @@ def identify_sde(x, dt, u=None, library: Library | None = None, *, prior: SpikeS
         noise standard deviation per state.
     lag : "auto" or int
         Increment lag in steps. ``"auto"``: 1 (the paper's one-step Ito targets) for noise-free data, else
-        chosen from the estimated noise levels (see ``_choose_lag``). Noisy data use lagged increments
+        chosen from the estimated noise levels (see ``choose_lag``). Noisy data use lagged increments
         against errors-in-variables corrected statistics of the library at a state predicted causally from
-        the ``3.75 L`` preceding samples (Hermite-corrected monomials, see ``_Rows`` and
+        the ``3.75 L`` preceding samples (Hermite-corrected monomials, see ``RegressionRows`` and
         :meth:`Library.evaluate_unbiased`); noise-free data with ``lag > 1`` the trapezoid-averaged library
         with the Ito correction (see :mod:`masmpc.kramers_moyal`). Windowed rows overlap; their likelihood
-        is calibrated by a Newey-West ratio (see ``_hac_inflation``).
+        is calibrated by a Newey-West ratio (see ``hac_inflation``).
     degree_penalty : float
         Prior log-odds penalty (nats) per degree above 1 of a term: ``P(Z_k = 1) = sigmoid(logit(p0) -
         degree_penalty * max(deg_k - 1, 0))``. Not in the paper. Training data from one initial state cover
@@ -159,7 +159,7 @@ def identify_sde(x, dt, u=None, library: Library | None = None, *, prior: SpikeS
         if lag != "auto":
             raise IdentificationError(f"lag: expected 'auto' or an integer >= 1, got {lag!r}")
         if noisy and noise is not None:
-            lag_ = _choose_lag(x, noise_std)
+            lag_ = choose_lag(x, noise_std)
         else:
             lag_ = 1
     else:
@@ -168,7 +168,7 @@ def identify_sde(x, dt, u=None, library: Library | None = None, *, prior: SpikeS
         lag_ = int(lag)
     weak = noisy or lag_ > 1
     mode = "corrected" if noisy else ("weak" if lag_ > 1 else "ito")
-    rows = _Rows(lib, x, u, dt, lag_, mode, noise_std ** 2)
+    rows = RegressionRows(lib, x, u, dt, lag_, mode, noise_std ** 2)
     n_rows = rows.n_rows
     if n_rows < 1:
         raise IdentificationError(f"x: too few samples per path ({n1}) for the noise-aware targets at lag {lag_}; "
@@ -205,7 +205,7 @@ def identify_sde(x, dt, u=None, library: Library | None = None, *, prior: SpikeS
         # (entries not significantly positive are 0, see estimate_measurement_noise).
         cross -= 0.5 * jac_sum @ gamma_hat
     t_stats = time.perf_counter() - t0
-    keep, dropped = _duplicates(gram, lib.names)
+    keep, dropped = duplicate_columns(gram, lib.names)
     if dropped:
         warnings.warn(f"identify_sde: {len(dropped)} library terms vanish on the data or duplicate an earlier "
                       f"term and were dropped: {', '.join(dropped)}", UserWarning, stacklevel=2)
@@ -214,7 +214,7 @@ def identify_sde(x, dt, u=None, library: Library | None = None, *, prior: SpikeS
     g_keep = gram[np.ix_(keep, keep)]
     if mode == "corrected":
         ps = np.concatenate(path_sums)[:, rows.products[1][np.ix_(keep, keep)]]  # (n_paths, k, k)
-        g_keep = _project_gram(g_keep, ps)
+        g_keep = project_gram(g_keep, ps)
     # The sampler always works on columns scaled to unit RMS (for conditioning: degree-6 monomials of
     # states ~ 50 span 20 orders of magnitude). Without normalisation the slab prior is the paper's
     # N(0, sigma^2 v_s I) on the unscaled coefficients, i.e. weights scale^2 on the scaled ones.
@@ -254,10 +254,10 @@ def identify_sde(x, dt, u=None, library: Library | None = None, *, prior: SpikeS
         rhat[j] = res.rhat_max
         sigma2[j] = res.sigma2
 
-    rho_f, rho_g = _row_inflation(noise, noise_std, lag_, dt, weak, pairs)
+    rho_f, rho_g = row_inflation(noise, noise_std, lag_, dt, weak, pairs)
     if weak:
         t0 = time.perf_counter()
-        rho_f = _hac_inflation(rows, x, drift_stats, keep, scale, weights, offsets, prior, lag_, T)
+        rho_f = hac_inflation(rows, x, drift_stats, keep, scale, weights, offsets, prior, lag_, T)
         t_stats += time.perf_counter() - t0
     for i in range(m):
         run(i, drift_stats[i], 0, child[i], rho_f[i])

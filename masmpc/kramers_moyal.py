@@ -19,7 +19,8 @@ correlated with the target through ``e_k`` (errors in variables). The noise-awar
   by a quadratic in time fitted to the preceding samples (smoothing before differencing, done causally).
   It is uncorrelated with ``e_{k+L} - e_k`` and, by the Ito property, with the process noise of the
   window; its own noise is removed by errors-in-variables corrected (Hermite) evaluation of the terms and
-  of their pairwise products, which makes the sufficient statistics unbiased (see ``masmpc._rows._Rows``).
+  of their pairwise products, which makes the sufficient statistics unbiased (see
+  ``masmpc._rows.RegressionRows``).
   (The symmetric alternative, the trapezoid average of the library over the window, see
   :func:`window_average`, a weak form in the spirit of weak SINDy, Messenger & Bortz, J. Comput. Phys.
   443 (2021) 110525, is also uncorrelated with ``e_{k+L} - e_k`` by exchangeability, but correlated with
@@ -48,6 +49,7 @@ __all__ = [
     "diffusion_pairs",
     "estimate_measurement_noise",
     "kramers_moyal",
+    "nonfinite_at",
     "second_moments",
     "window_average",
 ]
@@ -89,8 +91,9 @@ class KramersMoyalTargets:
     correction: str
 
 
-def _nonfinite_at(arr: np.ndarray) -> tuple[int, ...] | None:
-    """Index of the first NaN or inf of ``arr`` (C order), None if every entry is finite."""
+def nonfinite_at(arr: np.ndarray) -> tuple[int, ...] | None:
+    """Index tuple (one int per axis of ``arr``, any shape) of its first NaN or inf in C order, None if every
+    entry is finite; the ensemble checks here and in :mod:`masmpc.varx` name it in their errors."""
     if np.all(np.isfinite(arr)):
         return None
     return tuple(int(i) for i in np.argwhere(~np.isfinite(arr))[0])
@@ -101,7 +104,7 @@ def _check_ensemble(x, name="x") -> np.ndarray:
     if arr.ndim != 3:
         raise IdentificationError(f"{name}: expected an ensemble of shape (n_paths, n_steps + 1, m), got "
                                   f"shape {arr.shape}")
-    bad = _nonfinite_at(arr)
+    bad = nonfinite_at(arr)
     if bad is not None:
         raise IdentificationError(f"{name}: expected finite values, got {arr[bad]} at index {bad}")
     return arr

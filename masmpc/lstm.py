@@ -28,13 +28,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._smpc_checks import (
-    _bounds,
-    _decision_index,
-    _horizons,
-    _positive_int,
-    _reference,
-    _room_bounds,
-    _weight,
+    as_bounds,
+    as_horizons,
+    as_positive_int,
+    as_reference,
+    as_room_bounds,
+    as_weight,
+    decision_index,
 )
 from .errors import ControlError
 from .lstm_model import (
@@ -145,25 +145,25 @@ class LSTMMPC:
         if abs(ratio - round(ratio)) > _RATIO_TOL * max(1.0, ratio) or round(ratio) < 1:
             raise ControlError(f"dt: expected a whole multiple of the model step {model.dt:g} s, got {dt!r}")
         self.model, self.m, self.q, self.dt, self.ratio = model, m, q, float(dt), int(round(ratio))
-        self.horizon, mc = _horizons(horizon, control_horizon)
+        self.horizon, mc = as_horizons(horizon, control_horizon)
         self.control_horizon = mc
-        self.Q = _weight(Q, m, "Q")
-        self.Q_terminal = self.Q if Q_terminal is None else _weight(Q_terminal, m, "Q_terminal")
-        self.R_u, self.R_du = _weight(R_u, q, "R_u"), _weight(R_du, q, "R_du")
-        self.u_lo, self.u_hi = _room_bounds(u_bounds, q, "u_bounds", what="command",
+        self.Q = as_weight(Q, m, "Q")
+        self.Q_terminal = self.Q if Q_terminal is None else as_weight(Q_terminal, m, "Q_terminal")
+        self.R_u, self.R_du = as_weight(R_u, q, "R_u"), as_weight(R_du, q, "R_du")
+        self.u_lo, self.u_hi = as_room_bounds(u_bounds, q, "u_bounds", what="command",
                                             hint="give each command a range")
         if not (np.all(np.isfinite(self.u_lo)) and np.all(np.isfinite(self.u_hi))):
             raise ControlError(f"u_bounds: expected finite bounds (the commands are parametrised by tanh), got "
                                f"lo = {self.u_lo.tolist()}, hi = {self.u_hi.tolist()}")
-        self.x_lo, self.x_hi = _bounds(state_bounds, m, "state_bounds")
+        self.x_lo, self.x_hi = as_bounds(state_bounds, m, "state_bounds")
         if not (isinstance(state_penalty, int | float) and math.isfinite(state_penalty) and state_penalty >= 0):
             raise ControlError(f"state_penalty: expected a finite number >= 0, got {state_penalty!r}")
         self.state_penalty = float(state_penalty)
-        self.delay = _positive_int(delay, "delay", minimum=0)
+        self.delay = as_positive_int(delay, "delay", minimum=0)
         if self.delay >= self.horizon:
             raise ControlError(f"delay: expected fewer than horizon = {self.horizon} control intervals, got "
                                f"{self.delay}")
-        self.max_iter = _positive_int(max_iter, "max_iter")
+        self.max_iter = as_positive_int(max_iter, "max_iter")
         if not (isinstance(tol, int | float) and tol > 0):
             raise ControlError(f"tol: expected a number > 0, got {tol!r}")
         self.tol = float(tol)
@@ -173,7 +173,7 @@ class LSTMMPC:
             self._u0 = np.asarray(u0, dtype=float).reshape(-1)
             if self._u0.shape != (q,) or not np.all(np.isfinite(self._u0)):
                 raise ControlError(f"u0: expected {q} finite values, got {np.asarray(u0).tolist()}")
-        self._decision_index = _decision_index(self.horizon, self.delay, mc)
+        self._decision_index = decision_index(self.horizon, self.delay, mc)
         self._centre, self._half = 0.5 * (self.u_lo + self.u_hi), 0.5 * (self.u_hi - self.u_lo)
         self.reset()
 
@@ -190,7 +190,7 @@ class LSTMMPC:
 
     def _reference(self, reference) -> np.ndarray:
         """(horizon + 1, m) reference at the control instants from (m,) or (horizon + 1, m)."""
-        return _reference(reference, self.m, self.horizon)
+        return as_reference(reference, self.m, self.horizon)
 
     def step(self, x_window, u_window, reference) -> LSTMMPCStep:
         """Solve the problem from a window of past states and issue the first command.

@@ -59,7 +59,7 @@ import numpy as np
 from scipy.optimize import minimize
 
 from ._predictor_problem import Instant, MarkovProblem, PlanPrediction
-from ._smpc_checks import _blocks, _bounds, _matrix, _nonneg, _positive_int, _symmetric_psd
+from ._smpc_checks import as_bounds, as_nonneg, as_positive_int, model_matrix, move_blocks, psd_eigh
 from .errors import ControlError
 from .sqp import Evaluation, Rejected, linf_elastic_sqp
 
@@ -210,25 +210,25 @@ class PredictorSMPC:
             raise ControlError(f"model: expected a linear predictor with {', '.join(needed)} (e.g. "
                                f"masmpc.varx.LinearPredictor), got a {type(model).__name__} without "
                                f"{', '.join(missing)}")
-        ny = _positive_int(model.n_outputs, "model.n_outputs")
-        nu = _positive_int(model.n_controls, "model.n_controls")
-        nz = _positive_int(model.n_states, "model.n_states")
+        ny = as_positive_int(model.n_outputs, "model.n_outputs")
+        nu = as_positive_int(model.n_controls, "model.n_controls")
+        nz = as_positive_int(model.n_states, "model.n_states")
         dt = model.dt
         if not (isinstance(dt, int | float | np.integer | np.floating) and math.isfinite(dt) and dt > 0):
             raise ControlError(f"model.dt: expected a finite number > 0 (s), got {dt!r}")
-        F = _matrix(model, "F", (nz, nz))
-        G = _matrix(model, "G", (nz, nu))
-        E = _matrix(model, "E", (nz, ny))
-        Hy = _matrix(model, "H", (ny, nz))
-        cov = _matrix(model, "noise_cov", (ny, ny))
-        lam, vec = _symmetric_psd(cov, "model.noise_cov", rtol=1e-10, atol=1e-14)
+        F = model_matrix(model, "F", (nz, nz))
+        G = model_matrix(model, "G", (nz, nu))
+        E = model_matrix(model, "E", (nz, ny))
+        Hy = model_matrix(model, "H", (ny, nz))
+        cov = model_matrix(model, "noise_cov", (ny, ny))
+        lam, vec = psd_eigh(cov, "model.noise_cov", rtol=1e-10, atol=1e-14)
         self.model, self.dt, self.ny, self.nu, self.nz = model, float(dt), ny, nu, nz
-        N = self.horizon = _positive_int(horizon, "horizon")
-        self.blocks = _blocks(control_horizon, N)
-        self.n_paths = _positive_int(n_paths, "n_paths")
-        self.Q = _nonneg(Q, "Q", ny)
-        self.R_u = _nonneg(R_u, "R_u", nu)
-        self.R_du = _nonneg(R_du, "R_du", nu)
+        N = self.horizon = as_positive_int(horizon, "horizon")
+        self.blocks = move_blocks(control_horizon, N)
+        self.n_paths = as_positive_int(n_paths, "n_paths")
+        self.Q = as_nonneg(Q, "Q", ny)
+        self.R_u = as_nonneg(R_u, "R_u", nu)
+        self.R_du = as_nonneg(R_du, "R_du", nu)
         self.lo, self.hi = self._decision_bounds(decision_bounds)
         self.y_scale = self._y_scale(y_scale)
         self.W = self._bilinear(bilinear)
@@ -246,7 +246,7 @@ class PredictorSMPC:
         if qp not in ("active-set", "interior-point"):
             raise ControlError(f"qp: expected 'active-set' or 'interior-point', got {qp!r}")
         self.qp = qp
-        self.max_iter = _positive_int(max_iter, "max_iter")
+        self.max_iter = as_positive_int(max_iter, "max_iter")
         if not (isinstance(tol, int | float) and not isinstance(tol, bool) and 0 < tol < 1):
             raise ControlError(f"tol: expected a number in (0, 1), got {tol!r}")
         self.tol = float(tol)
@@ -262,7 +262,7 @@ class PredictorSMPC:
 
     # ------------------------------------------------------------------ options
     def _decision_bounds(self, value):
-        lo, hi = _bounds(value, self.nu, "decision_bounds")  # shape, NaN and lo <= hi checks shared with SMPC
+        lo, hi = as_bounds(value, self.nu, "decision_bounds")  # shape, NaN and lo <= hi checks shared with SMPC
         if np.any(lo >= hi) or np.any(lo == np.inf) or np.any(hi == -np.inf):
             raise ControlError(f"decision_bounds: expected lo < hi (a decision with room to move), got "
                                f"lo={lo.tolist()}, hi={hi.tolist()}")

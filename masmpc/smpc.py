@@ -51,13 +51,13 @@ from scipy.optimize import minimize
 
 from ._rollout import Predictor
 from ._smpc_checks import (
-    _bounds,
-    _decision_index,
-    _horizons,
-    _positive_int,
-    _reference,
-    _room_bounds,
-    _weight,
+    as_bounds,
+    as_horizons,
+    as_positive_int,
+    as_reference,
+    as_room_bounds,
+    as_weight,
+    decision_index,
 )
 from ._smpc_problem import SampleAverageProblem
 from .errors import ControlError
@@ -213,31 +213,31 @@ class SMPC:
         if not (isinstance(dt, int | float | np.floating | np.integer) and math.isfinite(dt) and dt > 0):
             raise ControlError(f"dt: expected a finite number > 0, got {dt!r}")
         self.model, self.m, self.q, self.dt = model, m, q, float(dt)
-        self.horizon, mc = _horizons(horizon, control_horizon)
+        self.horizon, mc = as_horizons(horizon, control_horizon)
         self.control_horizon = mc
-        self.n_paths = _positive_int(n_paths, "n_paths")
+        self.n_paths = as_positive_int(n_paths, "n_paths")
         if not (substeps == "auto" or (isinstance(substeps, int | np.integer) and 1 <= substeps)):
             raise ControlError(f"substeps: expected 'auto' or an integer >= 1, got {substeps!r}")
         self.substeps = substeps
-        self.Q = _weight(Q, m, "Q")
-        self.Q_terminal = self.Q if Q_terminal is None else _weight(Q_terminal, m, "Q_terminal")
+        self.Q = as_weight(Q, m, "Q")
+        self.Q_terminal = self.Q if Q_terminal is None else as_weight(Q_terminal, m, "Q_terminal")
         # weight of each control instant k = 0..mp in the cost: Q, and Q_terminal at the end of the horizon
         self._stage_weights = np.concatenate([np.broadcast_to(self.Q, (self.horizon, m, m)), self.Q_terminal[None]])
-        self.R_u = _weight(R_u, q, "R_u")
-        self.R_du = _weight(R_du, q, "R_du")
-        self.u_lo, self.u_hi = _room_bounds(
+        self.R_u = as_weight(R_u, q, "R_u")
+        self.R_du = as_weight(R_du, q, "R_du")
+        self.u_lo, self.u_hi = as_room_bounds(
             u_bounds, q, "u_bounds", what="command",
             hint="a command held at one value is no decision: leave it out of the model's inputs (identify the "
                  "model with it as part of the plant) or give it a range")
-        self.du_lo, self.du_hi = _room_bounds(
+        self.du_lo, self.du_hi = as_room_bounds(
             du_bounds, q, "du_bounds", what="increment",
             hint="fixed increments leave every command decided by u0 alone: give them a range")
         A = np.eye(m) if state_matrix is None else np.asarray(state_matrix, dtype=float)
         if A.ndim != 2 or A.shape[1] != m or not np.all(np.isfinite(A)):
             raise ControlError(f"state_matrix: expected a finite array of shape (n_c, {m}), got shape {A.shape}")
         self.A = A
-        self.x_lo, self.x_hi = _bounds(state_bounds, A.shape[0], "state_bounds")
-        self.delay = _positive_int(delay, "delay", minimum=0)
+        self.x_lo, self.x_hi = as_bounds(state_bounds, A.shape[0], "state_bounds")
+        self.delay = as_positive_int(delay, "delay", minimum=0)
         if self.delay >= self.horizon:
             raise ControlError(f"delay: expected fewer than horizon = {self.horizon} control steps, got "
                                f"{self.delay} (the commands would act after the prediction ends)")
@@ -247,7 +247,7 @@ class SMPC:
         if not isinstance(antithetic, bool | np.bool_):
             raise ControlError(f"antithetic: expected True or False, got {antithetic!r}")
         self.antithetic = bool(antithetic)
-        self.max_iter = _positive_int(max_iter, "max_iter")
+        self.max_iter = as_positive_int(max_iter, "max_iter")
         if not (isinstance(tol, int | float) and tol > 0):
             raise ControlError(f"tol: expected a number > 0, got {tol!r}")
         self.tol = float(tol)
@@ -259,7 +259,7 @@ class SMPC:
         self._predictor = Predictor(model)
         self._const_diffusion = self._predictor.constant_diffusion
         self._noise_factor_const = self._predictor.noise_factor_const
-        self._decision_index = _decision_index(self.horizon, self.delay, mc)
+        self._decision_index = decision_index(self.horizon, self.delay, mc)
         self._problem = SampleAverageProblem(
             stage_weights=self._stage_weights, R_u=self.R_u, R_du=self.R_du, A=self.A, x_lo=self.x_lo,
             x_hi=self.x_hi, first=1 + self.delay, back_off=self.back_off, du_lo=self.du_lo, du_hi=self.du_hi,
@@ -345,7 +345,7 @@ class SMPC:
     # ------------------------------------------------------------------ the optimisation problem
     def _reference(self, reference) -> np.ndarray:
         """(horizon + 1, m) reference at the control instants from (m,) or (horizon + 1, m)."""
-        return _reference(reference, self.m, self.horizon)
+        return as_reference(reference, self.m, self.horizon)
 
     def _objective(self, xs, ss, plan, ref):
         """Sample-average cost and its gradient w.r.t. the flattened plan (from the last command issued)."""
@@ -528,7 +528,7 @@ class SMPC:
         -------
         ndarray, shape (n_paths, horizon + 1, m)
         """
-        P = self.n_paths if n_paths is None else _positive_int(n_paths, "n_paths")
+        P = self.n_paths if n_paths is None else as_positive_int(n_paths, "n_paths")
         x = np.asarray(x, dtype=float)
         plan = np.asarray(plan, dtype=float)
         if x.shape != (self.m,) or plan.shape != (self.control_horizon, self.q):

@@ -49,7 +49,7 @@ import scipy.linalg as sla
 
 from .errors import IdentificationError
 from .gibbs import SpikeSlabPrior, spike_slab
-from .kramers_moyal import _nonfinite_at
+from .kramers_moyal import nonfinite_at
 from .predictor import LinearPredictor
 
 __all__ = ["LinearPredictor", "PredictionErrors", "VARXFit", "identify_varx", "validate"]
@@ -206,7 +206,7 @@ def _as_records(name: str, a, n_cols: int | None = None) -> np.ndarray:
     if arr.ndim != 3 or arr.shape[2] < 1:
         raise IdentificationError(f"{name}: expected shape (n, channels) or (n_records, n, channels), got "
                                   f"{np.shape(a)}")
-    bad = _nonfinite_at(arr)
+    bad = nonfinite_at(arr)
     if bad is not None:
         raise IdentificationError(f"{name}: expected finite values, got NaN or inf (first at index {bad})")
     return arr

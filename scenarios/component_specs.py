@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from fmu import split_signal
+from fmu import SignalEnds
 
 from .errors import ScenarioError
 
@@ -80,13 +80,14 @@ class ComponentSpec:
 
 
 @dataclass(frozen=True)
-class ConnectionSpec:
+class ConnectionSpec(SignalEnds):
     """One ``[[connections]]`` entry ``src -> dst`` (``"component.variable"`` each).
 
     Attributes
     ----------
     src, dst : str
-        The ``from`` and ``to`` signals.
+        The ``from`` and ``to`` signals (their parts: ``src_component``, ``src_variable``, ... of
+        :class:`fmu.SignalEnds`).
     index : int
         Position in ``[[connections]]`` (for messages).
     """
@@ -98,22 +99,6 @@ class ConnectionSpec:
     @property
     def key(self) -> str:
         return f"connections[{self.index}]"
-
-    @property
-    def src_component(self) -> str:
-        return split_signal(self.src)[0]
-
-    @property
-    def dst_component(self) -> str:
-        return split_signal(self.dst)[0]
-
-    @property
-    def src_variable(self) -> str:
-        return split_signal(self.src)[1]
-
-    @property
-    def dst_variable(self) -> str:
-        return split_signal(self.dst)[1]
 
 
 # --------------------------------------------------------------------------- parsing

@@ -25,7 +25,7 @@ from ._checks import positive as _positive
 from .criteria import BenchmarkCriteria
 from .errors import ScenarioError
 from .rrd import TIMELINE, read_rrd_entities, write_rrd
-from .run_record import RunRecord, _check_runs, _colors, _heights, _roof_and_below
+from .run_record import RunRecord, check_runs, floor_heights, roof_and_below, run_colors
 
 __all__ = [
     "FIGURE_NAMES",
@@ -112,9 +112,9 @@ def write_figures(
         not a non-empty mapping of labels to BenchmarkCriteria, ``heights`` is not 76 increasing
         elevations, ``skip`` leaves no sample of a run, or ``dpi`` is not positive.
     """
-    runs = _check_runs(runs)
-    h = _heights(heights, runs)
-    top, below = _roof_and_below(h.size)
+    runs = check_runs(runs)
+    h = floor_heights(heights, runs)
+    top, below = roof_and_below(h.size)
     skip = _non_negative("skip", skip, "s")
     dpi = _positive("dpi", dpi, "dots per inch")
     if criteria is not None:
@@ -137,7 +137,7 @@ def write_figures(
         windows[r.label] = keep
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    colors = _colors(runs)
+    colors = run_colors(runs)
     paths = []
 
     # (a) time histories
@@ -198,7 +198,7 @@ def write_figures(
         labels = list(criteria)
         width = 0.8 / len(labels)
         x = np.arange(len(_BAR_CRITERIA))
-        palette = _colors(runs, extra=[s for s in labels if s not in colors])
+        palette = run_colors(runs, extra=[s for s in labels if s not in colors])
         for j, lab in enumerate(labels):
             vals = [getattr(criteria[lab], k) for k in _BAR_CRITERIA]
             a.bar(x - 0.4 + (j + 0.5) * width, vals, width, label=lab, color=palette.get(lab))

@@ -42,7 +42,7 @@ import numpy as np
 
 from ._checks import positive as _positive
 from .errors import ScenarioError
-from .run_record import RunRecord, _check_runs, _colors, _heights, _roof_and_below
+from .run_record import RunRecord, check_runs, floor_heights, roof_and_below, run_colors
 
 __all__ = ["TIMELINE", "read_rrd_entities", "write_rrd"]
 
@@ -148,10 +148,10 @@ def write_rrd(
     path = Path(path)
     if path.suffix != ".rrd":
         raise ScenarioError(f"path must end in '.rrd', got {str(path)!r}")
-    runs = _check_runs(runs)
-    h = _heights(heights, runs)
+    runs = check_runs(runs)
+    h = floor_heights(heights, runs)
     nf = h.size
-    top, below = _roof_and_below(nf)
+    top, below = roof_and_below(nf)
     below_leaf = f"floor_{below + 1}_acceleration"  # floor_75_acceleration on the benchmark
     scale = _positive("deflection_scale", deflection_scale, "-")
     every = _positive("every", every, "s")
@@ -162,7 +162,7 @@ def write_rrd(
     if not isinstance(blueprint, bool):
         raise ScenarioError(f"blueprint must be True or False, got {blueprint!r}")
     path.parent.mkdir(parents=True, exist_ok=True)
-    colors = {k: _rgb8(v) for k, v in _colors(runs).items()}
+    colors = {k: _rgb8(v) for k, v in run_colors(runs).items()}
     spacing = 0.25 * float(h[-1])
     floor_names = [f"floor {i}" for i in range(1, nf + 1)]
 

@@ -17,23 +17,13 @@ from ._checks import readonly as _readonly
 from .criteria import N_FLOORS
 from .errors import ScenarioError
 
-__all__ = ["RunRecord"]
+__all__ = ["RunRecord", "check_runs", "floor_heights", "roof_and_below", "run_colors"]
 
 #: Run labels become entity paths and legend entries: keep them to one path component.
 _LABEL_RE = re.compile(r"^[A-Za-z0-9_.\-]+$")
 
 
 # ---------------------------------------------------------------------------------------- checks
-
-
-
-
-
-
-
-
-
-
 def _n_floors(runs: Sequence[RunRecord]) -> int:
     """The runs' common number of floors (the benchmark's 76 without runs)."""
     counts = sorted({r.n_floors for r in runs})
@@ -42,13 +32,15 @@ def _n_floors(runs: Sequence[RunRecord]) -> int:
     return counts[0] if counts else N_FLOORS
 
 
-def _roof_and_below(n: int) -> tuple[int, int]:
+def roof_and_below(n: int) -> tuple[int, int]:
     """Column indices of the top floor (the displacement shown) and of the floor below it (the acceleration
     shown: the benchmark's floor 75 under its device floor 76), the top itself on a one-storey building."""
     return n - 1, max(n - 2, 0)
 
 
-def _check_runs(runs) -> tuple[RunRecord, ...]:
+def check_runs(runs) -> tuple[RunRecord, ...]:
+    """``runs`` as a tuple: a non-empty sequence of :class:`RunRecord` with distinct labels (else ScenarioError
+    naming the offending entry)."""
     if isinstance(runs, RunRecord) or not isinstance(runs, Sequence) or len(runs) == 0:
         raise ScenarioError(
             f"runs must be a non-empty sequence of RunRecord, got {type(runs).__name__}"
@@ -64,7 +56,9 @@ def _check_runs(runs) -> tuple[RunRecord, ...]:
     return tuple(runs)
 
 
-def _heights(heights, runs: Sequence[RunRecord] = ()) -> np.ndarray:
+def floor_heights(heights, runs: Sequence[RunRecord] = ()) -> np.ndarray:
+    """The floor elevations (m), shape (n_floors,), of the runs' building: ``heights`` checked positive and
+    strictly increasing, or the benchmark's when None (only for 76-floor runs)."""
     n = _n_floors(runs)
     if heights is None:
         if n != N_FLOORS:
@@ -227,7 +221,7 @@ class RunRecord:
         )
 
 
-def _colors(runs: Sequence[RunRecord], extra: Sequence[str] = ()) -> dict[str, tuple[float, float, float]]:
+def run_colors(runs: Sequence[RunRecord], extra: Sequence[str] = ()) -> dict[str, tuple[float, float, float]]:
     """One tab10 colour per run, by position (the same in figures and recording), then per ``extra``
     label (criteria of a run not passed)."""
     from matplotlib import colormaps

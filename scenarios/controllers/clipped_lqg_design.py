@@ -48,7 +48,7 @@ import structures as st
 from ..errors import ScenarioError
 from .shaping import LoadShaping, fit_load_shaping
 
-__all__ = ["ClippedLQGDesign", "design_clipped_lqg", "reduce_plant"]
+__all__ = ["ClippedLQGDesign", "design_clipped_lqg", "discretize_with_noise", "reduce_plant", "solve_riccati"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -225,8 +225,12 @@ def reduce_plant(plant: st.Plant, modes: int) -> st.Plant:
     return dataclasses.replace(plant, **fields)
 
 
-def _discretize(A, b, BW, dt):
-    """Phi, g0 (held input), g1 (ramped input) and the process-noise covariance at step dt.
+def discretize_with_noise(A, b, BW, dt):
+    """Phi, g0 (held input), g1 (ramped input) and the process-noise covariance Qd at step dt (s).
+
+    ``A`` (n, n) and ``b`` (n,) are the continuous model ``x' = A x + b u + w``, ``BW`` (n, n) the intensity
+    of the white noise ``w`` (``E[w(t) w(s)'] = BW delta(t - s)``); ``Phi`` and ``Qd`` have shape (n, n),
+    ``g0`` and ``g1`` shape (n,).
 
     The covariance ``Qd = int_0^dt exp(A s) BW exp(A' s) ds`` comes from Van Loan's block exponential (IEEE
     Trans. Autom. Control 23 (1978) 395) at a substep ``dt / 2^j`` and ``j`` doublings
@@ -252,7 +256,7 @@ def _discretize(A, b, BW, dt):
     return E[:n, :n], E[:n, n], E[:n, n + 1], 0.5 * (Qd + Qd.T)
 
 
-def _riccati(which: str, *args, **kwargs) -> np.ndarray:
+def solve_riccati(which: str, *args, **kwargs) -> np.ndarray:
     """``scipy.linalg.solve_discrete_are`` whose failure is a ScenarioError naming the equation and why."""
     try:
         X = sla.solve_discrete_are(*args, **kwargs)
@@ -264,6 +268,10 @@ def _riccati(which: str, *args, **kwargs) -> np.ndarray:
     if not np.all(np.isfinite(X)):
         raise ScenarioError(f"{which}: the discrete Riccati equation gave a non-finite solution")
     return X
+
+
+#: The old private names (the tests import them), kept for one release.
+_discretize, _riccati = discretize_with_noise, solve_riccati
 
 
 def design_clipped_lqg(plant: st.Plant, *, load_sample=None, dt_load: float | None = None, load_psd=None,
@@ -431,7 +439,7 @@ def design_clipped_lqg(plant: st.Plant, *, load_sample=None, dt_load: float | No
         raise ScenarioError("plant: expected c_nominal > 0 and a moving damper under the load (u_ref = 0)")
 
     # ---- discretisation, Kalman filter, LQR
-    Phi, g0, g1, Qd = _discretize(A, b_u, B_xi @ B_xi.T, dt)
+    Phi, g0, g1, Qd = discretize_with_noise(A, b_u, B_xi @ B_xi.T, dt)
     hg1 = float(h @ g1)
     for c in (red.c_min, red.c_max):
         if 1.0 + (c - red.c_nominal) * hg1 <= 0.0:
@@ -445,7 +453,7 @@ def design_clipped_lqg(plant: st.Plant, *, load_sample=None, dt_load: float | No
     if not np.all(np.isfinite(Qd)) or np.linalg.eigvalsh(Qd)[0] < -1e-9 * max(np.abs(Qd).max(), 1e-300):
         raise ScenarioError("load model: the process-noise covariance of the design model is not finite and "
                             "positive semi-definite (a stiff or unstable load model)")
-    P = _riccati("Kalman filter", Phi.T, C.T, Qd, R)
+    P = solve_riccati("Kalman filter", Phi.T, C.T, Qd, R)
     L = P @ C.T @ np.linalg.inv(C @ P @ C.T + R)
     widx = [names.index(k) for k in w_map]
     W = np.diag([w_map[k] / out_rms[k] ** 2 for k in w_map])
@@ -454,7 +462,7 @@ def design_clipped_lqg(plant: st.Plant, *, load_sample=None, dt_load: float | No
     Q_lqr = 0.5 * (Q_lqr + Q_lqr.T)
     N_lqr = Cc.T @ W @ dc
     R_lqr = float(dc @ W @ dc) + rho / u_ref**2
-    S = _riccati("LQR", Phi, g0[:, None], Q_lqr, np.array([[R_lqr]]), s=N_lqr[:, None])
+    S = solve_riccati("LQR", Phi, g0[:, None], Q_lqr, np.array([[R_lqr]]), s=N_lqr[:, None])
     K = (g0 @ S @ Phi + N_lqr) / (R_lqr + float(g0 @ S @ g0))
     K = K[None, :]
     eig_reg = np.linalg.eigvals(Phi - np.outer(g0, K[0]))

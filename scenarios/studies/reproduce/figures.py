@@ -14,10 +14,12 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["closed_loop_figure", "noise_figure", "table2_figure"]
+__all__ = ["closed_loop_figure", "noise_figure", "pyplot", "save_figure", "table2_figure"]
 
 
-def _plt():
+def pyplot():
+    """``matplotlib.pyplot``, imported on first use, with the Agg backend selected (a failure to switch is
+    ignored)."""
     import matplotlib
 
     matplotlib.use("Agg", force=False)
@@ -26,7 +28,9 @@ def _plt():
     return plt
 
 
-def _save(fig, path: Path) -> Path:
+def save_figure(fig, path: Path) -> Path:
+    """Write ``fig`` as a PNG (110 dpi) to ``path`` atomically (a temporary file beside it, then renamed), close
+    the figure and return ``path``."""
     path = Path(path)
     tmp = path.with_name(f".{path.stem}.tmp-{os.getpid()}{path.suffix}")
     try:
@@ -35,13 +39,13 @@ def _save(fig, path: Path) -> Path:
     finally:
         with contextlib.suppress(FileNotFoundError):
             tmp.unlink()
-        _plt().close(fig)
+        pyplot().close(fig)
     return path
 
 
 def table2_figure(setup, run: dict, lstm_run: dict | None, path) -> Path:
     """Prediction (left) and control (right) of one seed, one row per state."""
-    plt = _plt()
+    plt = pyplot()
     m = len(setup.states)
     fig, axes = plt.subplots(m, 2, figsize=(12, 2.4 * m), squeeze=False, constrained_layout=True)
     true_p, id_p = run["true_paths"][0], run["id_paths"][0]
@@ -67,13 +71,13 @@ def table2_figure(setup, run: dict, lstm_run: dict | None, path) -> Path:
     axes[-1, 1].set_xlabel("t from the start of control (s)")
     axes[0, 0].legend(fontsize=7, loc="upper right")
     axes[0, 1].legend(fontsize=7, loc="upper right")
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def noise_figure(setup, results: dict, path) -> Path:
     """FP/FN, relative prediction error and control error against the noise level (mean +- std over the seeds
     whose value is finite)."""
-    plt = _plt()
+    plt = pyplot()
     levels = np.array(sorted(results))
     fig, axes = plt.subplots(1, 3, figsize=(14, 3.6), constrained_layout=True)
 
@@ -99,12 +103,12 @@ def noise_figure(setup, results: dict, path) -> Path:
         ax.set_xlabel("measurement noise (% of the state's std)")
         ax.legend(fontsize=8)
     fig.suptitle(f"{setup.label}: noise study (dotted: the paper's 15 % claim), mean +- std over seeds")
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def closed_loop_figure(setup, runs: dict, path, *, title: str) -> Path:
     """States and set point (one panel per state) and the command, for one or more closed-loop runs."""
-    plt = _plt()
+    plt = pyplot()
     m = len(setup.states)
     fig, axes = plt.subplots(m + 1, 1, figsize=(10, 2.2 * (m + 1)), sharex=True, constrained_layout=True)
     for n, (label, res) in enumerate(runs.items()):
@@ -120,4 +124,4 @@ def closed_loop_figure(setup, runs: dict, path, *, title: str) -> Path:
     axes[m].set_xlabel("t (s)")
     axes[0].legend(fontsize=8)
     axes[0].set_title(title)
-    return _save(fig, path)
+    return save_figure(fig, path)

@@ -236,9 +236,9 @@ def _seed_csv(per_seed: list[dict], seeds_used: list[int]) -> str:
 
 
 def _figures(out: Path, per_seed: list[dict], labels: list[str], first, c_nominal: float) -> list[Path]:
-    from .figures import _plt, _save
+    from .figures import pyplot, save_figure
 
-    plt = _plt()
+    plt = pyplot()
     ctrl = [lab for lab in labels if lab != "passive"]
     fig, axes = plt.subplots(1, 2, figsize=(12, 4.2), constrained_layout=True)
     for ax, q, what in ((axes[0], "x_passive", "RMS x_76 / passive"), (axes[1], "a_passive", "RMS a_75 / passive")):
@@ -254,7 +254,7 @@ def _figures(out: Path, per_seed: list[dict], labels: list[str], first, c_nomina
         ax.set_ylim(min(0.8, lo - 0.05), 1.1)
     axes[0].set_title(f"SATMD under white noise at the floors: {len(per_seed)} seed(s), dots = seeds")
     axes[0].legend(fontsize=7, loc="lower left")
-    paths = [_save(fig, out / "satmd_ratios.png")]
+    paths = [save_figure(fig, out / "satmd_ratios.png")]
 
     fig, axes = plt.subplots(2, 1, figsize=(12, 6), sharex=True, constrained_layout=True)
     t = first.time
@@ -270,7 +270,7 @@ def _figures(out: Path, per_seed: list[dict], labels: list[str], first, c_nomina
     axes[1].set_xlabel("t after the warm-up (s); every controller switches on at t = 0")
     axes[0].legend(fontsize=7, ncol=4, loc="upper right")
     axes[0].set_title("seed 0: roof displacement and damping (paper's SMPC dashed; cf. the paper's Fig. 9c)")
-    paths.append(_save(fig, out / "satmd_history.png"))
+    paths.append(save_figure(fig, out / "satmd_history.png"))
     return paths
 
 
