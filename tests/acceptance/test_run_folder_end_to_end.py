@@ -85,10 +85,12 @@ def test_sigint_stops_the_run_marks_it_interrupted_and_exits_130(tmp_path, sc_fi
             proc.kill()
     err = proc.stderr.read()
     assert rc == 130, err
-    # the signal stopped the passive run part-way (the finished uncontrolled run is listed, the passive one not):
-    # what "stops the run" means without a wall clock; how fast it stops is a figure, not a claim here
-    timings = json.loads((out / "results.json").read_text())["timings_s"]
-    assert "run uncontrolled" in timings and "run passive" not in timings
+    # the signal stopped the passive run part-way: the finished uncontrolled run is timed, the passive run has no
+    # criteria (it never finished; its stage's time up to the signal is recorded too) -- what "stops the run"
+    # means without a wall clock; how fast it stops is a figure, not a claim here
+    summary = json.loads((out / "results.json").read_text())
+    assert "run uncontrolled" in summary["timings_s"] and "passive" not in summary["criteria"]
+    assert summary["incomplete"].startswith("interrupted")
     assert "interrupted" in err and "Traceback" not in err
     man = read_manifest(out)
     assert man.status == "interrupted" and not (out / LOCK).exists() and tmp_names(out) == []
