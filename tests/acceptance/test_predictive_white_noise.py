@@ -12,14 +12,16 @@ from predictive_testlib import WHITE, ratios, scenario
 from scenarios.run import run_scenario
 
 SEEDS = (0, 1, 2)
-SMPC_SEEDS = (1,)  # the hardest draw for lq (0.911 of passive); the SMPC's 600 s run is a third of a draw's cost
+SMPC_SEEDS = SEEDS
 # a_75 may exceed passive by at most this fraction (see test_lq_and_smpc_on_white_noise_beat_passive)
 A75_WHITE = 3e-4
 GOLDEN = {  # seed: label: (RMS x_76 ratio, RMS a_75 ratio, peak |stroke| m)
-    0: {"lq": (0.8878780616111855, 0.9999386637833652, 0.971712801307139)},
+    0: {"lq": (0.8878780616111855, 0.9999386637833652, 0.971712801307139),
+        "smpc": (0.8773136930553704, 0.9998698469188908, 0.9683736280288475)},
     1: {"lq": (0.9111437360788491, 0.9999529969445026, 0.6314401415141868),
         "smpc": (0.9028120759040933, 0.9999522211369617, 0.6366197694208012)},
-    2: {"lq": (0.8343338300737474, 0.9998610564057063, 0.5882421617744027)},
+    2: {"lq": (0.8343338300737474, 0.9998610564057063, 0.5882421617744027),
+        "smpc": (0.8280235432921358, 0.9998997992226405, 0.608669347892358)},
 }
 
 
@@ -41,8 +43,8 @@ def white_noise_runs(tmp_path_factory):
 
 @pytest.mark.parametrize("seed", SEEDS)
 def test_lq_and_smpc_on_white_noise_beat_passive(white_noise_runs, seed):
-    """The predictor kinds deployed by the gate (no fallback) and below passive on RMS x_76 (``lq`` on every
-    draw, ``smpc`` on SMPC_SEEDS). The floor
+    """The predictor kinds deployed by the gate (no fallback) and below passive on RMS x_76 on every draw
+    (``smpc`` on SMPC_SEEDS, all of them). The floor
     acceleration under white floor forces is the forces' direct feedthrough and the modes above the first,
     which a roof TMD cannot touch: a 9-17 % lower roof RMS lowers a_75 by 0.005-0.014 %, so the claim there is
     that the controllers do not make it worse by more than that share (twice the largest change, rounded
