@@ -22,12 +22,16 @@ Decisions:
   entries and their derivatives in one call); a state- or control-dependent diffusion enters through the
   exact tangent of its Cholesky factor. Other models are called through the protocol, their factor
   differentiated by forward differences (one ``diffusion`` call per Euler step for all perturbations).
-* **Gauss-Newton SQP** (default ``solver="sqp"``, :func:`masmpc.sqp.gauss_newton_sqp`). The cost is a sum
-  of squares, so ``J^T W J`` from the same sensitivities is its Gauss-Newton Hessian; an SQP with it,
-  elastic QP subproblems (an infeasible problem ends at a least-violation point) and an l1 merit line
-  search needs a handful of rollouts per solve, where a quasi-Newton method learns the curvature from one
-  rollout per iteration. SLSQP (scipy) on the same exact gradients stays available as ``solver="slsqp"``
-  (the comparison with CasADi + IPOPT: ``bench/bench_smpc_casadi.py``).
+* **Gauss-Newton SQP** (default ``solver="sqp"``, :func:`masmpc.sqp.linf_elastic_sqp`, the SQP of
+  :class:`masmpc.PredictorSMPC` too). The cost is a sum of squares, so ``J^T W J`` from the same
+  sensitivities is its Gauss-Newton Hessian; an SQP with it, l-infinity elastic QP subproblems on the state
+  constraints (an infeasible problem ends at the point of least largest violation), the increment bounds as
+  hard linear rows and the command bounds as the box, and an exact-penalty line search needs a handful of
+  rollouts per solve, where a quasi-Newton method learns the curvature from one rollout per iteration. The
+  increment bounds are met from the start: a warm start that breaks them is first projected onto them and
+  the command bounds; only where the two admit no plan at all (a ``u0`` outside ``u_bounds``) do the
+  increment rows join the elastic constraints. SLSQP (scipy) on the same exact gradients stays available as
+  ``solver="slsqp"`` (the comparison with CasADi + IPOPT: ``bench/bench_smpc_casadi.py``).
 * **Dead time.** With ``delay = d`` control steps a command takes effect ``d`` steps after it is issued. The
   controller keeps the ``d`` commands in flight, rolls them out first and optimises only what it can
   still change; the first decision is the command issued now.
@@ -61,7 +65,7 @@ from ._smpc_checks import (
 )
 from ._smpc_problem import SampleAverageProblem
 from .errors import ControlError
-from .sqp import Evaluation, Rejected, gauss_newton_sqp
+from .sqp import Evaluation, Rejected, interior_point_qp, linf_elastic_sqp
 
 __all__ = ["SMPC", "SMPCStep"]
 
@@ -190,7 +194,9 @@ class SMPC:
         predicted decrease of its merit function is below it, SLSQP when the decrease of the cost is.
     solver : {"sqp", "slsqp"}
         ``"sqp"`` (default): a Gauss-Newton SQP on the sum-of-squares structure of the problem (its Hessian
-        comes from the rollout's sensitivities), with elastic QP subproblems (:mod:`masmpc.sqp`).
+        comes from the rollout's sensitivities), with l-infinity elastic QP subproblems solved by a
+        warm-started active-set method (:func:`masmpc.sqp.linf_elastic_sqp`, shared with
+        :class:`masmpc.PredictorSMPC`).
         ``"slsqp"``: scipy's SLSQP (quasi-Newton) on the same exact gradients.
     rng : numpy.random.Generator or int, optional
         Source of the rollouts' Brownian increments.
@@ -459,18 +465,35 @@ class SMPC:
                         n_evaluations=n_eval[0], substeps=n_sub, solve_time=time.perf_counter() - t0)
 
     def _solve_sqp(self, evaluate, z0, lo, hi, A_inc, b_inc, scale):
-        """The Gauss-Newton SQP on the scaled problem: (success, message, iterations)."""
+        """The Gauss-Newton SQP of :func:`masmpc.sqp.linf_elastic_sqp` on the scaled problem: (success, message,
+        iterations). The increment bounds are its hard linear rows, from a start that meets them (the warm
+        start, else its projection onto the increment and command bounds); where these bounds admit no plan
+        (a ``u0`` outside ``u_bounds``), the increment rows join the elastic constraints instead."""
+        start = _meet_linear(z0, lo, hi, A_inc, b_inc)
+        hard = start is not None
 
         def scaled(z):
             try:
                 c = evaluate(z)
             except _Diverged:
                 raise Rejected() from None
-            return Evaluation(F=c.cost / scale, g=c.grad / scale, H=c.hess / scale, c=c.cs, Jc=c.cj)
+            cs, cj = c.cs, c.cj
+            if not hard and b_inc.size:
+                cs, cj = np.concatenate([cs, A_inc @ z - b_inc]), np.vstack([cj, A_inc])
+            return Evaluation(F=c.cost / scale, g=c.grad / scale, H=c.hess / scale, c=cs, Jc=cj)
 
-        res = gauss_newton_sqp(scaled, z0, lo, hi, A_inc, b_inc, max_iter=self.max_iter, tol=self.tol,
-                               ctol=_FEASIBLE)
-        return res.success, res.message, res.n_iter
+        z = z0 if start is None else start
+        try:
+            first = scaled(z)
+        except Rejected:  # only a projected start can diverge (z0's rollout succeeded): start from z0
+            z, hard = z0, False
+            first = scaled(z0)
+        res = linf_elastic_sqp(scaled, scaled, first, z, lo, hi, max_iter=self.max_iter, tol=self.tol,
+                               ctol=_FEASIBLE, A_lin=A_inc if hard else None, b_lin=b_inc if hard else None)
+        message = res.message
+        if res.converged and not res.success:
+            message = "converged to a point that violates the constraints (infeasible problem)"
+        return res.success, message, res.n_iter
 
     def _solve_slsqp(self, evaluate, z0, lo, hi, A_inc, b_inc, scale):
         """scipy's SLSQP on the scaled problem: (success, message, iterations)."""
@@ -545,3 +568,19 @@ class _Diverged(Exception):
     def __init__(self, plan):
         super().__init__("diverged")
         self.plan = plan
+
+
+def _meet_linear(z0, lo, hi, A, b):
+    """z0 if it meets ``A z >= b`` (within 1e-12 of the data), else the nearest point meeting ``A z >= b`` and
+    ``lo <= z <= hi`` (a QP by :func:`masmpc.sqp.interior_point_qp`); None where that set is empty."""
+    if b.size == 0 or np.all(A @ z0 - b >= -1e-12 * (1.0 + np.abs(b).max())):
+        return z0
+    n = z0.size
+    fin_lo, fin_hi = np.isfinite(lo), np.isfinite(hi)
+    rows = np.vstack([-np.eye(n)[fin_lo], np.eye(n)[fin_hi], -A])
+    rhs = np.concatenate([-lo[fin_lo], hi[fin_hi], -b])
+    x, _, ok = interior_point_qp(np.eye(n), -z0, rows, rhs)
+    if not ok:
+        return None
+    x = np.clip(x, lo, hi)
+    return x if np.all(A @ x - b >= -1e-9 * (1.0 + np.abs(b).max())) else None

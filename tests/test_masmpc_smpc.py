@@ -331,30 +331,40 @@ def test_get_and_set_state_redo_a_step_identically():
 
 # --------------------------------------------------------------------------- the QP of the SQP
 @pytest.mark.parametrize("seed", [0, 1, 2])
-def test_dual_active_set_qp_meets_kkt_and_agrees_with_the_interior_point(seed):
-    from masmpc.sqp import solve_qp, solve_qp_interior
+def test_active_set_qp_meets_kkt_and_agrees_with_the_interior_point(seed):
+    from masmpc.sqp import active_set_qp, interior_point_qp
 
     rng = np.random.default_rng(seed)
     n = 6
     B = rng.normal(size=(n, n))
     H = B @ B.T + 0.1 * np.eye(n)
     g = rng.normal(size=n) * 5
-    # box rows (lo and hi of every variable: dependent pairs), a few general rows, two elastic rows that
-    # cannot both hold (G d >= 1 and -G d >= 1)
+    # the subproblem of the l-infinity elastic SQP over x = [d, t], rows A x <= b: box rows (lo and hi of
+    # every variable: dependent pairs), a few general rows met at d = 0, two elastic rows that cannot both
+    # hold (a d >= 1 - t and -a d >= 1 - t), t >= 0, the violation t priced at 4
     a = rng.normal(size=n)
-    G = np.vstack([np.eye(n), -np.eye(n), rng.normal(size=(3, n)), a, -a])
-    h = np.concatenate([-np.ones(n), -np.ones(n), rng.normal(size=3) - 0.5, [1.0, 1.0]])
-    upper = np.concatenate([np.full(2 * n + 3, np.inf), [4.0, 4.0]])
-    d, lam, ok = solve_qp(H, g, G, h, upper)
-    d_ip, lam_ip, ok_ip = solve_qp_interior(H, g, G, h, upper)
+    Ad = np.vstack([np.eye(n), -np.eye(n), -rng.normal(size=(3, n))])
+    A = np.vstack([np.hstack([Ad, np.zeros((2 * n + 3, 1))]), np.append(-a, -1.0), np.append(a, -1.0),
+                   np.append(np.zeros(n), -1.0)])
+    b = np.concatenate([np.ones(2 * n), np.abs(rng.normal(size=3)) + 0.1, [-1.0, -1.0, 0.0]])
+    He = np.zeros((n + 1, n + 1))
+    He[:n, :n] = H
+    He[n, n] = 1e-8
+    ge = np.append(g, 4.0)
+    start = np.append(np.zeros(n), 1.0)  # feasible: both elastic rows active
+    x, ok = active_set_qp(He, ge, A, b, start, np.zeros(b.size, dtype=bool), max_iter=3 * (n + 1 + b.size))
+    x_ip, lam_ip, ok_ip = interior_point_qp(He, ge, A, b)
     assert ok and ok_ip
-    res = G @ d - h
-    # KKT to the solver tolerance (1e-10 relative to the data, ~1e-8 here): stationarity, hard rows
-    # feasible, multipliers in [0, upper], complementarity (elastic rows: violated only at the price)
-    np.testing.assert_allclose(H @ d + g - G.T @ lam, 0.0, atol=1e-8)
-    hard = np.isinf(upper)
-    assert res[hard].min() >= -1e-8 and lam.min() >= 0 and np.all(lam <= upper)
-    np.testing.assert_allclose(lam[hard] * res[hard], 0.0, atol=1e-8)
-    assert np.all((res[~hard] >= -1e-8) | (lam[~hard] >= upper[~hard] - 1e-8))
-    # the interior point stops at mu ~ 1e-10: the same minimiser to ~1e-6
-    np.testing.assert_allclose(d, d_ip, atol=1e-6)
+    res = b - A @ x
+    # KKT to the solver tolerance: feasible, multipliers of the active rows >= 0 with stationarity,
+    # complementarity of the interior point's multipliers
+    assert res.min() >= -1e-10
+    act = res <= 1e-9
+    lam_act = np.linalg.lstsq(A[act].T, -(He @ x + ge), rcond=None)[0]
+    np.testing.assert_allclose(He @ x + ge + A[act].T @ lam_act, 0.0, atol=1e-8)
+    assert lam_act.min() >= -1e-8
+    np.testing.assert_allclose(He @ x_ip + ge + A.T @ lam_ip, 0.0, atol=1e-7)
+    assert lam_ip.min() >= 0 and np.abs(lam_ip * (b - A @ x_ip)).max() <= 1e-7
+    assert x[n] > 0.5  # the elastic rows cannot both hold: a positive violation
+    # the interior point stops at mu ~ 1e-9: the same minimiser to ~1e-6
+    np.testing.assert_allclose(x, x_ip, atol=1e-6)
