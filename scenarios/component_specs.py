@@ -108,18 +108,26 @@ def _scalar_value(path, key, value):
     raise spec_error(path, key, "expected a finite number or true/false", value)
 
 
+def _tables(value, section: str, allowed: tuple[str, ...], *, path, what: str, unknown: str):
+    """``(index, key, table)`` of a TOML array of tables ``[[section]]``, each a table of the ``allowed`` keys."""
+    if not isinstance(value, list):
+        raise spec_error(path, section, f"expected an array of tables [[{section}]]", value)
+    for i, t in enumerate(value):
+        key = f"{section}[{i}]"
+        if not isinstance(t, dict):
+            raise spec_error(path, key, f"expected {what}", t)
+        for k in t:
+            if k not in allowed:
+                raise spec_error(path, f"{key}.{k}", unknown, k)
+        yield i, key, t
+
+
 def parse_components(value, *, base_dir: Path | None, path: Path | None = None) -> tuple[ComponentSpec, ...]:
     """The ``[[components]]`` array of tables -> specs (FMU paths resolved against ``base_dir``)."""
-    if not isinstance(value, list):
-        raise spec_error(path, "components", "expected an array of tables [[components]]", value)
     out = []
-    for i, t in enumerate(value):
-        key = f"components[{i}]"
-        if not isinstance(t, dict):
-            raise spec_error(path, key, "expected a table with name and fmu", t)
-        for k in t:
-            if k not in ("name", "fmu", "parameters", "step"):
-                raise spec_error(path, f"{key}.{k}", "unknown key; expected one of name, fmu, parameters, step", k)
+    for i, key, t in _tables(value, "components", ("name", "fmu", "parameters", "step"), path=path,
+                             what="a table with name and fmu",
+                             unknown="unknown key; expected one of name, fmu, parameters, step"):
         name = t.get("name")
         if not isinstance(name, str) or not NAME_PATTERN.fullmatch(name):
             raise spec_error(path, f"{key}.name", "expected a name of letters, digits and _ starting with a letter", name)
@@ -149,16 +157,9 @@ def parse_components(value, *, base_dir: Path | None, path: Path | None = None) 
 
 def parse_connections(value, *, path: Path | None = None) -> tuple[ConnectionSpec, ...]:
     """The ``[[connections]]`` array of tables (``from``, ``to``) -> specs (syntax only)."""
-    if not isinstance(value, list):
-        raise spec_error(path, "connections", "expected an array of tables [[connections]]", value)
     out = []
-    for i, t in enumerate(value):
-        key = f"connections[{i}]"
-        if not isinstance(t, dict):
-            raise spec_error(path, key, "expected a table with from and to", t)
-        for k in t:
-            if k not in ("from", "to"):
-                raise spec_error(path, f"{key}.{k}", "unknown key; expected from and to", k)
+    for i, key, t in _tables(value, "connections", ("from", "to"), path=path, what="a table with from and to",
+                             unknown="unknown key; expected from and to"):
         ends = []
         for k in ("from", "to"):
             v = t.get(k)
