@@ -69,6 +69,10 @@ def _where(path) -> str:
     return f" (scenario {path})" if path is not None else ""
 
 
+#: The most internal MR damper steps per master step ``damper.step`` may ask for.
+_MAX_SUBSTEPS = 100_000
+
+
 def _path(sc) -> Path | None:
     return getattr(sc, "path", None)
 
@@ -243,6 +247,9 @@ class MRDamperKind(DamperKind):
             if abs(r - round(r)) > 1e-9 * r or round(r) < 1:
                 raise ScenarioError(f"damper.step: expected a divisor of simulation.dt = {sc.dt:g} s, got "
                                     f"{self.step!r}{_where(path)}")
+            if round(r) > _MAX_SUBSTEPS:  # a run would take hours (10^5 RK4 steps of the model per master step)
+                raise ScenarioError(f"damper.step: expected at least simulation.dt / {_MAX_SUBSTEPS} = "
+                                    f"{sc.dt / _MAX_SUBSTEPS:g} s, got {self.step!r}{_where(path)}")
         u_max = self.base_parameters(path=path).u_max
         if self.v_max is not None and self.v_max > u_max:
             raise ScenarioError(f"damper.v_max: expected at most the damper's u_max = {u_max:g} V, got "

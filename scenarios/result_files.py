@@ -84,7 +84,8 @@ def write_incomplete(ev: Evaluation, folder: RunFolder, exc: BaseException, rrd_
     what the caller must see."""
     why = ("interrupted (Ctrl-C)" if isinstance(exc, KeyboardInterrupt) else f"failed: {type(exc).__name__}: {exc}")
     with contextlib.suppress(Exception):
-        _write(OutputRequest(result=evaluate(ev), folder=folder, figures=False, rrd=False, rrd_every=rrd_every,
+        result = ev.result if ev.result.criteria else evaluate(ev)  # a failed write: already evaluated
+        _write(OutputRequest(result=result, folder=folder, figures=False, rrd=False, rrd_every=rrd_every,
                              incomplete=why))
 
 

@@ -105,9 +105,10 @@ def connect_measurements(sc, m: Master, ctrl: str, ports) -> None:
         m.connect(f"sensors.y[{sc.sensor_names.index(port) + 1}]", f"{ctrl}.{port}")
 
 
-def draw_load(sc, building, duration: float, seed) -> LoadRecord:
-    """The scenario's load over ``duration`` s (plus two steps of margin for the playback)."""
-    return sc.load.generate(building.geometry, duration=duration + 2 * sc.dt, dt=sc.dt,
+def draw_load(sc, building, duration: float, seed, *, kind=None) -> LoadRecord:
+    """The scenario's load (or the load kind ``kind``, e.g. its training variant) over ``duration`` s (plus two
+    steps of margin for the playback)."""
+    return (sc.load if kind is None else kind).generate(building.geometry, duration=duration + 2 * sc.dt, dt=sc.dt,
                             rng=np.random.default_rng(seed))
 
 

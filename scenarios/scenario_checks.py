@@ -67,6 +67,9 @@ def check_values(sc) -> None:
         raise ScenarioError(f"simulation.dt: expected a step that divides 1 s with simulation.warmup = 'auto' (a "
                             f"whole number of seconds), got {sc.dt:g}; give the warm-up in seconds")
     labels = [c.label for c in sc.controllers]
+    bad = [lab for lab in labels if not (isinstance(lab, str) and lab.isidentifier())]
+    if bad:  # labels name files (figures, SSP systems): also for a scenario built in Python
+        raise ScenarioError(f"controllers: expected labels of letters, digits and _, got {bad[0]!r}")
     dup = {x for x in labels if labels.count(x) > 1}
     if dup:
         raise ScenarioError(f"controllers: labels must be distinct, got {sorted(dup)} twice (set 'label')")

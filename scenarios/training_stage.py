@@ -23,7 +23,7 @@ from masmpc import IdentifiedSDE
 from . import components, recording
 from .controllers import RandomDampingProbe
 from .model_needs import MODEL_NAMES, LoadSample
-from .run_master import Loaded, add_sensors, run_seeds, scenario_master
+from .run_master import Loaded, add_sensors, draw_load, run_seeds, scenario_master
 from .training import PredictorModel, train_predictor, train_sde
 
 __all__ = ["Trained", "train_models"]
@@ -79,8 +79,7 @@ def train_models(loaded: Loaded, *, log: Callable[[str], None] = lambda _msg: No
     if not needs:
         return Trained(loaded=loaded)
     tr, seeds, plant = sc.training, run_seeds(sc.seed), b.plant
-    load = sc.load.training_variant().generate(b.geometry, duration=a.warmup + tr.duration + 2 * sc.dt, dt=sc.dt,
-                                               rng=np.random.default_rng(seeds.training_load))
+    load = draw_load(sc, b, a.warmup + tr.duration, seeds.training_load, kind=sc.load.training_variant())
     m = scenario_master(sc, fmus["tmd"], load)
     probe = RandomDampingProbe("probe", c_min=plant.c_min, c_max=plant.c_max, hold=tr.probe_hold,
                                seed=np.random.default_rng(seeds.probe))

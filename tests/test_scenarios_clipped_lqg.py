@@ -12,13 +12,8 @@ from scipy.linalg import solve_continuous_lyapunov
 
 from fmu import Master, Port, PythonComponent
 from scenarios import ScenarioError, load
-from scenarios.controllers.clipped_lqg import (
-    ClippedLQGDamping,
-    _discretize,
-    _riccati,
-    design_clipped_lqg,
-    reduce_plant,
-)
+from scenarios.controllers.clipped_lqg import ClippedLQGDamping, design_clipped_lqg, reduce_plant
+from scenarios.controllers.clipped_lqg_design import discretize_with_noise, solve_riccati
 from scenarios.controllers.shaping import fit_load_shaping
 from scenarios.loads.base import BuildingGeometry
 
@@ -159,7 +154,7 @@ def test_process_noise_of_a_stiff_model_equals_the_lyapunov_identity():
     A[2, 2], A[3, 3] = -1559.0, -5000.0
     Bn = np.array([[0.0, 0.3], [1.0, 0.2], [2.0, 0.0], [0.5, 1.0]])
     BW = Bn @ Bn.T
-    Phi, _, _, Qd = _discretize(A, np.ones(4), BW, 0.1)
+    Phi, _, _, Qd = discretize_with_noise(A, np.ones(4), BW, 0.1)
     Sigma = solve_continuous_lyapunov(A, -BW)
     # the identity loses 1 / (1 - |phi|^2) ~ 1e2 digits on the slow mode: 1e-11 of the largest entry
     np.testing.assert_allclose(Qd, Sigma - Phi @ Sigma @ Phi.T, atol=1e-11 * np.abs(Sigma).max())
@@ -169,7 +164,7 @@ def test_process_noise_of_a_stiff_model_equals_the_lyapunov_identity():
 def test_a_riccati_equation_without_a_solution_is_a_scenario_error():
     # a mode on the unit circle that no noise reaches: no stabilising solution
     with pytest.raises(ScenarioError, match="Kalman filter: the discrete Riccati equation has no stabilising"):
-        _riccati("Kalman filter", np.eye(1), np.zeros((1, 1)), np.zeros((1, 1)), np.eye(1))
+        solve_riccati("Kalman filter", np.eye(1), np.zeros((1, 1)), np.zeros((1, 1)), np.eye(1))
 
 
 def test_a_vickery_clark_peak_is_fitted_at_its_peak_not_by_its_tails():

@@ -1,11 +1,9 @@
-"""The public seams of the controllers and the gate: scenarios.gate, DampingController, the split clipped LQG."""
+"""The public seams of the controllers and the gate: scenarios.gate, DampingController, the split clipped LQG.
+(No import circle: tests/test_package_structure.py checks the whole tree.)"""
 
-import ast
-import pathlib
 
 import numpy as np
 
-import scenarios
 from fmu import Master, Port, PythonComponent
 from scenarios.controllers import DampingController
 
@@ -18,53 +16,9 @@ def test_old_import_paths_name_the_same_objects():
 
     for name in ("GateDecision", "predicted_ratios", "input_informative", "gate_window"):
         assert getattr(training, name) is getattr(gate, name)
-    assert damping._OncePerInstant is damping.DampingController is DampingController
-    for name in ("ClippedLQGDesign", "design_clipped_lqg", "reduce_plant", "_discretize", "_riccati"):
+    assert damping.DampingController is DampingController
+    for name in ("ClippedLQGDesign", "design_clipped_lqg", "reduce_plant"):
         assert getattr(clipped_lqg, name) is getattr(clipped_lqg_design, name)
-
-
-def _imports(root: pathlib.Path) -> dict[str, set[str]]:
-    """Every import between the modules of the package (function-level ones too; TYPE_CHECKING blocks not)."""
-    mods = {}
-    for f in root.rglob("*.py"):
-        parts = list(f.relative_to(root.parent).with_suffix("").parts)
-        mods[".".join(parts[:-1] if parts[-1] == "__init__" else parts)] = f
-    graph = {}
-    for mod, f in mods.items():
-        pkg = mod if f.name == "__init__.py" else mod.rsplit(".", 1)[0]
-        found = set()
-        todo = list(ast.parse(f.read_text()).body)
-        while todo:
-            node = todo.pop()
-            if isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test):
-                todo.extend(node.orelse)
-                continue
-            if isinstance(node, ast.ImportFrom):
-                base = pkg
-                for _ in range(max(node.level - 1, 0)):
-                    base = base.rsplit(".", 1)[0]
-                name = (f"{base}.{node.module}" if node.module else base) if node.level else node.module
-                found |= {n for n in [name, *(f"{name}.{a.name}" for a in node.names)] if n in mods}
-            elif isinstance(node, ast.Import):
-                found |= {a.name for a in node.names if a.name in mods}
-            todo.extend(ast.iter_child_nodes(node))
-        graph[mod] = found - {mod}
-    return graph
-
-
-def test_training_gate_and_controllers_import_no_circle():
-    graph = _imports(pathlib.Path(scenarios.__file__).parent)
-    mine = ["scenarios.training", "scenarios.gate", *sorted(m for m in graph if m.startswith("scenarios.controllers."))]
-    for start in mine:
-        stack = [(start, (start,))]
-        while stack:
-            node, path = stack.pop()
-            for nxt in graph[node]:
-                if nxt.startswith(node + ".") or node.startswith(nxt + "."):
-                    continue  # a package and its own submodule: the package's __init__, not a circle of logic
-                assert nxt != start, " -> ".join((*path, nxt))
-                if nxt not in path and nxt in mine:
-                    stack.append((nxt, (*path, nxt)))
 
 
 class _Counting(DampingController):

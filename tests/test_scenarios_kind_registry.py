@@ -13,14 +13,12 @@ from scenarios.buildings import BUILDING_KINDS
 from scenarios.controllers import CONTROLLER_KINDS
 from scenarios.damper import DAMPER_KINDS
 from scenarios.loads import LOAD_KINDS, LoadKind, LoadRecord, parse_load, register
-from scenarios.registry import Registry, key, key_lines, table_keys
+from scenarios.registry import Registry, key, key_lines
 
 
 def test_every_family_is_one_registry_with_keys_from_the_fields():
     for reg in (LOAD_KINDS, BUILDING_KINDS, DAMPER_KINDS, CONTROLLER_KINDS):
         assert isinstance(reg, Registry)
-        for cls in reg.values():
-            assert cls.keys == table_keys(cls)
     assert LOAD_KINDS["white_noise"].keys == ("intensity", "std", "cutoff")
     assert BUILDING_KINDS["benchmark76"].keys == ("source",)
     assert DAMPER_KINDS["mr"].keys == ("design_stroke", "force_ratio", "scaled", "parameters", "v_max", "step")

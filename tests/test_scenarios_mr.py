@@ -37,6 +37,9 @@ beta = -100.0
         MRDamperKind(design_stroke=-1)
     with pytest.raises(ScenarioError, match=r"damper.step: expected a divisor of simulation.dt = 0.02 s, got 0.003"):
         sc.replace(damper=MRDamperKind(step=3e-3))
+    # a divisor so small that a run would take hours (2e7 internal steps per master step) is refused too
+    with pytest.raises(ScenarioError, match=r"damper.step: expected at least simulation.dt / 100000 = 2e-07 s"):
+        sc.replace(damper=MRDamperKind(step=1e-9))
     with pytest.raises(ScenarioError, match=r"damper: expected a damper kind .*, got str"):
         sc.replace(damper="mr")
 

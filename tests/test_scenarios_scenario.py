@@ -75,3 +75,18 @@ def test_a_load_kind_time_grid_check_runs_at_construction(tmp_path):
     with pytest.raises(ScenarioError, match="load.cutoff: expected at most the Nyquist frequency of dt"):
         sc.replace(load=Picky(intensity=1e5))
     assert sc.replace(load=Picky(intensity=1e5), dt=0.005).dt == 0.005
+
+
+def test_a_label_is_a_name_and_the_smpc_moves_fit_its_horizon(tmp_path):
+    import dataclasses
+
+    sc = scn.load("benchmark76-acrosswind")
+    # a scenario built in Python: its labels name files (figures, SSP systems), so "../x" is refused too
+    bad = (dataclasses.replace(sc.controllers[0], label="../evil"), *sc.controllers[1:])
+    with pytest.raises(ScenarioError, match=r"controllers: expected labels of letters, digits and _, got '../evil'"):
+        sc.replace(controllers=bad)
+    # more free moves than the horizon has steps: refused before any training run (it used to fall back later)
+    with pytest.raises(ScenarioError, match=r"controllers\[3\]\.control_horizon: expected at most horizon = 15, "
+                                            r"got 50"):
+        sc.with_keys({"controllers.smpc.control_horizon": 50})
+    assert sc.with_keys({"controllers.smpc.control_horizon": 15}).controllers[3].control_horizon == 15

@@ -38,18 +38,12 @@ from ..errors import ScenarioError
 from .clipped_lqg_design import (  # noqa: F401 -- the design's names here too: the old import paths
     ClippedLQGDesign,
     design_clipped_lqg,
-    discretize_with_noise,
     finite_number,
     reduce_plant,
-    solve_riccati,
 )
 from .damping import DampingController
 
 __all__ = ["ClippedLQGDamping", "ClippedLQGDesign", "design_clipped_lqg", "reduce_plant"]
-
-#: The design's old private names at their old path (the tests import them), kept for one release.
-_discretize, _riccati = discretize_with_noise, solve_riccati
-
 
 class ClippedLQGDamping(DampingController):
     """The clipped-LQG reference as a co-simulation component (full knowledge of the model: a reference).

@@ -270,8 +270,6 @@ def solve_riccati(which: str, *args, **kwargs) -> np.ndarray:
     return X
 
 
-#: The old private names (the tests import them), kept for one release.
-_discretize, _riccati = discretize_with_noise, solve_riccati
 
 
 def design_clipped_lqg(plant: st.Plant, *, load_sample=None, dt_load: float | None = None, load_psd=None,

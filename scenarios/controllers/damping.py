@@ -163,10 +163,6 @@ class DampingController(PythonComponent):
             self.y["c_cmd"] = self._command(t + h)
 
 
-#: The former private name of :class:`DampingController`, kept for one release.
-_OncePerInstant = DampingController
-
-
 class PassiveDamping(DampingController):
     """A constant damping command.
 

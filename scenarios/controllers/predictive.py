@@ -220,6 +220,13 @@ class PredictorSMPCKind(ControllerKind):
     terminal_rho: float | None = key(None, positive=True,
                                      doc="its force weight, lq's scaling (none: the weight the gate chose for lq)")
 
+    def check_scenario(self, sc, where: str) -> None:
+        """Refuse more free moves than the horizon has steps (else the build fails after the training run)."""
+        if self.control_horizon > self.horizon:
+            at = f" (scenario {sc.path})" if getattr(sc, "path", None) is not None else ""
+            raise ScenarioError(f"{where}.control_horizon: expected at most horizon = {self.horizon}, got "
+                                f"{self.control_horizon}{at}")
+
     def controller(self, model, predictor, rng):
         """The :class:`masmpc.predictor_smpc.PredictorSMPC` of this kind on ``predictor``, its horizon closed
         by the cost-to-go of the LQ design on the same predictor and output weights (force weight

@@ -56,6 +56,7 @@ def test_the_gate_deploys_a_better_design_on_most_draws(draws):
 
 def test_a_fallback_deploys_the_passive_tmd(draws):
     refused = [d for d in draws if not d.model.deploy]
+    assert refused, "no draw fell back: the passive deployment was not exercised"  # seed 8 falls back today
     for d in refused:  # the same damping as the passive reference: the same run up to round-off of two steppers
         assert d.info["deployed"] == "passive" and d.ratio_x76 == pytest.approx(1.0, abs=1e-12)
 

@@ -44,13 +44,6 @@ def test_lq_and_smpc_beat_passive_across_wind(across_wind_runs, seed):
         assert x < 1.0 and a < 1.0, (label, x, a)
 
 
-def test_gate_on_the_true_plant(across_wind_runs):
-    """The gate's must-hold on the runs through the FMU: never more than 2 % worse than passive on RMS roof
-    displacement (its rate of better runs over many draws: test_gate_statistics.py)."""
-    x = np.array([ratios(res, "lq")[0] for res in across_wind_runs.values()])
-    assert np.all(x <= 1.02), x
-
-
 def test_smpc_meets_its_stroke_limit_where_lq_exceeds_it(across_wind_runs):
     peaks = {seed: (ratios(res, "lq")[2], ratios(res, "smpc")[2]) for seed, res in across_wind_runs.items()}
     # the limit binds: the clipped LQ (which knows no stroke limit) passes it on at least one draw

@@ -12,7 +12,6 @@ from predictive_testlib import WHITE, ratios, scenario
 from scenarios.run import run_scenario
 
 SEEDS = (0, 1, 2)
-SMPC_SEEDS = SEEDS
 # a_75 may exceed passive by at most this fraction (see test_lq_and_smpc_on_white_noise_beat_passive)
 A75_WHITE = 3e-4
 GOLDEN = {  # seed: label: (RMS x_76 ratio, RMS a_75 ratio, peak |stroke| m)
@@ -30,9 +29,7 @@ def white_noise_runs(tmp_path_factory):
     cache = tmp_path_factory.mktemp("fmu")
     out = {}
     for seed in SEEDS:
-        ctrls = [{"kind": "lq"}]
-        if seed in SMPC_SEEDS:
-            ctrls.append({"kind": "smpc", "horizon": 15, "control_horizon": 5})
+        ctrls = [{"kind": "lq"}, {"kind": "smpc", "horizon": 15, "control_horizon": 5}]
         res = run_scenario(scenario(WHITE, seed, ctrls, training=7200.0).replace(duration=600.0), None,
                            write=False, fmu_cache=cache)
         assert not res.errors
@@ -43,14 +40,14 @@ def white_noise_runs(tmp_path_factory):
 
 @pytest.mark.parametrize("seed", SEEDS)
 def test_lq_and_smpc_on_white_noise_beat_passive(white_noise_runs, seed):
-    """The predictor kinds deployed by the gate (no fallback) and below passive on RMS x_76 on every draw
-    (``smpc`` on SMPC_SEEDS, all of them). The floor
+    """The predictor kinds deployed by the gate (no fallback) and below passive on RMS x_76 on every draw.
+    The floor
     acceleration under white floor forces is the forces' direct feedthrough and the modes above the first,
     which a roof TMD cannot touch: a 9-17 % lower roof RMS lowers a_75 by 0.005-0.014 %, so the claim there is
     that the controllers do not make it worse by more than that share (twice the largest change, rounded
     up)."""
     res = white_noise_runs[seed]
-    for label in ("lq", "smpc") if seed in SMPC_SEEDS else ("lq",):
+    for label in ("lq", "smpc"):
         assert "fallback" not in res.info[label], res.info[label]
         x, a, _ = ratios(res, label)
         assert x < 1.0 and a <= 1.0 + A75_WHITE, (label, x, a, res.info[label])
