@@ -48,6 +48,7 @@ from __future__ import annotations
 
 import os
 import pathlib
+import re
 import shutil
 import subprocess
 import tempfile
@@ -68,6 +69,21 @@ _HEADERS = {
     "3.0": ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h"),
 }
 _GCC_TIMEOUT = 600.0  # s; a generated plant of a few hundred states compiles in seconds
+
+
+#: Longest model identifier, characters.
+MAX_IDENTIFIER = 64
+
+
+def check_model_identifier(model_identifier: object, *, error: type[Exception] = FMUBuildError) -> str:
+    """``model_identifier`` if it is a C identifier of ASCII letters, digits and ``_`` (not starting with a digit),
+    at most :data:`MAX_IDENTIFIER` characters: it names the shared library, the C symbols' prefix and the XML's
+    ``modelIdentifier``; else ``error`` naming the value."""
+    if not isinstance(model_identifier, str) or len(model_identifier) > MAX_IDENTIFIER \
+            or not re.fullmatch(r"[A-Za-z_]\w*", model_identifier, re.ASCII):
+        raise error(f"model_identifier must be a C identifier, got {model_identifier!r} (expected "
+                    f"[A-Za-z_][A-Za-z0-9_]*, at most {MAX_IDENTIFIER} characters; it names the shared library)")
+    return model_identifier
 
 
 def _check_version(fmi_version: str) -> str:
@@ -178,8 +194,7 @@ def build_fmu(
         message holds gcc's command line and stderr).
     """
     fmi_version = _check_version(fmi_version)  # type: ignore[assignment]
-    if not model_identifier.isidentifier():
-        raise FMUBuildError(f"model_identifier must be a C identifier, got {model_identifier!r}")
+    check_model_identifier(model_identifier)
     for name in sources:
         _check_source_name(name)
     c_files = sorted(n for n in sources if n.endswith(".c"))

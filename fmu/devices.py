@@ -40,7 +40,7 @@ from dataclasses import fields
 from typing import TYPE_CHECKING
 
 from . import writer
-from .build import build_fmu
+from .build import build_fmu, check_model_identifier
 from .errors import PlantExportError
 from .writer import FMIVersion, Variable
 
@@ -157,10 +157,7 @@ def export_mr_damper(
         raise PlantExportError(f"params must be structures.mr_damper.MRDamperParameters, got {type(params).__name__}")
     writer.check_fmi_version(fmi_version)
     step = writer.check_step(step)
-    if not isinstance(model_identifier, str) or not model_identifier.isidentifier() or not model_identifier.isascii() \
-            or len(model_identifier) > 64:
-        raise PlantExportError(f"model_identifier must be an ASCII C identifier of at most 64 characters, "
-                               f"got {model_identifier!r}")
+    check_model_identifier(model_identifier, error=PlantExportError)
     writer.check_description(description)
     out = writer.check_destination(path)
     variables = _variables(params, step)

@@ -78,13 +78,12 @@ from __future__ import annotations
 import math
 import os
 import pathlib
-import re
 from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .build import build_fmu
+from .build import build_fmu, check_model_identifier
 from .errors import PlantExportError
 from .writer import (
     FMIVersion,
@@ -264,10 +263,7 @@ def _check_arguments(plant: object, fmi_version: str, step: object, model_identi
         raise PlantExportError(f"plant must be a structures.Plant, got {type(plant).__name__}")
     check_fmi_version(fmi_version)
     step = check_step(step)
-    if not isinstance(model_identifier, str) or len(model_identifier) > _MAX_NAME \
-            or not re.fullmatch(r"[A-Za-z_]\w*", model_identifier, re.ASCII):
-        raise PlantExportError(f"model_identifier must be a C identifier, got {model_identifier!r} (expected "
-                               f"[A-Za-z_][A-Za-z0-9_]*, at most {_MAX_NAME} characters; it names the shared library)")
+    check_model_identifier(model_identifier, error=PlantExportError)
     if plant.has_tmd and not (math.isfinite(plant.c_min) and math.isfinite(plant.c_max)):
         raise PlantExportError(
             f"the damping bounds must be finite to be exported, got c_min={plant.c_min}, c_max={plant.c_max}")

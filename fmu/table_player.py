@@ -29,9 +29,9 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from .build import build_fmu
+from .build import build_fmu, check_model_identifier
 from .errors import PlantExportError
-from .writer import Variable, c_stubs, content_token, model_description, read_template
+from .writer import Variable, c_stubs, check_description, content_token, model_description, read_template
 
 __all__ = ["export_table_player", "TABLE_RESOURCE"]
 
@@ -100,12 +100,12 @@ def export_table_player(path: str | os.PathLike, *, names: Sequence[str], table,
         raise PlantExportError(f"table: expected finite values, got {int(np.sum(~np.isfinite(data)))} non-finite")
     if isinstance(dt, bool) or not isinstance(dt, int | float) or not (math.isfinite(dt) and dt > 0):
         raise PlantExportError(f"dt: expected a sample interval > 0 s, got {dt!r}")
+    check_model_identifier(model_identifier, error=PlantExportError)
+    check_description(description)
     units = dict(units or {})
     for k, u in units.items():
         if k not in names or u not in _UNITS:
             raise PlantExportError(f"units: {k!r}: expected an output name with a unit in {sorted(_UNITS)}, got {u!r}")
-    if not model_identifier.isidentifier():
-        raise PlantExportError(f"model_identifier: expected a C identifier, got {model_identifier!r}")
     # the GUID follows the content: the same table, names and step give the same FMU (reproducible SSP files)
     guid = content_token(repr((names, float(dt), model_identifier)).encode() + data.tobytes(), version=None)
     flags = (f'-DTP_GUID="\\"{guid}\\"" -DTP_N_OUT={len(names)} -DTP_N_SAMPLES={data.shape[0]}L '

@@ -103,3 +103,28 @@ def test_bad_arguments(tmp_path, over, match):
     path, kw = _args(tmp_path, **over)
     with pytest.raises(FMUBuildError, match=match):
         build_fmu(path, **kw)
+
+
+@pytest.mark.parametrize("bad", ["1plant", "my-plant", "plänt", "a" * 65, 3, None])
+def test_every_exporter_refuses_a_model_identifier_that_is_not_a_c_identifier(bad, tmp_path):
+    # the identifier names the shared library, the C symbols' prefix and the XML's modelIdentifier: one check
+    # (fmu.build.check_model_identifier) for build_fmu and the three exporters, before anything is compiled
+    from fmu.build import build_fmu
+    from fmu.devices import export_mr_damper
+    from fmu.errors import FMUBuildError, PlantExportError
+    from fmu.table_player import export_table_player
+
+    with pytest.raises(FMUBuildError, match="model_identifier must be a C identifier"):
+        build_fmu(tmp_path / "a.fmu", model_identifier=bad, model_description="", sources={"a.c": ""}, fmi_version="2.0")
+    with pytest.raises(PlantExportError, match="model_identifier must be a C identifier"):
+        export_mr_damper(tmp_path / "b.fmu", model_identifier=bad)
+    with pytest.raises(PlantExportError, match="model_identifier must be a C identifier"):
+        export_table_player(tmp_path / "c.fmu", table=[[0.0]], names=["y"], dt=0.01, model_identifier=bad)
+
+
+def test_the_table_player_refuses_a_description_with_control_characters(tmp_path):
+    from fmu.errors import PlantExportError
+    from fmu.table_player import export_table_player
+
+    with pytest.raises(PlantExportError, match="description must not contain control characters"):
+        export_table_player(tmp_path / "c.fmu", table=[[0.0]], names=["y"], dt=0.01, description="bad\x01text")

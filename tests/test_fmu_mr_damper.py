@@ -157,7 +157,7 @@ def test_fmu_refuses_bad_parameters_at_initialisation(spencer_fmu):
     ({"step": 0.0}, "step must be a positive finite number of seconds, got 0.0"),
     ({"fmi_version": "1.0"}, "fmi_version must be '2.0' or '3.0', got '1.0'"),
     ({"params": {"eta": 190.0}}, "params must be structures.mr_damper.MRDamperParameters, got dict"),
-    ({"model_identifier": "mr-damper"}, "model_identifier must be an ASCII C identifier"),
+    ({"model_identifier": "mr-damper"}, "model_identifier must be a C identifier"),
 ])
 def test_export_refuses_bad_arguments(tmp_path, kwargs, match):
     with pytest.raises(PlantExportError, match=match):
