@@ -71,7 +71,7 @@ A75_WHITE = 3e-3
 GOLDEN = {  # (x_76, a_75) ratios per seed
     "across_wind": [[0.79911374, 0.80438404], [0.78524974, 0.78861103], [0.77274169, 0.75975701]],
     "white_noise": [[0.85154779, 0.99867687], [0.84098449, 0.99909452], [0.88213774, 0.99925633]],
-    "ground_motion": [[0.91133222, 0.99381738]],
+    "ground_motion": [[0.91133222, 0.99381738], [0.8789116, 0.9939567], [0.91987774, 0.99320727]],
 }
 
 
@@ -82,14 +82,13 @@ def ratios(tmd_fmu, b76_plant, designs):
     Each run starts stationary: 300 s of the same load under the passive TMD before t = 0 (the slowest mode
     with the TMD, 4 % at 0.15 Hz, decays in 1 / (zeta omega) = 27 s and the 1 % second mode in 21 s, so 300 s
     is more than 10 decay times; the load's own filter, 11 s); the controller's filter follows the plant during
-    the warm-up and switches on at t = 0; the criteria are taken over 150 s from t = 0. The ground motion is
-    run on one seed (the option is secondary).
+    the warm-up and switches on at t = 0; the criteria are taken over 150 s from t = 0.
     """
     n = int((WARM + T) / H) + 2
     out = {load: np.array([_ratios(tmd_fmu, b76_plant, designs[load], gen(n, np.random.default_rng(seed)))
                            for seed in SEEDS]) for load, gen in LOADS.items()}
     out["ground_motion"] = np.array([_ratios(tmd_fmu, b76_plant, designs["ground_motion"],
-                                             ground_motion(n, np.random.default_rng(1)))])
+                                             ground_motion(n, np.random.default_rng(seed))) for seed in SEEDS])
     for load, r in out.items():
         print(f"\n{load}: clipped LQG / passive TMD, RMS x_76 {r[:, 0]!r}, RMS a_75 {r[:, 1]!r}")
     return out
@@ -116,8 +115,10 @@ def test_clipped_lqg_beats_the_passive_tmd_on_white_floor_forces(ratios):
 def test_clipped_lqg_on_a_stationary_ground_motion(ratios):
     """The base-acceleration variant through the FMU's a_g input: the roof TMD acts on the first mode only,
     which holds most of the roof displacement and little of the absolute floor acceleration."""
-    (rx, ra), = ratios["ground_motion"]
-    assert rx < 0.97 and ra < 1.0
+    # below passive on both on every draw: measured x_76 0.879-0.920 and a_75 0.9932-0.9940 over the three
+    # seeds, so a_75 sits 0.6 % below 1 with a spread of 0.04 % between draws (15 spreads of room)
+    r = ratios["ground_motion"]
+    assert np.all(r[:, 0] < 1.0) and np.all(r[:, 1] < 1.0), r
 
 
 def test_golden_figures_of_the_fixed_seeds(ratios):
