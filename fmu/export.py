@@ -104,9 +104,6 @@ if TYPE_CHECKING:  # pragma: no cover
 
 __all__ = ["export_plant"]
 
-# the names the tests knew here (kept for one release)
-_c_string, _check_description = c_string, check_description
-
 _CORE_FILES = ("plant_core.h", "plant_core.c")
 _CFLAGS = ("-O3", "-Wall", "-std=c99", "-D_POSIX_C_SOURCE=200112L")
 _MAX_NAME = 64  # longest model identifier, model name or variable name, characters

@@ -9,7 +9,16 @@ import numpy as np
 from .errors import ControlError
 
 __all__ = ["as_bounds", "as_horizons", "as_nonneg", "as_positive_int", "as_reference", "as_room_bounds", "as_weight",
-           "decision_index", "model_matrix", "move_blocks", "psd_eigh"]
+           "as_float_array", "decision_index", "model_matrix", "move_blocks", "psd_eigh"]
+
+
+def as_float_array(value, name: str, *, error: type[Exception] = ControlError) -> np.ndarray:
+    """``value`` as a float array, or ``error`` naming ``name`` when it is not numbers of one shape (numpy's
+    own "could not convert" / "inhomogeneous shape" errors never reach the caller)."""
+    try:
+        return np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise error(f"{name}: expected an array of numbers, got {value!r}") from None
 
 
 def as_weight(value, n: int, name: str, *, positive: bool = False) -> np.ndarray:

@@ -29,6 +29,7 @@ import numpy as np
 
 from ._smpc_checks import (
     as_bounds,
+    as_float_array,
     as_horizons,
     as_positive_int,
     as_reference,
@@ -170,7 +171,7 @@ class LSTMMPC:
         if u0 is None:
             self._u0 = np.clip(np.zeros(q), self.u_lo, self.u_hi)
         else:
-            self._u0 = np.asarray(u0, dtype=float).reshape(-1)
+            self._u0 = as_float_array(u0, "u0").reshape(-1)
             if self._u0.shape != (q,) or not np.all(np.isfinite(self._u0)):
                 raise ControlError(f"u0: expected {q} finite values, got {np.asarray(u0).tolist()}")
         self._decision_index = decision_index(self.horizon, self.delay, mc)

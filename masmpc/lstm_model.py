@@ -40,6 +40,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ._smpc_checks import as_float_array
 from .errors import IdentificationError
 
 __all__ = ["LSTM_INSTALL_HINT", "LSTMModel", "TorchMissingError", "import_torch", "lstm_available",
@@ -190,7 +191,7 @@ class LSTMModel:
         """The arguments of :meth:`predict` checked: ``(x_window, controls from the first window state on,
         steps to predict)``; ``error`` is the exception type raised."""
         m, q, w = self.n_states, self.n_controls, self.window
-        x_window = np.asarray(x_window, dtype=float)
+        x_window = as_float_array(x_window, "x_window", error=error)
         if x_window.ndim < 2 or x_window.shape[-2:] != (w, m) or not np.all(np.isfinite(x_window)):
             raise error(f"x_window: expected finite values of shape (..., {w}, {m}) (the last {w} states, the "
                         f"current one last), got shape {x_window.shape}")
@@ -201,12 +202,12 @@ class LSTMModel:
             if not (isinstance(n_steps, int | np.integer) and n_steps >= 1):
                 raise error(f"n_steps: expected an integer >= 1 for a model without input, got {n_steps!r}")
             return x_window, np.zeros(lead + (w - 1 + int(n_steps), 0)), int(n_steps)
-        u_window = np.asarray(u_window, dtype=float) if u_window is not None else None
+        u_window = as_float_array(u_window, "u_window", error=error) if u_window is not None else None
         if u_window is None or u_window.shape[-2:] != (w - 1, q) or not np.all(np.isfinite(u_window)):
             raise error(f"u_window: expected finite values of shape (..., {w - 1}, {q}) (the controls between "
                         f"consecutive window states), got "
                         f"{None if u_window is None else u_window.shape}")
-        u_future = np.asarray(u_future, dtype=float) if u_future is not None else None
+        u_future = as_float_array(u_future, "u_future", error=error) if u_future is not None else None
         if u_future is None or u_future.ndim < 2 or u_future.shape[-1] != q or not np.all(np.isfinite(u_future)):
             raise error(f"u_future: expected finite values of shape (..., h, {q}) (the control over each "
                         f"predicted step), got {None if u_future is None else u_future.shape}")

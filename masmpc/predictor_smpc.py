@@ -59,7 +59,15 @@ import numpy as np
 from scipy.optimize import minimize
 
 from ._predictor_problem import Instant, MarkovProblem, PlanPrediction
-from ._smpc_checks import as_bounds, as_nonneg, as_positive_int, model_matrix, move_blocks, psd_eigh
+from ._smpc_checks import (
+    as_bounds,
+    as_float_array,
+    as_nonneg,
+    as_positive_int,
+    model_matrix,
+    move_blocks,
+    psd_eigh,
+)
 from .errors import ControlError
 from .sqp import Evaluation, Rejected, linf_elastic_sqp
 
@@ -383,11 +391,11 @@ class PredictorSMPC:
             Standard normal increments of the paths (e.g. :meth:`draw_increments`).
         """
         z = self._state(z)
-        d = np.asarray(decisions, dtype=float)
+        d = as_float_array(decisions, "decisions")
         if d.shape != (self.blocks.size, self.nu) or not np.all(np.isfinite(d)):
             raise ControlError(f"decisions: expected a finite array of shape ({self.blocks.size}, {self.nu}), "
                                f"got shape {d.shape}")
-        xi = np.asarray(increments, dtype=float)
+        xi = as_float_array(increments, "increments")
         if xi.shape != (self.horizon, self.n_paths, self.ny) or not np.all(np.isfinite(xi)):
             raise ControlError(f"increments: expected a finite array of shape ({self.horizon}, {self.n_paths}, "
                                f"{self.ny}), got shape {xi.shape}")

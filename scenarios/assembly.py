@@ -116,7 +116,8 @@ class Assembly:
         return self.warmup + self.scenario.duration
 
 
-def assemble(sc) -> Assembly:
-    """Stage 1: the building and plant of ``sc`` (:func:`build_building`) and its warm-up (:func:`warmup_time`)."""
-    building = build_building(sc)
+def assemble(sc, *, building: Building | None = None) -> Assembly:
+    """Stage 1: the building and plant of ``sc`` (:func:`build_building`, or ``building`` when the caller has
+    built it already) and its warm-up (:func:`warmup_time`)."""
+    building = build_building(sc) if building is None else building
     return Assembly(scenario=sc, building=building, warmup=warmup_time(sc, building))

@@ -89,9 +89,10 @@ class StageClock:
                 self.timings[name] = time.perf_counter() - t0
 
 
-def _check_request(sc, *, write: bool, rrd_every, ssp: bool, environment_checked: bool) -> None:
+def _check_request(sc, *, write: bool, rrd_every, ssp: bool, environment_checked: bool) -> Building | None:
     """The arguments of :func:`run_scenario`, the environment and the connections' plant variables, before
-    the output folder is touched (bad input)."""
+    the output folder is touched (bad input); the building the wiring check built (None without connections),
+    for stage 1 to reuse."""
     if not isinstance(sc, Scenario):
         raise ScenarioError(f"sc: expected a scenarios.Scenario (see scenarios.load), got {type(sc).__name__}")
     if not (isinstance(rrd_every, int | float) and rrd_every > 0 and np.isfinite(rrd_every)):
@@ -108,8 +109,11 @@ def _check_request(sc, *, write: bool, rrd_every, ssp: bool, environment_checked
                             "without --ssp")
     if not environment_checked:
         check_environment(sc)
-    if sc.connections:
-        components.check_wiring(sc, build_building(sc))
+    if not sc.connections:
+        return None
+    building = build_building(sc)
+    components.check_wiring(sc, building)
+    return building
 
 
 def _run_folder(sc, out_dir, *, overwrite: bool, used: bool):
@@ -149,13 +153,13 @@ def run_scenario(sc: Scenario, out_dir, *, log: Callable[[str], None] | None = N
         What the run has is written, marked incomplete (``run.json``: ``interrupted``; any other exception too).
     """
     log = log or (lambda _msg: None)
-    _check_request(sc, write=write, rrd_every=rrd_every, ssp=ssp, environment_checked=environment_checked)
+    wired = _check_request(sc, write=write, rrd_every=rrd_every, ssp=ssp, environment_checked=environment_checked)
     clock, assembled = StageClock(), None
     result = ScenarioResult(scenario=sc, timings=clock.timings)  # filled stage by stage
     with _run_folder(sc, out_dir, overwrite=overwrite, used=write or fmu_cache is None) as folder:
         try:
             with clock("models and FMUs"):
-                plant = export_fmus(FMURequest(assembled := assemble(sc), folder=folder, cache=fmu_cache), log=log)
+                plant = export_fmus(FMURequest(assembled := assemble(sc, building=wired), folder=folder, cache=fmu_cache), log=log)
             with clock("load"):
                 loaded = draw_scenario_load(plant, log=log)
             with clock("training and identification", when=bool(sc.model_needs)):

@@ -23,7 +23,8 @@ from names_testlib import C_INJECTION, bad_description_char, is_safe_label, tiny
 
 import structures
 from fmu.errors import PlantExportError
-from fmu.export import _c_string, _check_description, _check_model_name, export_plant
+from fmu.export import _check_model_name, export_plant
+from fmu.writer import c_string, check_description
 from structures import StructuralModel, StructureError
 from structures.model import LABEL_PATTERN
 
@@ -53,9 +54,9 @@ def _decode_c_literal(lit: str) -> bytes:
 def test_c_string_round_trips_and_holds_only_plain_ascii(text):
     if "\x00" in text:
         with pytest.raises(PlantExportError, match="NUL"):
-            _c_string(text)
+            c_string(text)
         return
-    lit = _c_string(text)
+    lit = c_string(text)
     inner = lit[1:-1]
     assert all(0x20 <= ord(c) < 0x7F for c in lit)  # printable ASCII only: no raw newline or unicode
     assert '"' not in inner and "?" not in inner  # no early end of the literal, no trigraph
@@ -64,7 +65,7 @@ def test_c_string_round_trips_and_holds_only_plain_ascii(text):
 
 def test_c_string_refuses_lone_surrogates():
     with pytest.raises(PlantExportError, match="valid UTF-8"):
-        _c_string("a\ud800b")
+        c_string("a\ud800b")
 
 
 def test_c_strings_compile_to_their_bytes_with_gcc(tmp_path):
@@ -73,7 +74,7 @@ def test_c_strings_compile_to_their_bytes_with_gcc(tmp_path):
     pool = list('"\\?\'%/*<>&\t\n\r\x01\x7f') + ["??/", "??=", "*/", "é", "€", "😀", "\u202e", "a", "7", " "]
     texts = [C_INJECTION, "??/\n", "\\0", "end\\"] + [
         "".join(rng.choice(pool, size=int(rng.integers(1, 12)))) for _ in range(40)]
-    rows = ",\n".join(f"    {{{_c_string(t)}, {len(t.encode())}}}" for t in texts)
+    rows = ",\n".join(f"    {{{c_string(t)}, {len(t.encode())}}}" for t in texts)
     src = tmp_path / "s.c"
     src.write_text(
         "#include <stdio.h>\n"
@@ -108,10 +109,10 @@ def test_model_name_validator(name):
 def test_description_validator(text):
     bad = [i for i, c in enumerate(text) if bad_description_char(c)]
     if not bad:
-        _check_description(text)
+        check_description(text)
     else:
         with pytest.raises(PlantExportError, match="description must not contain control characters") as exc:
-            _check_description(text)
+            check_description(text)
         assert f"U+{ord(text[bad[0]]):04X} at index {bad[0]}" in str(exc.value)
 
 

@@ -273,3 +273,8 @@ def test_bad_state_and_decisions():
         ctrl.evaluate(Z0, np.zeros(20), increments=ctrl.draw_increments())
     with pytest.raises(ControlError, match=r"increments: expected a finite array of shape \(20, 20, 4\)"):
         ctrl.evaluate(Z0, np.zeros((20, 1)), increments=np.zeros((20, 4)))
+    # not numbers, or ragged: the argument named, not numpy's own conversion error
+    with pytest.raises(ControlError, match=r"decisions: expected an array of numbers, got 'abc'"):
+        ctrl.evaluate(Z0, "abc", increments=ctrl.draw_increments())
+    with pytest.raises(ControlError, match=r"increments: expected an array of numbers"):
+        ctrl.evaluate(Z0, np.zeros((20, 1)), increments=[[0.0], [0.0, 1.0]])
