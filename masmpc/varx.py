@@ -55,6 +55,8 @@ from .predictor import LinearPredictor
 __all__ = ["LinearPredictor", "PredictionErrors", "VARXFit", "identify_varx", "validate"]
 
 _RIDGE_GRID = tuple(10.0 ** e for e in range(-9, 0))  # ridge="auto": relative Tikhonov weights tried
+CHUNK_ROWS = 4096  # regression rows built at a time for long records (peak memory CHUNK_ROWS x K floats)
+EXACT_ROWS = 20_000  # records up to this many rows are summed in one product
 
 
 # --------------------------------------------------------------------------- results
@@ -273,23 +275,32 @@ def _lagged(S: np.ndarray, p: int, t0: int, t1: int) -> tuple[np.ndarray, np.nda
     return win[:, :, ::-1].transpose(0, 2, 1).reshape(t1 - t0, -1)
 
 
+def add_rows(S: np.ndarray, ny: int, p: int, t0: int, t1: int, acc, chunk: int) -> None:
+    """Add the statistics of the targets ``t0 <= t < t1`` of ``S (n, d) = [y, u]`` (:func:`_lagged`) to
+    ``acc = [G, C, YY]`` in place, ``chunk`` rows at a time (peak memory ``O(chunk p d)``)."""
+    for a in range(t0, t1, chunk):
+        b = min(a + chunk, t1)
+        Phi = _lagged(S, p, a, b)
+        Y = S[a:b, :ny]
+        acc[0] += Phi.T @ Phi
+        acc[1] += Phi.T @ Y
+        acc[2] += Y.T @ Y
+
+
 def _stats(Ss: np.ndarray, ny: int, p: int, bounds) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
-    """Sufficient statistics ``(Phi^T Phi, Phi^T Y, Y^T Y, N)`` over records for target ranges ``bounds``."""
+    """Sufficient statistics ``(Phi^T Phi, Phi^T Y, Y^T Y, N)`` over records for target ranges ``bounds``.
+
+    A record's rows are summed in one product up to ``EXACT_ROWS`` rows, in chunks of ``CHUNK_ROWS`` above.
+    """
     K = p * Ss.shape[2]
-    G = np.zeros((K, K))
-    C = np.zeros((K, ny))
-    YY = np.zeros((ny, ny))
+    acc = [np.zeros((K, K)), np.zeros((K, ny)), np.zeros((ny, ny))]
     n = 0
     for S, (t0, t1) in zip(Ss, bounds, strict=True):
         if t1 <= t0:
             continue
-        Phi = _lagged(S, p, t0, t1)
-        Y = S[t0:t1, :ny]
-        G += Phi.T @ Phi
-        C += Phi.T @ Y
-        YY += Y.T @ Y
+        add_rows(S, ny, p, t0, t1, acc, t1 - t0 if t1 - t0 <= EXACT_ROWS else CHUNK_ROWS)
         n += t1 - t0
-    return G, C, YY, n
+    return acc[0], acc[1], acc[2], n
 
 
 def _resid(G, C, YY, Theta):
@@ -469,10 +480,33 @@ def identify_varx(y, u, dt, *, orders=range(1, 41), criterion: str = "validation
     Ss = np.concatenate([Y / sy, U / su if nu else U], axis=2)
     train = [(pmax, n_train)] * R
     held = [(max(n_train, pmax), n)] * R
-    Gt, Ct, YYt, Nt = _stats(Ss, ny, pmax, train)
-    Gv, Cv, YYv, Nv = _stats(Ss, ny, pmax, held) if frac > 0 else (None, None, None, 0)
+    st_t = _stats(Ss, ny, pmax, train)
+    st_v = _stats(Ss, ny, pmax, held) if frac > 0 else None
     timings = {"statistics": time.perf_counter() - t_start}
 
+    def held_out(train_model, qt, Theta_t, k):
+        start = max(n_train - qt, 0)  # past window of the first held-out target reaches into training
+        return validate(train_model, Y[:, start:], U[:, start:] if nu else None, horizons=horizons)
+
+    return fit_scaled(st_t, st_v, ords=ords, ny=ny, nu=nu,
+                      method=method, criterion=criterion, ridges=ridges, refit=refit, sy=sy, su=su, dt=float(dt),
+                      names=names, held_out=held_out, timings=timings, sparse=(prior, n_iter, burn_in, rng))
+
+
+def fit_scaled(train, held, *, ords, ny, nu, method, criterion, ridges, refit, sy, su, dt, names, held_out,
+               timings, sparse=(None, 600, 200, None)) -> VARXFit:
+    """Everything of :func:`identify_varx` after its statistics: selection, refit, Sigma, posterior, trim.
+
+    ``train``, ``held``: ``(G, C, YY, N)`` of the signals divided by ``sy (ny,)``, ``su (nu,)`` (``held``
+    None without a held-out part), regressors of ``max(ords)`` lags of ``ny + nu`` channels, lag-major (order
+    p uses the leading ``p (ny + nu)`` columns). ``held_out(train_model, q, Theta_t, k)``: the held-out
+    :class:`PredictionErrors` of the training-part model (trimmed to q lags; ``Theta_t`` its scaled
+    coefficients on the first k columns). ``sparse``: ``(prior, n_iter, burn_in, rng)``.
+    """
+    Gt, Ct, YYt, Nt = train
+    Gv, Cv, YYv, Nv = held if held is not None else (None, None, None, 0)
+    d = ny + nu
+    K = ords[-1] * d
     t0 = time.perf_counter()
     if method == "ridge":
         best, scores, ridge_used = None, {}, {}
@@ -507,11 +541,9 @@ def identify_varx(y, u, dt, *, orders=range(1, 41), criterion: str = "validation
         if refit and Nv:
             fitted_on = (Gt[:k, :k] + Gv[:k, :k], Ct[:k] + Cv[:k], YYt + YYv, Nt + Nv)
             Theta = np.linalg.solve(fitted_on[0] + r * fitted_on[3] * np.eye(k), fitted_on[1])
-        pip = None
-        ridge_out = float(r)
-        crit_out = criterion
-        score_out = scores
+        pip, ridge_out, crit_out, score_out = None, float(r), criterion, scores
     else:
+        prior, n_iter, burn_in, rng = sparse
         pri = SpikeSlabPrior() if prior is None else prior
         child = np.random.default_rng(rng).spawn(ny)
         Theta_t = np.zeros((K, ny))
@@ -534,7 +566,7 @@ def identify_varx(y, u, dt, *, orders=range(1, 41), criterion: str = "validation
                 if S.size:
                     M = fitted_on[0][np.ix_(S, S)] + np.eye(S.size) / v_s[j]
                     Theta[S, j] = np.linalg.solve(M, fitted_on[1][S, j])
-        p, k = pmax, K
+        p, k = ords[-1], K
         ridge_out, crit_out, score_out = None, "sparse", {}
 
     # innovations covariance (scaled) with the dof correction, from the rows the model was fitted on
@@ -544,7 +576,7 @@ def identify_varx(y, u, dt, *, orders=range(1, 41), criterion: str = "validation
     Sigma = 0.5 * (Sigma + Sigma.T)
 
     Theta_q, q, lags = _trim(Theta, p, d)
-    model = _predictor(Theta_q, q, ny, nu, sy, su, Sigma, float(dt), names)
+    model = _predictor(Theta_q, q, ny, nu, sy, su, Sigma, dt, names)
     posterior = None
     if method == "ridge" and q == p:
         lam_s, vec_s = np.linalg.eigh(Sigma)
@@ -554,16 +586,14 @@ def identify_varx(y, u, dt, *, orders=range(1, 41), criterion: str = "validation
             chol = None
         if chol is not None:
             posterior = {"chol": chol, "Theta": Theta, "root": vec_s * np.sqrt(np.maximum(lam_s, 0.0)),
-                         "Sigma": Sigma, "p": p, "ny": ny, "nu": nu, "sy": sy, "su": su, "dt": float(dt),
+                         "Sigma": Sigma, "p": p, "ny": ny, "nu": nu, "sy": sy, "su": su, "dt": dt,
                          "names": names}
-    t0 = time.perf_counter()
-    verr = None
-    if frac > 0:
+    t0, verr = time.perf_counter(), None
+    if held is not None:
         Theta_tq, qt, _ = _trim(Theta_t, p, d)
         Sig_t = _resid(Gt[:k, :k], Ct[:k], YYt, Theta_t) / max(Nt - k_eff, 1)
-        train_model = _predictor(Theta_tq, qt, ny, nu, sy, su, 0.5 * (Sig_t + Sig_t.T), float(dt), names)
-        start = max(n_train - qt, 0)  # past window of the first held-out target reaches into training
-        verr = validate(train_model, Y[:, start:], U[:, start:] if nu else None, horizons=horizons)
+        train_model = _predictor(Theta_tq, qt, ny, nu, sy, su, 0.5 * (Sig_t + Sig_t.T), dt, names)
+        verr = held_out(train_model, qt, Theta_t, k)
     timings["validation"] = time.perf_counter() - t0
     return VARXFit(predictor=model, order=q, method=method, criterion=crit_out, scores=score_out,
                    ridge=ridge_out, validation_error=verr, n_active=int(np.count_nonzero(Theta_q)),
