@@ -237,7 +237,7 @@ def _rms(name: str, X: np.ndarray, n_used: int) -> np.ndarray:
     return s
 
 
-def _check_orders(orders) -> tuple[int, ...]:
+def check_orders(orders) -> tuple[int, ...]:
     try:
         o = sorted({int(p) for p in orders})
         ok = all(float(p) == int(p) for p in orders)
@@ -254,7 +254,7 @@ def _check_fraction(validation) -> float:
     return float(validation)
 
 
-def _check_ridge(ridge):
+def check_ridge(ridge):
     if isinstance(ridge, str):
         if ridge != "auto":
             raise IdentificationError(f"ridge: expected a number >= 0 or 'auto', got {ridge!r}")
@@ -303,7 +303,7 @@ def _stats(Ss: np.ndarray, ny: int, p: int, bounds) -> tuple[np.ndarray, np.ndar
     return acc[0], acc[1], acc[2], n
 
 
-def _resid(G, C, YY, Theta):
+def residual_gram(G, C, YY, Theta):
     """Residual sum of squares matrix ``(Y - Phi Theta)^T (Y - Phi Theta)`` from statistics."""
     CT = C.T @ Theta
     return YY - CT - CT.T + Theta.T @ G @ Theta
@@ -453,9 +453,9 @@ def identify_varx(y, u, dt, *, orders=range(1, 41), criterion: str = "validation
         raise IdentificationError(f"method: expected 'ridge' or 'sparse', got {method!r}")
     if not (isinstance(dt, int | float | np.integer | np.floating) and math.isfinite(dt) and dt > 0):
         raise IdentificationError(f"dt: expected a finite number > 0 (s), got {dt!r}")
-    ords = _check_orders(orders)
+    ords = check_orders(orders)
     frac = _check_fraction(validation)
-    ridges = _check_ridge(ridge)
+    ridges = check_ridge(ridge)
     if frac == 0 and (criterion == "validation" or len(ridges) > 1):
         raise IdentificationError(f"validation: criterion={criterion!r} with ridge={ridge!r} needs a held-out "
                                   "fraction > 0, got 0")
@@ -518,14 +518,14 @@ def fit_scaled(train, held, *, ords, ny, nu, method, criterion, ridges, refit, s
             cand = []
             for r in ridges:
                 Theta = V @ (VC / (np.maximum(lam, 0.0) + r * Nt)[:, None])
-                vs = float(np.mean(np.diag(_resid(Gv[:k, :k], Cv[:k], YYv, Theta)) / Nv / vvar)) if Nv else 0.0
+                vs = float(np.mean(np.diag(residual_gram(Gv[:k, :k], Cv[:k], YYv, Theta)) / Nv / vvar)) if Nv else 0.0
                 cand.append((vs, r, Theta))
             vs, r, Theta = min(cand, key=lambda c: c[0])
             ridge_used[p] = r
             if criterion == "validation":
                 scores[p] = vs
             else:
-                Sig = _resid(Gt[:k, :k], Ct[:k], YYt, Theta) / Nt
+                Sig = residual_gram(Gt[:k, :k], Ct[:k], YYt, Theta) / Nt
                 sign, logdet = np.linalg.slogdet(Sig)
                 pen = math.log(Nt) if criterion == "bic" else 2.0
                 scores[p] = float(Nt * logdet + pen * ny * k) if sign > 0 else math.inf
@@ -572,7 +572,7 @@ def fit_scaled(train, held, *, ords, ny, nu, method, criterion, ridges, refit, s
     # innovations covariance (scaled) with the dof correction, from the rows the model was fitted on
     G_f, C_f, YY_f, N_f = fitted_on
     k_eff = k if method == "ridge" else max(int(np.max(np.sum(Theta != 0, axis=0))), 0)
-    Sigma = _resid(G_f, C_f, YY_f, Theta) / max(N_f - k_eff, 1)
+    Sigma = residual_gram(G_f, C_f, YY_f, Theta) / max(N_f - k_eff, 1)
     Sigma = 0.5 * (Sigma + Sigma.T)
 
     Theta_q, q, lags = _trim(Theta, p, d)
@@ -591,7 +591,7 @@ def fit_scaled(train, held, *, ords, ny, nu, method, criterion, ridges, refit, s
     t0, verr = time.perf_counter(), None
     if held is not None:
         Theta_tq, qt, _ = _trim(Theta_t, p, d)
-        Sig_t = _resid(Gt[:k, :k], Ct[:k], YYt, Theta_t) / max(Nt - k_eff, 1)
+        Sig_t = residual_gram(Gt[:k, :k], Ct[:k], YYt, Theta_t) / max(Nt - k_eff, 1)
         train_model = _predictor(Theta_tq, qt, ny, nu, sy, su, 0.5 * (Sig_t + Sig_t.T), dt, names)
         verr = held_out(train_model, qt, Theta_t, k)
     timings["validation"] = time.perf_counter() - t0
