@@ -12,10 +12,19 @@ figures) and an independent 300 s continuation tests them.
 Printed per method: chosen order, active coefficients and lags, spectral radius, identification time,
 held-out and fresh-data prediction error ratios (MSE / variance, per output, at 1, 10 and 30 steps).
 
+``--streaming`` runs the other section instead: the statistics of a long training record (default 6 h at
+0.2 s = 108,000 samples of 4 outputs and 1 input, orders 1 .. 30, so K = 150 regressors; a synthetic
+record of two lightly damped modes under a coloured load and a random input), accumulated three ways:
+the regressor matrix of the whole record at once (what ``identify_varx`` built before its row chunks),
+``identify_varx`` in one call, and :class:`masmpc.varx_stats.VARXStatistics` fed one minute at a time
+(blocks of 10 minutes, the last 25 % held out) followed by :func:`masmpc.varx_stats.fit_varx`. Printed:
+wall time and the tracemalloc peak of each, and the largest coefficient difference of the two fits.
+
 BLAS runs single-threaded (``OPENBLAS_NUM_THREADS=1``): on this shared 2-core machine a threaded
 eigendecomposition was 10-20x slower than a single thread.
 
     python bench/bench_varx.py [--seed 0] [--train 300] [--sparse-iter 600]
+    python bench/bench_varx.py --streaming [--hours 6]
 """
 
 from __future__ import annotations
@@ -27,13 +36,16 @@ for _v in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 
 import argparse  # noqa: E402
 import time  # noqa: E402
+import tracemalloc  # noqa: E402
 
 import numpy as np  # noqa: E402
 from scipy.linalg import cholesky  # noqa: E402
 from scipy.signal import bilinear, lfilter  # noqa: E402
 
 import structures as st  # noqa: E402
+from masmpc import varx  # noqa: E402
 from masmpc.varx import identify_varx, validate  # noqa: E402
+from masmpc.varx_stats import VARXStatistics, fit_varx  # noqa: E402
 
 DT_SIM, DT = 0.01, 0.1
 SENSORS = ("x_76", "v_76", "x_tmd", "v_tmd")
@@ -75,13 +87,99 @@ def make_data(seed: int, warmup: float, train: float, test: float):
     return (Ym[k0:k1], u[k0:k1]), (Ym[k1:], u[k1:]), t_sim
 
 
+def long_record(n: int, dt: float, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """Outputs (n, 4) = [x1, v1, x2, v2] of two modes (0.16 and 0.45 Hz, 2 % damping, displacement m and
+    velocity m/s) under a first-order coloured load (time constant 5 s) and a white input held over each
+    ``dt`` (s), with 1 % measurement noise; inputs (n, 1)."""
+    from scipy.linalg import expm
+
+    w = 2 * np.pi * np.array([0.16, 0.45])
+    A = np.zeros((5, 5))
+    for i in range(2):
+        A[2 * i, 2 * i + 1] = 1.0
+        A[2 * i + 1, 2 * i:2 * i + 2] = -w[i] ** 2, -2 * 0.02 * w[i]
+        A[2 * i + 1, 4] = 1.0
+    A[4, 4] = -1 / 5.0
+    Bu = np.array([[0.0], [0.5], [0.0], [-0.3], [0.0]])
+    M = expm(np.block([[A, Bu], [np.zeros((1, 6))]]) * dt)
+    Ad, Bd = M[:5, :5], M[:5, 5:]
+    u = rng.standard_normal((n, 1))
+    load = rng.standard_normal(n) * np.sqrt(2 / 5.0 * dt)
+    x = np.zeros(5)
+    X = np.empty((n, 4))
+    for k in range(n):
+        X[k] = x[:4]
+        x = Ad @ x + Bd[:, 0] * u[k, 0]
+        x[4] += load[k]
+    return X + 0.01 * X.std(axis=0) * rng.standard_normal(X.shape), u
+
+
+def _traced(fn):
+    """``fn()`` with its wall time (s) and tracemalloc peak (bytes)."""
+    tracemalloc.start()
+    t0 = time.perf_counter()
+    try:
+        out = fn()
+        t = time.perf_counter() - t0
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    return out, t, peak
+
+
+def streaming(hours: float, seed: int) -> None:
+    dt, p, block, minute = 0.2, 30, 3000, 300
+    n = int(round(hours * 3600 / dt)) // block * block
+    y, u = long_record(n, dt, np.random.default_rng(seed))
+    S = np.concatenate([y, u], axis=1)
+    K = p * S.shape[1]
+    print(f"record: {n} samples ({n * dt / 3600:.2f} h at {dt} s), 4 outputs + 1 input, orders 1 .. {p} "
+          f"(K = {K}); Phi of the whole record: {n * K * 8 / 1e6:.0f} MB")
+
+    def at_once():
+        Phi = varx._lagged(S, p, p, n)
+        return Phi.T @ Phi, Phi.T @ S[p:, :4]
+
+    def stream():
+        st = VARXStatistics(n_outputs=4, n_inputs=1, max_order=p, block_length=block)
+        for i in range(0, n, minute):
+            st.update(y[i:i + minute], u[i:i + minute])
+        return st
+
+    n_val = max(n // block // 4, 1) * block  # the last quarter, in whole blocks
+    orders = range(1, p + 1)
+    _, t_phi, m_phi = _traced(at_once)
+    one, t_one, m_one = _traced(lambda: identify_varx(y, u, dt, orders=orders, validation=n_val / n))
+    st, t_st, m_st = _traced(stream)
+    n_tr_blocks = (n - n_val) // block
+    fit, t_fit, m_fit = _traced(lambda: fit_varx(st.moments(slice(0, n_tr_blocks)),
+                                                 st.moments(slice(n_tr_blocks, None)), dt=dt, orders=orders))
+    print(f"\n{'route':44s} {'time s':>8s} {'peak MB':>8s}")
+    print(f"{'Phi of the whole record, Phi^T Phi, Phi^T Y':44s} {t_phi:8.2f} {m_phi / 1e6:8.1f}")
+    print(f"{'identify_varx, one call (statistics chunked)':44s} {t_one:8.2f} {m_one / 1e6:8.1f}")
+    print(f"{'  of which statistics / selection / valid.':44s} {one.timings['statistics']:8.2f} "
+          f"{one.timings['selection']:8.2f} {one.timings['validation']:8.2f}")
+    print(f"{'VARXStatistics.update, 1-min chunks':44s} {t_st:8.2f} {m_st / 1e6:8.1f}")
+    print(f"{'  per 1-min chunk (ms)':44s} {1e3 * t_st / (n // minute):8.2f}")
+    print(f"{'fit_varx from the moments':44s} {t_fit:8.2f} {m_fit / 1e6:8.1f}")
+    diff = np.max(np.abs(fit.predictor.A - one.predictor.A)) / np.max(np.abs(one.predictor.A))
+    print(f"\norder {one.order} / {fit.order}, ridge {one.ridge:.0e} / {fit.ridge:.0e} (one call / streaming); "
+          f"largest A difference relative to max |A|: {diff:.1e}; {st.n_blocks} blocks of "
+          f"{K * K * 8 / 1e3:.0f} kB")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--train", type=float, default=300.0, help="training record, s")
     ap.add_argument("--max-order", type=int, default=40)
     ap.add_argument("--sparse-iter", type=int, default=600)
+    ap.add_argument("--streaming", action="store_true", help="run the streaming-statistics section instead")
+    ap.add_argument("--hours", type=float, default=6.0, help="record of the streaming section, h")
     args = ap.parse_args()
+    if args.streaming:
+        streaming(args.hours, args.seed)
+        return
     (y, u), (yt, ut), t_sim = make_data(args.seed, 200.0, args.train, 300.0)
     print(f"data: {y.shape[0]} training samples, {yt.shape[0]} test samples at {DT} s "
           f"(simulation {t_sim:.2f} s); u RMS {np.sqrt(np.mean(u ** 2)) / 1e3:.1f} kN")
