@@ -216,6 +216,9 @@ class VARXStatistics:
         """Add the samples ``y (n, ny)``, ``u (n, nu)`` (``u[k]`` applied over ``[t_k, t_{k+1})``; None when
         ``n_inputs == 0``) that follow the samples of the previous calls; any n >= 0.
 
+        Each call costs a fixed few tens of array operations besides its ``O(n K^2)`` products: buffer
+        the samples and feed them in chunks (seconds to minutes of them), off the control path.
+
         Raises
         ------
         IdentificationError
@@ -261,12 +264,15 @@ class VARXStatistics:
         cur["N"] += b - a
 
     def _moments(self, stop: int) -> Moments:
+        """The open block as Moments (read-only copies: a kept block is shared by every selection)."""
         cur = self._cur
-        G, C, YY = (x.copy() for x in cur["acc"])
-        hys, hyq, hus, huq = (x.copy() for x in cur["head"])
-        return Moments(G=G, C=C, YY=YY, N=cur["N"], y_sum=cur["y"][0].copy(), y_sq=cur["y"][1].copy(),
-                       u_sum=cur["u"][0].copy(), u_sq=cur["u"][1].copy(), head_y_sum=hys, head_y_sq=hyq,
-                       head_u_sum=hus, head_u_sq=huq, n_runs=1, start=cur["start"], stop=stop,
+        arrays = [*cur["acc"], *cur["y"], *cur["u"], *cur["head"]]
+        for i, x in enumerate(arrays):
+            arrays[i] = x.copy()
+            arrays[i].flags.writeable = False
+        G, C, YY, ys, yq, us, uq, hys, hyq, hus, huq = arrays
+        return Moments(G=G, C=C, YY=YY, N=cur["N"], y_sum=ys, y_sq=yq, u_sum=us, u_sq=uq, head_y_sum=hys,
+                       head_y_sq=hyq, head_u_sum=hus, head_u_sq=huq, n_runs=1, start=cur["start"], stop=stop,
                        max_order=self._p, n_outputs=self._ny, n_inputs=self._nu)
 
     def _close(self, stop: int) -> None:

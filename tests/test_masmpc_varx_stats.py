@@ -127,6 +127,8 @@ def test_sums_of_blocks_in_any_order_and_sub_orders(record):
     for f in ("G", "y_sq", "head_y_sq", "head_u_sq", "u_sq"):
         np.testing.assert_allclose(getattr(m1, f), getattr(m2, f), rtol=1e-13)  # summation order only
     assert (m1.n_runs, m2.n_runs, m1.start, m1.stop) == (1, 1, P, 3 * L)
+    with pytest.raises(ValueError, match="read-only"):
+        b[0].G[0, 0] = 1.0  # a kept block is shared by every selection: it cannot be changed through one
     gap = b[0] + b[2]  # not contiguous: two runs, two heads
     assert gap.n_runs == 2
     np.testing.assert_allclose(gap.head_y_sq, b[0].head_y_sq + b[2].head_y_sq)
