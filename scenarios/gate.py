@@ -43,7 +43,7 @@ if TYPE_CHECKING:
     from .predictor_model import PredictorModel
 
 __all__ = ["GATE_BURN", "GATE_LONGEST", "GATE_SECONDS", "GATE_SIMULATED", "GATE_STARTS", "GATE_TAU_MAX",
-           "INPUT_GAIN", "RHO_LADDER", "GateDecision", "gate_lq", "gate_window", "input_informative",
+           "INPUT_GAIN", "RHO_LADDER", "GateDecision", "gate_lq", "gate_window", "informative_input", "input_informative",
            "predicted_ratios"]
 
 GATE_SECONDS = 30.0  # length of each predicted closed-loop window, s (unless the models are stable: gate_window)
@@ -162,7 +162,8 @@ def predicted_ratios(models, designs, pm: PredictorModel, *, seed: int = 0, n_st
         giving the damping departure (N s/m, clipped here) directly (a predictive controller; a fresh law is
         made for every evaluation model).
     pm : scenarios.predictor_model.PredictorModel
-        The training record (windows to start from), the stroke-velocity weights and the damping bounds.
+        The training record's start windows (:meth:`scenarios.training_record.StartWindows.take`), the
+        stroke-velocity weights and the damping bounds.
     n_starts : int
         Windows per model, evenly spread over the training record (with windows longer than
         ``GATE_SECONDS``, at most ``GATE_SIMULATED / window`` and at least 4).
@@ -176,7 +177,6 @@ def predicted_ratios(models, designs, pm: PredictorModel, *, seed: int = 0, n_st
         after its burn-in (inf where a simulation diverges). The passive and controlled runs of a model
         share their innovation draws (common random numbers).
     """
-    ys, us = pm.y_record, pm.u_record
     dt = float(models[0].dt)
     seconds, burn_s = gate_window(models)
     if longest is not None and seconds > longest:
@@ -186,10 +186,8 @@ def predicted_ratios(models, designs, pm: PredictorModel, *, seed: int = 0, n_st
     T = int(round(seconds / dt))
     burn = int(round(burn_s / dt))
     P = max([m.order for m in models] + [p for p, _ in designs])
-    n = ys.shape[0]
-    starts = np.linspace(P - 1, n - 1, int(n_starts)).astype(int)
-    y0 = np.stack([ys[s - P + 1:s + 1] for s in starts])  # (S, P, ny) oldest first
-    u0 = np.stack([us[s - P + 1:s + 1] for s in starts])  # (S, P, nu); the last entry is replaced
+    y0, u0 = pm.windows.take(P, int(n_starts))  # (S, P, ny), (S, P, nu) oldest first; u0's last is replaced
+    u0 = u0.copy()
     S, ny = y0.shape[0], y0.shape[2]
     nD = len(designs) + 1  # passive first
     w = pm.sv_weights
@@ -252,6 +250,19 @@ def predicted_ratios(models, designs, pm: PredictorModel, *, seed: int = 0, n_st
 
 
 def input_informative(ys, us, fits, spec) -> tuple[bool, str]:
+    """:func:`informative_input` with the input-free references fitted here on the samples ``ys`` (n, ny) and
+    the candidate orders of ``fits`` (:func:`masmpc.varx.identify_varx`, held-out fraction ``spec.validation``)."""
+    from masmpc.varx import identify_varx
+
+    refs = {}
+    for p in fits:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            refs[p] = identify_varx(ys, None, spec.sample_dt, orders=[p], validation=spec.validation)
+    return informative_input(fits, refs)
+
+
+def informative_input(fits, refs) -> tuple[bool, str]:
     """Whether the known input measurably improves the held-out predictions (step 0 of the gate).
 
     At every candidate order the held-out one-step prediction error of the fit with the input (``fits``) is
@@ -264,27 +275,19 @@ def input_informative(ys, us, fits, spec) -> tuple[bool, str]:
 
     Parameters
     ----------
-    ys : ndarray, shape (n, ny)
-        The sampled training outputs (m, m/s).
-    us : ndarray, shape (n, 1)
-        The known inputs, N.
     fits : dict of int to masmpc.varx.VARXFit
         The fits with the input at every candidate order.
-    spec : scenarios.TrainingSpec
-        Its ``sample_dt`` (s) and ``validation``.
+    refs : dict of int to masmpc.varx.VARXFit
+        The same orders fitted without the input on the same rows.
 
     Returns
     -------
     (bool, str)
         Whether the input is informative, and what was found.
     """
-    from masmpc.varx import identify_varx
-
     best, where = math.inf, ""
     for p, fit in fits.items():
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            ref = identify_varx(ys, None, spec.sample_dt, orders=[p], validation=spec.validation)
+        ref = refs[p]
         if fit.validation_error is None or ref.validation_error is None:
             return True, ""
         per_output = fit.validation_error.ratio[0] / ref.validation_error.ratio[0]  # the shortest horizon

@@ -33,10 +33,9 @@ class PredictorModel:
         The same orders fitted on each half of the record (the gate's evaluation models).
     order : int
         The order deployed by the default ``lq`` design (the smallest candidate when the gate refused).
-    y_record : ndarray, shape (n, ny)
-        The sampled training outputs (m, m/s): the gate starts its predictions from windows of it.
-    u_record : ndarray, shape (n, 1)
-        The known inputs of the same samples, N.
+    windows : scenarios.training_record.StartWindows
+        Measured windows of the sampled training record (outputs m, m/s; inputs N): the gate starts its
+        predicted closed loops from them.
     y_scale : ndarray, shape (ny,)
         RMS of each output over the training record (m, m/s): the weights' scale.
     u_scale : float
@@ -58,8 +57,7 @@ class PredictorModel:
     fits: dict[int, Any]
     halves: dict[int, tuple[Any, ...]]
     order: int
-    y_record: np.ndarray
-    u_record: np.ndarray
+    windows: Any
     y_scale: np.ndarray
     u_scale: float
     sv_weights: np.ndarray

@@ -77,6 +77,7 @@ from .registry import key as spec_key
 from .registry import number, parse_spec
 from .scenario_checks import check_values
 from .scenario_keys import FIELD_KEYS, legacy_changes, set_key
+from .training_spec import TrainingSpec, check_training_load
 
 __all__ = ["Scenario", "SensorSpec", "SimulationSpec", "TrainingSpec", "check_environment", "load", "parse",
            "parse_table", "read", "shipped", "sensor_names", "table_with_keys"]
@@ -172,45 +173,6 @@ class SensorSpec:
 
 
 @dataclass(frozen=True)
-class TrainingSpec:
-    """The identification run: the plant under a random damping probe, on its own draw of the load.
-
-    Attributes
-    ----------
-    duration : float
-        Length of the training run after its warm-up, s.
-    probe_hold : float
-        Holding time of each random damping level, s.
-    window : float
-        ``paper_smpc``: length of the windows the record is cut into (the SDE ensemble's paths), s.
-    skip : float
-        ``paper_smpc``: start of the record left out, s.
-    sample_dt : float
-        ``lq`` / ``smpc``: sample interval of the output-only predictor, s (their control interval).
-    min_order, max_order : int
-        ``lq`` / ``smpc``: range of predictor orders (lags); at most five candidate orders spread over it, the
-        quality gate chooses among them (:mod:`scenarios.training`).
-    validation : float
-        Fraction of the training record held out (the end) to choose the ridge weight and to check that the
-        known input improves the predictions.
-    gate : float
-        Quality gate: the deployed controller must be predicted to beat the passive TMD by at least this
-        fraction on average over the cross-fitted half-models of the training record; else the passive TMD is deployed
-        and the fallback is reported.
-    """
-
-    duration: float = spec_key(600.0, unit="s", positive=True, doc="the training run, after its warm-up")
-    probe_hold: float = spec_key(0.5, unit="s", positive=True, doc="holding time of each random damping level")
-    window: float = spec_key(5.0, unit="s", positive=True, doc="paper_smpc: the SDE ensemble's path length")
-    skip: float = spec_key(20.0, unit="s", minimum=0.0, doc="paper_smpc: start of the record left out")
-    sample_dt: float = spec_key(0.2, unit="s", positive=True, doc="lq / smpc: the predictor's sample interval")
-    min_order: int = spec_key(18, minimum=1, doc="lq / smpc: smallest predictor order")
-    max_order: int = spec_key(30, minimum=1, doc="lq / smpc: largest predictor order")
-    validation: float = spec_key(0.25, positive=True, doc="fraction of the record held out, below 0.9")
-    gate: float = spec_key(0.01, minimum=0.0, doc="predicted improvement over the passive TMD required")
-
-
-@dataclass(frozen=True)
 class Scenario:
     """A validated scenario of the benchmark building (SI units; see the module docstring).
 
@@ -278,6 +240,7 @@ class Scenario:
 
     def __post_init__(self) -> None:
         _check_types(self)
+        check_training_load(self)
         check_values(self)  # scenarios.scenario_checks
 
     @property
@@ -424,6 +387,9 @@ def _parse_training(t: dict) -> TrainingSpec:
     if "validation" in args and not args["validation"] < 0.9:
         raise ScenarioError(f"training.validation: expected a fraction in (0, 0.9), got {t['validation']!r}")
     out = TrainingSpec(**args)
+    if not out.dither <= 1.0:
+        raise ScenarioError(f"training.dither: expected a fraction of the damping half-range in [0, 1], got "
+                            f"{t['dither']!r}")
     if out.min_order > out.max_order:
         raise ScenarioError(f"training.max_order: expected >= min_order = {out.min_order}, got {out.max_order}")
     return out

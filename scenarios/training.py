@@ -22,12 +22,10 @@ the fits, the half-record models and the gate's verdict to the controller kinds.
 
 from __future__ import annotations
 
-import dataclasses
 import warnings
 
 import numpy as np
 
-from .controllers.predictive import LQ
 from .errors import ScenarioError
 from .gate import GateDecision, gate_window, input_informative, predicted_ratios
 from .predictor_model import STROKE_WEIGHTS, SV_WEIGHTS, PredictorModel
@@ -35,7 +33,7 @@ from .predictor_model import STROKE_WEIGHTS, SV_WEIGHTS, PredictorModel
 # GateDecision, predicted_ratios, input_informative and gate_window live in scenarios.gate, PredictorModel,
 # SV_WEIGHTS and STROKE_WEIGHTS in scenarios.predictor_model; their names here are the old import paths, kept
 # for one release.
-__all__ = ["PredictorModel", "GateDecision", "SV_WEIGHTS", "STROKE_WEIGHTS", "train_sde", "train_predictor", "predictor_data",
+__all__ = ["PredictorModel", "GateDecision", "SV_WEIGHTS", "STROKE_WEIGHTS", "train_sde", "train_predictor", "predictor_model_from_samples", "predictor_data",
            "predicted_ratios", "input_informative", "candidate_orders", "gate_window"]
 
 _MAX_CANDIDATES = 5  # candidate orders at most
@@ -103,34 +101,24 @@ def train_predictor(y: np.ndarray, c: np.ndarray, *, dt: float, spec, plant, sen
     sensors : tuple of str
         Names of the outputs.
     """
-    from masmpc.varx import identify_varx
-
     every = int(round(spec.sample_dt / dt))
     ys, us = predictor_data(y, c, c_nominal=plant.c_nominal, sv_weights=SV_WEIGHTS, every=every)
-    y_scale = np.sqrt(np.mean(ys**2, axis=0))
-    if not np.all(y_scale > 0):
-        raise ScenarioError(f"training: a sensor signal is identically zero ({dict(zip(sensors, y_scale, strict=True))})")
-    n = ys.shape[0]
-    fits, halves = {}, {}
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        for p in candidate_orders(spec):
-            fits[p] = identify_varx(ys, us, spec.sample_dt, orders=[p], validation=spec.validation,
-                                    output_names=tuple(sensors), input_names=("u",))
-            halves[p] = tuple(identify_varx(ys[part], us[part], spec.sample_dt, orders=[p],
-                                            validation=spec.validation).predictor
-                              for part in (slice(0, n // 2), slice(n // 2, n)))
-    sv_rms = float(np.sqrt(np.mean((ys @ SV_WEIGHTS) ** 2)))
-    u_scale = 0.5 * (plant.c_max - plant.c_min) * sv_rms
-    pm = PredictorModel(fits=fits, halves=halves, order=min(fits), y_record=ys, u_record=us, y_scale=y_scale,
-                        u_scale=u_scale, sv_weights=SV_WEIGHTS, stroke_weights=STROKE_WEIGHTS,
-                        c_nominal=plant.c_nominal, c_min=plant.c_min, c_max=plant.c_max, gate=spec.gate)
-    pm = dataclasses.replace(pm, informative=input_informative(ys, us, fits, spec))
-    decision = pm.gate_lq(LQ(label="gate"))
-    pm = dataclasses.replace(pm, order=decision.order or min(fits), deploy=decision.rho is not None,
-                             reason=decision.reason, default_decision=decision)
-    log(f"  predictor: orders {sorted(fits)} at {spec.sample_dt:g} s, {n} samples; gate: {decision.reason}")
-    return pm
+    return predictor_model_from_samples(ys, us, spec=spec, c_nominal=plant.c_nominal, c_min=plant.c_min,
+                                        c_max=plant.c_max, sensors=sensors, log=log)
+
+
+def predictor_model_from_samples(ys, us, *, spec, c_nominal: float, c_min: float, c_max: float, sensors,
+                                 log=lambda _msg: None) -> PredictorModel:
+    """The gated predictor model of predictor samples held in memory (:func:`predictor_data`'s ``ys`` (n, ny),
+    m and m/s, and ``us`` (n, 1), N): their :class:`scenarios.training_record.TrainingRecord`, identified by
+    :func:`scenarios.predictor_identification.predictor_model` (the same route as a streamed training run)."""
+    from .predictor_identification import predictor_model
+    from .training_record import TrainingRecord
+
+    orders = candidate_orders(spec)
+    record = TrainingRecord.from_samples(ys, us, orders=orders, sv_weights=SV_WEIGHTS)
+    return predictor_model(record, spec=spec, orders=orders, c_nominal=c_nominal, c_min=c_min, c_max=c_max,
+                           sensors=sensors, log=log)
 
 
 def train_sde(y: np.ndarray, c: np.ndarray, *, dt: float, spec, c_nominal: float, rng, log):

@@ -12,6 +12,7 @@ recording the sensors and the applied damping (:data:`scenarios.recording.TRAINI
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -23,10 +24,17 @@ from masmpc import IdentifiedSDE
 from . import components, recording
 from .controllers import RandomDampingProbe
 from .model_needs import MODEL_NAMES, LoadSample
+from .predictor_identification import predictor_model
+from .predictor_model import SV_WEIGHTS
 from .run_master import Loaded, add_sensors, draw_load, run_seeds, scenario_master
-from .training import PredictorModel, train_predictor, train_sde
+from .training import PredictorModel, candidate_orders, train_sde
+from .training_record import TrainingRecorder
 
-__all__ = ["Trained", "train_models"]
+__all__ = ["LOAD_SAMPLE_SECONDS", "Trained", "train_models", "training_levels", "training_load_kind"]
+
+#: The training run's load record the full-knowledge reference fits its load filter to: the warm-up and at most
+#: this much of the run after it, s (a filter of the load's spectrum needs minutes, not the hours of a training).
+LOAD_SAMPLE_SECONDS = 600.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -59,6 +67,23 @@ class Trained:
         return ["  identified SDE:\n    " + str(self.models["sde"]).replace("\n", "\n    ")]
 
 
+def training_levels(spec, plant) -> tuple[float, float]:
+    """The range of the training run's damping levels, N s/m: the damping bounds for ``source = "probe"``,
+    ``c_nominal +- dither (c_max - c_min) / 2`` clipped to the bounds for ``"service"``."""
+    if spec.source == "probe":
+        return float(plant.c_min), float(plant.c_max)
+    half = 0.5 * spec.dither * (plant.c_max - plant.c_min)
+    return max(float(plant.c_min), plant.c_nominal - half), min(float(plant.c_max), plant.c_nominal + half)
+
+
+def training_load_kind(sc):
+    """The training run's load kind: the scenario load's training variant, at ``training.mean_speed`` when set."""
+    kind = sc.load.training_variant()
+    if sc.training.mean_speed is not None:
+        kind = dataclasses.replace(kind, mean_speed=sc.training.mean_speed)
+    return kind
+
+
 def train_models(loaded: Loaded, *, log: Callable[[str], None] = lambda _msg: None) -> Trained:
     """Stage 4: the training run and the models of the listed controllers' needs (see the module docstring);
     no run at all when no controller needs anything.
@@ -79,29 +104,43 @@ def train_models(loaded: Loaded, *, log: Callable[[str], None] = lambda _msg: No
     if not needs:
         return Trained(loaded=loaded)
     tr, seeds, plant = sc.training, run_seeds(sc.seed), b.plant
-    load = draw_load(sc, b, a.warmup + tr.duration, seeds.training_load, kind=sc.load.training_variant())
+    load = draw_load(sc, b, a.warmup + tr.duration, seeds.training_load, kind=training_load_kind(sc))
     m = scenario_master(sc, fmus["tmd"], load)
-    probe = RandomDampingProbe("probe", c_min=plant.c_min, c_max=plant.c_max, hold=tr.probe_hold,
-                               seed=np.random.default_rng(seeds.probe))
+    lo, hi = training_levels(tr, plant)
+    probe = RandomDampingProbe("probe", c_min=lo, c_max=hi, hold=tr.probe_hold, seed=np.random.default_rng(seeds.probe))
     probe.switch_on(a.warmup, plant.c_nominal)
     m.add(probe)
     sc.damper.connect(m, "probe", fmus, b)  # probe.c_cmd -> plant.c_cmd (or the MR damper's law)
     add_sensors(sc, m, seeds.sensors)
+    recorder = None
+    if PredictorModel in needs:  # the predictor's samples and statistics, streamed (scenarios.training_record)
+        every = int(round(tr.sample_dt / sc.dt))
+        recorder = TrainingRecorder("recorder", n_sensors=len(sc.sensor_names), start=a.warmup, dt=sc.dt,
+                                    every=every, n_samples=int(round(tr.duration / sc.dt)) // every - 1,
+                                    orders=candidate_orders(tr), c_nominal=plant.c_nominal, sv_weights=SV_WEIGHTS)
+        m.add(recorder)
+        m.connect("sensors.y", "recorder.y")
+        m.connect("plant.damping", "recorder.c")
     quiet = {"record_outputs": False} if isinstance(m, components.ScenarioMaster) else {}  # no component outputs
-    rec = m.run(stop_time=a.warmup + tr.duration, record=list(recording.TRAINING_RECORD), every=sc.dt, **quiet)
-    y, c = rec["sensors.y"][a.k0:], rec["plant.damping"][a.k0:]
-    log(f"  training: {tr.duration:g} s under a random damping probe (after {a.warmup:g} s warm-up)")
+    # the whole record at the master's step only for the SDE (paper_smpc); the predictor's is streamed
+    signals = list(recording.TRAINING_RECORD) if IdentifiedSDE in needs else []
+    rec = m.run(stop_time=a.warmup + tr.duration, record=signals, every=sc.dt, **quiet)
+    what = ("a random damping probe" if tr.source == "probe" else
+            f"the passive TMD in service with a dither of +-{tr.dither:g} of the damping half-range")
+    log(f"  training: {tr.duration:g} s under {what} (after {a.warmup:g} s warm-up)")
     models: dict[str, Any] = {}
     id_seeds = seeds.identify.spawn(2)
     if IdentifiedSDE in needs:
+        y, c = rec["sensors.y"][a.k0:], rec["plant.damping"][a.k0:]
         models[MODEL_NAMES[IdentifiedSDE]] = train_sde(y, c, dt=sc.dt, spec=tr, c_nominal=plant.c_nominal,
                                                        rng=np.random.default_rng(id_seeds[0]), log=log)
-    if PredictorModel in needs:
-        models[MODEL_NAMES[PredictorModel]] = train_predictor(y, c, dt=sc.dt, spec=tr, plant=plant,
-                                                              sensors=sc.sensor_names,
-                                                              rng=np.random.default_rng(id_seeds[1]), log=log)
-    sample = LoadSample(values=load.ground_acceleration if load.is_seismic else load.force, dt=load.dt,
-                        ground_motion=bool(load.is_seismic))
+    if recorder is not None:
+        models[MODEL_NAMES[PredictorModel]] = predictor_model(
+            recorder.record(), spec=tr, orders=candidate_orders(tr), c_nominal=plant.c_nominal, c_min=plant.c_min,
+            c_max=plant.c_max, sensors=sc.sensor_names, log=log)
+    n_sample = a.k0 + int(round(min(tr.duration, LOAD_SAMPLE_SECONDS) / sc.dt)) + 2  # as drawn for 600 s
+    values = load.ground_acceleration if load.is_seismic else load.force
+    sample = LoadSample(values=values[:n_sample], dt=load.dt, ground_motion=bool(load.is_seismic))
     out = Trained(loaded=loaded, models=models, load_sample=sample)
     for line in out.summary():
         log(line)

@@ -1,0 +1,123 @@
+"""Learning in service (issue 20): the model-agnostic ``lq`` against the clipped-LQG reference and the passive
+TMD, by how it was trained, paired by load draw.
+
+Run ``python bench/bench_service.py training [--seeds N] [--configs probe:600,service:3600:0.5,...]``.
+
+Every case runs :func:`scenarios.run_scenario` (FMUs + master: the true 77-DOF plant) on the shipped
+``benchmark76-acrosswind`` with only the training changed, on the **bench stream of seeds**: the scenario
+seeds ``numpy.random.SeedSequence(20261224).generate_state(n, dtype=uint32)``, a stream no test and no
+tuning of the package uses (the tests use small integers and the shipped 2026). Printed per draw: the RMS
+roof displacement (``x_76``) of ``lq`` and of the reference over the passive TMD's on the same draw, their
+difference, the quality gate's predicted ratio of the deployed design (its cross-fitted mean; ``fallback``
+when it refused) and the training stage's wall time; then per configuration the paired mean of ``lq`` minus
+the reference with its 95 % t-interval, the worst draw, the draws worse than passive and the fallbacks.
+
+``--configs``: comma-separated ``source:duration[:dither][@mean_speed]`` (``probe:600`` is the shipped training
+of the scenario before issue 20; ``service:3600:0.5`` an hour of service under the passive TMD with a dither of
+half the damping half-range; ``...@22`` trained at a mean speed of 22 m/s, deployed at the scenario's 26.8 m/s).
+Single-threaded BLAS.
+"""
+
+from __future__ import annotations
+
+import os
+
+for _v in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_v, "1")
+
+import argparse  # noqa: E402
+import dataclasses  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+
+import numpy as np  # noqa: E402
+from scipy import stats  # noqa: E402
+
+from scenarios import load as load_scenario  # noqa: E402
+from scenarios.run import run_scenario  # noqa: E402
+
+BENCH_ENTROPY = 20261224  # the bench stream of scenario seeds (no test or tuning uses it)
+
+
+def bench_seeds(n: int, *, skip: int = 0) -> list[int]:
+    """The first ``n`` scenario seeds of the bench stream after ``skip``."""
+    return [int(s) for s in np.random.SeedSequence(BENCH_ENTROPY).generate_state(skip + n, dtype=np.uint32)[skip:]]
+
+
+def interval(x) -> tuple[float, float]:
+    """Mean and half-width of the 95 % t-interval of ``x``."""
+    x = np.asarray(x, dtype=float)
+    if x.size < 2:
+        return float(x.mean()), float("nan")
+    return float(x.mean()), float(stats.t.ppf(0.975, x.size - 1) * x.std(ddof=1) / np.sqrt(x.size))
+
+
+def _rms(a) -> float:
+    return float(np.sqrt(np.mean(np.asarray(a) ** 2)))
+
+
+def _config(text: str) -> dict:
+    text, _, speed = text.partition("@")
+    parts = text.split(":")
+    out = {"source": parts[0], "duration": float(parts[1])}
+    if speed:
+        out["mean_speed"] = float(speed)
+    if len(parts) > 2:
+        out["dither"] = float(parts[2])
+    return out
+
+
+def gate_score(pm) -> float | None:
+    """The gate's mean cross-fitted predicted ratio of the deployed default design (None: refused)."""
+    d = pm.default_decision
+    if d is None or d.rho is None:
+        return None
+    return float(np.mean(d.ratios[(d.order, d.rho)]))
+
+
+def training_case(configs, seeds) -> None:
+    base = load_scenario("benchmark76-acrosswind")
+    keep = tuple(k for k in base.controllers if k.name in ("passive", "lq", "clipped_lqg"))
+    for cfg in configs:
+        print(f"\n== training {cfg}", flush=True)
+        rows = []
+        for seed in seeds:
+            sc = base.replace(seed=seed, controllers=keep, training=dataclasses.replace(base.training, **cfg))
+            with tempfile.TemporaryDirectory() as out:
+                t0 = time.perf_counter()
+                res = run_scenario(sc, out, write=False)
+                wall = time.perf_counter() - t0
+            xp = _rms(res.runs["passive"].responses.displacement[:, 75])
+            lq = _rms(res.runs["lq"].responses.displacement[:, 75]) / xp
+            ref = _rms(res.runs["clipped_lqg"].responses.displacement[:, 75]) / xp
+            score = gate_score(res.models["predictor"])
+            t_train = res.timings.get("training and identification", float("nan"))
+            rows.append((lq, ref, score))
+            print(f"   seed {seed:>10d}: lq {lq:.3f}  reference {ref:.3f}  lq - ref {lq - ref:+.3f}  gate "
+                  f"{'fallback' if score is None else f'{score:.3f}'}  training {t_train:.0f} s (run {wall:.0f} s)",
+                  flush=True)
+        d = [lq - ref for lq, ref, _ in rows]
+        m, h = interval(d)
+        ml, hl = interval([lq for lq, _, _ in rows])
+        mr, hr = interval([ref for _, ref, _ in rows])
+        print(f"   lq {ml:.3f} +- {hl:.3f}, reference {mr:.3f} +- {hr:.3f}; lq - reference: paired mean {m:+.3f} "
+              f"+- {h:.3f} (95 %), worst {max(d):+.3f}; worse than passive on "
+              f"{sum(lq > 1.0 for lq, _, _ in rows)} of {len(rows)}; fallbacks "
+              f"{sum(s is None for *_, s in rows)}", flush=True)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("case", choices=("training",))
+    ap.add_argument("--seeds", type=int, default=10)
+    ap.add_argument("--skip", type=int, default=0, help="seeds of the bench stream to skip")
+    ap.add_argument("--configs", default="probe:600,probe:1800,probe:3600")
+    a = ap.parse_args()
+    seeds = bench_seeds(a.seeds, skip=a.skip)
+    print(f"bench stream seeds: {seeds}")
+    if a.case == "training":
+        training_case([_config(c) for c in a.configs.split(",")], seeds)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,74 @@
+"""The ``[training]`` table of a scenario: :class:`TrainingSpec`, the run the models are identified from."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from .errors import ScenarioError
+from .registry import key as spec_key
+
+__all__ = ["TrainingSpec", "check_training_load"]
+
+
+@dataclass(frozen=True)
+class TrainingSpec:
+    """The identification run: the plant under a random damping probe, on its own draw of the load.
+
+    Attributes
+    ----------
+    duration : float
+        Length of the training run after its warm-up, s.
+    source : {"probe", "service"}
+        ``"probe"``: a dedicated run of random damping levels uniform in ``[c_min, c_max]``; ``"service"``:
+        the building in service under the passive TMD with a bounded dither on the damping command, levels
+        uniform in ``c_nominal +- dither (c_max - c_min) / 2`` (clipped to the bounds). The dither's extra
+        damper force is at most ``dither (c_max - c_min) / 2 |sv|`` (N, ``sv`` the stroke velocity, m/s),
+        its extra power at most that times ``|sv|`` (W).
+    dither : float
+        ``"service"``: the dither amplitude, a fraction in [0, 1] of the damping half-range.
+    mean_speed : float or None
+        The training run's mean wind speed, m/s, for a wind load (a model trained under one wind and deployed
+        under another); None: the load's own.
+    probe_hold : float
+        Holding time of each random damping level (probe or dither), s.
+    window : float
+        ``paper_smpc``: length of the windows the record is cut into (the SDE ensemble's paths), s.
+    skip : float
+        ``paper_smpc``: start of the record left out, s.
+    sample_dt : float
+        ``lq`` / ``smpc``: sample interval of the output-only predictor, s (their control interval).
+    min_order, max_order : int
+        ``lq`` / ``smpc``: range of predictor orders (lags); at most five candidate orders spread over it, the
+        quality gate chooses among them (:mod:`scenarios.training`).
+    validation : float
+        Fraction of the training record held out (the end) to choose the ridge weight and to check that the
+        known input improves the predictions.
+    gate : float
+        Quality gate: the deployed controller must be predicted to beat the passive TMD by at least this
+        fraction on average over the cross-fitted half-models of the training record; else the passive TMD is deployed
+        and the fallback is reported.
+    """
+
+    duration: float = spec_key(600.0, unit="s", positive=True, doc="the training run, after its warm-up")
+    source: str = spec_key("probe", choices=("probe", "service"),
+                           doc="probe: random damping levels over the whole range; service: the passive TMD "
+                               "with a bounded dither")
+    dither: float = spec_key(0.5, minimum=0.0, doc="service: dither amplitude, a fraction (at most 1) of the "
+                                                   "damping half-range around c_nominal")
+    mean_speed: float | None = spec_key(None, unit="m/s", positive=True,
+                                        doc="the training run's mean wind speed (default: the load's)")
+    probe_hold: float = spec_key(0.5, unit="s", positive=True, doc="holding time of each random damping level")
+    window: float = spec_key(5.0, unit="s", positive=True, doc="paper_smpc: the SDE ensemble's path length")
+    skip: float = spec_key(20.0, unit="s", minimum=0.0, doc="paper_smpc: start of the record left out")
+    sample_dt: float = spec_key(0.2, unit="s", positive=True, doc="lq / smpc: the predictor's sample interval")
+    min_order: int = spec_key(18, minimum=1, doc="lq / smpc: smallest predictor order")
+    max_order: int = spec_key(30, minimum=1, doc="lq / smpc: largest predictor order")
+    validation: float = spec_key(0.25, positive=True, doc="fraction of the record held out, below 0.9")
+    gate: float = spec_key(0.01, minimum=0.0, doc="predicted improvement over the passive TMD required")
+
+
+def check_training_load(sc) -> None:
+    """``training.mean_speed`` only for a load kind with a mean speed."""
+    if sc.training.mean_speed is not None and not hasattr(sc.load, "mean_speed"):
+        raise ScenarioError(f"training.mean_speed: expected a wind load with a mean speed, got load kind "
+                            f"{sc.load.name!r}")
