@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from .errors import ScenarioError
 from .registry import key as spec_key
 
-__all__ = ["TrainingSpec", "check_training_load"]
+__all__ = ["TrainingSpec", "check_training_load", "with_mean_speed"]
 
 
 @dataclass(frozen=True)
@@ -69,6 +69,19 @@ class TrainingSpec:
 
 def check_training_load(sc) -> None:
     """``training.mean_speed`` only for a load kind with a mean speed."""
-    if sc.training.mean_speed is not None and not hasattr(sc.load, "mean_speed"):
+    if sc.training.mean_speed is not None and with_mean_speed(sc.load, 10.0) is None:
         raise ScenarioError(f"training.mean_speed: expected a wind load with a mean speed, got load kind "
                             f"{sc.load.name!r}")
+
+
+def with_mean_speed(kind, speed: float):
+    """The load kind ``kind`` at the mean wind speed ``speed`` (m/s): its own ``mean_speed`` key or its wind
+    field's (``along_wind``); None for a kind without one."""
+    import dataclasses
+
+    if hasattr(kind, "mean_speed"):
+        return dataclasses.replace(kind, mean_speed=float(speed))
+    field = getattr(kind, "field", None)
+    if field is not None and hasattr(field, "mean_speed"):
+        return dataclasses.replace(kind, field=dataclasses.replace(field, mean_speed=float(speed)))
+    return None

@@ -12,7 +12,6 @@ recording the sensors and the applied damping (:data:`scenarios.recording.TRAINI
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -29,6 +28,7 @@ from .predictor_model import SV_WEIGHTS
 from .run_master import Loaded, add_sensors, draw_load, run_seeds, scenario_master
 from .training import PredictorModel, candidate_orders, train_sde
 from .training_record import TrainingRecorder
+from .training_spec import with_mean_speed
 
 __all__ = ["LOAD_SAMPLE_SECONDS", "Trained", "train_models", "training_levels", "training_load_kind"]
 
@@ -80,7 +80,7 @@ def training_load_kind(sc):
     """The training run's load kind: the scenario load's training variant, at ``training.mean_speed`` when set."""
     kind = sc.load.training_variant()
     if sc.training.mean_speed is not None:
-        kind = dataclasses.replace(kind, mean_speed=sc.training.mean_speed)
+        kind = with_mean_speed(kind, sc.training.mean_speed)
     return kind
 
 
