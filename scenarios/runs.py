@@ -164,7 +164,9 @@ def _controlled(req: RunRequest) -> RunResult:
     sample = None if t.load_sample is None else t.load_sample.values
     ctx = BuildContext(plant=b.plant, sensors=sc.sensor_names, noise_std=sc.sensors.noise_std, dt=sc.dt,
                        models=t.models, load_sample=sample, ground_motion=sc.load.seismic,
-                       floor_masses=b.geometry.floor_masses, rng=np.random.default_rng(req.seed))
+                       floor_masses=b.geometry.floor_masses, rng=np.random.default_rng(req.seed),
+                       building_kind=sc.building, building=b, evaluation_load=t.loaded.load, warmup=a.warmup,
+                       duration=sc.duration)
     run = ControllerRun(scenario=sc, building=b, fmus=t.loaded.plant.fmus, load=t.loaded.load, kind=req.kind,
                         context=ctx, warmup=a.warmup, sensor_seed=run_seeds(sc.seed).sensors)
     try:

@@ -43,7 +43,8 @@ from .clipped_lqg_design import (  # noqa: F401 -- the design's names here too: 
 )
 from .damping import DampingController
 
-__all__ = ["ClippedLQGDamping", "ClippedLQGDesign", "design_clipped_lqg", "reduce_plant"]
+__all__ = ["ClippedLQGDamping", "ClippedLQGDesign", "ScheduledClippedLQGDamping", "design_clipped_lqg",
+           "reduce_plant"]
 
 class ClippedLQGDamping(DampingController):
     """The clipped-LQG reference as a co-simulation component (full knowledge of the model: a reference).
@@ -84,9 +85,15 @@ class ClippedLQGDamping(DampingController):
         if not lo <= cn <= hi:
             raise ScenarioError(f"c_min, c_max: expected c_min <= c_nominal = {cn:.6g} <= c_max N s/m, got "
                                 f"[{lo:.6g}, {hi:.6g}]")
-        self.design, self.c_nominal, self.c_min, self.c_max = design, cn, lo, hi
+        self.c_nominal, self.c_min, self.c_max = cn, lo, hi
         self.period = design.control_dt
-        d = design
+        self._use(design)
+        self.estimates: list[np.ndarray] = []
+        super().__init__(name, inputs=tuple(Port(s) for s in design.sensors))
+
+    def _use(self, d: ClippedLQGDesign) -> None:
+        """Make ``d`` the design the updates use (its matrices in the update's form)."""
+        self.design = d
         n = d.n_states
         # the update in few matrix-vector products: x_post = A1 x + L y; [Phi x; K x; h'x; h'Phi x] = Mv x_post
         self._A1 = np.eye(n) - d.L @ d.C
@@ -96,8 +103,6 @@ class ClippedLQGDamping(DampingController):
         self._hgd, self._hg1 = float(d.h @ (d.g0 - d.g1)), float(d.h @ d.g1)
         self._n = n
         self._sensors = d.sensors
-        self.estimates: list[np.ndarray] = []
-        super().__init__(name, inputs=tuple(Port(s) for s in d.sensors))
 
     def reset(self, t):
         self._x = np.zeros(self.design.n_states)  # a-priori estimate for the next control instant
@@ -142,3 +147,97 @@ class ClippedLQGDamping(DampingController):
         if not self.on_grid(t):
             return self._held
         return self._update(t, None)
+
+
+def _prior_gain(d: ClippedLQGDesign, nx: int) -> np.ndarray:
+    """``G`` (nz, nx) of ``E[z | x] = G x``: the shaping states' best linear estimate from the plant states
+    under the stationary covariance ``Sigma`` of the design's augmented model at ``c_nominal``
+    (``A Sigma + Sigma A' + B_xi B_xi' = 0``); the pseudo-inverse of ``Sigma_xx`` scaled to unit diagonal."""
+    import scipy.linalg as sla
+
+    if d.n_states == nx:
+        return np.zeros((0, nx))
+    S = sla.solve_continuous_lyapunov(d.A, -d.B_xi @ d.B_xi.T)
+    s = np.sqrt(np.maximum(np.diag(S)[:nx], np.finfo(float).tiny))
+    inv = np.linalg.pinv(S[:nx, :nx] / np.outer(s, s), rcond=1e-10, hermitian=True)
+    return (S[nx:, :nx] / s[None, :]) @ inv / s[None, :]
+
+
+class ScheduledClippedLQGDamping(ClippedLQGDamping):
+    """The clipped-LQG reference with one design per window of ``every`` seconds (the oracle re-fitted to
+    each window's load), switched at the window boundaries.
+
+    Design ``k`` is active from ``t_on + k every`` (``t_on`` the :meth:`switch_on` time, else the start of the
+    run; the last design until the end; design 0 during the warm-up); the switch is made at the first control
+    instant in its window (at the boundary itself when ``t_on`` is a control instant, ``every`` being a
+    multiple of ``control_dt``). The designs share the reduced plant (the same design model), so the Kalman
+    filter's estimate stays continuous across a switch: the plant part of the a-priori estimate is carried
+    over unchanged, and the new design's load-shaping states (their number and meaning change with the fit)
+    start at their best linear estimate from it under the new design's stationary prior
+    (:func:`_prior_gain`), then the update runs with the new gains. The command is held as before.
+
+    Parameters
+    ----------
+    name : str
+    designs : sequence of ClippedLQGDesign
+        One per window, in time order; the same sensors, control interval, damping bounds and reduced plant.
+    every : float
+        Window length, s: a multiple of the designs' ``control_dt``.
+
+    Attributes
+    ----------
+    switches : list of (float, int)
+        ``(t, k)`` of every switch of the last run: the instant (s from the start of the run) and the design.
+    """
+
+    def __init__(self, name: str, designs, *, every: float):
+        designs = tuple(designs)
+        if not designs or not all(isinstance(d, ClippedLQGDesign) for d in designs):
+            raise ScenarioError(f"designs: expected a non-empty sequence of ClippedLQGDesign, got {designs!r}")
+        d0 = designs[0]
+        nx = d0.plant.n_states
+        for i, d in enumerate(designs[1:], start=1):
+            same = (d.sensors == d0.sensors and d.control_dt == d0.control_dt and d.plant.n_states == nx
+                    and (d.c_nominal, d.c_min, d.c_max) == (d0.c_nominal, d0.c_min, d0.c_max)
+                    and np.array_equal(d.A[:nx, :nx], d0.A[:nx, :nx]))
+            if not same:
+                raise ScenarioError(f"designs[{i}]: expected the sensors, control interval, damping bounds and "
+                                    f"reduced plant of designs[0]")
+        every = finite_number(every, "every", positive=True)
+        k = every / d0.control_dt
+        if abs(k - round(k)) > 1e-9 * max(1.0, k):
+            raise ScenarioError(f"every: expected a multiple of the control interval {d0.control_dt:g} s, got "
+                                f"{every:g} s")
+        super().__init__(name, d0)
+        self.designs, self.every, self._nx = designs, every, nx
+        self._carry = [_prior_gain(d, nx) for d in designs]
+        self._active = 0
+        self.switches: list[tuple[float, int]] = []
+
+    def window(self, t: float) -> int:
+        """The design of instant ``t`` (s): its window's index, 0 before the first and the last after it."""
+        t_on = self._t_on if np.isfinite(self._t_on) else self._t0
+        k = int(np.floor((t - t_on) / self.every + 1e-9))
+        return min(max(k, 0), len(self.designs) - 1)
+
+    def carried(self, x: np.ndarray, k: int) -> np.ndarray:
+        """The estimate ``x`` (its first ``nx`` entries: the reduced plant's states) in the states of design
+        ``k``: the plant part unchanged, the shaping states ``G_k x_plant`` (class docstring)."""
+        xp = np.asarray(x, dtype=float)[:self._nx]
+        return np.concatenate([xp, self._carry[k] @ xp])
+
+    def reset(self, t):
+        if self.design is not self.designs[0]:
+            self._use(self.designs[0])
+        self._active = 0
+        self.switches = []
+        super().reset(t)
+
+    def _update(self, t, c_applied: float | None) -> float:
+        k = self.window(t)
+        if k != self._active:
+            self._x = self.carried(self._x, k)
+            self._use(self.designs[k])
+            self._active = k
+            self.switches.append((t, k))
+        return super()._update(t, c_applied)

@@ -6,6 +6,8 @@ Each kind is a registry entry (:mod:`scenarios.controllers.registry`): its field
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from masmpc import SMPC, IdentifiedSDE
@@ -79,30 +81,123 @@ class PaperSMPC(ControllerKind):
                      info={"R_u_physical": self.R_u / half**2, "R_du_physical": self.R_du / half**2})
 
 
+def _design_model_value(where: str, value, meta=None, context=None):
+    """``design_model`` as given (a list becomes a tuple); checked by :class:`ClippedLQG` with its label."""
+    if isinstance(value, list):
+        return tuple(tuple(z) if isinstance(z, list) else z for z in value)
+    return value
+
+
 @register
 class ClippedLQG(ControllerKind):
-    """The full-knowledge clipped-LQG reference (:mod:`scenarios.controllers.clipped_lqg`): it reads the true
-    model and a sample of the load process (the training run's record), so it is a reference, not a
-    competitor."""
+    """The clipped-LQG reference (:mod:`scenarios.controllers.clipped_lqg`): a reduced model, load-shaping
+    filters, a Kalman filter and a clipped LQR, designed on a model of the building and a sample of the load.
+
+    Which reference it is (``Built.info["reference"]``):
+
+    * ``"full knowledge"`` (the default): designed on the true model, its load filter fitted to the training
+      run's load record;
+    * ``"oracle"`` (``load = "evaluation"``): the true model, the filter fitted to the evaluated run's own load
+      over the evaluated window (with ``refit_every``: a design per window of that length, each fitted to its
+      window's load, switched at the boundaries, windows from the end of the warm-up;
+      :class:`scenarios.controllers.clipped_lqg.ScheduledClippedLQGDamping`);
+    * ``"design model"`` (``design_model`` given, training load): designed on a model that differs from the
+      building (:mod:`scenarios.controllers.design_model`: factors per zone of floors, or a matrices file),
+      with the scenario's TMD; it runs on the true plant. With ``load = "evaluation"``:
+      ``"design model, oracle load"``.
+
+    It reads more than the sensors (a model, a load record), so it is a reference, not a competitor.
+    """
 
     name = "clipped_lqg"
     reference = True
     needs = (LoadSample,)
-    summary = "full-knowledge reference: reduced true model, load-shaping filters, Kalman filter, clipped LQR"
+    summary = ("reference: reduced model (true or design_model), load-shaping filters (training or evaluation "
+               "load), Kalman filter, clipped LQR")
     dt: float = key(0.1, unit="s", positive=True, doc="control interval")
     modes: int = key(8, minimum=1, doc="building modes of the reduced model")
     rho: float = key(0.03, positive=True, doc="force weight (force scaled by the passive damper's RMS force)")
     model_error: float = key(0.01, minimum=0.0, doc="relative model error added to the sensor noise")
     n_filters: int = key(3, minimum=0, doc="leading load components offered a shaping filter")
+    design_model: tuple | str | None = key(None, parse=_design_model_value,
+                                           doc="[[first, last, stiffness_factor, mass_factor], ...] or a .npz "
+                                               "(M, K, C); none: the true model")
+    load: str = key("training", choices=("training", "evaluation"),
+                    doc="load the filter is fitted to: training record, or the evaluated run's (oracle)")
+    refit_every: float | None = key(None, unit="s", positive=True,
+                                    doc="with load = 'evaluation': a design per window of this length")
+
+    def __post_init__(self) -> None:
+        from .design_model import check_design_model
+
+        where = f"controllers.{self.label or self.name}"
+        object.__setattr__(self, "design_model", check_design_model(f"{where}.design_model", self.design_model))
+        if self.load not in ("training", "evaluation"):
+            raise ScenarioError(f"{where}.load: expected 'training' or 'evaluation', got {self.load!r}")
+        if self.refit_every is not None and self.load != "evaluation":
+            raise ScenarioError(f"{where}.refit_every: expected only with load = 'evaluation' (the oracle "
+                                f"re-fitted to each window's load), got load = {self.load!r}")
+
+    @property
+    def reference_label(self) -> str:
+        """``"full knowledge"``, ``"oracle"``, ``"design model"`` or ``"design model, oracle load"``."""
+        if self.design_model is None:
+            return "oracle" if self.load == "evaluation" else "full knowledge"
+        return "design model, oracle load" if self.load == "evaluation" else "design model"
+
+    def with_base_dir(self, base) -> ClippedLQG:
+        """The kind with a ``design_model`` file made absolute against ``base`` (the scenario file's folder)."""
+        from pathlib import Path
+
+        if not isinstance(self.design_model, str) or Path(self.design_model).is_absolute() or base is None:
+            return self
+        return dataclasses.replace(self, design_model=str((Path(base) / self.design_model).absolute()))
+
+    def check_scenario(self, sc, where: str) -> None:
+        """The design model against the building (floors, storeys, the file) and ``refit_every`` against the
+        control interval and the evaluated duration."""
+        from .design_model import check_zones_on
+
+        at = f"controllers.{self.label}"
+        check_zones_on(f"{at}.design_model", self.design_model, sc.building)
+        if self.refit_every is not None:
+            k, n = self.refit_every / self.dt, sc.duration / self.refit_every
+            if abs(k - round(k)) > 1e-9 * max(1.0, k) or abs(n - round(n)) > 1e-9 * max(1.0, n):
+                raise ScenarioError(f"{at}.refit_every: expected a multiple of dt = {self.dt:g} s that divides "
+                                    f"simulation.duration = {sc.duration:g} s, got {self.refit_every:g} s")
 
     def build(self, ctx: BuildContext) -> Built:
-        from .clipped_lqg import ClippedLQGDamping
+        from .clipped_lqg import ClippedLQGDamping, ScheduledClippedLQGDamping
         from .clipped_lqg_design import design_clipped_lqg
+        from .design_model import describe_design_model, design_structure, load_windows
 
-        if ctx.load_sample is None:
-            raise ScenarioError(f"controllers.{self.label}: no load sample (the training run did not run)")
-        design = design_clipped_lqg(ctx.plant, load_sample=np.asarray(ctx.load_sample), dt_load=ctx.dt,
-                                    ground_motion=ctx.ground_motion, control_dt=self.dt, sensors=ctx.sensors,
-                                    noise_std=ctx.noise_std, modes=self.modes, rho=self.rho,
-                                    model_error=self.model_error, n_filters=self.n_filters)
-        return Built(ClippedLQGDamping("ctrl", design), tuple(ctx.sensors), info={"reference": True})
+        where = f"controllers.{self.label}"
+        if self.load == "training":
+            if ctx.load_sample is None:
+                raise ScenarioError(f"{where}: no load sample (the training run did not run)")
+            samples, dt_load = [np.asarray(ctx.load_sample)], ctx.dt
+        else:
+            if ctx.evaluation_load is None or ctx.duration is None:
+                raise ScenarioError(f"{where}.load: 'evaluation' (the oracle) fits the evaluated run's load, but the "
+                                    f"build context has none (BuildContext.evaluation_load and duration are None)")
+            samples = load_windows(ctx.evaluation_load, start=ctx.warmup, duration=ctx.duration,
+                                   every=self.refit_every, where=where)
+            dt_load = float(ctx.evaluation_load.dt)
+        info: dict = {"reference": self.reference_label, "design_model": describe_design_model(self.design_model),
+                      "load": self.load}
+        plant = ctx.plant
+        if self.design_model is not None:
+            model = design_structure(self.design_model, kind=ctx.building_kind, building=ctx.building,
+                                     where=f"{where}.design_model")
+            plant = model.plant()
+            info["design_f1_hz"] = float(model.without_tmd().frequencies_hz(1)[0])
+        designs = [design_clipped_lqg(plant, load_sample=s, dt_load=dt_load, ground_motion=ctx.ground_motion,
+                                      control_dt=self.dt, sensors=ctx.sensors, noise_std=ctx.noise_std,
+                                      modes=self.modes, rho=self.rho, model_error=self.model_error,
+                                      n_filters=self.n_filters) for s in samples]
+        if self.refit_every is None:
+            comp = ClippedLQGDamping("ctrl", designs[0])
+        else:
+            comp = ScheduledClippedLQGDamping("ctrl", designs, every=self.refit_every)
+            info.update(refit_every_s=self.refit_every, designs=len(designs))
+        return Built(comp, tuple(ctx.sensors), info=info)

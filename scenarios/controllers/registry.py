@@ -54,6 +54,18 @@ class BuildContext:
         Lumped floor masses, kg (for the equivalent floor forces of a ground acceleration).
     rng : numpy.random.Generator
         The controller's own generator.
+    building_kind : scenarios.buildings.BuildingKind or None
+        The scenario's ``[building]`` (for a reference's design model rebuilt from its storeys).
+    building : scenarios.assembly.Building or None
+        The scenario's assembled building: the bare model, the TMD as built (``building.model.tmd``) and its
+        floor.
+    evaluation_load : scenarios.loads.LoadRecord or None
+        The evaluated runs' load record from the start of the warm-up (sample ``k`` at ``k dt`` s); for the
+        oracle reference only (it reads the load it is evaluated on).
+    warmup : float
+        The warm-up, s: the evaluated window of ``evaluation_load`` starts there.
+    duration : float or None
+        The evaluated window's length, s.
     """
 
     plant: Any
@@ -65,6 +77,11 @@ class BuildContext:
     ground_motion: bool = False
     floor_masses: np.ndarray | None = None
     rng: np.random.Generator | None = None
+    building_kind: Any = None
+    building: Any = None
+    evaluation_load: Any = None
+    warmup: float = 0.0
+    duration: float | None = None
 
     def sensor_index(self, name: str) -> int:
         return self.sensors.index(name)
