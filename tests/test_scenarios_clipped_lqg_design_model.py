@@ -210,6 +210,13 @@ def test_bad_load_keys(keys, match):
         _scenario(_ref(keys))
 
 
+def test_refit_windows_too_short_for_the_first_mode_are_refused(tower, loads):
+    # the fit's band starts at 16 / window Hz: 30 s windows start it at 0.53 Hz, above the tower's f1 0.45 Hz
+    kind = _scenario(_ref('load = "evaluation"\nrefit_every = 30.0'), duration=150.0).controllers[0]
+    with pytest.raises(ScenarioError, match=r"controllers\.ref\.refit_every: expected windows of at least 36 s"):
+        kind.build(_ctx(tower, loads))
+
+
 class _Meas(PythonComponent):
     """Plays sensor values every DT: the TMD plant's four outputs as slow sines with noise."""
 

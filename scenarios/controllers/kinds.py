@@ -7,6 +7,7 @@ Each kind is a registry entry (:mod:`scenarios.controllers.registry`): its field
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 
@@ -100,7 +101,9 @@ class ClippedLQG(ControllerKind):
     * ``"oracle"`` (``load = "evaluation"``): the true model, the filter fitted to the evaluated run's own load
       over the evaluated window (with ``refit_every``: a design per window of that length, each fitted to its
       window's load, switched at the boundaries, windows from the end of the warm-up;
-      :class:`scenarios.controllers.clipped_lqg.ScheduledClippedLQGDamping`);
+      :class:`scenarios.controllers.clipped_lqg.ScheduledClippedLQGDamping`; a window is at least
+      ``16 / f1`` long, ``f1`` the design model's first frequency in Hz, since the load fit's band starts at
+      16 / window Hz);
     * ``"design model"`` (``design_model`` given, training load): designed on a model that differs from the
       building (:mod:`scenarios.controllers.design_model`: factors per zone of floors, or a matrices file),
       with the scenario's TMD; it runs on the true plant. With ``load = "evaluation"``:
@@ -125,7 +128,7 @@ class ClippedLQG(ControllerKind):
     load: str = key("training", choices=("training", "evaluation"),
                     doc="load the filter is fitted to: training record, or the evaluated run's (oracle)")
     refit_every: float | None = key(None, unit="s", positive=True,
-                                    doc="with load = 'evaluation': a design per window of this length")
+                                    doc="with load = 'evaluation': a design per window of this length (>= 16 / f1)")
 
     def __post_init__(self) -> None:
         from .design_model import check_design_model
@@ -168,7 +171,7 @@ class ClippedLQG(ControllerKind):
 
     def build(self, ctx: BuildContext) -> Built:
         from .clipped_lqg import ClippedLQGDamping, ScheduledClippedLQGDamping
-        from .clipped_lqg_design import design_clipped_lqg
+        from .clipped_lqg_design import design_clipped_lqg, reduce_plant
         from .design_model import describe_design_model, design_structure, load_windows
 
         where = f"controllers.{self.label}"
@@ -191,6 +194,13 @@ class ClippedLQG(ControllerKind):
                                      where=f"{where}.design_model")
             plant = model.plant()
             info["design_f1_hz"] = float(model.without_tmd().frequencies_hz(1)[0])
+        if self.refit_every is not None:  # the load fit's band starts at 16 / window Hz (clipped_lqg_design)
+            red = reduce_plant(plant, 1)  # f1: the first mode's Rayleigh quotient with the TMD's spring, Hz
+            f1 = math.sqrt(red.K[0, 0] / red.M[0, 0]) / (2 * math.pi)
+            if 16.0 / self.refit_every > f1:
+                raise ScenarioError(f"{where}.refit_every: expected windows of at least {math.ceil(16.0 / f1)} s "
+                                    f"(the load fit's band starts at 16 / window Hz; the first mode is at {f1:.4g} "
+                                    f"Hz), got {self.refit_every:g} s")
         designs = [design_clipped_lqg(plant, load_sample=s, dt_load=dt_load, ground_motion=ctx.ground_motion,
                                       control_dt=self.dt, sensors=ctx.sensors, noise_std=ctx.noise_std,
                                       modes=self.modes, rho=self.rho, model_error=self.model_error,
