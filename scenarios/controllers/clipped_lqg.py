@@ -1,11 +1,14 @@
-"""The full-knowledge clipped-LQG reference controller of the semi-active TMD.
+"""The clipped-LQG reference controller of the semi-active TMD.
 
-This is the benchmark literature's reference for a semi-active damper: it KNOWS the true structural model
-(and a fitted model of the load), so it is a reference that the model-agnostic controllers are compared
-with, not a competitor.
+This is the benchmark literature's reference for a semi-active damper: it is designed on a structural model
+(the true one, or a design model that differs from it: :mod:`scenarios.controllers.design_model`) and a
+fitted model of the load, so it is a reference that the model-agnostic controllers are compared with, not a
+competitor (the kind ``clipped_lqg`` labels which reference it is).
 
 The design (:func:`design_clipped_lqg`: reduced model, load-shaping filters, Kalman filter, LQR) is in
-:mod:`scenarios.controllers.clipped_lqg_design`; this module realises it by the damper.
+:mod:`scenarios.controllers.clipped_lqg_design`; this module realises it by the damper
+(:class:`ClippedLQGDamping`), or a sequence of designs switched at window boundaries
+(:class:`ScheduledClippedLQGDamping`, the oracle re-fitted to each window's load).
 
 Realisation by the damper (:class:`ClippedLQGDamping`, the clipped-optimal rule)
     At each control instant t_k the filter updates its estimate with the measurements, the regulator asks for
@@ -47,7 +50,7 @@ __all__ = ["ClippedLQGDamping", "ClippedLQGDesign", "ScheduledClippedLQGDamping"
            "reduce_plant"]
 
 class ClippedLQGDamping(DampingController):
-    """The clipped-LQG reference as a co-simulation component (full knowledge of the model: a reference).
+    """The clipped-LQG reference as a co-simulation component (it reads a model of the building: a reference).
 
     Input ports named after ``design.sensors`` (their units), output ``c_cmd`` (N s/m). At the instants
     ``t0 + k design.control_dt`` (``t0`` the start of the run) it updates its Kalman filter with the

@@ -1,6 +1,7 @@
-"""The design of the full-knowledge clipped-LQG reference: reduced model, load model, Kalman filter, LQR.
+"""The design of the clipped-LQG reference: reduced model, load model, Kalman filter, LQR.
 
-The reference KNOWS the true structural model and fits a model of the load (see
+The reference is designed on a structural model (the true plant, or a design model that differs from it:
+:mod:`scenarios.controllers.design_model`) and fits a model of the load (see
 :mod:`scenarios.controllers.clipped_lqg` for the component that realises the design by the damper).
 
 Design (:func:`design_clipped_lqg`, all in SI units)
@@ -154,7 +155,7 @@ class ClippedLQGDesign:
             k = np.argmin(-s.real)
             return f"{abs(s[k]) / (2 * np.pi):.4g} Hz, damping {-s[k].real / max(abs(s[k]), 1e-300):.3g}"
         lines = [
-            f"clipped LQG reference (full knowledge): {p.modes} building modes + TMD, {self.load.n_states} "
+            f"clipped LQG reference: {p.modes} building modes + TMD, {self.load.n_states} "
             f"shaping states, {self.n_states} states, control every {self.control_dt:g} s",
             f"  sensors {', '.join(self.sensors)}; noise std "
             f"{', '.join(f'{math.sqrt(r):.3g}' for r in np.diag(self.R))} (with model error)",
@@ -282,8 +283,8 @@ def design_clipped_lqg(plant: st.Plant, *, load_sample=None, dt_load: float | No
     Parameters
     ----------
     plant : structures.Plant
-        The true plant (physical coordinates; it is truncated to ``modes``) or an already reduced one
-        (``modes`` None or equal to ``plant.modes``).
+        The design plant, true or a design model (physical coordinates; it is truncated to ``modes``) or an
+        already reduced one (``modes`` None or equal to ``plant.modes``).
     load_sample : array_like, shape (n, n_floors), or (n,) with ``ground_motion``, optional
         Floor forces (N) every ``dt_load`` s: a record of the load process (independent of the evaluation
         runs) from which the shaping filters are fitted; with ``ground_motion`` the base acceleration
