@@ -7,6 +7,7 @@ model, so that every design takes a fraction of a second.
 """
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -140,6 +141,15 @@ def test_a_matrices_file_is_a_design_model(tower, loads, tmp_path):
         _kind(f'design_model = "{tmp_path / "small.npz"}"').build(_ctx(tower, loads))
 
 
+def test_a_relative_matrices_file_is_taken_from_the_scenario_files_folder(tower, tmp_path):
+    bare = tower[1].bare_model
+    np.savez(tmp_path / "soft.npz", M=bare.M, K=0.85 * bare.K, C=bare.C)
+    (tmp_path / "tower20.csv").write_text((DATA / "tower20.csv").read_text())
+    sc = tower_scenario(tower20_text(name="t", duration=60.0, warmup=WARM, tail=_ref('design_model = "soft.npz"')),
+                        folder=tmp_path)
+    assert sc.controllers[0].design_model == str((tmp_path / "soft.npz").absolute())
+
+
 @pytest.mark.parametrize("value, match", [
     ("[[1, 12, 0.9, 1.0], [10, 20, 0.8, 1.0]]", r"design_model: expected zones that do not overlap"),
     ("[[1, 21, 0.9, 1.0]]", r"design_model\[0\]: expected floors 1\.\.20 \(the building has 20 floors\)"),
@@ -150,14 +160,14 @@ def test_a_matrices_file_is_a_design_model(tower, loads, tmp_path):
     ("[[5, 1, 0.9, 1.0]]", r"design_model\[0\]: expected first_floor <= last_floor"),
     ("[]", r"design_model: expected a list of zones"),
     ("0.85", r"design_model: expected a list of zones"),
-    ('"missing.npz"', r"design_model: the file 'missing.npz' does not exist|design_model: the file .*missing.npz"),
+    ('"missing.npz"', r"design_model: the file '.*missing\.npz' does not exist"),
 ])
 def test_bad_zones_are_one_line_errors_naming_the_key(value, match):
     with pytest.raises(ScenarioError) as err:
         _scenario(_ref(f"design_model = {value}"))
     msg = str(err.value)
     assert "controllers.ref.design_model" in msg and "\n" not in msg
-    assert __import__("re").search(match, msg), msg
+    assert re.search(match, msg), msg
 
 
 def test_zones_on_a_building_of_matrices_are_refused_with_the_alternative(tower, tmp_path):
