@@ -47,6 +47,8 @@ class RunRequest:
         if not run.built:
             return f"  {run.label}: FAILED to build: {run.error.removeprefix('could not build the controller: ')}"
         note = f" (FAILED: {run.error})" if run.error is not None else ""
+        if isinstance(run.info.get("reference"), str):
+            note += f" [reference: {run.info['reference']}]"
         if "fallback" in run.info:
             note += f" [quality gate: passive TMD deployed; {run.info['fallback']}]"
         return f"  {run.label}: {self.trained.assembly.stop_time:g} s in {seconds:.1f} s{note}"
