@@ -91,16 +91,21 @@ def memory_use(sc) -> MemoryUse:
     Rows: ``(warmup + duration) / dt + 1`` per evaluated run (an automatic warm-up counted as
     :data:`AUTO_WARMUP_BOUND`); columns: the signals of each run (:func:`scenarios.recording.recording`,
     with the damper device's extras) plus the external components' Real outputs in every evaluated run, and
-    the load (n floor forces or 1 ground acceleration); the training run likewise when a controller needs it.
+    the load (n floor forces or 1 ground acceleration; a streamed load, :meth:`scenarios.loads.LoadKind.held_samples`,
+    the samples it holds at once); the training run likewise when a controller needs it (its load whole).
     """
     auto = 0.0 if sc.load.seismic else AUTO_WARMUP_BOUND
     warmup = auto if sc.warmup is None else float(sc.warmup)
     steps = (warmup + sc.duration) / sc.dt + 1  # float: no huge integers from a tiny step
     n = sc.building.n_floors
     signals = recording.recording(sc.damper.record)
+    # the load: its columns times the samples its record holds at once (all, unless the kind streams it; the
+    # training load is counted whole: the training stage keeps it as the load sample of the clipped LQG)
     load_cols = 1 if sc.load.seismic else n
+    held = sc.load.held_samples(duration=warmup + sc.duration, dt=sc.dt)
     cols = (recording.channels(signals.uncontrolled, n_floors=n)
-            + len(sc.controllers) * recording.channels(signals.tmd, n_floors=n) + load_cols)
+            + len(sc.controllers) * recording.channels(signals.tmd, n_floors=n) + (load_cols if held == steps else 0))
+    streamed = 0.0 if held == steps else load_cols * held
     if sc.components:  # the external components' outputs, recorded in every evaluated run
         cols += (1 + len(sc.controllers)) * output_count(sc)
     train, cols_t = 0.0, 0
@@ -108,7 +113,7 @@ def memory_use(sc) -> MemoryUse:
         train = (warmup + sc.training.duration) / sc.dt + 1
         cols_t = (recording.channels(signals.training, n_floors=n, n_sensors=len(sc.sensor_names))
                   + (1 if sc.load.training_variant().seismic else n))
-    return MemoryUse(nbytes=8.0 * (steps * cols + train * cols_t), training_nbytes=8.0 * train * cols_t,
+    return MemoryUse(nbytes=8.0 * (steps * cols + streamed + train * cols_t), training_nbytes=8.0 * train * cols_t,
                      runs=1 + len(sc.controllers), steps=steps, training_steps=train)
 
 

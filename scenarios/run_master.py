@@ -54,24 +54,40 @@ def run_seeds(seed: int) -> RunSeeds:
 
 class LoadPlayback(PythonComponent):
     """Plays a load record: floor forces ``force[k]`` (N) on the vector port ``F``, or the ground
-    acceleration ``a_g[k]`` (m/s^2) on ``a_g``, at t_k = k dt."""
+    acceleration ``a_g[k]`` (m/s^2) on ``a_g``, at t_k = k dt.
+
+    An in-memory record is played from its array; a streamed one (``load.streamed``, a long or scheduled wind
+    load, :class:`scenarios.loads.segmented.StreamedLoadRecord`) block by block (``load.block_span`` /
+    ``load.block``), the previous block released before the next is read, so the playback holds about one
+    segment of the record whatever its length.
+    """
 
     def __init__(self, name: str, load: LoadRecord):
         self.dt = load.dt
-        if load.is_seismic:
-            self.data, self.port = np.asarray(load.ground_acceleration), "a_g"
-            out = (Port("a_g", unit="m/s2"),)
+        self.load = load
+        self.n_steps = load.n_steps
+        self.port = "a_g" if load.is_seismic else "F"
+        if load.streamed:
+            self.data, self.k0, self.k1 = None, 0, 0
         else:
-            self.data, self.port = np.asarray(load.force), "F"
-            out = (Port("F", size=load.force.shape[1], unit="N"),)
+            self.data = np.asarray(load.ground_acceleration if load.is_seismic else load.force)
+            self.k0, self.k1 = 0, self.n_steps
+        out = (Port("a_g", unit="m/s2"),) if load.is_seismic else (Port("F", size=load.n_columns, unit="N"),)
         super().__init__(name, outputs=out)
 
+    def _row(self, k: int):
+        if not self.k0 <= k < self.k1:
+            self.data = None  # the old block goes before the next is drawn
+            self.k0, self.k1 = self.load.block_span(k)
+            self.data = self.load.block(self.k0, self.k1)
+        return self.data[k - self.k0]
+
     def initialize(self, t):
-        self.y[self.port] = self.data[0]
+        self.y[self.port] = self._row(0)
 
     def do_step(self, t, h):
-        k = min(int(round((t + h) / self.dt)), self.data.shape[0] - 1)
-        self.y[self.port] = self.data[k]
+        k = min(int(round((t + h) / self.dt)), self.n_steps - 1)
+        self.y[self.port] = self._row(k)
 
 
 def scenario_master(sc, plant_fmu: Path, load: LoadRecord) -> Master:

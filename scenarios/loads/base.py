@@ -94,6 +94,10 @@ class LoadRecord:
         unless ``include_mean`` was asked for.
     info : dict
         Descriptive figures of the draw (e.g. ``strouhal_frequency_hz``, ``pga_m_s2``), SI units, for logs.
+
+    A reader that does not need the whole array reads :meth:`block` by :meth:`block_span`: a long or
+    non-stationary record (:class:`~scenarios.loads.segmented.StreamedLoadRecord`, ``streamed``) then stays
+    in memory a few segments at a time, and ``force`` / ``ground_acceleration`` materialise it whole.
     """
 
     kind: str
@@ -115,6 +119,28 @@ class LoadRecord:
     def n_steps(self) -> int:
         a = self.force if self.force is not None else self.ground_acceleration
         return int(a.shape[0])
+
+    @property
+    def streamed(self) -> bool:
+        """False: the arrays are in memory (a long or scheduled wind load is a
+        :class:`~scenarios.loads.segmented.StreamedLoadRecord`, computed block by block)."""
+        return False
+
+    @property
+    def n_columns(self) -> int:
+        """Floors of ``force`` (1 for a ground acceleration)."""
+        return 1 if self.force is None else int(self.force.shape[1])
+
+    def block_span(self, k: int) -> tuple[int, int]:
+        """``(start, stop)`` of the block holding sample ``k`` that :meth:`block` serves without copying: the
+        whole record here."""
+        return 0, self.n_steps
+
+    def block(self, start: int, stop: int) -> np.ndarray:
+        """Samples ``start:stop`` of ``force`` (shape (stop - start, n_floors), N) or of ``ground_acceleration``
+        (shape (stop - start,), m/s^2), read-only: what a reader of a record of any length uses."""
+        a = self.force if self.force is not None else self.ground_acceleration
+        return a[start:stop]
 
     @property
     def is_seismic(self) -> bool:
@@ -165,6 +191,12 @@ class LoadKind(Kind):
         """Refuse keys that cannot work on this time grid (step ``dt`` s, run ``duration`` s), e.g. a band limit
         above the Nyquist frequency, with a :class:`ScenarioError` naming the key. Called when a scenario is
         made, before anything is built or drawn; :meth:`generate` checks the same again. Default: nothing."""
+
+    def held_samples(self, *, duration: float, dt: float) -> float:
+        """Samples of the kind's record over ``duration`` s at ``dt`` s that a run holds in memory at once
+        (:func:`scenarios.environment.memory_use`): all of them, ``duration / dt + 1`` (a float, as the memory
+        estimate counts), unless the kind streams its record in blocks."""
+        return duration / dt + 1
 
     def training_variant(self) -> LoadKind:
         """The load of a training run, which must be stationary and as long as the training asks: the kind

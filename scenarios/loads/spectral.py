@@ -50,9 +50,11 @@ import scipy.fft
 
 from ..errors import ScenarioError
 
-__all__ = ["FrequencyGrid", "frequency_grid", "line_amplitudes", "synthesize", "simulate"]
+__all__ = ["CHUNK_ELEMENTS", "FrequencyGrid", "frequency_grid", "line_amplitudes", "synthesize", "simulate"]
 
-_CHUNK_ELEMENTS = 2_000_000  # elements per temporary batch (coherence matrices, FFT buffers): ~32 MB complex
+#: Elements per temporary batch (coherence matrices, FFT buffers): ~32 MB complex.
+CHUNK_ELEMENTS = 2_000_000
+_CHUNK_ELEMENTS = CHUNK_ELEMENTS
 
 
 @dataclass(frozen=True)
@@ -215,7 +217,8 @@ def _group_starts(frequencies: np.ndarray, rho: float) -> np.ndarray:
     return np.append(first, n_lines)
 
 
-def synthesize(amplitudes: np.ndarray, grid: FrequencyGrid, n_samples: int) -> np.ndarray:
+def synthesize(amplitudes: np.ndarray, grid: FrequencyGrid, n_samples: int, *,
+               chunk_elements: int = _CHUNK_ELEMENTS) -> np.ndarray:
     """``x_j(t_k) = Re sum_l A_jl exp(2 pi i f_l t_k)`` on ``t_k = k dt``, ``k < n_samples``.
 
     Parameters
@@ -225,6 +228,9 @@ def synthesize(amplitudes: np.ndarray, grid: FrequencyGrid, n_samples: int) -> n
     grid : FrequencyGrid
     n_samples : int
         At most ``grid.n_fft``.
+    chunk_elements : int
+        Complex elements of the FFT buffer (points transformed together: ``chunk_elements // n_fft``, at
+        least one); the temporaries are about two such buffers (16 bytes per element).
 
     Returns
     -------
@@ -234,7 +240,7 @@ def synthesize(amplitudes: np.ndarray, grid: FrequencyGrid, n_samples: int) -> n
     nf = grid.n_fft
     shift = np.exp(1j * np.pi * np.arange(n_samples) / nf)  # exp(i pi df t_k): the half-cell offset
     out = np.empty((n_samples, n))
-    chunk = max(1, min(n, _CHUNK_ELEMENTS // nf))
+    chunk = max(1, min(n, chunk_elements // nf))
     buf = np.zeros((chunk, nf), dtype=complex)
     for j0 in range(0, n, chunk):
         js = slice(j0, min(n, j0 + chunk))
@@ -248,8 +254,10 @@ def synthesize(amplitudes: np.ndarray, grid: FrequencyGrid, n_samples: int) -> n
 
 
 def simulate(*, line_variance: np.ndarray, coherence: CoherenceSpec, grid: FrequencyGrid, n_samples: int,
-             rng: np.random.Generator, group_width: float = 0.0, what: str = "coherence") -> np.ndarray:
-    """A record of the Gaussian vector process: :func:`line_amplitudes` then :func:`synthesize`.
+             rng: np.random.Generator, group_width: float = 0.0, what: str = "coherence",
+             chunk_elements: int = _CHUNK_ELEMENTS) -> np.ndarray:
+    """A record of the Gaussian vector process: :func:`line_amplitudes` then :func:`synthesize` (its
+    ``chunk_elements``).
 
     Returns
     -------
@@ -257,4 +265,4 @@ def simulate(*, line_variance: np.ndarray, coherence: CoherenceSpec, grid: Frequ
         Time first, one column per point (units of the square root of ``line_variance``).
     """
     amp = line_amplitudes(line_variance, coherence, grid.frequencies, rng, group_width=group_width, what=what)
-    return synthesize(amp, grid, n_samples)
+    return synthesize(amp, grid, n_samples, chunk_elements=chunk_elements)
