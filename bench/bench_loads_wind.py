@@ -14,14 +14,23 @@ Prints
    load (the bare building's decay time 1 / (zeta omega_1) is 100 s), over 900 s: RMS roof displacement
    x_76, RMS floor-75 acceleration a_75 and RMS TMD stroke, for the shipped across-wind load, the along-wind
    load (fluctuating drag) and a sweep of the across-wind mean speed that moves the shedding peak through
-   f1 (0.8, 0.94, 1.0, 1.2 f1).
+   f1 (0.8, 0.94, 1.0, 1.2 f1);
+4. streamed records (:mod:`scenarios.loads.segmented`) on the 76 floors at 0.01 s: a 6-hour record at the
+   shipped constant speed and the storm schedule ``[[0, 20], [5400, 30], [10800, 20]]`` (3 h), each drawn
+   and played through :class:`scenarios.run_master.LoadPlayback` (its ``do_step`` stepped, no master): wall
+   time, the tracemalloc peak (numpy's arrays are traced), beside the size of the whole record, and the
+   time to draw the segments alone (every piece read once, no playback).
 
-Run: ``python bench/bench_loads_wind.py``  (about 2 minutes on one core)
+Run: ``python bench/bench_loads_wind.py``  (about 2 minutes on one core, plus section 4);
+``python bench/bench_loads_wind.py streamed``: section 4 only.
 """
 
 from __future__ import annotations
 
 import math
+import sys
+import time
+import tracemalloc
 
 import numpy as np
 import scipy.fft
@@ -32,6 +41,8 @@ import structures as st
 from scenarios.loads.across_wind import AcrossWind
 from scenarios.loads.along_wind import AlongWind, WindField, along_wind_loads, tributary_heights
 from scenarios.loads.base import BuildingGeometry
+from scenarios.loads.schedule import Schedule
+from scenarios.run_master import LoadPlayback
 
 BLDG = BuildingGeometry.benchmark76()
 DT, DURATION, WARMUP = 0.01, 900.0, 300.0
@@ -104,7 +115,49 @@ def _responses(bare, tmd, force):
     return (rms(rb, "x_76"), rms(rb, "a_75")), (rms(rt, "x_76"), rms(rt, "a_75"), rms(rt, "stroke"))
 
 
+def _played(kind, duration):
+    """Draw ``kind`` over ``duration`` s and step a LoadPlayback through it: (wall s, tracemalloc peak bytes,
+    the record, a checksum of the played roof force)."""
+    tracemalloc.start()
+    t0 = time.perf_counter()
+    rec = kind.generate(BLDG, duration=duration, dt=DT, rng=11)
+    play = LoadPlayback("load", rec)
+    play._setup(0.0, duration)
+    play.initialize(0.0)
+    total = 0.0
+    for k in range(rec.n_steps - 1):
+        play.do_step(k * DT, DT)
+        total += play.y["F"][-1] ** 2
+    wall = time.perf_counter() - t0
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    return wall, peak, rec, math.sqrt(total / (rec.n_steps - 1))
+
+
+def _streamed() -> None:
+    storm = AcrossWind(mean_speed=Schedule(times=(0.0, 5400.0, 10800.0), values=(20.0, 30.0, 20.0)))
+    print(f"4. streamed records, {BLDG.n_floors} floors at {DT} s, drawn and played through LoadPlayback (one "
+          "process, tracemalloc on)")
+    for label, kind, duration in (("6 h at 26.8 m/s", ACROSS, 6 * 3600.0), ("storm 20-30-20 m/s, 3 h", storm,
+                                                                             3 * 3600.0)):
+        wall, peak, rec, rms_top = _played(kind, duration)
+        whole = rec.n_steps * rec.n_columns * 8
+        t0 = time.perf_counter()
+        again = kind.generate(BLDG, duration=duration, dt=DT, rng=11)
+        for i in range(again.layout.n_segments):
+            again.block(*again.layout.piece(i))
+        draw = time.perf_counter() - t0
+        speeds = rec.info["segment_mean_speed_m_s"]
+        print(f"   {label:24s} {rec.layout.n_segments:3d} segments: draw + play {wall:6.1f} s (draw alone "
+              f"{draw:5.1f} s), peak {peak / 2**20:6.1f} MiB (whole record {whole / 2**20:7.1f} MiB, bound "
+              f"held_rows {rec.layout.held_rows * rec.n_columns * 8 / 2**20:5.1f} MiB); RMS roof force "
+              f"{rms_top / 1e3:.1f} kN; U_ref per segment {min(speeds):.2f} .. {max(speeds):.2f} m/s")
+
+
 def main() -> None:
+    if sys.argv[1:] == ["streamed"]:
+        _streamed()
+        return
     # ------------------------------------------------------------------ 1. generation time
     print(f"1. generation, {BLDG.n_floors} floors, {DURATION:.0f} s at {DT} s (best of 3, one process)")
     for kind in (ALONG, ACROSS):
@@ -133,6 +186,9 @@ def main() -> None:
         print(f"   {label:36s} {fr:6.3f}   {xb:12.4f}  {ab:12.4f}   {xt:12.4f}  {at:12.4f}  {stroke:10.4f}"
               f"   {xt / xb:.3f}, {at / ab:.3f}")
     print("   (not calibrated: the benchmark's wind-tunnel across-wind loads are not public)")
+
+    # ------------------------------------------------------------------ 4. streamed records
+    _streamed()
 
 
 if __name__ == "__main__":
