@@ -9,6 +9,7 @@ import pytest
 import scipy.signal as ss
 from scenario_testlib import write_scenario
 
+from fmu import Master
 from scenarios import scenario as scn
 from scenarios.errors import ScenarioError
 from scenarios.loads.across_wind import AcrossWind
@@ -232,6 +233,14 @@ def test_playback_of_a_long_record_holds_a_few_segments():
     np.testing.assert_array_equal(rows, again[[0] + [k + 1 for k in range(0, again.shape[0] - 1, 997)]])
 
 
+def test_a_master_plays_a_streamed_record_as_the_whole_array():
+    k = parse_load({"kind": "across_wind", "mean_speed": [[0, 20], [3000, 30]], "segment": 300.0, "join": 40.0})
+    m = Master(step=0.5, scheme="jacobi")
+    m.add(LoadPlayback("load", k.generate(SMALL, duration=3000.0, dt=0.5, rng=1)))
+    played = np.asarray(m.run(stop_time=3000.0, record=["load.F"], every=0.5)["load.F"])
+    np.testing.assert_array_equal(played, k.generate(SMALL, duration=3000.0, dt=0.5, rng=1).force)
+
+
 def test_memory_estimate_counts_a_streamed_load_by_what_it_holds(tmp_path):
     text = """
 name = "long"
@@ -254,3 +263,5 @@ kind = "passive"
     assert held == 2 * 6600 + 600
     assert long.memory_estimate == pytest.approx(per_row * n_long + 8 * 76 * held, rel=1e-12)
     assert math.isclose(short.load.held_samples(duration=1800.0, dt=0.1), n_short)
+    # the bound of any length without walking its segments (the memory check of a 1e12 s scenario is instant)
+    assert AcrossWind().held_samples(duration=1e12, dt=1e-6) == 2 * 660e6 + 60e6

@@ -143,7 +143,8 @@ class SegmentLayout:
     def held_rows(self) -> int:
         """Rows a streamed record holds at most: the piece being read (or the segment being drawn, the
         longest one counted twice: the block still referenced while the next is drawn) plus a join's tail."""
-        longest = max(b - a for a, b in (self.drawn(i) for i in range(self.n_segments)))
+        m = self.n_segments  # the first, a middle one (all alike) and the last: O(1) for any length
+        longest = max(b - a for a, b in (self.drawn(i) for i in {0, min(1, m - 1), m - 1}))
         return min(self.n_samples, 2 * longest + self.join_steps)
 
     def segment_table(self) -> list[tuple[float, float, float]]:
