@@ -21,7 +21,7 @@ Prints
    time, the tracemalloc peak (numpy's arrays are traced), beside the size of the whole record, and the
    time to draw the segments alone (every piece read once, no playback).
 
-Run: ``python bench/bench_loads_wind.py``  (about 2 minutes on one core, plus section 4);
+Run: ``python bench/bench_loads_wind.py``  (about 2 minutes on one core, and about 2 more for section 4);
 ``python bench/bench_loads_wind.py streamed``: section 4 only.
 """
 

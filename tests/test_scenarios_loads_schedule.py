@@ -65,6 +65,8 @@ def test_segment_and_join_keys_are_checked():
                                             r"received 0.5 s"):
         k.check_grid(dt=0.1, duration=100.0)
     AcrossWind(segment=0.5, join=0.0).check_grid(dt=0.1, duration=100.0)  # a short constant record has no segments
+    with pytest.raises(ScenarioError, match=r"load.cutoff_frequency: expected at most the Nyquist frequency"):
+        AcrossWind(cutoff_frequency=2.0).generate(SMALL, duration=4000.0, dt=0.5, rng=0)  # before any segment
     with pytest.raises(ScenarioError, match=r"AcrossWind.mean_speed: expected a constant speed .* received the "
                                             r"schedule \[\[0, 20\], \[5400, 30\], \[10800, 20\]\] m/s; use at\(t\)"):
         k.shedding_frequency(SMALL)

@@ -3,7 +3,9 @@
 See :mod:`scenarios.loads.base` for the interface and the registry (:data:`LOAD_KINDS`); the pieces the kinds
 share are public modules: :mod:`~scenarios.loads.keys` (the checks of keys and generator arguments),
 :mod:`~scenarios.loads.spectral` (the spectral representation), :mod:`~scenarios.loads.wind_field` (the
-along-wind field) and :mod:`~scenarios.loads.record_files` (reading and resampling records). A new kind is one
+along-wind field), :mod:`~scenarios.loads.record_files` (reading and resampling records),
+:mod:`~scenarios.loads.schedule` (a key value that changes in time) and :mod:`~scenarios.loads.segmented`
+(long or non-stationary records as stationary segments, read block by block). A new kind is one
 new module of this package (imported with the others). The kinds:
 
 =====================  ======================================================  ==================================

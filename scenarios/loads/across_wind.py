@@ -70,13 +70,14 @@ from .segmented import (
     StreamedLoadRecord,
     spawned_seeds,
 )
-from .spectral import CHUNK_ELEMENTS, frequency_grid, simulate
+from .spectral import CHUNK_ELEMENTS, frequency_grid, line_amplitudes, simulate
 from .wind_field import WindField, tributary_heights
 
 __all__ = ["AcrossWind"]
 
 _MIN_STEPS = 10
 _TAIL = 8.0  # default cutoff f_s (1 + _TAIL beta)
+
 
 def _check_join(owner: str, segment: float, join: float) -> None:
     """``join <= segment / 2`` (every segment keeps a stationary middle), or a ScenarioError naming ``owner.join``."""
@@ -304,11 +305,16 @@ class AcrossWind(LoadKind):
         ``info``: ``segment_s``, ``join_s``, per segment ``segment_start_s``, ``segment_stop_s`` (nominal
         spans), ``segment_mean_speed_m_s`` (``U_ref``), ``segment_top_mean_speed_m_s``,
         ``segment_strouhal_frequency_hz``, ``segment_rms_force_top_n``, and ``frequency_step_hz`` (the
-        coarsest segment's); at a constant speed also the stationary record's scalar figures.
+        coarsest segment's); at a constant speed also ``strouhal_frequency_hz``, ``top_mean_speed_m_s`` and
+        ``rms_force_top_n``.
         """
         lay = SegmentLayout.of(n_samples=n, dt=dt, segment=self.segment, join=self.join)
         kinds = [self.at(lay.centre_time(i)) for i in range(lay.n_segments)]
-        vector("building.elevations", building.elevations, unit="m")
+        # what a segment's draw would refuse, refused now (the segments are drawn later, by their reader)
+        if self.cutoff_frequency is not None:
+            cutoff(self.cutoff_frequency, dt, "load.cutoff_frequency")
+        line_amplitudes(np.ones((1, building.n_floors)), self.coherence(building.elevations), np.ones(1),
+                        np.random.default_rng(0), what="building.elevations")
         top = int(np.argmax(building.elevations))
         table = lay.segment_table()
         info: dict[str, Any] = {

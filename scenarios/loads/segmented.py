@@ -17,9 +17,10 @@ read block by block equals the record materialised at once, bit for bit.
 This is the piecewise-stationary (locally stationary) approximation of a non-stationary process: within a
 segment the process is stationary with the spectrum of the segment's parameters, which is how Priestley's
 evolutionary spectra (J. R. Stat. Soc. B 27 (1965) 204) are read when the spectrum changes slowly compared
-with the process's memory; Deodatis (J. Eng. Mech. 122 (1996) 778) simulates non-stationary wind fields
-with a time-dependent spectral representation of the same kind. Overlapping windows with power-
-complementary weights are the overlap-add construction of signal processing. Here the segments must be long
+with the process's memory; Deodatis (Probab. Eng. Mech. 11 (1996) 149) extends the spectral representation to
+evolutionary cross-spectra, one continuous sum with time-dependent amplitudes (both references from memory
+of them, not checked here). Overlapping windows with power-complementary (cos / sin) weights are the
+cross-fade of signal processing. Here the segments must be long
 against the correlation time of the load (for the across-wind lift, ``1 / (pi beta f_s)``, about 10 s at the
 defaults) and the join long against it too, so the segments' spectra hold within them; the 600 s / 60 s
 defaults are the 10-minute averaging period of wind engineering's mean speeds and a tenth of it.
@@ -171,7 +172,9 @@ class StreamedLoadRecord(LoadRecord):
     stationary part) and the tail of the last segment drawn: a reader going forward piece by piece
     (:meth:`block_span`, as :class:`scenarios.run_master.LoadPlayback` does) draws every segment once and
     holds at most :attr:`SegmentLayout.held_rows` rows. ``force`` / ``ground_acceleration`` materialise the
-    whole record on first access (then kept, read-only), for code that needs the whole array.
+    whole record on first access (then kept, read-only), for code that needs the whole array. The cache holds
+    immutable ``(index, array)`` pairs, so readers in several threads get the same values (at worst a segment
+    drawn twice).
 
     Parameters
     ----------
