@@ -183,6 +183,42 @@ def test_lazy_reading_equals_the_materialised_record_bit_for_bit():
     assert np.abs(other - eager).max() > 0.5 * eager.std()
 
 
+def test_streamed_ground_acceleration_joins_its_segments():
+    # the machinery on its own, for a kind of one column (a ground acceleration): unit-variance white segments
+    lay = SegmentLayout.of(n_samples=2501, dt=0.1, segment=50.0, join=10.0)
+    rng = np.random.default_rng(8)
+
+    def draw(i, seg_rng):
+        a, b = lay.drawn(i)
+        return seg_rng.standard_normal(b - a) + 10.0 * i  # segment i around 10 i: the joins are visible
+
+    def make():
+        return StreamedLoadRecord(kind="test", layout=lay, draw=draw, children=tuple(rng.spawn(lay.n_segments)),
+                                  n_columns=1, seismic=True)
+
+    rec = make()
+    assert rec.is_seismic and rec.force is None and rec.n_steps == 2501 and lay.n_segments == 5
+    whole = rec.ground_acceleration
+    assert whole.shape == (2501,) and not whole.flags.writeable
+    fade, rise = lay.weights()
+    a = lay.piece(2)[0]  # join 2: segment 1 (around 10) fades, segment 2 (around 20) rises
+    seg1, seg2 = rec.segment(1), rec.segment(2)
+    np.testing.assert_array_equal(whole[a:a + lay.join_steps], fade * seg1[a - lay.drawn(1)[0]:]
+                                  + rise * seg2[:lay.join_steps])
+    np.testing.assert_array_equal(whole[lay.piece(2)[0] + lay.join_steps:lay.piece(2)[1]],
+                                  seg2[lay.join_steps:lay.piece(2)[1] - a])  # the stationary part untouched
+    other = make()  # new children: another draw, and read backwards it equals its own whole
+    backwards = np.concatenate([other.block(*lay.piece(i)) for i in reversed(range(5))][::-1])
+    np.testing.assert_array_equal(backwards, other.ground_acceleration)
+    play = LoadPlayback("load", make())
+    play._setup(0.0, 250.0)
+    play.initialize(0.0)
+    play.do_step(100.0, 0.1)
+    assert play.y["a_g"] == play.load.block(1001, 1002)[0]
+    with pytest.raises(ScenarioError, match=r"block: expected 0 <= start <= stop <= 2501, received 5, 3"):
+        rec.block(5, 3)
+
+
 def test_layout_tiles_the_record():
     lay = SegmentLayout.of(n_samples=10_001, dt=0.1, segment=600.0, join=60.0)  # 1000 s: round(10001 / 6000) = 2
     assert lay.n_segments == 2 and lay.piece(0) == (0, 5700) and lay.piece(1) == (5700, 10_001)
