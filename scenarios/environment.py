@@ -17,10 +17,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from masmpc import IdentifiedSDE
+
 from . import recording
 from ._checks import available_memory, format_bytes
 from .components import check_components, output_count
 from .errors import ScenarioError
+from .training_spec import LOAD_SAMPLE_SECONDS
 
 __all__ = ["AUTO_WARMUP_BOUND", "MemoryUse", "check_environment", "check_input_files", "check_memory", "memory_use"]
 
@@ -92,15 +95,17 @@ def memory_use(sc) -> MemoryUse:
     :data:`AUTO_WARMUP_BOUND`); columns: the signals of each run (:func:`scenarios.recording.recording`,
     with the damper device's extras) plus the external components' Real outputs in every evaluated run, and
     the load (n floor forces or 1 ground acceleration; a streamed load, :meth:`scenarios.loads.LoadKind.held_samples`,
-    the samples it holds at once); the training run likewise when a controller needs it (its load whole).
+    the samples it holds at once); the training run when a controller needs it: its load likewise, the
+    clipped LQG's load sample (:data:`scenarios.training_spec.LOAD_SAMPLE_SECONDS` after the warm-up) and the
+    record at the master's step only for the SDE's training (the predictor's record is streamed into statistics
+    of a bounded size, :mod:`scenarios.training_record`).
     """
     auto = 0.0 if sc.load.seismic else AUTO_WARMUP_BOUND
     warmup = auto if sc.warmup is None else float(sc.warmup)
     steps = (warmup + sc.duration) / sc.dt + 1  # float: no huge integers from a tiny step
     n = sc.building.n_floors
     signals = recording.recording(sc.damper.record)
-    # the load: its columns times the samples its record holds at once (all, unless the kind streams it; the
-    # training load is counted whole: the training stage keeps it as the load sample of the clipped LQG)
+    # the load: its columns times the samples its record holds at once (all, unless the kind streams it)
     load_cols = 1 if sc.load.seismic else n
     held = sc.load.held_samples(duration=warmup + sc.duration, dt=sc.dt)
     cols = (recording.channels(signals.uncontrolled, n_floors=n)
@@ -108,12 +113,19 @@ def memory_use(sc) -> MemoryUse:
     streamed = 0.0 if held == steps else load_cols * held
     if sc.components:  # the external components' outputs, recorded in every evaluated run
         cols += (1 + len(sc.controllers)) * output_count(sc)
-    train, cols_t = 0.0, 0
+    train, train_values = 0.0, 0.0
     if sc.model_needs:
         train = (warmup + sc.training.duration) / sc.dt + 1
-        cols_t = (recording.channels(signals.training, n_floors=n, n_sensors=len(sc.sensor_names))
-                  + (1 if sc.load.training_variant().seismic else n))
-    return MemoryUse(nbytes=8.0 * (steps * cols + streamed + train * cols_t), training_nbytes=8.0 * train * cols_t,
+        # the record at the master's step only for the SDE's training (the predictor's is streamed into
+        # statistics of a bounded size); the training load held at once, and the clipped LQG's load sample
+        rec_cols = (recording.channels(signals.training, n_floors=n, n_sensors=len(sc.sensor_names))
+                    if IdentifiedSDE in sc.model_needs else 0)
+        kind_t = sc.load.training_variant()
+        cols_l = 1 if kind_t.seismic else n
+        held_t = kind_t.held_samples(duration=warmup + sc.training.duration, dt=sc.dt)
+        sample = 0.0 if held_t == train else min(train, (warmup + LOAD_SAMPLE_SECONDS) / sc.dt + 3)
+        train_values = train * rec_cols + cols_l * (held_t + sample)
+    return MemoryUse(nbytes=8.0 * (steps * cols + streamed + train_values), training_nbytes=8.0 * train_values,
                      runs=1 + len(sc.controllers), steps=steps, training_steps=train)
 
 

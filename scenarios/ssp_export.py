@@ -59,6 +59,8 @@ from .errors import ScenarioError
 
 __all__ = ["SSPRunResult", "plant_component", "read_default_experiment", "run_ssp", "write_run_systems"]
 
+SSP_TABLE_BYTES = 512 * 2**20  # the largest streamed load an SSP export writes as a table (the player holds it whole)
+
 _NOTE_REPLAY = ("controller {label!r} is a Python component of the masmpc package (no FMU, not exportable to SSP): "
                 "this system replays the damping it applied in the scenario's run (component 'command', N s/m, "
                 "open loop); it reproduces that run, not the feedback law")
@@ -67,6 +69,10 @@ _NOTE_REPLAY = ("controller {label!r} is a Python component of the masmpc packag
 # --------------------------------------------------------------------------- writing
 def _load_player(path: Path, load, plant_fmu: Path) -> Path:
     """The load record as a table-player FMU whose outputs are named like the plant's load inputs."""
+    if load.streamed and load.n_steps * load.n_columns * 8 > SSP_TABLE_BYTES:
+        raise ScenarioError(f"--ssp: the load is a table in the SSP's player FMU, expected at most "
+                            f"{SSP_TABLE_BYTES / 2**20:g} MiB of it, got {load.n_steps * load.n_columns * 8 / 2**20:.0f} "
+                            f"MiB (shorten simulation.duration, or run without --ssp)")
     plant = FMUComponent("plant", plant_fmu)
     if load.is_seismic:
         names, table, unit = ["a_g"], np.asarray(load.ground_acceleration, dtype=float)[:, None], "m/s2"

@@ -7,7 +7,11 @@ from dataclasses import dataclass
 from .errors import ScenarioError
 from .registry import key as spec_key
 
-__all__ = ["TrainingSpec", "check_training_load", "with_mean_speed"]
+__all__ = ["LOAD_SAMPLE_SECONDS", "TrainingSpec", "check_training_load", "with_mean_speed"]
+
+#: The training run's load record the full-knowledge reference fits its load filter to: the warm-up and at most
+#: this much of the run after it, s (a filter of the load's spectrum needs minutes, not the hours of a training).
+LOAD_SAMPLE_SECONDS = 600.0
 
 
 @dataclass(frozen=True)

@@ -28,13 +28,9 @@ from .predictor_model import SV_WEIGHTS
 from .run_master import Loaded, add_sensors, draw_load, run_seeds, scenario_master
 from .training import PredictorModel, candidate_orders, train_sde
 from .training_record import TrainingRecorder
-from .training_spec import with_mean_speed
+from .training_spec import LOAD_SAMPLE_SECONDS, with_mean_speed
 
 __all__ = ["LOAD_SAMPLE_SECONDS", "Trained", "train_models", "training_levels", "training_load_kind"]
-
-#: The training run's load record the full-knowledge reference fits its load filter to: the warm-up and at most
-#: this much of the run after it, s (a filter of the load's spectrum needs minutes, not the hours of a training).
-LOAD_SAMPLE_SECONDS = 600.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -139,8 +135,8 @@ def train_models(loaded: Loaded, *, log: Callable[[str], None] = lambda _msg: No
             recorder.record(), spec=tr, orders=candidate_orders(tr), c_nominal=plant.c_nominal, c_min=plant.c_min,
             c_max=plant.c_max, sensors=sc.sensor_names, log=log)
     n_sample = a.k0 + int(round(min(tr.duration, LOAD_SAMPLE_SECONDS) / sc.dt)) + 2  # as drawn for 600 s
-    values = load.ground_acceleration if load.is_seismic else load.force
-    sample = LoadSample(values=values[:n_sample], dt=load.dt, ground_motion=bool(load.is_seismic))
+    sample = LoadSample(values=load.block(0, min(n_sample, load.n_steps)), dt=load.dt,
+                        ground_motion=bool(load.is_seismic))
     out = Trained(loaded=loaded, models=models, load_sample=sample)
     for line in out.summary():
         log(line)

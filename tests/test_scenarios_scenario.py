@@ -3,7 +3,7 @@ and the memory estimate that refuses a run the machine cannot hold."""
 
 
 import pytest
-from scenario_testlib import MINIMAL, write_scenario
+from scenario_testlib import MINIMAL, PAPER, write_scenario
 
 from scenarios import environment
 from scenarios import scenario as scn
@@ -13,23 +13,28 @@ from scenarios.errors import ScenarioError
 def test_memory_estimate_counts_every_recorded_array(monkeypatch):
     sc = scn.load("benchmark76-acrosswind")
     # 480 s (300 s automatic warm-up bound + 180 s) at 0.01 s: 48,001 rows x (153 uncontrolled + 5 x 158 TMD
-    # runs + 76 load forces); training 900 s: 90,001 rows x (6 + 76); 8 bytes each
-    expect = 8 * (48_001 * (153 + 5 * 158 + 76) + 90_001 * (6 + 76))
+    # runs + 76 load forces); training 900 s: 90,001 rows x 76 load forces (the predictor's record is streamed
+    # into statistics; nothing recorded at the master's step without paper_smpc); 8 bytes each
+    expect = 8 * (48_001 * (153 + 5 * 158 + 76) + 90_001 * 76)
     assert sc.memory_estimate == expect
     seismic = scn.load("benchmark76-seismic")
     assert seismic.warmup is None  # an earthquake starts from rest: no warm-up counted, one load column
     n = round(seismic.duration / seismic.dt) + 1
     assert seismic.memory_estimate > 8 * n * (153 + len(seismic.controllers) * 158 + 1)  # plus its training run
     # the limit is the available memory (check_environment, from load): a small machine refuses the shipped scenario
-    # (450,344,808 bytes = 429.5 MiB)
+    # (446,024,760 bytes = 425.4 MiB)
     monkeypatch.setattr(environment, "available_memory", lambda: 100 * 2**20)
-    with pytest.raises(ScenarioError, match=r"would keep 429.5 MiB .* the 100 MiB of memory available"):
+    with pytest.raises(ScenarioError, match=r"would keep 425.4 MiB .* the 100 MiB of memory available"):
         scn.load("benchmark76-acrosswind")
     with pytest.raises(ScenarioError, match="would keep"):
         scn.check_environment(sc.replace(seed=1))  # replace() and with_keys() are checked there too
     monkeypatch.setattr(environment, "available_memory", lambda: None)  # not reported: 8 GiB assumed, said so
+    # an hour-long training of the predictor streams its load and its record: a 1e6 s one is not refused
+    scn.check_environment(sc.with_keys({"training.duration": 1e6}))
+    # the SDE's training (paper_smpc) records at the master's step: a 1e6 s one (1e8 rows) is
+    paper = scn.parse(PAPER)
     with pytest.raises(ScenarioError, match=r"training.duration: .* 8 GiB \(the system does not report"):
-        scn.check_environment(sc.with_keys({"training.duration": 1e6}))
+        scn.check_environment(paper.with_keys({"training.duration": 1e6}))
 
 
 def test_scenario_built_in_python_is_checked_like_a_file(tmp_path):
