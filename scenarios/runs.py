@@ -49,6 +49,9 @@ class RunRequest:
         note = f" (FAILED: {run.error})" if run.error is not None else ""
         if "fallback" in run.info:
             note += f" [quality gate: passive TMD deployed; {run.info['fallback']}]"
+        for t, what, detail in run.info.get("adaptation", ()):
+            if what != "launch":
+                note += f"\n    adaptation at {t:g} s: {what}: {detail}"
         return f"  {run.label}: {self.trained.assembly.stop_time:g} s in {seconds:.1f} s{note}"
 
 
@@ -155,6 +158,9 @@ def record_controller(run: ControllerRun):
     rec = m.run(stop_time=run.warmup + sc.duration, record=list(recording.recording(sc.damper.record).tmd),
                 every=sc.dt, on_error="return")
     info = {**built.info, **m.wiring_info()} if isinstance(m, components.ScenarioMaster) else built.info
+    events = getattr(comp, "events", None)  # a controller's run-time events (adaptive_lq: launches, swaps, ...)
+    if events is not None:
+        info = {**info, "adaptation": [list(e) for e in events]}
     return rec, info, comp
 
 

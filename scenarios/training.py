@@ -13,7 +13,9 @@ every run. Its sensor record gives
   root of the steps per sample), and the known input is the damper force's departure from the tuned damper,
   ``u_k = -(c_k - c_nominal) sv_k`` (N; the damping held from t_k, ``sv_k`` the stroke velocity of the same
   averaged sample); fitted at every candidate order of ``[min_order, max_order]`` (at most five, evenly
-  spaced; :func:`candidate_orders`) on the whole record and on each of its halves.
+  spaced; :func:`candidate_orders`) on the whole record and on each of its halves
+  (:func:`predictor_model_from_samples`: everything after the sampling, for any record of samples, e.g. the
+  running record of the adaptive controller, :mod:`scenarios.adaptation`).
 
 The predictors are then judged by the quality gate (:mod:`scenarios.gate`), which chooses the order and the
 force weight of the default ``lq`` design or falls back to the passive TMD; :class:`PredictorModel` carries
@@ -36,7 +38,7 @@ from .predictor_model import STROKE_WEIGHTS, SV_WEIGHTS, PredictorModel
 # SV_WEIGHTS and STROKE_WEIGHTS in scenarios.predictor_model; their names here are the old import paths, kept
 # for one release.
 __all__ = ["PredictorModel", "GateDecision", "SV_WEIGHTS", "STROKE_WEIGHTS", "train_sde", "train_predictor", "predictor_data",
-           "predicted_ratios", "input_informative", "candidate_orders", "gate_window"]
+           "predictor_model_from_samples", "predicted_ratios", "input_informative", "candidate_orders", "gate_window"]
 
 _MAX_CANDIDATES = 5  # candidate orders at most
 def predictor_data(y: np.ndarray, c: np.ndarray, *, c_nominal: float, sv_weights: np.ndarray,
@@ -89,7 +91,7 @@ def candidate_orders(spec) -> tuple[int, ...]:
 
 def train_predictor(y: np.ndarray, c: np.ndarray, *, dt: float, spec, plant, sensors, rng, log) -> PredictorModel:
     """Identify the output-only predictors from a training record (see the module docstring) and gate them
-    (:mod:`scenarios.gate`).
+    (:mod:`scenarios.gate`): the samples of :func:`predictor_data`, then :func:`predictor_model_from_samples`.
 
     Parameters
     ----------
@@ -103,10 +105,35 @@ def train_predictor(y: np.ndarray, c: np.ndarray, *, dt: float, spec, plant, sen
     sensors : tuple of str
         Names of the outputs.
     """
-    from masmpc.varx import identify_varx
-
     every = int(round(spec.sample_dt / dt))
     ys, us = predictor_data(y, c, c_nominal=plant.c_nominal, sv_weights=SV_WEIGHTS, every=every)
+    return predictor_model_from_samples(ys, us, spec=spec, c_nominal=plant.c_nominal, c_min=plant.c_min,
+                                        c_max=plant.c_max, sensors=sensors, log=log)
+
+
+def predictor_model_from_samples(ys: np.ndarray, us: np.ndarray, *, spec, c_nominal: float, c_min: float,
+                                 c_max: float, sensors, log) -> PredictorModel:
+    """The gated :class:`PredictorModel` from the predictor's samples (whatever record they come from: a
+    training run, or the running record of a deployed controller): the fits at every candidate order on the
+    whole record and on each half, the input check and the quality gate of the default ``lq`` design.
+
+    Parameters
+    ----------
+    ys : ndarray, shape (n, ny)
+        Output samples (m, m/s) as :func:`predictor_data` makes them, every ``spec.sample_dt`` s.
+    us : ndarray, shape (n, 1)
+        The known input of the same samples, N.
+    spec : scenarios.TrainingSpec
+        Its ``sample_dt`` (s), ``min_order``, ``max_order``, ``validation`` and ``gate``.
+    c_nominal, c_min, c_max : float
+        Tuned damping and bounds, N s/m.
+    sensors : tuple of str
+        Names of the outputs.
+    log : callable ``(str) -> None``
+        Receives one line on the orders, the samples and the gate's verdict.
+    """
+    from masmpc.varx import identify_varx
+
     y_scale = np.sqrt(np.mean(ys**2, axis=0))
     if not np.all(y_scale > 0):
         raise ScenarioError(f"training: a sensor signal is identically zero ({dict(zip(sensors, y_scale, strict=True))})")
@@ -121,10 +148,10 @@ def train_predictor(y: np.ndarray, c: np.ndarray, *, dt: float, spec, plant, sen
                                             validation=spec.validation).predictor
                               for part in (slice(0, n // 2), slice(n // 2, n)))
     sv_rms = float(np.sqrt(np.mean((ys @ SV_WEIGHTS) ** 2)))
-    u_scale = 0.5 * (plant.c_max - plant.c_min) * sv_rms
+    u_scale = 0.5 * (c_max - c_min) * sv_rms
     pm = PredictorModel(fits=fits, halves=halves, order=min(fits), y_record=ys, u_record=us, y_scale=y_scale,
                         u_scale=u_scale, sv_weights=SV_WEIGHTS, stroke_weights=STROKE_WEIGHTS,
-                        c_nominal=plant.c_nominal, c_min=plant.c_min, c_max=plant.c_max, gate=spec.gate)
+                        c_nominal=c_nominal, c_min=c_min, c_max=c_max, gate=spec.gate)
     pm = dataclasses.replace(pm, informative=input_informative(ys, us, fits, spec))
     decision = pm.gate_lq(LQ(label="gate"))
     pm = dataclasses.replace(pm, order=decision.order or min(fits), deploy=decision.rho is not None,

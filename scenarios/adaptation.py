@@ -1,0 +1,270 @@
+"""Online adaptation of the clipped LQ on the output-only predictor: the pieces of the ``adaptive_lq`` kind
+(:mod:`scenarios.controllers.adaptive`).
+
+* :class:`SampleRing`: the predictor's samples of the last ``window`` seconds (outputs and known input, as
+  :func:`scenarios.training.predictor_data` makes them), a fixed-size ring: memory bounded by the window,
+  not by the length of the service;
+* :class:`InnovationMonitor`: the deployed model's one-step prediction errors ``e_k = y_k - E[y_k | past]``
+  of the :data:`WATCHED` outputs (the floor's), normalised ``NIS_k = e_k' Sigma^-1 e_k`` (``Sigma`` their
+  innovation covariance, :func:`cross_fitted_cov`: under the model NIS_k is chi-square with ``m = 2``
+  degrees of freedom, mean ``m``) and averaged over the last ``n`` samples;
+  :func:`nis_threshold` is the chi-square bound on that average, :func:`window_nis` the same errors over a
+  block of samples (the check of a candidate model on the latest data);
+* :func:`reidentify`: the job run off the control path (a worker process): the gated
+  :class:`scenarios.predictor_model.PredictorModel` from a copy of the ring
+  (:func:`scenarios.training.predictor_model_from_samples`: fits, halves, input check, quality gate on the
+  halves of the window), the LQ design of the gate's choice (:class:`Design`), and when the gate refuses, the
+  verdict on the design in service (:class:`Outcome`).
+
+The false-alarm rate of the threshold: the average of ``n`` independent chi-square(m) values is
+chi-square(n m) / n, so ``nis_threshold(m, n, alpha)`` is exceeded with probability ``alpha`` per test
+under the model; the running average is tested at every sample, and by the union bound the alarms per
+hour of service under an unchanged load and building are at most ``alpha x 3600 / sample_dt`` (1e-6: at most
+0.018 an hour at 0.2 s). The innovations of an identified model are not exactly white nor exactly of
+covariance ``Sigma``; what the bound becomes on the benchmark is measured in ``docs/decisions.md``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["WATCHED", "Design", "InnovationMonitor", "Outcome", "SampleRing", "cross_fitted_cov", "nis_threshold", "one_step_errors",
+           "reidentify", "window_nis"]
+
+
+#: The outputs whose innovations are watched: the TMD floor's displacement and velocity (outputs 0 and 1 of
+#: ``[x_floor, v_floor, x_tmd, v_tmd]``). The TMD's own outputs carry the part of the damper's force the
+#: predictor's input does not model (the bilinear ``dc (sv(t) - sv_k)`` over the hold), whose size the
+#: controller itself sets: their errors grow with the commanded departure, so in closed loop their NIS rises
+#: without any change of the load or the building. The floor's (its mass is the building's) do not.
+WATCHED = (0, 1)
+_W = np.array(WATCHED)
+
+
+class SampleRing:
+    """The last ``capacity`` predictor samples ``(y_k, u_k)`` in a fixed ring.
+
+    Parameters
+    ----------
+    capacity : int
+        Samples kept (the window over the sample interval).
+    ny : int
+        Outputs per sample.
+    """
+
+    def __init__(self, capacity: int, ny: int):
+        self.capacity = int(capacity)
+        self._y = np.zeros((self.capacity, int(ny)))
+        self._u = np.zeros(self.capacity)
+        self._next = 0  # index of the next write
+        self._count = 0
+
+    def __len__(self) -> int:
+        return self._count
+
+    def append(self, y, u: float) -> None:
+        """Add sample ``y`` (ny,) (m, m/s) with its input ``u`` (N); the oldest falls out when full."""
+        self._y[self._next] = y
+        self._u[self._next] = u
+        self._next = (self._next + 1) % self.capacity
+        self._count = min(self._count + 1, self.capacity)
+
+    def arrays(self, last: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Copies of the last ``last`` samples (default all), oldest first: ``ys`` (n, ny), ``us`` (n, 1)."""
+        n = self._count if last is None else min(int(last), self._count)
+        idx = (self._next - n + np.arange(n)) % self.capacity
+        return self._y[idx].copy(), self._u[idx][:, None].copy()
+
+
+def nis_threshold(ny: int, n: int, false_alarm: float) -> float:
+    """The bound on the mean of ``n`` NIS values of ``ny`` watched outputs exceeded with probability
+    ``false_alarm`` under the model: the ``1 - false_alarm`` quantile of chi-square(n ny), over n."""
+    from scipy.stats import chi2
+
+    return float(chi2.isf(float(false_alarm), int(n) * int(ny))) / int(n)
+
+
+def _one_step(predictor, noise_cov=None):
+    """``(A_flat (ny, p ny), B_flat (ny, p nu), inv)`` of ``predictor``: the prediction of ``y_k`` is
+    ``A_flat [y_{k-1}; ..; y_{k-p}] + B_flat [u_{k-1}; ..; u_{k-p}]`` (newest first); ``inv`` (m, m) is the
+    inverse of the covariance of the :data:`WATCHED` outputs (m of them) in ``noise_cov`` (default the
+    predictor's innovation covariance)."""
+    A, B = np.asarray(predictor.A), np.asarray(predictor.B)
+    p, ny, nu = A.shape[0], A.shape[1], B.shape[2]
+    S = np.asarray(predictor.noise_cov if noise_cov is None else noise_cov)[np.ix_(_W, _W)]
+    inv = np.linalg.pinv(S + 1e-12 * np.trace(S) / len(WATCHED) * np.eye(len(WATCHED)))
+    return A.transpose(1, 0, 2).reshape(ny, p * ny), B.transpose(1, 0, 2).reshape(ny, p * nu), inv
+
+
+def one_step_errors(predictor, ys: np.ndarray, us: np.ndarray) -> np.ndarray:
+    """``predictor``'s one-step prediction errors of the samples ``ys`` (n, ny) with inputs ``us`` (n, nu),
+    oldest first: one row per sample with a full past in the block, shape (n - p, ny)."""
+    Af, Bf, _inv = _one_step(predictor)
+    p = int(predictor.order)
+    n = ys.shape[0]
+    if n <= p:
+        return np.zeros((0, ys.shape[1]))
+    rows = np.arange(p, n)[:, None] - np.arange(1, p + 1)[None, :]  # (m, p), newest first
+    return ys[p:] - ys[rows].reshape(n - p, -1) @ Af.T - us[rows].reshape(n - p, -1) @ Bf.T
+
+
+def window_nis(predictor, ys: np.ndarray, us: np.ndarray, noise_cov=None) -> np.ndarray:
+    """NIS of the :data:`WATCHED` outputs' :func:`one_step_errors` with covariance ``noise_cov`` (default the
+    predictor's), shape (n - p,)."""
+    e = one_step_errors(predictor, ys, us)[:, _W]
+    inv = _one_step(predictor, noise_cov)[2]
+    return np.einsum("ka,ab,kb->k", e, inv, e)
+
+
+def cross_fitted_cov(halves, ys: np.ndarray, us: np.ndarray) -> np.ndarray:
+    """The out-of-sample innovation covariance of a model of the record ``ys`` (n, ny), ``us`` (n, nu): the
+    one-step errors of each half-record model (``halves``: fitted on the first and on the second half) on
+    the other half, pooled, shape (ny, ny)."""
+    n = ys.shape[0]
+    e = np.concatenate([one_step_errors(halves[0], ys[n // 2:], us[n // 2:]),
+                        one_step_errors(halves[1], ys[:n // 2], us[:n // 2])])
+    return e.T @ e / max(1, e.shape[0])
+
+
+class InnovationMonitor:
+    """The running mean of the deployed model's NIS over the last ``n`` samples.
+
+    Parameters
+    ----------
+    predictor : masmpc.varx.LinearPredictor
+        The deployed model (order p, ny outputs, one input).
+    n : int
+        Samples averaged.
+    initial : ndarray, optional
+        NIS values of the latest samples before now (e.g. the candidate check's, :func:`window_nis`): the
+        average is defined from the start when they fill the window.
+    noise_cov : ndarray, shape (ny, ny), optional
+        The covariance the errors are normalised by (default the predictor's innovation covariance).
+    """
+
+    def __init__(self, predictor, n: int, initial=None, *, noise_cov=None):
+        self.order = int(predictor.order)
+        self._Af, self._Bf, self._inv = _one_step(predictor, noise_cov)
+        self._vals = np.zeros(int(n))
+        self._next, self._count, self._sum = 0, 0, 0.0
+        for v in ([] if initial is None else np.asarray(initial, dtype=float)[-int(n):]):
+            self._push(float(v))
+
+    def _push(self, v: float) -> None:
+        self._sum += v - self._vals[self._next]
+        self._vals[self._next] = v
+        self._next = (self._next + 1) % self._vals.size
+        self._count = min(self._count + 1, self._vals.size)
+
+    def update(self, y_past: np.ndarray, u_past: np.ndarray, y: np.ndarray) -> float:
+        """Add the NIS of sample ``y`` (ny,) predicted from ``y_past`` (p, ny) and ``u_past`` (p,) (oldest
+        first, ending at the previous sample); returns the running mean (NaN until ``n`` values exist)."""
+        e = (y - self._Af @ y_past[::-1].ravel() - self._Bf @ u_past[::-1])[_W]
+        self._push(float(e @ self._inv @ e))
+        return self.mean
+
+    @property
+    def mean(self) -> float:
+        """The mean NIS over the last ``n`` samples (NaN until there are ``n``)."""
+        if self._count < self._vals.size:
+            return math.nan
+        self._sum = float(np.sum(self._vals)) if self._next == 0 else self._sum  # bound the round-off drift
+        return self._sum / self._vals.size
+
+
+@dataclass(frozen=True, eq=False)
+class Design:
+    """A clipped LQ design on an identified predictor.
+
+    Attributes
+    ----------
+    predictor : masmpc.varx.LinearPredictor
+        The model of the design's order (identified on the whole window).
+    K : ndarray, shape (nz,)
+        The gain: desired force departure ``u* = -K z`` (N) on the predictor's companion state.
+    order : int
+    rho : float
+        The force weight the gate chose.
+    predicted : float
+        The gate's mean cross-fitted predicted RMS ratio to passive of the design.
+    noise_cov : ndarray, shape (ny, ny)
+        The covariance its innovations are normalised by in service: :func:`cross_fitted_cov` of its order on
+        the data it was identified on (the in-sample covariance of the fit understates the errors on new
+        data, by the estimation error of a window of minutes).
+    """
+
+    predictor: object
+    K: np.ndarray
+    order: int
+    rho: float
+    predicted: float
+    noise_cov: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class Outcome:
+    """The result of a re-identification (:func:`reidentify`).
+
+    Attributes
+    ----------
+    design : Design or None
+        The gate's design, None when the gate refused.
+    reason : str
+        The gate's verdict (or the failure).
+    keep : bool
+        When the gate refused: whether the design in service still passes its check on the recent data.
+    seconds : float
+        Wall time of the job, s.
+    """
+
+    design: Design | None
+    reason: str
+    keep: bool = False
+    seconds: float = 0.0
+
+
+def reidentify(ys: np.ndarray, us: np.ndarray, *, spec, c_nominal: float, c_min: float, c_max: float,
+               sensors, Q, rho: float, current: Design | None) -> Outcome:
+    """The re-identification job (module docstring): the gated model from the samples ``ys`` (n, ny),
+    ``us`` (n, 1) (:func:`scenarios.training.predictor_model_from_samples` with ``spec``), the gate of the LQ
+    kind with output weights ``Q`` and force weight ``rho``, and its design.
+
+    When the gate refuses and a design is in service (``current``), that design is predicted on the new
+    window's half-models of every order, both halves (:func:`scenarios.gate.predicted_ratios`: models that
+    were not fitted on the data it was designed on); it is kept when its mean predicted ratio to passive is
+    below ``1 - spec.gate``, the same bar a new design must pass. When the known input is not informative on
+    the window (the gate's step 0) no model of the damper's effect can judge it: it is kept, and its
+    innovations stay watched. A failure of the identification is returned as a refusal (``keep``: as for
+    an uninformative input)."""
+    import time
+
+    from .controllers.predictive import LQ
+    from .gate import predicted_ratios
+    from .training import predictor_model_from_samples
+
+    start = time.perf_counter()
+    try:
+        pm = predictor_model_from_samples(ys, us, spec=spec, c_nominal=c_nominal, c_min=c_min, c_max=c_max,
+                                          sensors=tuple(sensors), log=lambda _m: None)
+        kind = LQ(label="gate", Q=tuple(Q), rho=float(rho))
+        decision = pm.default_decision if kind == LQ(label="gate") else pm.gate_lq(kind)
+        if decision.rho is not None:
+            K = np.asarray(kind.design(pm, decision.rho, order=decision.order).K)[0]
+            design = Design(pm.predictor_of(decision.order), K, decision.order, decision.rho,
+                            float(np.mean(decision.ratios[(decision.order, decision.rho)])),
+                            cross_fitted_cov(pm.halves[decision.order], ys, us))
+            return Outcome(design, decision.reason, seconds=time.perf_counter() - start)
+        if current is None or not pm.informative[0]:
+            return Outcome(None, decision.reason, keep=current is not None, seconds=time.perf_counter() - start)
+        evals = [m for q in sorted(pm.halves) for m in pm.halves[q]]
+        r = float(np.mean(predicted_ratios(evals, [(current.order, current.K)], pm)[:, 0]))
+        keep = r < 1.0 - pm.gate
+        verdict = (f"the design in service (order {current.order}, rho {current.rho:g}) predicted {r:.3f} on the "
+                   f"new half-models: {'kept' if keep else 'withdrawn'}")
+        return Outcome(None, f"{decision.reason}; {verdict}", keep=keep, seconds=time.perf_counter() - start)
+    except Exception as exc:  # noqa: BLE001 -- a failed identification refuses, it does not stop the run
+        return Outcome(None, f"identification failed: {type(exc).__name__}: {exc}", keep=current is not None,
+                       seconds=time.perf_counter() - start)

@@ -1,0 +1,378 @@
+"""``adaptive_lq``: the clipped LQ on the output-only predictor, learning from its own running record.
+
+The deployed controller needs no training run: it starts as the passive TMD plus a bounded dither, keeps the
+predictor's samples of the last ``window`` seconds (:class:`scenarios.adaptation.SampleRing`; the same boxcar
+samples and input ``u = -(c - c_nominal) sv`` as :class:`scenarios.controllers.predictive.PredictorDamping`
+and training), re-identifies from them off the control path and deploys a design only after the quality
+gate passes it on that recent data (:func:`scenarios.adaptation.reidentify`). The deployed model's
+innovations are watched (:class:`scenarios.adaptation.InnovationMonitor`): when their mean NIS over
+``detect_window`` exceeds the chi-square threshold, the design is withdrawn at once and a re-identification
+on the data since the change is scheduled as soon as ``min_data`` seconds of it exist.
+
+Scheduling (all decisions at the controller's sample instants, in simulated time, so a run is the same
+whatever the wall time): a re-identification is launched at ``t_launch`` with a copy of the ring; its
+result is applied at the first sample at or after ``t_launch + latency`` (waiting for the worker only if it
+is late). The worker (``worker`` key) is a process of a one-worker :class:`concurrent.futures.ProcessPoolExecutor`
+(started with ``spawn``: a clean interpreter that inherits no locks of the simulating process, so the
+second core identifies while the first simulates); a thread when a process cannot be started (e.g. the run
+is itself in a daemonic worker process) or the job cannot be pickled; ``"inline"`` runs the job at launch
+in the control loop (the same numbers: for tests). Its worker is shut down at the end of a run, failed or
+not (:meth:`AdaptiveDamping._teardown`).
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import math
+import pickle
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..adaptation import (
+    WATCHED,
+    Design,
+    InnovationMonitor,
+    Outcome,
+    SampleRing,
+    cross_fitted_cov,
+    nis_threshold,
+    reidentify,
+    window_nis,
+)
+from ..errors import ScenarioError
+from ..predictor_model import SV_WEIGHTS, PredictorModel
+from .predictive import LQ, PredictorDamping
+from .registry import BuildContext, Built, ControllerKind, key, register
+from .shared_keys import predictor_output_weights
+
+__all__ = ["AdaptiveDamping", "AdaptiveLQ"]
+
+
+@dataclass(frozen=True)
+class _History:
+    """What :class:`PredictorDamping` reads of a predictor to keep its history: ``order`` samples of
+    ``n_outputs`` outputs every ``dt`` s."""
+
+    order: int
+    n_outputs: int
+    dt: float
+
+
+class _Inline:
+    """A finished future of a job run at once."""
+
+    def __init__(self, fn, kwargs):
+        self._value = fn(**kwargs)
+
+    def result(self):
+        return self._value
+
+
+class AdaptiveDamping(PredictorDamping):
+    """The ``adaptive_lq`` component (the module docstring): passive or the deployed design's clipped LQ law,
+    plus a dither, re-identified from its running record.
+
+    The command at sample ``t_k`` is ``clip(c_law + dc_k, c_min, c_max)``, where ``c_law`` is ``c_nominal``
+    while no design is trusted and ``clip(c_nominal - u*/sv, c_min, c_max)`` (``u* = -K z``) when one is,
+    and ``dc_k`` the dither: levels uniform in ``+-dither (c_max - c_min) / 2`` (N s/m), each held
+    ``dither_hold`` s from the switch-on. So ``|dc| <= dither (c_max - c_min) / 2``: the extra damper force
+    is at most that times ``|sv|`` (N, ``sv`` the stroke velocity, m/s) and the extra power it dissipates
+    at most that times ``sv^2`` (W); its effect on the stroke is that of a damping change of that size
+    (the damper only dissipates).
+
+    Parameters
+    ----------
+    name : str
+    sensors : sequence of str
+        Input port names, one per predictor output ``[x_floor, v_floor, x_tmd, v_tmd]``.
+    c_nominal, c_min, c_max : float
+        Tuned damping and bounds, N s/m.
+    spec : scenarios.TrainingSpec
+        Sampling, orders, validation and gate of the re-identifications (``sample_dt`` s).
+    kind : AdaptiveLQ
+        Its keys (window, schedule, dither, detection, worker; ``Q`` and ``rho`` of the LQ design).
+    rng : numpy.random.Generator
+        The dither's levels are drawn from it (one stream per run: it is reseeded from a copy at reset).
+    initial : scenarios.adaptation.Design, optional
+        A design deployed from the switch-on (``initial = "training"``).
+
+    Attributes
+    ----------
+    events : list of (float, str, str)
+        ``(t, event, detail)`` of the last run, ``t`` in s from the switch-on: ``"launch"``, ``"swap"``,
+        ``"refuse"``, ``"change"``, ``"withdraw"`` (bounded by one launch per ``refit_every``).
+    """
+
+    def __init__(self, name: str, *, sensors, c_nominal: float, c_min: float, c_max: float, spec, kind, rng,
+                 initial: Design | None = None):
+        self.spec, self.kind, self.initial = spec, kind, initial
+        self._rng_state = np.random.default_rng(rng).bit_generator.state
+        orders = (spec.max_order,) if initial is None else (spec.max_order, initial.order)
+        hist = _History(order=max(orders) + 1, n_outputs=len(tuple(sensors)), dt=float(spec.sample_dt))
+        super().__init__(name, hist, None, sensors=sensors, c_nominal=c_nominal, c_min=c_min, c_max=c_max,
+                         sv_weights=SV_WEIGHTS)
+        self.half_range = 0.5 * (self.c_max - self.c_min)
+        self._n_detect = max(1, int(round(kind.detect_window / self.period)))
+        self.threshold = nis_threshold(len(WATCHED), self._n_detect, kind.false_alarm)
+        self._pool = None
+        self.events: list[tuple[float, str, str]] = []
+
+    # ------------------------------------------------------------------ run state
+    def reset(self, t):
+        super().reset(t)
+        self._shutdown()
+        gen = np.random.default_rng()
+        gen.bit_generator.state = self._rng_state
+        self._gen, self._level_k, self._dc = gen, -1, 0.0
+        self._ring = SampleRing(int(round(self.kind.window / self.period)), len(self._sensors))
+        self._since = 0  # samples committed since the start of service or the last change
+        self._design: Design | None = None
+        self._monitor = None
+        self._job = None  # (future, t_launch)
+        self._t_launch = -math.inf
+        self._t_change = -math.inf
+        self._now = t
+        self.events = []
+        if self.initial is not None:
+            self._deploy(self.initial, None)
+
+    @property
+    def _t_service(self) -> float:
+        """The switch-on time (the start of the run when it was not switched on), s."""
+        return self._t_on if math.isfinite(self._t_on) else self._t0
+
+    def _event(self, t: float, what: str, detail: str) -> None:
+        self.events.append((round(t - self._t_service, 6), what, detail))
+
+    def _deploy(self, design: Design, nis) -> None:
+        self._design = design
+        self._K = np.asarray(design.K, dtype=float)
+        self._monitor = InnovationMonitor(design.predictor, self._n_detect, nis, noise_cov=design.noise_cov)
+
+    # ------------------------------------------------------------------ the control law
+    def command(self, t):
+        self._now = t
+        if self.on_grid(t):
+            k = int(math.floor((t - self._t_service) / self.kind.dither_hold + 1e-9))
+            while self._level_k < k:  # the levels in sequence, one per hold (memory: the current level)
+                self._dc = float(self._gen.uniform(-1.0, 1.0)) * self.kind.dither * self.half_range
+                self._level_k += 1
+        return super().command(t)
+
+    def _law(self, y):
+        c = self.c_nominal
+        d = self._design
+        if d is not None and len(self._Y) >= d.order:
+            p = d.order
+            z = np.concatenate([np.asarray(self._Y[-p:])[::-1].ravel(), np.asarray(self._U[len(self._U) - p + 1:])[::-1]])
+            sv = float(self.w @ y)
+            if abs(sv) >= 1e-9:
+                c = min(max(self.c_nominal + float(self._K @ z) / sv, self.c_min), self.c_max)
+        return c + self._dc
+
+    def _sample(self, t, c_of):
+        if self.on_grid(t) and self._t_last is not None and self._t_last != t and self.is_on(self._t_last):
+            self._commit(t)  # the previous sample is final: a new instant has come
+        return super()._sample(t, c_of)
+
+    # ------------------------------------------------------------------ adaptation (at sample instants)
+    def _commit(self, t: float) -> None:
+        """Store the previous sample, watch the innovations, apply a finished job, launch the next one."""
+        y, u = self._Y[-1], self._U[-1]
+        self._ring.append(y, u)
+        self._since += 1
+        if self._monitor is not None and len(self._Y) > self._monitor.order:
+            p = self._monitor.order
+            nis = self._monitor.update(np.asarray(self._Y[-p - 1:-1]), np.asarray(self._U[-p - 1:-1]), y)
+            if nis > self.threshold:
+                self._event(t, "change", f"mean NIS {nis:.2f} over {self.kind.detect_window:g} s above "
+                                         f"{self.threshold:.2f} (mean {len(WATCHED)} under the model)")
+                self._withdraw(t, "innovations: the conditions the design was identified in no longer hold")
+                self._t_change, self._since = t, 0
+        if self._job is not None and t >= self._job[1] + self.kind.latency - 1e-9:
+            self._apply(t)
+        service = self._since * self.period
+        if self._job is None and service >= self.kind.min_data - 1e-9 and (
+                t - self._t_launch >= self.kind.refit_every - 1e-9 or self._t_launch < self._t_change):
+            self._launch(t)
+
+    def _withdraw(self, t: float, why: str) -> None:
+        if self._design is not None:
+            self._event(t, "withdraw", why)
+        self._design, self._monitor = None, None
+
+    def _launch(self, t: float) -> None:
+        n = min(self._since, len(self._ring))
+        ys, us = self._ring.arrays(n)
+        k = self.kind
+        args = dict(ys=ys, us=us, spec=self.spec, c_nominal=self.c_nominal, c_min=self.c_min, c_max=self.c_max,
+                    sensors=self._sensors, Q=k.Q, rho=k.rho, current=self._design)
+        self._job = (self._submit(args), t)
+        self._t_launch = t
+        self._event(t, "launch", f"re-identification on {n * self.period:g} s of samples ({self._worker_kind})")
+
+    def _submit(self, args):
+        mode = self.kind.worker
+        if mode == "inline":
+            self._worker_kind = "inline"
+            return _Inline(reidentify, args)
+        if self._pool is None and mode == "process":
+            try:
+                pickle.dumps(args)
+                import multiprocessing
+
+                self._pool = cf.ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"))
+                self._worker_kind = "process"
+            except Exception:  # noqa: BLE001 -- no process here (daemonic worker, unpicklable job): a thread
+                self._pool = None
+        if self._pool is None:
+            self._pool = cf.ThreadPoolExecutor(max_workers=1)
+            self._worker_kind = "thread"
+        try:
+            return self._pool.submit(reidentify, **args)
+        except Exception:  # noqa: BLE001 -- the process could not start: the thread does the job
+            self._shutdown()
+            self._pool = cf.ThreadPoolExecutor(max_workers=1)
+            self._worker_kind = "thread"
+            return self._pool.submit(reidentify, **args)
+
+    def _apply(self, t: float) -> None:
+        future, t_launch = self._job
+        self._job = None
+        try:
+            out: Outcome = future.result()
+        except Exception as exc:  # noqa: BLE001 -- a worker that died refuses, as a failed identification
+            out = Outcome(None, f"the worker failed: {type(exc).__name__}: {exc}", keep=self._design is not None)
+        if t_launch < self._t_change:
+            self._event(t, "refuse", f"launched at {t_launch - self._t_service:g} s, before the change: discarded")
+            return
+        if out.design is None:
+            self._event(t, "refuse", out.reason)
+            if not out.keep:
+                self._withdraw(t, "the gate refused it on the recent data")
+            return
+        d = out.design
+        ys, us = self._ring.arrays(min(self._since, len(self._ring)))
+        nis = window_nis(d.predictor, ys, us, d.noise_cov)[-self._n_detect:]
+        mean = float(np.mean(nis)) if nis.size else math.nan
+        if nis.size < self._n_detect or not mean <= self.threshold:
+            self._event(t, "refuse", f"order {d.order}, rho {d.rho:g} passed the gate but its mean NIS on the latest "
+                                     f"{self.kind.detect_window:g} s is {mean:.2f} (at most {self.threshold:.2f}): "
+                                     f"the conditions of its data no longer hold")
+            return
+        self._deploy(d, nis)
+        self._event(t, "swap", f"order {d.order}, rho {d.rho:g}, predicted ratio {d.predicted:.3f}, mean NIS "
+                               f"{mean:.2f} on the latest {self.kind.detect_window:g} s (identified in "
+                               f"{out.seconds:.1f} s of wall time)")
+
+    def _shutdown(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
+
+    def _teardown(self, *, failed: bool) -> None:
+        self._job = None
+        self._shutdown()
+        super()._teardown(failed=failed)
+
+
+_INITIAL = ("none", "training")
+_WORKERS = ("process", "thread", "inline")
+
+
+@register
+class AdaptiveLQ(ControllerKind):
+    """Clipped LQ on the output-only predictor re-identified in service from its own record (model-agnostic)."""
+
+    name = "adaptive_lq"
+    summary = ("clipped LQ re-identified in service from its running record, gated on recent data, with change "
+               "detection on the innovations (model-agnostic; no training run needed)")
+    initial: str = key("none", choices=_INITIAL, doc="'training': start from the training run's gated lq design")
+    window: float = key(1800.0, unit="s", doc="the running record kept (memory bound), > 0")
+    refit_every: float = key(600.0, unit="s", doc="re-identification interval, in (0, window]")
+    min_data: float = key(600.0, unit="s", doc="service (since the start or a change) before identifying, "
+                                               "in (0, window]")
+    dither: float = key(0.3, doc="dither amplitude, fraction of the damping half-range, in [0, 1]")
+    dither_hold: float = key(0.5, unit="s", doc="holding time of each dither level, > 0")
+    detect_window: float = key(60.0, unit="s", doc="innovations averaged for change detection, in (0, min_data]")
+    false_alarm: float = key(1e-6, doc="chi-square false-alarm probability per test, in (0, 0.5)")
+    latency: float = key(60.0, unit="s", doc="simulated time from a launch to the use of its result, >= 0")
+    worker: str = key("process", choices=_WORKERS, doc="where re-identifications run")
+    sample_dt: float = key(0.2, unit="s", doc="the predictor's sample interval (control interval), > 0")
+    min_order: int = key(18, doc="smallest predictor order, >= 1")
+    max_order: int = key(30, doc="largest predictor order, >= min_order")
+    gate: float = key(0.01, doc="predicted improvement over passive the gate requires, in [0, 1)")
+    Q: tuple[float, ...] = predictor_output_weights()
+    rho: float = key(0.003, doc="force weight as lq's (the gate tries 1, 3, 10, 30 times it), > 0")
+
+    def __post_init__(self):
+        def bad(k: str, expected: str) -> None:
+            raise ScenarioError(f"controllers.{self.label or self.name}.{k}: expected {expected}, got "
+                                f"{getattr(self, k)!r}")
+
+        for k in ("window", "refit_every", "min_data", "dither_hold", "detect_window", "sample_dt", "rho"):
+            v = getattr(self, k)
+            if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
+                bad(k, "a number > 0")
+        if self.refit_every > self.window:
+            bad("refit_every", f"at most window = {self.window:g} s")
+        if self.min_data > self.window:
+            bad("min_data", f"at most window = {self.window:g} s")
+        if self.detect_window > self.min_data:
+            bad("detect_window", f"at most min_data = {self.min_data:g} s")
+        if not (isinstance(self.dither, int | float) and 0.0 <= self.dither <= 1.0):
+            bad("dither", "a fraction in [0, 1]")
+        if not (isinstance(self.false_alarm, int | float) and 0.0 < self.false_alarm < 0.5):
+            bad("false_alarm", "a probability in (0, 0.5)")
+        if not (isinstance(self.latency, int | float) and math.isfinite(self.latency) and self.latency >= 0):
+            bad("latency", "a number >= 0 (s)")
+        if not (isinstance(self.gate, int | float) and 0.0 <= self.gate < 1.0):
+            bad("gate", "a fraction in [0, 1)")
+        if not (isinstance(self.min_order, int) and self.min_order >= 1):
+            bad("min_order", "an integer >= 1")
+        if not (isinstance(self.max_order, int) and self.max_order >= self.min_order):
+            bad("max_order", f"an integer >= min_order = {self.min_order}")
+
+    @property
+    def needs(self) -> tuple[type, ...]:  # type: ignore[override]
+        """The training run's predictor when the kind starts from it, else nothing."""
+        return (PredictorModel,) if self.initial == "training" else ()
+
+    @property
+    def control_dt(self) -> float:
+        return self.sample_dt
+
+    def training_spec(self):
+        """The :class:`scenarios.TrainingSpec` of the re-identifications (the window as its duration)."""
+        from ..scenario import TrainingSpec
+
+        return TrainingSpec(duration=self.window, sample_dt=self.sample_dt, min_order=self.min_order,
+                            max_order=self.max_order, gate=self.gate)
+
+    def _initial_design(self, ctx: BuildContext) -> tuple[Design | None, str]:
+        model = ctx.model(PredictorModel)
+        where = f"controllers.{self.label or self.name}.initial"
+        if model is None:
+            raise ScenarioError(f"{where}: 'training' needs the training run's predictor, which did not run")
+        if not math.isclose(model.predictor.dt, self.sample_dt):
+            raise ScenarioError(f"{where}: expected the training's sample_dt = {self.sample_dt:g} s, got "
+                                f"{model.predictor.dt:g} s")
+        lq = LQ(label="gate", Q=self.Q, rho=self.rho)
+        decision = model.default_decision if lq == LQ(label="gate") and model.default_decision else model.gate_lq(lq)
+        if decision.rho is None:
+            return None, decision.reason
+        K = np.asarray(lq.design(model, decision.rho, order=decision.order).K)[0]
+        score = float(np.mean(decision.ratios[(decision.order, decision.rho)]))
+        cov = cross_fitted_cov(model.halves[decision.order], model.y_record, model.u_record)
+        return Design(model.predictor_of(decision.order), K, decision.order, decision.rho, score, cov), decision.reason
+
+    def build(self, ctx: BuildContext) -> Built:
+        p = ctx.plant
+        initial, why = (None, "") if self.initial == "none" else self._initial_design(ctx)
+        comp = AdaptiveDamping("ctrl", sensors=ctx.sensors, c_nominal=p.c_nominal, c_min=p.c_min, c_max=p.c_max,
+                               spec=self.training_spec(), kind=self, rng=ctx.rng, initial=initial)
+        info = {"initial": self.initial, "nis_threshold": comp.threshold}
+        if self.initial == "training":
+            info["gate"] = why
+        return Built(comp, tuple(ctx.sensors), info=info)
