@@ -218,12 +218,17 @@ class Outcome:
         When the gate refused: whether the design in service still passes its check on the recent data.
     seconds : float
         Wall time of the job, s.
+    watch : (LinearPredictor, ndarray) or None
+        The identified model of the gate's order (its smallest candidate when it refused) and its
+        :func:`cross_fitted_cov`: whose innovations are watched while no design is deployed, so that a change
+        is detected also then (None when the identification failed).
     """
 
     design: Design | None
     reason: str
     keep: bool = False
     seconds: float = 0.0
+    watch: tuple | None = None
 
 
 def reidentify(ys: np.ndarray, us: np.ndarray, *, spec, c_nominal: float, c_min: float, c_max: float,
@@ -249,6 +254,7 @@ def reidentify(ys: np.ndarray, us: np.ndarray, *, spec, c_nominal: float, c_min:
     try:
         pm = predictor_model_from_samples(ys, us, spec=spec, c_nominal=c_nominal, c_min=c_min, c_max=c_max,
                                           sensors=tuple(sensors), log=lambda _m: None)
+        watch = (pm.predictor, cross_fitted_cov(pm.halves[pm.order], ys, us))
         kind = LQ(label="gate", Q=tuple(Q), rho=float(rho))
         decision = pm.default_decision if kind == LQ(label="gate") else pm.gate_lq(kind)
         if decision.rho is not None:
@@ -256,15 +262,17 @@ def reidentify(ys: np.ndarray, us: np.ndarray, *, spec, c_nominal: float, c_min:
             design = Design(pm.predictor_of(decision.order), K, decision.order, decision.rho,
                             float(np.mean(decision.ratios[(decision.order, decision.rho)])),
                             cross_fitted_cov(pm.halves[decision.order], ys, us))
-            return Outcome(design, decision.reason, seconds=time.perf_counter() - start)
+            return Outcome(design, decision.reason, seconds=time.perf_counter() - start, watch=watch)
         if current is None or not pm.informative[0]:
-            return Outcome(None, decision.reason, keep=current is not None, seconds=time.perf_counter() - start)
+            return Outcome(None, decision.reason, keep=current is not None, seconds=time.perf_counter() - start,
+                           watch=watch)
         evals = [m for q in sorted(pm.halves) for m in pm.halves[q]]
         r = float(np.mean(predicted_ratios(evals, [(current.order, current.K)], pm)[:, 0]))
         keep = r < 1.0 - pm.gate
         verdict = (f"the design in service (order {current.order}, rho {current.rho:g}) predicted {r:.3f} on the "
                    f"new half-models: {'kept' if keep else 'withdrawn'}")
-        return Outcome(None, f"{decision.reason}; {verdict}", keep=keep, seconds=time.perf_counter() - start)
+        return Outcome(None, f"{decision.reason}; {verdict}", keep=keep, seconds=time.perf_counter() - start,
+                       watch=watch)
     except Exception as exc:  # noqa: BLE001 -- a failed identification refuses, it does not stop the run
         return Outcome(None, f"identification failed: {type(exc).__name__}: {exc}", keep=current is not None,
                        seconds=time.perf_counter() - start)

@@ -148,7 +148,17 @@ class AdaptiveDamping(PredictorDamping):
     def _deploy(self, design: Design, nis) -> None:
         self._design = design
         self._K = np.asarray(design.K, dtype=float)
-        self._monitor = InnovationMonitor(design.predictor, self._n_detect, nis, noise_cov=design.noise_cov)
+        self._watch(design.predictor, design.noise_cov, nis)
+
+    def _watch(self, predictor, noise_cov, nis) -> None:
+        """Watch the innovations of ``predictor`` (the deployed design's, or the latest identified model's while
+        none is deployed), starting from the NIS values ``nis`` of the latest samples."""
+        self._monitor = InnovationMonitor(predictor, self._n_detect, nis, noise_cov=noise_cov)
+
+    def _recent_nis(self, predictor, noise_cov) -> np.ndarray:
+        """NIS of ``predictor`` on the latest ``detect_window`` samples since the last change (or fewer)."""
+        ys, us = self._ring.arrays(min(self._since, len(self._ring)))
+        return window_nis(predictor, ys, us, noise_cov)[-self._n_detect:]
 
     # ------------------------------------------------------------------ the control law
     def command(self, t):
@@ -164,12 +174,14 @@ class AdaptiveDamping(PredictorDamping):
         c = self.c_nominal
         d = self._design
         if d is not None and len(self._Y) >= d.order:
-            p = d.order
-            z = np.concatenate([np.asarray(self._Y[-p:])[::-1].ravel(), np.asarray(self._U[len(self._U) - p + 1:])[::-1]])
             sv = float(self.w @ y)
             if abs(sv) >= 1e-9:
-                c = min(max(self.c_nominal + float(self._K @ z) / sv, self.c_min), self.c_max)
+                c = min(max(self.c_nominal + float(self._K @ self._z(d.order)) / sv, self.c_min), self.c_max)
         return c + self._dc
+
+    def _z(self, p: int) -> np.ndarray:
+        """The companion state of order ``p`` (``predictor.state`` of the last p samples and p - 1 inputs)."""
+        return np.concatenate([np.asarray(self._Y[-p:])[::-1].ravel(), np.asarray(self._U[len(self._U) - p + 1:])[::-1]])
 
     def _sample(self, t, c_of):
         if self.on_grid(t) and self._t_last is not None and self._t_last != t and self.is_on(self._t_last):
@@ -186,9 +198,11 @@ class AdaptiveDamping(PredictorDamping):
             p = self._monitor.order
             nis = self._monitor.update(np.asarray(self._Y[-p - 1:-1]), np.asarray(self._U[-p - 1:-1]), y)
             if nis > self.threshold:
-                self._event(t, "change", f"mean NIS {nis:.2f} over {self.kind.detect_window:g} s above "
-                                         f"{self.threshold:.2f} (mean {len(WATCHED)} under the model)")
+                whose = "deployed" if self._design is not None else "latest identified"
+                self._event(t, "change", f"mean NIS {nis:.2f} of the {whose} model over {self.kind.detect_window:g} "
+                                         f"s above {self.threshold:.2f} (mean {len(WATCHED)} under the model)")
                 self._withdraw(t, "innovations: the conditions the design was identified in no longer hold")
+                self._monitor = None
                 self._t_change, self._since = t, 0
         if self._job is not None and t >= self._job[1] + self.kind.latency - 1e-9:
             self._apply(t)
@@ -200,7 +214,7 @@ class AdaptiveDamping(PredictorDamping):
     def _withdraw(self, t: float, why: str) -> None:
         if self._design is not None:
             self._event(t, "withdraw", why)
-        self._design, self._monitor = None, None
+        self._design = None
 
     def _launch(self, t: float) -> None:
         n = min(self._since, len(self._ring))
@@ -251,15 +265,18 @@ class AdaptiveDamping(PredictorDamping):
             self._event(t, "refuse", out.reason)
             if not out.keep:
                 self._withdraw(t, "the gate refused it on the recent data")
+            if self._design is None and out.watch is not None:
+                self._watch(*out.watch, self._recent_nis(*out.watch))
             return
         d = out.design
-        ys, us = self._ring.arrays(min(self._since, len(self._ring)))
-        nis = window_nis(d.predictor, ys, us, d.noise_cov)[-self._n_detect:]
+        nis = self._recent_nis(d.predictor, d.noise_cov)
         mean = float(np.mean(nis)) if nis.size else math.nan
         if nis.size < self._n_detect or not mean <= self.threshold:
             self._event(t, "refuse", f"order {d.order}, rho {d.rho:g} passed the gate but its mean NIS on the latest "
                                      f"{self.kind.detect_window:g} s is {mean:.2f} (at most {self.threshold:.2f}): "
                                      f"the conditions of its data no longer hold")
+            if self._design is None:
+                self._watch(d.predictor, d.noise_cov, nis)
             return
         self._deploy(d, nis)
         self._event(t, "swap", f"order {d.order}, rho {d.rho:g}, predicted ratio {d.predicted:.3f}, mean NIS "

@@ -1,0 +1,198 @@
+"""The ``adaptive_lq`` kind (scenarios.controllers.adaptive, scenarios.adaptation) on the cheap numpy plant in
+the master (tests/numpy_loop_testlib.py): the first 10 modes and the TMD at a 0.05 s master step, the
+across-wind load whose mean speed steps from 22 to 31 m/s mid-run (the shedding peak moves from 0.6 to 1.1
+f1 and the load's RMS doubles), and small windows and orders so that a run of minutes takes seconds.
+"""
+
+import numpy as np
+import pytest
+from numpy_loop_testlib import NOISE, SENSORS, NumpyPlant
+
+import structures as st
+from fmu import Master
+from scenarios.adaptation import SampleRing, nis_threshold, window_nis
+from scenarios.controllers import BuildContext, Sensors, parse_controller
+from scenarios.errors import ScenarioError
+from scenarios.loads import BuildingGeometry, parse_load
+
+DT = 0.05  # master step, s (4 per predictor sample of 0.2 s)
+ON = 20.0  # switch-on, s
+CHANGE = 300.0  # the load's step from 22 to 31 m/s, s of simulated time (280 s of service)
+# order 8 and windows of minutes: the identifications take 0.2-0.5 s; a false-alarm probability far below
+# the default's, because the innovations of an order-8 model of 200 s are not white (docs/decisions.md)
+SMALL = {"kind": "adaptive_lq", "label": "ad", "window": 300.0, "refit_every": 100.0, "min_data": 200.0,
+         "min_order": 8, "max_order": 8, "detect_window": 30.0, "latency": 10.0, "worker": "inline",
+         "false_alarm": 1e-12}
+
+
+@pytest.fixture(scope="module")
+def disc():
+    return st.benchmark76.with_tmd().plant(modes=10).discretize(DT)
+
+
+def _force(seconds, speeds, seed):
+    geo, g = BuildingGeometry.benchmark76(), np.random.default_rng(seed)
+    parts = [parse_load({"kind": "across_wind", "lift_coefficient": 0.04, "mean_speed": u}).generate(
+        geo, duration=seconds + 1, dt=DT, rng=g).force for u in speeds]
+    if len(parts) == 1:
+        return parts[0]
+    return np.concatenate([parts[0][:int(round(CHANGE / DT))], parts[1]])
+
+
+def _run(disc, table, *, seconds, speeds=(22.0, 31.0), seed=1, rng_seed=5):
+    """The controller of ``table`` from t = 0 (switch-on at ON) under the load of ``speeds``; returns the
+    component and the recorded x_76 (m) and damping (N s/m) at every master step."""
+    p = disc.plant
+    kind = parse_controller(1, table, n_sensors=4)
+    built = kind.build(BuildContext(plant=p, sensors=SENSORS, noise_std=(NOISE,) * 4, dt=DT,
+                                    rng=np.random.default_rng(rng_seed)))
+    m = Master(step=DT, scheme="jacobi")
+    m.add(NumpyPlant("plant", disc, _force(seconds, speeds, seed), x0=np.zeros(p.n_states), t0=0.0))
+    comp = m.add(built.component)
+    comp.switch_on(ON, p.c_nominal)
+    m.add(Sensors("sensors", 4, noise_std=NOISE, seed=3))
+    for i, s in enumerate(SENSORS, start=1):
+        m.connect(f"plant.{s}", f"sensors.x[{i}]")
+    for port in built.ports:
+        m.connect(f"sensors.y[{SENSORS.index(port) + 1}]", f"ctrl.{port}")
+    m.connect("ctrl.c_cmd", "plant.c_cmd")
+    rec = m.run(start_time=0.0, stop_time=seconds, record=["plant.x_76", "plant.damping"], every=DT)
+    return comp, rec
+
+
+@pytest.fixture(scope="module")
+def changing(disc):
+    return _run(disc, SMALL, seconds=600.0)
+
+
+def _times(comp, what):
+    return [t for t, w, _d in comp.events if w == what]
+
+
+def test_the_change_is_detected_and_a_new_design_swapped_in_only_after_its_gate(changing):
+    comp, _rec = changing
+    service_change = CHANGE - ON
+    changes = _times(comp, "change")
+    assert changes and all(t >= service_change for t in changes), comp.events  # no false alarm before it
+    # detected within a detection window of the step (measured: 1.4 s; the window's mean rises at once, the
+    # load's RMS doubles)
+    assert changes[0] <= service_change + SMALL["detect_window"], comp.events
+    # every swap is the result of a launch `latency` earlier whose gate passed; after the change, the next
+    # swap waits for min_data of post-change data
+    launches = _times(comp, "launch")
+    for t in _times(comp, "swap"):
+        assert any(abs(t - (t0 + SMALL["latency"])) < 0.2 + 1e-9 for t0 in launches), (t, comp.events)
+    after = [t for t in _times(comp, "swap") if t > changes[0]]
+    assert after and after[0] >= changes[0] + SMALL["min_data"] + SMALL["latency"], comp.events
+    swaps = [d for _t, w, d in comp.events if w == "swap"]
+    assert all("predicted ratio" in d for d in swaps)
+
+
+def test_nothing_is_deployed_before_min_data(changing, disc):
+    comp, rec = changing
+    first = min(_times(comp, "swap"))
+    assert first >= SMALL["min_data"], comp.events
+    p = disc.plant
+    half = 0.5 * (p.c_max - p.c_min)
+    t = rec.time - ON
+    before = rec["plant.damping"][(t >= 0) & (t < SMALL["min_data"])]
+    # passive + dither only: within the dither's bound of c_nominal (0.3 of the half-range, the default)
+    assert np.all(np.abs(before - p.c_nominal) <= 0.3 * half * (1 + 1e-12))
+
+
+def test_the_ring_keeps_the_window_only(changing):
+    comp, _rec = changing
+    assert len(comp._ring) == comp._ring.capacity == round(SMALL["window"] / 0.2)
+    r = SampleRing(3, 2)
+    for k in range(5):
+        r.append(np.array([k, -k]), 10.0 * k)
+    ys, us = r.arrays()
+    np.testing.assert_array_equal(ys[:, 0], [2, 3, 4])
+    np.testing.assert_array_equal(us[:, 0], [20, 30, 40])
+    assert r.arrays(2)[0][0, 0] == 3
+
+
+def test_the_law_state_is_the_predictors_companion_state(changing):
+    comp, _rec = changing
+    d = comp._design if comp._design is not None else None
+    p = 8
+    z = comp._z(p)
+    if d is None:  # the state of order 8 from the same history
+        pred_state = np.concatenate([np.asarray(comp._Y[-p:])[::-1].ravel(), np.asarray(comp._U[-p + 1:])[::-1]])
+    else:
+        pred_state = d.predictor.state(np.asarray(comp._Y[-p:]), np.asarray(comp._U[-p + 1:])[:, None])
+    np.testing.assert_array_equal(z, pred_state)
+
+
+def test_the_dither_stays_within_its_bound(disc):
+    table = {**SMALL, "min_data": 300.0, "window": 300.0, "refit_every": 300.0, "dither": 0.5}
+    comp, rec = _run(disc, table, seconds=150.0, speeds=(26.8,))
+    assert comp.events == []  # no identification: passive + dither throughout
+    p = disc.plant
+    dc = rec["plant.damping"][rec.time >= ON] - p.c_nominal
+    bound = 0.5 * 0.5 * (p.c_max - p.c_min)
+    assert np.max(np.abs(dc)) <= bound * (1 + 1e-12)
+    # and it uses its range: 260 levels uniform in +-bound reach beyond 0.9 of it (probability 1 - 0.9^260)
+    assert np.max(dc) > 0.9 * bound and np.min(dc) < -0.9 * bound
+    # held dither_hold = 0.5 s: at most one level per 10 master steps
+    assert np.count_nonzero(np.diff(dc)) <= dc.size / 10 + 1
+
+
+def test_worker_and_inline_give_identical_commands(disc, changing):
+    ci, ri = changing
+    cp, rp = _run(disc, {**SMALL, "worker": "process"}, seconds=600.0)
+    assert _times(ci, "swap"), ci.events  # something was deployed, so the commands depend on the worker's result
+    np.testing.assert_array_equal(ri["plant.damping"], rp["plant.damping"])
+    assert [e[:2] for e in ci.events] == [e[:2] for e in cp.events]
+    assert any("(process)" in d for _t, w, d in cp.events if w == "launch")
+    assert cp._pool is None  # shut down at the end of the run
+
+
+def test_two_runs_with_the_same_seed_are_identical(disc):
+    # the adaptation's runs with the same seeds are compared by the worker test (inline and process); here the
+    # dither's stream: a second run (of the same table, a new build) restarts it
+    table = {**SMALL, "min_data": 300.0, "window": 300.0, "refit_every": 300.0}
+    (c1, r1), (c2, r2) = (_run(disc, table, seconds=100.0, speeds=(26.8,)) for _ in range(2))
+    np.testing.assert_array_equal(r1["plant.damping"], r2["plant.damping"])
+    _c3, r3 = _run(disc, table, seconds=100.0, speeds=(26.8,), rng_seed=6)
+    assert not np.array_equal(r1["plant.damping"], r3["plant.damping"])  # the seed does set the dither
+
+
+def test_the_threshold_is_the_chi_square_quantile():
+    # the mean of n chi-square(2) values is chi-square(2 n) / n: mean 2, std sqrt(4 / n)
+    thr = nis_threshold(2, 150, 1e-6)
+    assert 2.0 + 4.0 * np.sqrt(4 / 150) < thr < 2.0 + 7.0 * np.sqrt(4 / 150)
+    g = np.random.default_rng(0)
+    means = g.chisquare(2, size=(20000, 150)).mean(axis=1)
+    assert np.mean(means > nis_threshold(2, 150, 0.01)) == pytest.approx(0.01, abs=0.003)  # 3 binomial std
+
+
+def test_window_nis_of_the_true_model_has_mean_two():
+    from masmpc.varx import LinearPredictor
+
+    g = np.random.default_rng(1)
+    A = np.array([[[0.5, 0.1, 0, 0], [0, 0.3, 0, 0], [0, 0, 0.2, 0], [0, 0, 0, 0.1]]])
+    B = np.array([[[1.0], [0.0], [2.0], [0.5]]])
+    S = np.diag([1.0, 2.0, 0.5, 3.0])
+    pred = LinearPredictor(A=A, B=B, noise_cov=S, dt=0.2)
+    n = 20000
+    us = g.standard_normal((n, 1))
+    ys = np.zeros((n, 4))
+    e = g.standard_normal((n, 4)) * np.sqrt(np.diag(S))
+    for k in range(1, n):
+        ys[k] = A[0] @ ys[k - 1] + B[0] @ us[k - 1] + e[k]
+    nis = window_nis(pred, ys, us)
+    assert nis.mean() == pytest.approx(2.0, abs=0.06)  # 2 outputs watched; std of the mean 2 / sqrt(n) = 0.014
+
+
+@pytest.mark.parametrize(("key", "value", "expected"), [
+    ("window", -1.0, "controllers.ad.window: expected a number > 0"),
+    ("refit_every", 400.0, "controllers.ad.refit_every: expected at most window = 300 s"),
+    ("dither", 1.5, "controllers.ad.dither: expected a fraction in [0, 1]"),
+    ("dither", -0.1, "controllers.ad.dither: expected a fraction in [0, 1]"),
+])
+def test_bad_keys_are_named(key, value, expected):
+    with pytest.raises(ScenarioError) as err:
+        parse_controller(1, {**SMALL, key: value}, n_sensors=4)
+    msg = str(err.value)
+    assert msg.startswith(expected) and "\n" not in msg and repr(value) in msg
