@@ -79,12 +79,20 @@ class SampleRing:
         return self._y[idx].copy(), self._u[idx][:, None].copy()
 
 
-def nis_threshold(ny: int, n: int, false_alarm: float) -> float:
+def nis_threshold(ny: int, n: int, false_alarm: float, *, reference: int | None = None) -> float:
     """The bound on the mean of ``n`` NIS values of ``ny`` watched outputs exceeded with probability
-    ``false_alarm`` under the model: the ``1 - false_alarm`` quantile of chi-square(n ny), over n."""
-    from scipy.stats import chi2
+    ``false_alarm`` under unchanged conditions.
 
-    return float(chi2.isf(float(false_alarm), int(n) * int(ny))) / int(n)
+    With a known covariance (``reference`` None) the mean is chi-square(n ny) / n: the ``1 - false_alarm``
+    quantile of that. With the covariance estimated from ``reference`` samples
+    (:class:`InnovationMonitor`) the mean over ``ny`` is about F(n ny, reference ny): ``ny`` times that
+    quantile (both: white errors of a stationary regime).
+    """
+    from scipy.stats import chi2, f
+
+    if reference is None:
+        return float(chi2.isf(float(false_alarm), int(n) * int(ny))) / int(n)
+    return int(ny) * float(f.isf(float(false_alarm), int(n) * int(ny), int(reference) * int(ny)))
 
 
 def _one_step(predictor, noise_cov=None):
@@ -95,8 +103,13 @@ def _one_step(predictor, noise_cov=None):
     A, B = np.asarray(predictor.A), np.asarray(predictor.B)
     p, ny, nu = A.shape[0], A.shape[1], B.shape[2]
     S = np.asarray(predictor.noise_cov if noise_cov is None else noise_cov)[np.ix_(_W, _W)]
-    inv = np.linalg.pinv(S + 1e-12 * np.trace(S) / len(WATCHED) * np.eye(len(WATCHED)))
-    return A.transpose(1, 0, 2).reshape(ny, p * ny), B.transpose(1, 0, 2).reshape(ny, p * nu), inv
+    return A.transpose(1, 0, 2).reshape(ny, p * ny), B.transpose(1, 0, 2).reshape(ny, p * nu), _inverse(S)
+
+
+def _inverse(S: np.ndarray) -> np.ndarray:
+    """The inverse of a covariance (m, m), regularised by 1e-12 of its mean variance."""
+    m = S.shape[0]
+    return np.linalg.pinv(S + 1e-12 * np.trace(S) / m * np.eye(m))
 
 
 def one_step_errors(predictor, ys: np.ndarray, us: np.ndarray) -> np.ndarray:
@@ -130,28 +143,39 @@ def cross_fitted_cov(halves, ys: np.ndarray, us: np.ndarray) -> np.ndarray:
 
 
 class InnovationMonitor:
-    """The running mean of the deployed model's NIS over the last ``n`` samples.
+    """The running mean of a model's NIS over the last ``n`` samples, against its own reference window.
+
+    The watched errors of the first ``reference`` samples after the model was put on watch (deployed, or
+    identified while none is) give their covariance ``Sigma_ref``: the regime the model works in (a
+    deployed design's own closed loop, whose errors are larger than the open-loop data's it was fitted on,
+    see ``docs/decisions.md``). From then on each sample's ``NIS_k = e_k' Sigma_ref^-1 e_k`` enters the
+    running mean (the reference samples' own values first, so the mean is defined at once); under
+    unchanged conditions its mean over ``n`` samples over ``m`` is distributed about as F(m n, m reference)
+    (:func:`nis_threshold`).
 
     Parameters
     ----------
     predictor : masmpc.varx.LinearPredictor
-        The deployed model (order p, ny outputs, one input).
+        The watched model (order p, ny outputs, one input).
     n : int
         Samples averaged.
-    initial : ndarray, optional
-        NIS values of the latest samples before now (e.g. the candidate check's, :func:`window_nis`): the
-        average is defined from the start when they fill the window.
-    noise_cov : ndarray, shape (ny, ny), optional
-        The covariance the errors are normalised by (default the predictor's innovation covariance).
+    reference : int
+        Samples of the reference window.
     """
 
-    def __init__(self, predictor, n: int, initial=None, *, noise_cov=None):
+    def __init__(self, predictor, n: int, *, reference: int):
         self.order = int(predictor.order)
-        self._Af, self._Bf, self._inv = _one_step(predictor, noise_cov)
+        self._Af, self._Bf, _inv = _one_step(predictor)
+        self._ref = np.zeros((int(reference), len(WATCHED)))
+        self._n_ref = 0
+        self._inv = None
         self._vals = np.zeros(int(n))
         self._next, self._count, self._sum = 0, 0, 0.0
-        for v in ([] if initial is None else np.asarray(initial, dtype=float)[-int(n):]):
-            self._push(float(v))
+
+    @property
+    def calibrated(self) -> bool:
+        """Whether the reference window is complete (the mean is tested from then on)."""
+        return self._inv is not None
 
     def _push(self, v: float) -> None:
         self._sum += v - self._vals[self._next]
@@ -160,9 +184,17 @@ class InnovationMonitor:
         self._count = min(self._count + 1, self._vals.size)
 
     def update(self, y_past: np.ndarray, u_past: np.ndarray, y: np.ndarray) -> float:
-        """Add the NIS of sample ``y`` (ny,) predicted from ``y_past`` (p, ny) and ``u_past`` (p,) (oldest
-        first, ending at the previous sample); returns the running mean (NaN until ``n`` values exist)."""
+        """Add the sample ``y`` (ny,) predicted from ``y_past`` (p, ny) and ``u_past`` (p,) (oldest first,
+        ending at the previous sample); returns the running mean NIS (NaN until it is defined)."""
         e = (y - self._Af @ y_past[::-1].ravel() - self._Bf @ u_past[::-1])[_W]
+        if self._inv is None:
+            self._ref[self._n_ref] = e
+            self._n_ref += 1
+            if self._n_ref == self._ref.shape[0]:
+                self._inv = _inverse(self._ref.T @ self._ref / self._n_ref)
+                for v in np.einsum("ka,ab,kb->k", self._ref, self._inv, self._ref)[-self._vals.size:]:
+                    self._push(float(v))
+            return self.mean
         self._push(float(e @ self._inv @ e))
         return self.mean
 

@@ -4,13 +4,15 @@ across-wind load whose mean speed steps from 22 to 31 m/s mid-run (the shedding 
 f1 and the load's RMS doubles), and small windows and orders so that a run of minutes takes seconds.
 """
 
+import pickle
+
 import numpy as np
 import pytest
 from numpy_loop_testlib import NOISE, SENSORS, NumpyPlant
 
 import structures as st
 from fmu import Master
-from scenarios.adaptation import SampleRing, nis_threshold, window_nis
+from scenarios.adaptation import Outcome, SampleRing, nis_threshold, window_nis
 from scenarios.controllers import BuildContext, Sensors, parse_controller
 from scenarios.errors import ScenarioError
 from scenarios.loads import BuildingGeometry, parse_load
@@ -138,14 +140,22 @@ def test_the_dither_stays_within_its_bound(disc):
     assert np.count_nonzero(np.diff(dc)) <= dc.size / 10 + 1
 
 
-def test_worker_and_inline_give_identical_commands(disc, changing):
-    ci, ri = changing
-    cp, rp = _run(disc, {**SMALL, "worker": "process"}, seconds=600.0)
+def test_worker_and_inline_give_identical_commands(disc):
+    # 140 s of service under an unchanged load: a launch at 100 s whose design is swapped in at 110 s. The
+    # worker here is the thread (the process worker runs the same function on pickled arguments: its start
+    # costs seconds, so its run is the bench's, bench/bench_adaptive.py); the pickling is checked below
+    table = {**SMALL, "min_data": 100.0}
+    (ci, ri), (cw, rw) = (_run(disc, {**table, "worker": w}, seconds=ON + 140.0, speeds=(26.8,), seed=6)
+                          for w in ("inline", "thread"))
     assert _times(ci, "swap"), ci.events  # something was deployed, so the commands depend on the worker's result
-    np.testing.assert_array_equal(ri["plant.damping"], rp["plant.damping"])
-    assert [e[:2] for e in ci.events] == [e[:2] for e in cp.events]
-    assert any("(process)" in d for _t, w, d in cp.events if w == "launch")
-    assert cp._pool is None  # shut down at the end of the run
+    np.testing.assert_array_equal(ri["plant.damping"], rw["plant.damping"])
+    assert [e[:2] for e in ci.events] == [e[:2] for e in cw.events]
+    assert any("(thread)" in d for _t, w, d in cw.events if w == "launch")
+    assert cw._pool is None  # shut down at the end of the run
+    d = ci._design
+    back = pickle.loads(pickle.dumps(Outcome(d, "r", watch=(d.predictor, d.noise_cov))))
+    np.testing.assert_array_equal(back.design.K, d.K)
+    np.testing.assert_array_equal(back.design.predictor.A, d.predictor.A)
 
 
 def test_two_runs_with_the_same_seed_are_identical(disc):
@@ -158,31 +168,55 @@ def test_two_runs_with_the_same_seed_are_identical(disc):
     assert not np.array_equal(r1["plant.damping"], r3["plant.damping"])  # the seed does set the dither
 
 
-def test_the_threshold_is_the_chi_square_quantile():
+def test_the_thresholds_are_the_chi_square_and_f_quantiles():
     # the mean of n chi-square(2) values is chi-square(2 n) / n: mean 2, std sqrt(4 / n)
     thr = nis_threshold(2, 150, 1e-6)
     assert 2.0 + 4.0 * np.sqrt(4 / 150) < thr < 2.0 + 7.0 * np.sqrt(4 / 150)
     g = np.random.default_rng(0)
     means = g.chisquare(2, size=(20000, 150)).mean(axis=1)
     assert np.mean(means > nis_threshold(2, 150, 0.01)) == pytest.approx(0.01, abs=0.003)  # 3 binomial std
+    # against an estimated covariance the bound is wider: the reference's own scatter adds to the test's
+    assert nis_threshold(2, 150, 1e-6, reference=150) > thr
+    assert nis_threshold(2, 150, 1e-6, reference=10**7) == pytest.approx(thr, rel=1e-3)
 
 
-def test_window_nis_of_the_true_model_has_mean_two():
+def _var1(n, scale_after=None, seed=1):
+    """A VARX(1) of 4 outputs and its true predictor; the innovations' std times ``scale_after`` from n/2."""
     from masmpc.varx import LinearPredictor
 
-    g = np.random.default_rng(1)
+    g = np.random.default_rng(seed)
     A = np.array([[[0.5, 0.1, 0, 0], [0, 0.3, 0, 0], [0, 0, 0.2, 0], [0, 0, 0, 0.1]]])
     B = np.array([[[1.0], [0.0], [2.0], [0.5]]])
     S = np.diag([1.0, 2.0, 0.5, 3.0])
-    pred = LinearPredictor(A=A, B=B, noise_cov=S, dt=0.2)
-    n = 20000
     us = g.standard_normal((n, 1))
-    ys = np.zeros((n, 4))
     e = g.standard_normal((n, 4)) * np.sqrt(np.diag(S))
+    if scale_after is not None:
+        e[n // 2:] *= scale_after
+    ys = np.zeros((n, 4))
     for k in range(1, n):
         ys[k] = A[0] @ ys[k - 1] + B[0] @ us[k - 1] + e[k]
+    return LinearPredictor(A=A, B=B, noise_cov=S, dt=0.2), ys, us
+
+
+def test_window_nis_of_the_true_model_has_mean_two():
+    pred, ys, us = _var1(20000)
     nis = window_nis(pred, ys, us)
     assert nis.mean() == pytest.approx(2.0, abs=0.06)  # 2 outputs watched; std of the mean 2 / sqrt(n) = 0.014
+
+
+def test_the_monitor_calibrates_on_its_reference_and_sees_a_step():
+    from scenarios.adaptation import InnovationMonitor
+
+    n = 150
+    thr = nis_threshold(2, n, 1e-6, reference=n)
+    for scale, alarm in ((None, False), (1.5, True)):  # unchanged; the innovations' std x 1.5 from sample 1000
+        pred, ys, us = _var1(2000, scale_after=scale)
+        mon = InnovationMonitor(pred, n, reference=n)
+        means = [mon.update(ys[k - 1:k], us[k - 1:k, 0], ys[k]) for k in range(1, 2000)]
+        assert np.isnan(means[n - 2]) and not np.isnan(means[n - 1])  # defined once the reference is complete
+        hits = [k for k, m in enumerate(means, start=1) if m > thr]
+        # a step of 1.5 in std is 2.25 in NIS (mean 4.5 against the bound's 3.1): seen within n samples
+        assert (bool(hits) and 1000 <= hits[0] <= 1000 + n) if alarm else not hits, hits[:3]
 
 
 @pytest.mark.parametrize(("key", "value", "expected"), [
@@ -196,3 +230,36 @@ def test_bad_keys_are_named(key, value, expected):
         parse_controller(1, {**SMALL, key: value}, n_sensors=4)
     msg = str(err.value)
     assert msg.startswith(expected) and "\n" not in msg and repr(value) in msg
+
+
+def test_no_training_run_unless_initial_is_training():
+    from predictive_testlib import ACROSS, scenario
+
+    assert scenario(ACROSS, 1, [{"kind": "adaptive_lq"}]).needs == ()
+    assert scenario(ACROSS, 1, [{"kind": "adaptive_lq", "initial": "training"}]).needs == ("predictor",)
+
+
+def test_initial_training_deploys_the_training_runs_gated_design():
+    from numpy_loop_testlib import DT as TRAIN_DT
+    from numpy_loop_testlib import training_record
+
+    from scenarios.scenario import TrainingSpec
+    from scenarios.training import train_predictor
+
+    spec = TrainingSpec(duration=300.0, sample_dt=0.2, min_order=8, max_order=8)
+    disc = st.benchmark76.with_tmd().plant(modes=10).discretize(TRAIN_DT)  # the testlib's training step
+    g = np.random.default_rng(4)
+    kind_load = parse_load({"kind": "across_wind", "lift_coefficient": 0.04})
+    y, c = training_record(disc, kind_load, g, warmup=20.0, duration=spec.duration, hold=spec.probe_hold)
+    pm = train_predictor(y, c, dt=TRAIN_DT, spec=spec, plant=disc.plant, sensors=SENSORS, rng=0, log=lambda _m: None)
+    kind = parse_controller(1, {**SMALL, "initial": "training"}, n_sensors=4)
+    built = kind.build(BuildContext(plant=disc.plant, sensors=SENSORS, noise_std=(NOISE,) * 4, dt=DT,
+                                    models={"predictor": pm}, rng=np.random.default_rng(0)))
+    comp = built.component
+    comp.reset(0.0)
+    assert built.info["gate"] == pm.reason
+    assert pm.deploy  # this draw's gate passes (else the test shows nothing)
+    assert comp._design is not None
+    assert comp._design.order == pm.default_decision.order and comp._monitor is not None
+    with pytest.raises(ScenarioError, match=r"controllers\.ad\.initial: 'training' needs"):
+        kind.build(BuildContext(plant=disc.plant, sensors=SENSORS, noise_std=(NOISE,) * 4, dt=DT))

@@ -114,7 +114,9 @@ class AdaptiveDamping(PredictorDamping):
                          sv_weights=SV_WEIGHTS)
         self.half_range = 0.5 * (self.c_max - self.c_min)
         self._n_detect = max(1, int(round(kind.detect_window / self.period)))
-        self.threshold = nis_threshold(len(WATCHED), self._n_detect, kind.false_alarm)
+        m = len(WATCHED)
+        self.threshold = nis_threshold(m, self._n_detect, kind.false_alarm, reference=self._n_detect)
+        self.check_threshold = nis_threshold(m, self._n_detect, kind.false_alarm)
         self._pool = None
         self.events: list[tuple[float, str, str]] = []
 
@@ -135,7 +137,7 @@ class AdaptiveDamping(PredictorDamping):
         self._now = t
         self.events = []
         if self.initial is not None:
-            self._deploy(self.initial, None)
+            self._deploy(self.initial)
 
     @property
     def _t_service(self) -> float:
@@ -145,15 +147,15 @@ class AdaptiveDamping(PredictorDamping):
     def _event(self, t: float, what: str, detail: str) -> None:
         self.events.append((round(t - self._t_service, 6), what, detail))
 
-    def _deploy(self, design: Design, nis) -> None:
+    def _deploy(self, design: Design) -> None:
         self._design = design
         self._K = np.asarray(design.K, dtype=float)
-        self._watch(design.predictor, design.noise_cov, nis)
+        self._watch(design.predictor)
 
-    def _watch(self, predictor, noise_cov, nis) -> None:
+    def _watch(self, predictor, _noise_cov=None) -> None:
         """Watch the innovations of ``predictor`` (the deployed design's, or the latest identified model's while
-        none is deployed), starting from the NIS values ``nis`` of the latest samples."""
-        self._monitor = InnovationMonitor(predictor, self._n_detect, nis, noise_cov=noise_cov)
+        none is deployed) against its first ``detect_window`` from now (:class:`InnovationMonitor`)."""
+        self._monitor = InnovationMonitor(predictor, self._n_detect, reference=self._n_detect)
 
     def _recent_nis(self, predictor, noise_cov) -> np.ndarray:
         """NIS of ``predictor`` on the latest ``detect_window`` samples since the last change (or fewer)."""
@@ -266,19 +268,19 @@ class AdaptiveDamping(PredictorDamping):
             if not out.keep:
                 self._withdraw(t, "the gate refused it on the recent data")
             if self._design is None and out.watch is not None:
-                self._watch(*out.watch, self._recent_nis(*out.watch))
+                self._watch(*out.watch)
             return
         d = out.design
         nis = self._recent_nis(d.predictor, d.noise_cov)
         mean = float(np.mean(nis)) if nis.size else math.nan
-        if nis.size < self._n_detect or not mean <= self.threshold:
+        if nis.size < self._n_detect or not mean <= self.check_threshold:
             self._event(t, "refuse", f"order {d.order}, rho {d.rho:g} passed the gate but its mean NIS on the latest "
-                                     f"{self.kind.detect_window:g} s is {mean:.2f} (at most {self.threshold:.2f}): "
+                                     f"{self.kind.detect_window:g} s is {mean:.2f} (at most {self.check_threshold:.2f}): "
                                      f"the conditions of its data no longer hold")
             if self._design is None:
-                self._watch(d.predictor, d.noise_cov, nis)
+                self._watch(d.predictor)
             return
-        self._deploy(d, nis)
+        self._deploy(d)
         self._event(t, "swap", f"order {d.order}, rho {d.rho:g}, predicted ratio {d.predicted:.3f}, mean NIS "
                                f"{mean:.2f} on the latest {self.kind.detect_window:g} s (identified in "
                                f"{out.seconds:.1f} s of wall time)")
