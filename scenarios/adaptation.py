@@ -4,24 +4,27 @@
 * :class:`SampleRing`: the predictor's samples of the last ``window`` seconds (outputs and known input, as
   :func:`scenarios.training.predictor_data` makes them), a fixed-size ring: memory bounded by the window,
   not by the length of the service;
-* :class:`InnovationMonitor`: the deployed model's one-step prediction errors ``e_k = y_k - E[y_k | past]``
-  of the :data:`WATCHED` outputs (the floor's), normalised ``NIS_k = e_k' Sigma^-1 e_k`` (``Sigma`` their
-  innovation covariance, :func:`cross_fitted_cov`: under the model NIS_k is chi-square with ``m = 2``
-  degrees of freedom, mean ``m``) and averaged over the last ``n`` samples;
-  :func:`nis_threshold` is the chi-square bound on that average, :func:`window_nis` the same errors over a
-  block of samples (the check of a candidate model on the latest data);
+* :class:`InnovationMonitor`: a model's one-step prediction errors ``e_k = y_k - E[y_k | past]`` of the
+  :data:`WATCHED` outputs (the floor's), normalised ``NIS_k = e_k' Sigma^-1 e_k`` by the covariance
+  ``Sigma`` of its own errors over a reference window (its first ``detect_window`` on watch) and averaged
+  over the last ``n`` samples; :func:`nis_threshold` is the bound on that average (chi-square: F against
+  an estimated covariance);
+* :func:`window_nis` and :func:`cross_fitted_cov`: the same errors over a block of samples, normalised by
+  the model's out-of-sample covariance (its half-record models' errors on the other half): the check of a
+  candidate model on the latest data before it is swapped in;
 * :func:`reidentify`: the job run off the control path (a worker process): the gated
   :class:`scenarios.predictor_model.PredictorModel` from a copy of the ring
   (:func:`scenarios.training.predictor_model_from_samples`: fits, halves, input check, quality gate on the
   halves of the window), the LQ design of the gate's choice (:class:`Design`), and when the gate refuses, the
   verdict on the design in service (:class:`Outcome`).
 
-The false-alarm rate of the threshold: the average of ``n`` independent chi-square(m) values is
-chi-square(n m) / n, so ``nis_threshold(m, n, alpha)`` is exceeded with probability ``alpha`` per test
-under the model; the running average is tested at every sample, and by the union bound the alarms per
-hour of service under an unchanged load and building are at most ``alpha x 3600 / sample_dt`` (1e-6: at most
-0.018 an hour at 0.2 s). The innovations of an identified model are not exactly white nor exactly of
-covariance ``Sigma``; what the bound becomes on the benchmark is measured in ``docs/decisions.md``.
+The false-alarm rate of the thresholds: the mean of ``n`` independent chi-square(m) values is chi-square(n
+m) / n, so ``nis_threshold(m, n, alpha)`` is exceeded with probability ``alpha`` per test under the model;
+against a covariance estimated from ``r`` samples the mean over ``m`` is F(n m, r m), and
+``nis_threshold(m, n, alpha, reference=r)`` its bound. The running mean is tested at every sample: by the
+union bound the alarms per hour under an unchanged load and building are at most ``alpha x 3600 /
+sample_dt`` (1e-6 at 0.2 s: at most 0.018 an hour). Both assume white errors; the innovations of an
+identified model are not exactly white (what that does on the benchmark: ``docs/decisions.md``).
 """
 
 from __future__ import annotations

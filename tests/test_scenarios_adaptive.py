@@ -104,7 +104,7 @@ def test_nothing_is_deployed_before_min_data(changing, disc):
 
 def test_the_ring_keeps_the_window_only(changing):
     comp, _rec = changing
-    assert len(comp._ring) == comp._ring.capacity == round(SMALL["window"] / 0.2)
+    assert len(comp.ring) == comp.ring.capacity == round(SMALL["window"] / 0.2)
     r = SampleRing(3, 2)
     for k in range(5):
         r.append(np.array([k, -k]), 10.0 * k)
@@ -116,14 +116,11 @@ def test_the_ring_keeps_the_window_only(changing):
 
 def test_the_law_state_is_the_predictors_companion_state(changing):
     comp, _rec = changing
-    d = comp._design if comp._design is not None else None
-    p = 8
-    z = comp._z(p)
-    if d is None:  # the state of order 8 from the same history
-        pred_state = np.concatenate([np.asarray(comp._Y[-p:])[::-1].ravel(), np.asarray(comp._U[-p + 1:])[::-1]])
-    else:
-        pred_state = d.predictor.state(np.asarray(comp._Y[-p:]), np.asarray(comp._U[-p + 1:])[:, None])
-    np.testing.assert_array_equal(z, pred_state)
+    d = comp.design
+    assert d is not None, comp.events  # the run ends with the design swapped in after the change
+    p = d.order
+    Y, U = np.asarray(comp._Y[-p:]), np.asarray(comp._U[-p + 1:])[:, None]  # as the law sees them
+    np.testing.assert_array_equal(comp._z(p), d.predictor.state(Y, U))
 
 
 def test_the_dither_stays_within_its_bound(disc):
@@ -152,7 +149,7 @@ def test_worker_and_inline_give_identical_commands(disc):
     assert [e[:2] for e in ci.events] == [e[:2] for e in cw.events]
     assert any("(thread)" in d for _t, w, d in cw.events if w == "launch")
     assert cw._pool is None  # shut down at the end of the run
-    d = ci._design
+    d = ci.design
     back = pickle.loads(pickle.dumps(Outcome(d, "r", watch=(d.predictor, d.noise_cov))))
     np.testing.assert_array_equal(back.design.K, d.K)
     np.testing.assert_array_equal(back.design.predictor.A, d.predictor.A)
@@ -259,7 +256,16 @@ def test_initial_training_deploys_the_training_runs_gated_design():
     comp.reset(0.0)
     assert built.info["gate"] == pm.reason
     assert pm.deploy  # this draw's gate passes (else the test shows nothing)
-    assert comp._design is not None
-    assert comp._design.order == pm.default_decision.order and comp._monitor is not None
+    assert comp.design is not None
+    assert comp.design.order == pm.default_decision.order and comp._monitor is not None
     with pytest.raises(ScenarioError, match=r"controllers\.ad\.initial: 'training' needs"):
         kind.build(BuildContext(plant=disc.plant, sensors=SENSORS, noise_std=(NOISE,) * 4, dt=DT))
+
+
+def test_an_mr_damper_is_refused():
+    from types import SimpleNamespace
+
+    kind = parse_controller(1, SMALL, n_sensors=4)
+    kind.check_scenario(SimpleNamespace(damper=SimpleNamespace(name="ideal")), "controllers[1]")
+    with pytest.raises(ScenarioError, match=r"^controllers\[1\]\.kind: .*\[damper\] kind = 'mr'"):
+        kind.check_scenario(SimpleNamespace(damper=SimpleNamespace(name="mr")), "controllers[1]")

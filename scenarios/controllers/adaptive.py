@@ -4,10 +4,18 @@ The deployed controller needs no training run: it starts as the passive TMD plus
 predictor's samples of the last ``window`` seconds (:class:`scenarios.adaptation.SampleRing`; the same boxcar
 samples and input ``u = -(c - c_nominal) sv`` as :class:`scenarios.controllers.predictive.PredictorDamping`
 and training), re-identifies from them off the control path and deploys a design only after the quality
-gate passes it on that recent data (:func:`scenarios.adaptation.reidentify`). The deployed model's
-innovations are watched (:class:`scenarios.adaptation.InnovationMonitor`): when their mean NIS over
-``detect_window`` exceeds the chi-square threshold, the design is withdrawn at once and a re-identification
-on the data since the change is scheduled as soon as ``min_data`` seconds of it exist.
+gate passes it on that recent data (:func:`scenarios.adaptation.reidentify`) and its model's innovations on
+the latest ``detect_window`` are within the chi-square bound (the conditions of its data still hold). The
+deployed model's innovations (the latest identified model's while none is deployed) are watched
+(:class:`scenarios.adaptation.InnovationMonitor`, against its own first ``detect_window``): when their mean
+NIS over ``detect_window`` exceeds the bound (:func:`scenarios.adaptation.nis_threshold` at ``false_alarm``),
+the design is withdrawn at once and a re-identification on the data since the change is scheduled as soon as
+``min_data`` seconds of it exist; results of launches before the change are discarded.
+
+When the gate refuses a new design while one is in service, the design in service is kept if it still passes
+the gate's bar on the new window's half-models (:func:`scenarios.adaptation.reidentify`): the recent data
+judge it as they would judge a new one, and a design that passed once is not dropped for a window in which
+no design could be made better; when it fails, it is withdrawn (passive + dither).
 
 Scheduling (all decisions at the controller's sample instants, in simulated time, so a run is the same
 whatever the wall time): a re-identification is launched at ``t_launch`` with a copy of the ring; its
@@ -138,6 +146,16 @@ class AdaptiveDamping(PredictorDamping):
         self.events = []
         if self.initial is not None:
             self._deploy(self.initial)
+
+    @property
+    def design(self) -> Design | None:
+        """The design in service (None: passive + dither)."""
+        return self._design
+
+    @property
+    def ring(self) -> SampleRing:
+        """The running record of the current run (the last ``window`` s of samples)."""
+        return self._ring
 
     @property
     def _t_service(self) -> float:
@@ -352,6 +370,13 @@ class AdaptiveLQ(ControllerKind):
             bad("min_order", "an integer >= 1")
         if not (isinstance(self.max_order, int) and self.max_order >= self.min_order):
             bad("max_order", f"an integer >= min_order = {self.min_order}")
+
+    def check_scenario(self, sc, where: str) -> None:
+        """Refuse an MR damper: the predictor's known input is the ideal damper's force departure (as for the
+        kinds that identify a model from the training run)."""
+        if getattr(sc.damper, "name", "") == "mr":
+            raise ScenarioError(f"{where}.kind: the kind 'adaptive_lq' identifies a model whose known input is the "
+                                f"ideal damper's force; not supported with [damper] kind = 'mr' yet, got 'adaptive_lq'")
 
     @property
     def needs(self) -> tuple[type, ...]:  # type: ignore[override]
