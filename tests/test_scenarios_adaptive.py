@@ -137,20 +137,25 @@ def test_the_dither_stays_within_its_bound(disc):
     assert np.count_nonzero(np.diff(dc)) <= dc.size / 10 + 1
 
 
-def test_worker_and_inline_give_identical_commands(disc):
-    # 140 s of service under an unchanged load: a launch at 100 s whose design is swapped in at 110 s. The
-    # worker here is the thread (the process worker runs the same function on pickled arguments: its start
-    # costs seconds, so its run is the bench's, bench/bench_adaptive.py); the pickling is checked below
-    table = {**SMALL, "min_data": 100.0}
-    (ci, ri), (cw, rw) = (_run(disc, {**table, "worker": w}, seconds=ON + 140.0, speeds=(26.8,), seed=6)
-                          for w in ("inline", "thread"))
+STEADY = {**SMALL, "min_data": 100.0}  # 140 s of service: a launch at 100 s whose design is swapped in at 110 s
+
+
+@pytest.fixture(scope="module")
+def steady(disc):
+    return _run(disc, STEADY, seconds=ON + 140.0, speeds=(26.8,), seed=6)
+
+
+@pytest.mark.parametrize("worker", ["process", "thread"])
+def test_worker_and_inline_give_identical_commands(disc, steady, worker):
+    ci, ri = steady
+    cw, rw = _run(disc, {**STEADY, "worker": worker}, seconds=ON + 140.0, speeds=(26.8,), seed=6)
     assert _times(ci, "swap"), ci.events  # something was deployed, so the commands depend on the worker's result
     np.testing.assert_array_equal(ri["plant.damping"], rw["plant.damping"])
     assert [e[:2] for e in ci.events] == [e[:2] for e in cw.events]
-    assert any("(thread)" in d for _t, w, d in cw.events if w == "launch")
+    assert any(f"({worker})" in d for _t, w, d in cw.events if w == "launch")
     assert cw._pool is None  # shut down at the end of the run
     d = ci.design
-    back = pickle.loads(pickle.dumps(Outcome(d, "r", watch=(d.predictor, d.noise_cov))))
+    back = pickle.loads(pickle.dumps(Outcome(d, "r", watch=(d.predictor, d.noise_cov))))  # what a process returns
     np.testing.assert_array_equal(back.design.K, d.K)
     np.testing.assert_array_equal(back.design.predictor.A, d.predictor.A)
 

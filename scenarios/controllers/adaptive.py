@@ -20,11 +20,12 @@ no design could be made better; when it fails, it is withdrawn (passive + dither
 Scheduling (all decisions at the controller's sample instants, in simulated time, so a run is the same
 whatever the wall time): a re-identification is launched at ``t_launch`` with a copy of the ring; its
 result is applied at the first sample at or after ``t_launch + latency`` (waiting for the worker only if it
-is late). The worker (``worker`` key) is a process of a one-worker :class:`concurrent.futures.ProcessPoolExecutor`
-(started with ``spawn``: a clean interpreter that inherits no locks of the simulating process, so the
-second core identifies while the first simulates); a thread when a process cannot be started (e.g. the run
-is itself in a daemonic worker process) or the job cannot be pickled; ``"inline"`` runs the job at launch
-in the control loop (the same numbers: for tests). Its worker is shut down at the end of a run, failed or
+is late). The worker (``worker`` key) is a process of a one-worker :class:`concurrent.futures.ProcessPoolExecutor`,
+so the second core identifies while the first simulates. It is forked where the platform can (a copy of the
+simulating process that runs numpy code only: ``spawn`` would re-run the user's script in the worker when it
+has no ``__main__`` guard), spawned elsewhere; a thread when a process cannot be started (e.g. the run is
+itself in a daemonic worker process) or the job cannot be pickled; ``"inline"`` runs the job at launch in
+the control loop (the same numbers: for tests). Its worker is shut down at the end of a run, failed or
 not (:meth:`AdaptiveDamping._teardown`).
 """
 
@@ -256,7 +257,8 @@ class AdaptiveDamping(PredictorDamping):
                 pickle.dumps(args)
                 import multiprocessing
 
-                self._pool = cf.ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"))
+                method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
+                self._pool = cf.ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context(method))
                 self._worker_kind = "process"
             except Exception:  # noqa: BLE001 -- no process here (daemonic worker, unpicklable job): a thread
                 self._pool = None
@@ -304,8 +306,10 @@ class AdaptiveDamping(PredictorDamping):
                                f"{out.seconds:.1f} s of wall time)")
 
     def _shutdown(self) -> None:
+        """Stop the worker: pending jobs are cancelled, a running one is not waited for (its result is not
+        needed any more; the process exits when it is done)."""
         if self._pool is not None:
-            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool.shutdown(wait=False, cancel_futures=True)
             self._pool = None
 
     def _teardown(self, *, failed: bool) -> None:
