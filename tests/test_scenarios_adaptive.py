@@ -274,3 +274,17 @@ def test_an_mr_damper_is_refused():
     kind.check_scenario(SimpleNamespace(damper=SimpleNamespace(name="ideal")), "controllers[1]")
     with pytest.raises(ScenarioError, match=r"^controllers\[1\]\.kind: .*\[damper\] kind = 'mr'"):
         kind.check_scenario(SimpleNamespace(damper=SimpleNamespace(name="mr")), "controllers[1]")
+
+
+def test_the_run_log_shows_the_events():
+    from types import SimpleNamespace
+
+    from scenarios.result import RunResult
+    from scenarios.runs import RunRequest
+
+    events = [[600.0, "launch", "on 600 s"], [660.0, "swap", "order 18, rho 0.09, predicted ratio 0.802"],
+              [900.0, "change", "mean NIS 9.1"], [900.0, "withdraw", "innovations"]]
+    req = RunRequest(SimpleNamespace(assembly=SimpleNamespace(stop_time=1000.0)), kind=SimpleNamespace(label="ad"))
+    line = req.describe(RunResult(label="ad", info={"adaptation": events}), 12.0)
+    assert "adaptation at 660 s: swap: order 18, rho 0.09, predicted ratio 0.802" in line
+    assert "adaptation at 900 s: withdraw: innovations" in line and "launch" not in line
