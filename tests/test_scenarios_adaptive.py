@@ -102,9 +102,7 @@ def test_nothing_is_deployed_before_min_data(changing, disc):
     assert np.all(np.abs(before - p.c_nominal) <= 0.3 * half * (1 + 1e-12))
 
 
-def test_the_ring_keeps_the_window_only(changing):
-    comp, _rec = changing
-    assert len(comp.ring) == comp.ring.capacity == round(SMALL["window"] / 0.2)
+def test_the_ring_keeps_the_last_samples_oldest_first():
     r = SampleRing(3, 2)
     for k in range(5):
         r.append(np.array([k, -k]), 10.0 * k)
@@ -288,3 +286,9 @@ def test_the_run_log_shows_the_events():
     line = req.describe(RunResult(label="ad", info={"adaptation": events}), 12.0)
     assert "adaptation at 660 s: swap: order 18, rho 0.09, predicted ratio 0.802" in line
     assert "adaptation at 900 s: withdraw: innovations" in line and "launch" not in line
+
+
+def test_memory_is_bounded_by_the_window(changing):
+    comp, _rec = changing  # 580 s of service, a 300 s window
+    assert len(comp.commands) == len(comp.ring) == comp.ring.capacity == round(SMALL["window"] / 0.2)
+    assert len(comp._Y) <= SMALL["max_order"] + 1 and len(comp._U) <= SMALL["max_order"] + 1

@@ -31,6 +31,7 @@ not (:meth:`AdaptiveDamping._teardown`).
 
 from __future__ import annotations
 
+import collections
 import concurrent.futures as cf
 import math
 import pickle
@@ -108,6 +109,8 @@ class AdaptiveDamping(PredictorDamping):
 
     Attributes
     ----------
+    commands : collections.deque of float
+        The commands of the last ``window`` s (N s/m), one per sample.
     events : list of (float, str, str)
         ``(t, event, detail)`` of the last run, ``t`` in s from the switch-on: ``"launch"``, ``"swap"``,
         ``"refuse"``, ``"change"``, ``"withdraw"`` (bounded by one launch per ``refit_every``).
@@ -137,6 +140,7 @@ class AdaptiveDamping(PredictorDamping):
         gen.bit_generator.state = self._rng_state
         self._gen, self._level_k, self._dc = gen, -1, 0.0
         self._ring = SampleRing(int(round(self.kind.window / self.period)), len(self._sensors))
+        self.commands = collections.deque(maxlen=self._ring.capacity)  # the last window's commands only
         self._since = 0  # samples committed since the start of service or the last change
         self._design: Design | None = None
         self._monitor = None
