@@ -8,7 +8,7 @@
   :data:`WATCHED` outputs (the floor's), normalised ``NIS_k = e_k' Sigma^-1 e_k`` by the covariance
   ``Sigma`` of its own errors over a reference window (its first ``detect_window`` on watch) and averaged
   over the last ``n`` samples; :func:`nis_threshold` is the bound on that average (chi-square: F against
-  an estimated covariance);
+  an estimated covariance) on the effective sample counts of :func:`nis_inflation`;
 * :func:`window_nis` and :func:`cross_fitted_cov`: the same errors over a block of samples, normalised by
   the model's out-of-sample covariance (its half-record models' errors on the other half): the check of a
   candidate model on the latest data before it is swapped in;
@@ -34,8 +34,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["WATCHED", "Design", "InnovationMonitor", "Outcome", "SampleRing", "cross_fitted_cov", "nis_threshold", "one_step_errors",
-           "reidentify", "window_nis"]
+__all__ = ["WATCHED", "Design", "InnovationMonitor", "Outcome", "SampleRing", "cross_fitted_cov", "nis_inflation",
+           "nis_threshold", "one_step_errors", "reidentify", "watched", "window_nis"]
 
 
 #: The outputs whose innovations are watched: the TMD floor's displacement and velocity (outputs 0 and 1 of
@@ -82,20 +82,22 @@ class SampleRing:
         return self._y[idx].copy(), self._u[idx][:, None].copy()
 
 
-def nis_threshold(ny: int, n: int, false_alarm: float, *, reference: int | None = None) -> float:
+def nis_threshold(ny: int, n: float, false_alarm: float, *, reference: float | None = None) -> float:
     """The bound on the mean of ``n`` NIS values of ``ny`` watched outputs exceeded with probability
     ``false_alarm`` under unchanged conditions.
 
     With a known covariance (``reference`` None) the mean is chi-square(n ny) / n: the ``1 - false_alarm``
     quantile of that. With the covariance estimated from ``reference`` samples
     (:class:`InnovationMonitor`) the mean over ``ny`` is about F(n ny, reference ny): ``ny`` times that
-    quantile (both: white errors of a stationary regime).
+    quantile (both: white errors of a stationary regime; for errors that are not, ``n`` and ``reference``
+    are the effective sample counts, :func:`nis_inflation`).
     """
     from scipy.stats import chi2, f
 
+    n, ny = float(n), int(ny)
     if reference is None:
-        return float(chi2.isf(float(false_alarm), int(n) * int(ny))) / int(n)
-    return int(ny) * float(f.isf(float(false_alarm), int(n) * int(ny), int(reference) * int(ny)))
+        return float(chi2.isf(float(false_alarm), n * ny)) / n
+    return ny * float(f.isf(float(false_alarm), n * ny, float(reference) * ny))
 
 
 def _one_step(predictor, noise_cov=None):
@@ -143,6 +145,26 @@ def cross_fitted_cov(halves, ys: np.ndarray, us: np.ndarray) -> np.ndarray:
     e = np.concatenate([one_step_errors(halves[0], ys[n // 2:], us[n // 2:]),
                         one_step_errors(halves[1], ys[:n // 2], us[:n // 2])])
     return e.T @ e / max(1, e.shape[0])
+
+
+def nis_inflation(nis: np.ndarray, n: int, ny: int = len(WATCHED)) -> float:
+    """How many times the relative variance of the mean of ``n`` consecutive values of the NIS series ``nis``
+    exceeds that of white chi-square(ny) values, ``2 / (ny n)`` (at least 1): ``var(NIS) / mean(NIS)^2 x ny / 2
+    x (1 + 2 sum_k (1 - k/n) r_k)`` over the lags k < n (at most a quarter of the series), ``r_k`` the series'
+    autocorrelation (relative: the monitor normalises by its own reference, whatever the scale of the
+    covariance ``nis`` was computed with). ``n`` over it is the effective number of independent samples of a
+    mean of ``n``: the innovations of an identified model are neither white nor Gaussian (their size follows
+    the load's envelope)."""
+    x = np.asarray(nis, dtype=float)
+    mean = float(np.mean(x)) if x.size else 0.0
+    x = x - mean
+    var = float(x @ x) / max(1, x.size)
+    if x.size < 8 or var <= 0.0 or mean <= 0.0:
+        return 1.0
+    lags = min(int(n), x.size // 4)
+    r = np.array([float(x[:-k] @ x[k:]) / (x.size * var) for k in range(1, lags)])
+    tau = 1.0 + 2.0 * float(np.sum((1.0 - np.arange(1, lags) / int(n)) * r)) if lags > 1 else 1.0
+    return max(1.0, var / mean**2 * ny / 2.0 * tau)
 
 
 class InnovationMonitor:
@@ -229,6 +251,9 @@ class Design:
         The covariance its innovations are normalised by in service: :func:`cross_fitted_cov` of its order on
         the data it was identified on (the in-sample covariance of the fit understates the errors on new
         data, by the estimation error of a window of minutes).
+    inflation : float
+        :func:`nis_inflation` of its NIS on that data over ``detect`` samples: the detector's sample counts
+        are divided by it.
     """
 
     predictor: object
@@ -237,6 +262,7 @@ class Design:
     rho: float
     predicted: float
     noise_cov: np.ndarray
+    inflation: float = 1.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -253,10 +279,10 @@ class Outcome:
         When the gate refused: whether the design in service still passes its check on the recent data.
     seconds : float
         Wall time of the job, s.
-    watch : (LinearPredictor, ndarray) or None
-        The identified model of the gate's order (its smallest candidate when it refused) and its
-        :func:`cross_fitted_cov`: whose innovations are watched while no design is deployed, so that a change
-        is detected also then (None when the identification failed).
+    watch : (LinearPredictor, ndarray, float) or None
+        The identified model of the gate's order (its smallest candidate when it refused), its
+        :func:`cross_fitted_cov` and :func:`nis_inflation`: whose innovations are watched while no design is
+        deployed, so that a change is detected also then (None when the identification failed).
     """
 
     design: Design | None
@@ -266,8 +292,15 @@ class Outcome:
     watch: tuple | None = None
 
 
+def watched(predictor, halves, ys: np.ndarray, us: np.ndarray, detect: int) -> tuple:
+    """``(predictor, cross-fitted covariance, inflation)`` of a model of the record ``ys``, ``us`` for the
+    detector (:func:`cross_fitted_cov`, :func:`nis_inflation` over ``detect`` samples)."""
+    cov = cross_fitted_cov(halves, ys, us)
+    return predictor, cov, nis_inflation(window_nis(predictor, ys, us, cov), detect)
+
+
 def reidentify(ys: np.ndarray, us: np.ndarray, *, spec, c_nominal: float, c_min: float, c_max: float,
-               sensors, Q, rho: float, current: Design | None) -> Outcome:
+               sensors, Q, rho: float, current: Design | None, detect: int) -> Outcome:
     """The re-identification job (module docstring): the gated model from the samples ``ys`` (n, ny),
     ``us`` (n, 1) (:func:`scenarios.training.predictor_model_from_samples` with ``spec``), the gate of the LQ
     kind with output weights ``Q`` and force weight ``rho``, and its design.
@@ -289,14 +322,15 @@ def reidentify(ys: np.ndarray, us: np.ndarray, *, spec, c_nominal: float, c_min:
     try:
         pm = predictor_model_from_samples(ys, us, spec=spec, c_nominal=c_nominal, c_min=c_min, c_max=c_max,
                                           sensors=tuple(sensors), log=lambda _m: None)
-        watch = (pm.predictor, cross_fitted_cov(pm.halves[pm.order], ys, us))
+        watch = watched(pm.predictor, pm.halves[pm.order], ys, us, detect)
         kind = LQ(label="gate", Q=tuple(Q), rho=float(rho))
         decision = pm.default_decision if kind == LQ(label="gate") else pm.gate_lq(kind)
         if decision.rho is not None:
             K = np.asarray(kind.design(pm, decision.rho, order=decision.order).K)[0]
+            _pred, cov, inflation = watched(pm.predictor_of(decision.order), pm.halves[decision.order], ys, us,
+                                            detect)
             design = Design(pm.predictor_of(decision.order), K, decision.order, decision.rho,
-                            float(np.mean(decision.ratios[(decision.order, decision.rho)])),
-                            cross_fitted_cov(pm.halves[decision.order], ys, us))
+                            float(np.mean(decision.ratios[(decision.order, decision.rho)])), cov, inflation)
             return Outcome(design, decision.reason, seconds=time.perf_counter() - start, watch=watch)
         if current is None or not pm.informative[0]:
             return Outcome(None, decision.reason, keep=current is not None, seconds=time.perf_counter() - start,

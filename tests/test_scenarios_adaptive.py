@@ -20,11 +20,10 @@ from scenarios.loads import BuildingGeometry, parse_load
 DT = 0.05  # master step, s (4 per predictor sample of 0.2 s)
 ON = 20.0  # switch-on, s
 CHANGE = 300.0  # the load's step from 22 to 31 m/s, s of simulated time (280 s of service)
-# order 8 and windows of minutes: the identifications take 0.2-0.5 s; a false-alarm probability far below
-# the default's, because the innovations of an order-8 model of 200 s are not white (docs/decisions.md)
+# order 8 and windows of minutes: the identifications take 0.2-0.5 s
 SMALL = {"kind": "adaptive_lq", "label": "ad", "window": 300.0, "refit_every": 100.0, "min_data": 200.0,
-         "min_order": 8, "max_order": 8, "detect_window": 30.0, "latency": 10.0, "worker": "inline",
-         "false_alarm": 1e-12}
+         "min_order": 8, "max_order": 8, "detect_window": 30.0, "latency": 10.0, "worker": "inline"}
+LONG = 720.0  # s of the changing run: a swap before the step, the step, two swaps after it
 
 
 @pytest.fixture(scope="module")
@@ -64,7 +63,7 @@ def _run(disc, table, *, seconds, speeds=(22.0, 31.0), seed=1, rng_seed=5):
 
 @pytest.fixture(scope="module")
 def changing(disc):
-    return _run(disc, SMALL, seconds=600.0)
+    return _run(disc, SMALL, seconds=LONG)
 
 
 def _times(comp, what):
@@ -76,7 +75,7 @@ def test_the_change_is_detected_and_a_new_design_swapped_in_only_after_its_gate(
     service_change = CHANGE - ON
     changes = _times(comp, "change")
     assert changes and all(t >= service_change for t in changes), comp.events  # no false alarm before it
-    # detected within a detection window of the step (measured: 1.4 s; the window's mean rises at once, the
+    # detected within a detection window of the step (measured: 1.8 s; the window's mean rises at once, the
     # load's RMS doubles)
     assert changes[0] <= service_change + SMALL["detect_window"], comp.events
     # every swap is the result of a launch `latency` earlier whose gate passed; after the change, the next
@@ -178,6 +177,19 @@ def test_the_thresholds_are_the_chi_square_and_f_quantiles():
     # against an estimated covariance the bound is wider: the reference's own scatter adds to the test's
     assert nis_threshold(2, 150, 1e-6, reference=150) > thr
     assert nis_threshold(2, 150, 1e-6, reference=10**7) == pytest.approx(thr, rel=1e-3)
+
+
+def test_the_inflation_counts_the_effective_samples():
+    from scenarios.adaptation import nis_inflation
+
+    g = np.random.default_rng(2)
+    white = g.chisquare(2, size=40000)
+    # white chi-square(2): 1; the estimate sums 149 autocorrelations of scatter 1 / sqrt(40000) each, under
+    # Bartlett weights: a scatter of 2 sqrt(149 / 3) / 200 = 0.07 (measured 1.13)
+    assert 1.0 <= nis_inflation(white, 150) < 1.25
+    # each value held 5 samples: a mean of 150 has 30 independent values, 5 times the variance (Bartlett
+    # weights over 150 lags: 4.93)
+    assert nis_inflation(np.repeat(white[:8000], 5), 150) == pytest.approx(4.93, rel=0.1)
 
 
 def _var1(n, scale_after=None, seed=1):
@@ -289,6 +301,6 @@ def test_the_run_log_shows_the_events():
 
 
 def test_memory_is_bounded_by_the_window(changing):
-    comp, _rec = changing  # 580 s of service, a 300 s window
+    comp, _rec = changing  # 700 s of service, a 300 s window
     assert len(comp.commands) == len(comp.ring) == comp.ring.capacity == round(SMALL["window"] / 0.2)
     assert len(comp._Y) <= SMALL["max_order"] + 1 and len(comp._U) <= SMALL["max_order"] + 1

@@ -45,9 +45,9 @@ from ..adaptation import (
     InnovationMonitor,
     Outcome,
     SampleRing,
-    cross_fitted_cov,
     nis_threshold,
     reidentify,
+    watched,
     window_nis,
 )
 from ..errors import ScenarioError
@@ -126,9 +126,7 @@ class AdaptiveDamping(PredictorDamping):
                          sv_weights=SV_WEIGHTS)
         self.half_range = 0.5 * (self.c_max - self.c_min)
         self._n_detect = max(1, int(round(kind.detect_window / self.period)))
-        m = len(WATCHED)
-        self.threshold = nis_threshold(m, self._n_detect, kind.false_alarm, reference=self._n_detect)
-        self.check_threshold = nis_threshold(m, self._n_detect, kind.false_alarm)
+        self.threshold = self.thresholds()[0]  # for white errors (the report's figure)
         self._pool = None
         self.events: list[tuple[float, str, str]] = []
 
@@ -173,12 +171,21 @@ class AdaptiveDamping(PredictorDamping):
     def _deploy(self, design: Design) -> None:
         self._design = design
         self._K = np.asarray(design.K, dtype=float)
-        self._watch(design.predictor)
+        self._watch(design.predictor, design.noise_cov, design.inflation)
 
-    def _watch(self, predictor, _noise_cov=None) -> None:
+    def thresholds(self, inflation: float = 1.0) -> tuple[float, float]:
+        """The bounds on the mean NIS over ``detect_window`` at ``false_alarm``, for a model whose NIS means
+        scatter ``inflation`` times more than white errors' (:func:`scenarios.adaptation.nis_inflation`):
+        the monitor's (F, against its reference window) and the candidate check's (chi-square)."""
+        m, n = len(WATCHED), self._n_detect / max(1.0, float(inflation))
+        fa = self.kind.false_alarm
+        return nis_threshold(m, n, fa, reference=n), nis_threshold(m, n, fa)
+
+    def _watch(self, predictor, _noise_cov=None, inflation: float = 1.0) -> None:
         """Watch the innovations of ``predictor`` (the deployed design's, or the latest identified model's while
         none is deployed) against its first ``detect_window`` from now (:class:`InnovationMonitor`)."""
         self._monitor = InnovationMonitor(predictor, self._n_detect, reference=self._n_detect)
+        self._threshold = self.thresholds(inflation)[0]
 
     def _recent_nis(self, predictor, noise_cov) -> np.ndarray:
         """NIS of ``predictor`` on the latest ``detect_window`` samples since the last change (or fewer)."""
@@ -222,10 +229,10 @@ class AdaptiveDamping(PredictorDamping):
         if self._monitor is not None and len(self._Y) > self._monitor.order:
             p = self._monitor.order
             nis = self._monitor.update(np.asarray(self._Y[-p - 1:-1]), np.asarray(self._U[-p - 1:-1]), y)
-            if nis > self.threshold:
+            if nis > self._threshold:
                 whose = "deployed" if self._design is not None else "latest identified"
                 self._event(t, "change", f"mean NIS {nis:.2f} of the {whose} model over {self.kind.detect_window:g} "
-                                         f"s above {self.threshold:.2f} (mean {len(WATCHED)} under the model)")
+                                         f"s above {self._threshold:.2f} (mean {len(WATCHED)} under the model)")
                 self._withdraw(t, "innovations: the conditions the design was identified in no longer hold")
                 self._monitor = None
                 self._t_change, self._since = t, 0
@@ -246,7 +253,7 @@ class AdaptiveDamping(PredictorDamping):
         ys, us = self._ring.arrays(n)
         k = self.kind
         args = dict(ys=ys, us=us, spec=self.spec, c_nominal=self.c_nominal, c_min=self.c_min, c_max=self.c_max,
-                    sensors=self._sensors, Q=k.Q, rho=k.rho, current=self._design)
+                    sensors=self._sensors, Q=k.Q, rho=k.rho, current=self._design, detect=self._n_detect)
         self._job = (self._submit(args), t)
         self._t_launch = t
         self._event(t, "launch", f"re-identification on {n * self.period:g} s of samples ({self._worker_kind})")
@@ -297,17 +304,18 @@ class AdaptiveDamping(PredictorDamping):
         d = out.design
         nis = self._recent_nis(d.predictor, d.noise_cov)
         mean = float(np.mean(nis)) if nis.size else math.nan
-        if nis.size < self._n_detect or not mean <= self.check_threshold:
+        bound = self.thresholds(d.inflation)[1]
+        if nis.size < self._n_detect or not mean <= bound:
             self._event(t, "refuse", f"order {d.order}, rho {d.rho:g} passed the gate but its mean NIS on the latest "
-                                     f"{self.kind.detect_window:g} s is {mean:.2f} (at most {self.check_threshold:.2f}): "
+                                     f"{self.kind.detect_window:g} s is {mean:.2f} (at most {bound:.2f}): "
                                      f"the conditions of its data no longer hold")
             if self._design is None:
-                self._watch(d.predictor)
+                self._watch(d.predictor, d.noise_cov, d.inflation)
             return
         self._deploy(d)
         self._event(t, "swap", f"order {d.order}, rho {d.rho:g}, predicted ratio {d.predicted:.3f}, mean NIS "
-                               f"{mean:.2f} on the latest {self.kind.detect_window:g} s (identified in "
-                               f"{out.seconds:.1f} s of wall time)")
+                               f"{mean:.2f} on the latest {self.kind.detect_window:g} s (NIS scatter x"
+                               f"{d.inflation:.1f} of white; identified in {out.seconds:.1f} s of wall time)")
 
     def _shutdown(self) -> None:
         """Stop the worker: pending jobs are cancelled, a running one is not waited for (its result is not
@@ -416,8 +424,11 @@ class AdaptiveLQ(ControllerKind):
             return None, decision.reason
         K = np.asarray(lq.design(model, decision.rho, order=decision.order).K)[0]
         score = float(np.mean(decision.ratios[(decision.order, decision.rho)]))
-        cov = cross_fitted_cov(model.halves[decision.order], model.y_record, model.u_record)
-        return Design(model.predictor_of(decision.order), K, decision.order, decision.rho, score, cov), decision.reason
+        n = max(1, int(round(self.detect_window / self.sample_dt)))
+        _p, cov, inflation = watched(model.predictor_of(decision.order), model.halves[decision.order], model.y_record,
+                                     model.u_record, n)
+        return (Design(model.predictor_of(decision.order), K, decision.order, decision.rho, score, cov, inflation),
+                decision.reason)
 
     def build(self, ctx: BuildContext) -> Built:
         p = ctx.plant
