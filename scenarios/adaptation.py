@@ -176,7 +176,8 @@ class InnovationMonitor:
     see ``docs/decisions.md``). From then on each sample's ``NIS_k = e_k' Sigma_ref^-1 e_k`` enters the
     running mean (the reference samples' own values first, so the mean is defined at once); under
     unchanged conditions its mean over ``n`` samples over ``m`` is distributed about as F(m n, m reference)
-    (:func:`nis_threshold`).
+    (:func:`nis_threshold`) for white errors; :attr:`inflation` is :func:`nis_inflation` of the reference
+    window's NIS (their scatter in the model's regime).
 
     Parameters
     ----------
@@ -194,6 +195,7 @@ class InnovationMonitor:
         self._ref = np.zeros((int(reference), len(WATCHED)))
         self._n_ref = 0
         self._inv = None
+        self.inflation = 1.0  # nis_inflation of the reference window (once it is complete)
         self._vals = np.zeros(int(n))
         self._next, self._count, self._sum = 0, 0, 0.0
 
@@ -217,7 +219,9 @@ class InnovationMonitor:
             self._n_ref += 1
             if self._n_ref == self._ref.shape[0]:
                 self._inv = _inverse(self._ref.T @ self._ref / self._n_ref)
-                for v in np.einsum("ka,ab,kb->k", self._ref, self._inv, self._ref)[-self._vals.size:]:
+                nis = np.einsum("ka,ab,kb->k", self._ref, self._inv, self._ref)
+                self.inflation = nis_inflation(nis, self._vals.size)
+                for v in nis[-self._vals.size:]:
                     self._push(float(v))
             return self.mean
         self._push(float(e @ self._inv @ e))

@@ -75,7 +75,7 @@ def test_the_change_is_detected_and_a_new_design_swapped_in_only_after_its_gate(
     service_change = CHANGE - ON
     changes = _times(comp, "change")
     assert changes and all(t >= service_change for t in changes), comp.events  # no false alarm before it
-    # detected within a detection window of the step (measured: 1.8 s; the window's mean rises at once, the
+    # detected within a detection window of the step (measured: 2.0 s; the window's mean rises at once, the
     # load's RMS doubles)
     assert changes[0] <= service_change + SMALL["detect_window"], comp.events
     # every swap is the result of a launch `latency` earlier whose gate passed; after the change, the next

@@ -183,9 +183,12 @@ class AdaptiveDamping(PredictorDamping):
 
     def _watch(self, predictor, _noise_cov=None, inflation: float = 1.0) -> None:
         """Watch the innovations of ``predictor`` (the deployed design's, or the latest identified model's while
-        none is deployed) against its first ``detect_window`` from now (:class:`InnovationMonitor`)."""
+        none is deployed) against its first ``detect_window`` from now (:class:`InnovationMonitor`); the
+        bound's sample counts are divided by the larger of ``inflation`` (the scatter of its NIS on the data
+        it was identified on) and that of its reference window."""
         self._monitor = InnovationMonitor(predictor, self._n_detect, reference=self._n_detect)
-        self._threshold = self.thresholds(inflation)[0]
+        self._inflation = float(inflation)
+        self._threshold = math.nan  # set when the monitor's reference window is complete
 
     def _recent_nis(self, predictor, noise_cov) -> np.ndarray:
         """NIS of ``predictor`` on the latest ``detect_window`` samples since the last change (or fewer)."""
@@ -226,13 +229,19 @@ class AdaptiveDamping(PredictorDamping):
         y, u = self._Y[-1], self._U[-1]
         self._ring.append(y, u)
         self._since += 1
-        if self._monitor is not None and len(self._Y) > self._monitor.order:
-            p = self._monitor.order
-            nis = self._monitor.update(np.asarray(self._Y[-p - 1:-1]), np.asarray(self._U[-p - 1:-1]), y)
+        mon = self._monitor
+        if mon is not None and len(self._Y) > mon.order:
+            p = mon.order
+            calibrated = mon.calibrated
+            nis = mon.update(np.asarray(self._Y[-p - 1:-1]), np.asarray(self._U[-p - 1:-1]), y)
+            if mon.calibrated and not calibrated:  # the larger scatter: on the model's data or in its regime
+                self._inflation = max(self._inflation, mon.inflation)
+                self._threshold = self.thresholds(self._inflation)[0]
             if nis > self._threshold:
                 whose = "deployed" if self._design is not None else "latest identified"
                 self._event(t, "change", f"mean NIS {nis:.2f} of the {whose} model over {self.kind.detect_window:g} "
-                                         f"s above {self._threshold:.2f} (mean {len(WATCHED)} under the model)")
+                                         f"s above {self._threshold:.2f} (mean {len(WATCHED)} under the model, NIS scatter "
+                                         f"x{self._inflation:.1f} of white)")
                 self._withdraw(t, "innovations: the conditions the design was identified in no longer hold")
                 self._monitor = None
                 self._t_change, self._since = t, 0
