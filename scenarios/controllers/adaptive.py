@@ -145,7 +145,6 @@ class AdaptiveDamping(PredictorDamping):
         self._job = None  # (future, t_launch)
         self._t_launch = -math.inf
         self._t_change = -math.inf
-        self._now = t
         self.events = []
         if self.initial is not None:
             self._deploy(self.initial)
@@ -197,7 +196,6 @@ class AdaptiveDamping(PredictorDamping):
 
     # ------------------------------------------------------------------ the control law
     def command(self, t):
-        self._now = t
         if self.on_grid(t):
             k = int(math.floor((t - self._t_service) / self.kind.dither_hold + 1e-9))
             while self._level_k < k:  # the levels in sequence, one per hold (memory: the current level)
