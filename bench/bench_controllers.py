@@ -63,7 +63,7 @@ def _law_cost(res, kind, n_calls=200):
         return None
     pred = comp.predictor
     p = pred.order
-    ys, us = pm.y_record, pm.u_record
+    ys, us = pm.recent  # the training record's last samples
     ks = np.linspace(p, ys.shape[0] - 1, n_calls).astype(int)
     t0 = time.perf_counter()
     for k in ks:

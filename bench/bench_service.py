@@ -1,7 +1,10 @@
 """Learning in service (issue 20): the model-agnostic ``lq`` against the clipped-LQG reference and the passive
 TMD, by how it was trained, paired by load draw.
 
-Run ``python bench/bench_service.py training [--seeds N] [--configs probe:600,service:3600:0.5,...]``.
+Run ``python bench/bench_service.py training [--seeds N] [--configs probe:600,service:3600:0.5,...]``,
+``python bench/bench_service.py change [--train-speed 22] [--hours 2]`` (trained at one wind, deployed at the
+scenario's for hours: static ``lq``, ``adaptive_lq``, the matched reference over the last 30 minutes), or
+``python bench/bench_service.py storm [--hours 3]`` (20 -> 30 -> 20 m/s: every 10-minute window).
 
 Every case runs :func:`scenarios.run_scenario` (FMUs + master: the true 77-DOF plant) on the shipped
 ``benchmark76-acrosswind`` with only the training changed, on the **bench stream of seeds**: the scenario
@@ -106,9 +109,101 @@ def training_case(configs, seeds) -> None:
               f"{sum(s is None for *_, s in rows)}", flush=True)
 
 
+def _controllers(tables) -> tuple:
+    from scenarios.controllers import parse_controller
+
+    return tuple(parse_controller(i, t, n_sensors=4) for i, t in enumerate(tables))
+
+
+def _windows(res, labels, *, start: float, every: float, reference: str = "passive") -> dict:
+    """RMS roof displacement over ``reference``'s per window of ``every`` s from ``start`` (s after the
+    warm-up), by label: an array per label."""
+    sc = res.scenario
+    k0, n = int(round(start / sc.dt)), int(round(every / sc.dt))
+    xp = res.runs[reference].responses.displacement[k0:, 75]
+    m = xp.shape[0] // n
+    rp = np.sqrt(np.mean(xp[:m * n].reshape(m, n) ** 2, axis=1))
+    out = {}
+    for lab in labels:
+        x = res.runs[lab].responses.displacement[k0:k0 + m * n, 75]
+        out[lab] = np.sqrt(np.mean(x.reshape(m, n) ** 2, axis=1)) / rp
+    return out
+
+
+def _service_run(sc, labels, *, last: float):
+    """Run ``sc``; per label the RMS ratio to passive over the last ``last`` s and per 10-minute window."""
+    with tempfile.TemporaryDirectory() as out:
+        t0 = time.perf_counter()
+        res = run_scenario(sc, out, write=False)
+        wall = time.perf_counter() - t0
+    tail = _windows(res, labels, start=sc.duration - last, every=last)
+    per10 = _windows(res, labels, start=0.0, every=600.0)
+    events = [e for e in res.info.get("adaptive_lq", {}).get("adaptation", []) if e[1] != "launch"]
+    return res, {lab: float(tail[lab][0]) for lab in labels}, per10, wall, events
+
+
+def change_case(seeds, *, train_speed: float, hours: float) -> None:
+    """Trained at ``train_speed`` m/s for an hour of service, deployed at the scenario's 26.8 m/s for ``hours``:
+    the static ``lq``, ``adaptive_lq`` started from the same training, and the matched reference (the clipped
+    LQG with its load filter fitted to the evaluated run's own load: the oracle)."""
+    base = load_scenario("benchmark76-acrosswind")
+    tr = dataclasses.replace(base.training, mean_speed=train_speed)
+    ctrls = _controllers([{"kind": "passive"}, {"kind": "lq"}, {"kind": "adaptive_lq", "initial": "training"},
+                          {"kind": "clipped_lqg", "label": "oracle", "load": "evaluation"}])
+    labels = ("lq", "adaptive_lq", "oracle")
+    print(f"\n== trained at {train_speed:g} m/s, deployed at {base.load.mean_speed:g} m/s for {hours:g} h", flush=True)
+    gaps = []
+    for seed in seeds:
+        sc = base.replace(seed=seed, controllers=ctrls, training=tr, duration=3600.0 * hours)
+        res, tail, per10, wall, events = _service_run(sc, labels, last=1800.0)
+        gaps.append(tail["adaptive_lq"] - tail["oracle"])
+        print(f"   seed {seed:>10d}: last 30 min " + "  ".join(f"{lab} {tail[lab]:.3f}" for lab in labels)
+              + f"  adaptive - oracle {gaps[-1]:+.3f}; run {wall:.0f} s", flush=True)
+        print("      per 10 min adaptive_lq " + " ".join(f"{x:.3f}" for x in per10["adaptive_lq"])
+              + "\n      per 10 min lq          " + " ".join(f"{x:.3f}" for x in per10["lq"]), flush=True)
+        print("      events: " + "; ".join(f"{t:.0f} s {what}" for t, what, _d in events), flush=True)
+    m, h = interval(gaps)
+    print(f"   adaptive_lq - oracle over the last 30 min: paired mean {m:+.3f} +- {h:.3f} (95 %), worst {max(gaps):+.3f}")
+
+
+def storm_case(seeds, *, low: float, high: float, hours: float) -> None:
+    """A storm: the mean speed from ``low`` up to ``high`` and back over ``hours`` (piecewise linear, the warm-up
+    at ``low``); ``adaptive_lq`` trained for an hour of service at ``low``, the static ``lq`` of the same
+    training, and the clipped LQG re-fitted to each 10-minute window's own load (the oracle)."""
+    from scenarios.loads import parse_load
+
+    base = load_scenario("benchmark76-acrosswind")
+    w = 300.0  # s: the warm-up (the shipped automatic one is 299 s; a round value keeps the schedule readable)
+    T = 3600.0 * hours
+    table = dict(base.table["load"], mean_speed=[[0.0, low], [w, low], [w + T / 2, high], [w + T, low]])
+    load = parse_load(table)
+    tr = dataclasses.replace(base.training, mean_speed=low)
+    ctrls = _controllers([{"kind": "passive"}, {"kind": "lq"}, {"kind": "adaptive_lq", "initial": "training"},
+                          {"kind": "clipped_lqg", "label": "oracle", "load": "evaluation", "refit_every": 600.0}])
+    labels = ("lq", "adaptive_lq", "oracle")
+    print(f"\n== storm {low:g} -> {high:g} -> {low:g} m/s over {hours:g} h", flush=True)
+    gaps, worst = [], []
+    for seed in seeds:
+        sc = base.replace(seed=seed, controllers=ctrls, training=tr, duration=T, warmup=w, load=load)
+        res, tail, per10, wall, events = _service_run(sc, labels, last=T)
+        gaps.append(tail["adaptive_lq"] - tail["oracle"])
+        worst.append(float(np.max(per10["adaptive_lq"])))
+        print(f"   seed {seed:>10d}: storm mean " + "  ".join(f"{lab} {tail[lab]:.3f}" for lab in labels)
+              + f"  adaptive - oracle {gaps[-1]:+.3f}; worst 10-min window of adaptive_lq {worst[-1]:.3f}; "
+              f"run {wall:.0f} s", flush=True)
+        for lab in labels:
+            print(f"      per 10 min {lab:<12s}" + " ".join(f"{x:.3f}" for x in per10[lab]), flush=True)
+        print("      events: " + "; ".join(f"{t:.0f} s {what}" for t, what, _d in events), flush=True)
+    m, h = interval(gaps)
+    print(f"   adaptive_lq - oracle over the storm: paired mean {m:+.3f} +- {h:.3f} (95 %); worst 10-minute window "
+          f"of adaptive_lq over passive {max(worst):.3f}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("case", choices=("training",))
+    ap.add_argument("case", choices=("training", "change", "storm"))
+    ap.add_argument("--train-speed", type=float, default=22.0, help="change: the training's mean speed, m/s")
+    ap.add_argument("--hours", type=float, default=None, help="change: 2 h of service; storm: 3 h")
     ap.add_argument("--seeds", type=int, default=10)
     ap.add_argument("--skip", type=int, default=0, help="seeds of the bench stream to skip")
     ap.add_argument("--configs", default="probe:600,probe:1800,probe:3600")
@@ -117,6 +212,10 @@ def main() -> None:
     print(f"bench stream seeds: {seeds}")
     if a.case == "training":
         training_case([_config(c) for c in a.configs.split(",")], seeds)
+    elif a.case == "change":
+        change_case(seeds, train_speed=a.train_speed, hours=a.hours or 2.0)
+    else:
+        storm_case(seeds, low=20.0, high=30.0, hours=a.hours or 3.0)
 
 
 if __name__ == "__main__":

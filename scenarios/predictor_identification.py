@@ -79,7 +79,8 @@ def predictor_model(record: TrainingRecord, *, spec, orders, c_nominal: float, c
     from .gate import informative_input
 
     u_scale = 0.5 * (c_max - c_min) * float(np.sqrt(record.sv_ms))
-    pm = PredictorModel(fits=fits, halves=halves, order=min(fits), windows=record.windows, y_scale=y_scale,
+    pm = PredictorModel(fits=fits, halves=halves, order=min(fits), windows=record.windows,
+                        recent=(record.recent_y, record.recent_u), y_scale=y_scale,
                         u_scale=u_scale, sv_weights=SV_WEIGHTS, stroke_weights=STROKE_WEIGHTS, c_nominal=c_nominal,
                         c_min=c_min, c_max=c_max, gate=spec.gate, informative=informative_input(fits, refs))
     decision = pm.gate_lq(LQ(label="gate"))

@@ -36,6 +36,9 @@ class PredictorModel:
     windows : scenarios.training_record.StartWindows
         Measured windows of the sampled training record (outputs m, m/s; inputs N): the gate starts its
         predicted closed loops from them.
+    recent : (ndarray, ndarray)
+        The record's last samples as they are, ``(y (m, ny), u (m, 1))`` (at most
+        :data:`scenarios.training_record.RECENT_SAMPLES`): what an innovation monitor calibrates on.
     y_scale : ndarray, shape (ny,)
         RMS of each output over the training record (m, m/s): the weights' scale.
     u_scale : float
@@ -58,6 +61,7 @@ class PredictorModel:
     halves: dict[int, tuple[Any, ...]]
     order: int
     windows: Any
+    recent: tuple[np.ndarray, np.ndarray]
     y_scale: np.ndarray
     u_scale: float
     sv_weights: np.ndarray

@@ -13,7 +13,9 @@ input ``u_k = -(c_k - c_nominal) sv_k``). The samples go, in chunks, into a :cla
 * the running sums the scaling needs (mean squares of the outputs and of the stroke velocity);
 * the start windows of the quality gate's predicted closed loops (:mod:`scenarios.gate`): the gate starts
   its simulations from the measured windows at ``linspace(P - 1, n - 1, n_starts)`` for its window counts and
-  orders, a set of positions known once the record's length is; only those windows are kept.
+  orders, a set of positions known once the record's length is; only those windows are kept;
+* the last ``RECENT_SAMPLES`` samples as they are (what an innovation monitor calibrates on,
+  :mod:`scenarios.adaptation`).
 
 Nothing grows with the record's length: the memory is that of the blocks (``2 B (K^2 + K ny)``
 floats, K = max order x (outputs + inputs)) and of the windows. :func:`TrainingRecord.from_samples` builds
@@ -22,6 +24,7 @@ the same record from samples held in memory (the adaptive controller's window).
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -32,9 +35,10 @@ from masmpc.varx_stats import VARXStatistics
 from .errors import ScenarioError
 from .gate import GATE_STARTS
 
-__all__ = ["BLOCKS_PER_HALF", "StartWindows", "TrainingRecord", "TrainingRecorder", "blocks_per_half",
+__all__ = ["BLOCKS_PER_HALF", "RECENT_SAMPLES", "StartWindows", "TrainingRecord", "TrainingRecorder", "blocks_per_half",
            "gate_start_positions", "held_out_blocks"]
 
+RECENT_SAMPLES = 9000  # the last samples kept as they are (30 min at 0.2 s: an innovation monitor's calibration)
 BLOCKS_PER_HALF = 20  # statistics blocks per half of a record (fewer when its blocks would be too short)
 _CHUNK = 1024  # samples folded into the statistics at once
 _MIN_STARTS = 4  # the gate's smallest window count (scenarios.gate.predicted_ratios)
@@ -125,6 +129,8 @@ class TrainingRecord:
         Mean square of each output over the record (m^2, m^2/s^2).
     sv_ms : float
         Mean square of the stroke velocity ``sv_weights' y``, m^2/s^2.
+    recent_y, recent_u : ndarray, shape (m, ny), (m, nu)
+        The last ``m <= RECENT_SAMPLES`` samples (m, m/s; N).
     """
 
     statistics: VARXStatistics
@@ -133,6 +139,8 @@ class TrainingRecord:
     n_samples: int
     y_ms: np.ndarray
     sv_ms: float
+    recent_y: np.ndarray
+    recent_u: np.ndarray
 
     @property
     def y_scale(self) -> np.ndarray:
@@ -149,7 +157,8 @@ class TrainingRecord:
         stats.update(ys, us)
         sv = ys @ np.asarray(sv_weights, dtype=float)
         return cls(statistics=stats, windows=StartWindows.from_samples(ys, us, orders), blocks_per_half=B,
-                   n_samples=ys.shape[0], y_ms=np.mean(ys**2, axis=0), sv_ms=float(np.mean(sv**2)))
+                   n_samples=ys.shape[0], y_ms=np.mean(ys**2, axis=0), sv_ms=float(np.mean(sv**2)),
+                   recent_y=ys[-RECENT_SAMPLES:].copy(), recent_u=us[-RECENT_SAMPLES:].copy())
 
 
 def _statistics(n: int, ny: int, nu: int, order: int, per_half: int) -> VARXStatistics:
@@ -206,6 +215,7 @@ class TrainingRecorder(PythonComponent):
         self._ring_u = np.zeros((self.P, 1))
         self._sum = np.zeros(self.ny)
         self._chunk_y, self._chunk_u = [], []
+        self._recent: deque = deque(maxlen=RECENT_SAMPLES)
         self._k = 0  # samples closed
         self._y_ss = np.zeros(self.ny)
         self._sv_ss = 0.0
@@ -224,6 +234,7 @@ class TrainingRecorder(PythonComponent):
         u = -(float(self.u["c"]) - self.c_nominal) * sv
         self._chunk_y.append(yb)
         self._chunk_u.append(u)
+        self._recent.append((yb, u))
         self._ring_y = np.roll(self._ring_y, -1, axis=0)
         self._ring_u = np.roll(self._ring_u, -1, axis=0)
         self._ring_y[-1], self._ring_u[-1, 0] = yb, u
@@ -250,4 +261,6 @@ class TrainingRecorder(PythonComponent):
             raise ScenarioError(f"training: the run closed {self._k} of {self.n} predictor samples")
         return TrainingRecord(statistics=self._stats,
                               windows=StartWindows(n=self.n, positions=self._positions, y=self._win_y, u=self._win_u),
-                              blocks_per_half=self.B, n_samples=self._k, y_ms=self._y_ss / self._k, sv_ms=self._sv_ss / self._k)
+                              blocks_per_half=self.B, n_samples=self._k, y_ms=self._y_ss / self._k, sv_ms=self._sv_ss / self._k,
+                              recent_y=np.array([y for y, _ in self._recent]),
+                              recent_u=np.array([[u] for _, u in self._recent]))

@@ -11,12 +11,18 @@ WHITE = {"kind": "white_noise", "intensity": 1e5}
 STROKE_LIMIT = 0.6  # m: the shipped load's passive peak strokes are 0.42-0.56 m, the lq's 0.53-0.8 m
 
 
-def scenario(load, seed, controllers, *, training=600.0):
-    """Passive plus ``controllers`` (tables), 60 s warm-up, 100 s evaluated, the shipped training spec."""
+#: The shipped across-wind scenario's training: an hour of service under the passive TMD, dither 0.3.
+SERVICE = {"source": "service", "duration": 3600.0, "dither": 0.3}
+
+
+def scenario(load, seed, controllers, *, training=600.0, service: bool = False):
+    """Passive plus ``controllers`` (tables), 60 s warm-up, 100 s evaluated; trained on a ``training`` s probe
+    run, or (``service``) as the shipped across-wind scenario is (:data:`SERVICE`)."""
     ctrls = tuple(parse_controller(i, t, n_sensors=4) for i, t in enumerate([{"kind": "passive"}, *controllers]))
+    spec = dict(SERVICE) if service else {"duration": training}
     return Scenario(name="t", load=parse_load(load), controllers=ctrls, seed=seed, duration=100.0, warmup=60.0,
                     sensors=SensorSpec(noise_std=(1e-4,) * 4),
-                    training=TrainingSpec(duration=training, sample_dt=0.2, min_order=18, max_order=30))
+                    training=TrainingSpec(**spec, sample_dt=0.2, min_order=18, max_order=30))
 
 
 def ratios(res, label):

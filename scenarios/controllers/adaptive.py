@@ -432,8 +432,7 @@ class AdaptiveLQ(ControllerKind):
         K = np.asarray(lq.design(model, decision.rho, order=decision.order).K)[0]
         score = float(np.mean(decision.ratios[(decision.order, decision.rho)]))
         n = max(1, int(round(self.detect_window / self.sample_dt)))
-        _p, cov, inflation = watched(model.predictor_of(decision.order), model.halves[decision.order], model.y_record,
-                                     model.u_record, n)
+        _p, cov, inflation = watched(model.predictor_of(decision.order), model.halves[decision.order], *model.recent, n)
         return (Design(model.predictor_of(decision.order), K, decision.order, decision.rho, score, cov, inflation),
                 decision.reason)
 
