@@ -170,4 +170,9 @@ class ScenarioResult:
         notes = [f"  {lab}: {inf['fallback']}" for lab, inf in self.info.items() if "fallback" in inf]
         if notes:
             rows += ["fell back to the passive TMD (quality gate):", *notes]
+        for lab, inf in self.info.items():  # an adaptive controller's swaps, refusals and withdrawals
+            events = [e for e in inf.get("adaptation", ()) if e[1] != "launch"]
+            if events:
+                rows += [f"{lab}: online adaptation (t from the switch-on)",
+                         *(f"  {float(t):8.1f} s  {what}: {detail}" for t, what, detail in events)]
         return "\n".join(rows)

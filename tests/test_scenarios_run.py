@@ -22,6 +22,10 @@ def test_shipped_scenarios_load_with_their_values():
     assert scn.load("benchmark76-seismic").load.seismic
     paper = scn.load("benchmark76-whitenoise").controllers[2]
     assert paper.kind == "paper_smpc" and paper.dt == 0.05 and paper.Q == (1.0, 1.0, 0.0, 0.0)
+    assert (sc.training.source, sc.training.duration, sc.training.dither) == ("service", 3600.0, 0.3)
+    storm = scn.read("benchmark76-storm")
+    assert storm.labels == ("passive", "lq", "adaptive_lq", "oracle") and storm.duration == 10800.0
+    assert storm.load.scheduled and storm.load.mean_speed_at(5700.0) == 30.0 and storm.training.mean_speed == 20.0
 
 
 def test_minimal_scenario_gets_the_defaults(tmp_path):
