@@ -105,7 +105,8 @@ class AdaptiveDamping(PredictorDamping):
     rng : numpy.random.Generator
         The dither's levels are drawn from it (one stream per run: it is reseeded from a copy at reset).
     initial : scenarios.adaptation.Design, optional
-        A design deployed from the switch-on (``initial = "training"``).
+        The training run's design (``initial = "training"``): deployed after the first ``detect_window`` of
+        service if its model's innovations there pass the candidate check (passive + dither until then).
 
     Attributes
     ----------
@@ -146,13 +147,19 @@ class AdaptiveDamping(PredictorDamping):
         self._t_launch = -math.inf
         self._t_change = -math.inf
         self.events = []
-        if self.initial is not None:
-            self._deploy(self.initial)
+        # the training run's design waits for the first detect_window of service: it is deployed only if its
+        # model's innovations there are what they were in training (the conditions still hold)
+        self._pending = self.initial
 
     @property
     def design(self) -> Design | None:
         """The design in service (None: passive + dither)."""
         return self._design
+
+    @property
+    def pending(self) -> Design | None:
+        """The training run's design while it waits for its check on the first ``detect_window`` of service."""
+        return self._pending
 
     @property
     def ring(self) -> SampleRing:
@@ -227,6 +234,9 @@ class AdaptiveDamping(PredictorDamping):
         y, u = self._Y[-1], self._U[-1]
         self._ring.append(y, u)
         self._since += 1
+        if self._pending is not None and self._since >= self._n_detect + self._pending.order:
+            d, self._pending = self._pending, None
+            self._try_deploy(t, d, "the training run's design")
         mon = self._monitor
         if mon is not None and len(self._Y) > mon.order:
             p = mon.order
@@ -308,13 +318,17 @@ class AdaptiveDamping(PredictorDamping):
             if self._design is None and out.watch is not None:
                 self._watch(*out.watch)
             return
-        d = out.design
+        self._try_deploy(t, out.design, f"identified in {out.seconds:.1f} s of wall time")
+
+    def _try_deploy(self, t: float, d: Design, source: str) -> None:
+        """Deploy ``d`` if its model's mean NIS on the latest ``detect_window`` is within the candidate bound
+        (the conditions of its data still hold), else refuse it (and watch its model while none is deployed)."""
         nis = self._recent_nis(d.predictor, d.noise_cov)
         mean = float(np.mean(nis)) if nis.size else math.nan
         bound = self.thresholds(d.inflation)[1]
         if nis.size < self._n_detect or not mean <= bound:
-            self._event(t, "refuse", f"order {d.order}, rho {d.rho:g} passed the gate but its mean NIS on the latest "
-                                     f"{self.kind.detect_window:g} s is {mean:.2f} (at most {bound:.2f}): "
+            self._event(t, "refuse", f"order {d.order}, rho {d.rho:g} ({source}) passed the gate but its mean NIS on "
+                                     f"the latest {self.kind.detect_window:g} s is {mean:.2f} (at most {bound:.2f}): "
                                      f"the conditions of its data no longer hold")
             if self._design is None:
                 self._watch(d.predictor, d.noise_cov, d.inflation)
@@ -322,7 +336,7 @@ class AdaptiveDamping(PredictorDamping):
         self._deploy(d)
         self._event(t, "swap", f"order {d.order}, rho {d.rho:g}, predicted ratio {d.predicted:.3f}, mean NIS "
                                f"{mean:.2f} on the latest {self.kind.detect_window:g} s (NIS scatter x"
-                               f"{d.inflation:.1f} of white; identified in {out.seconds:.1f} s of wall time)")
+                               f"{d.inflation:.1f} of white; {source})")
 
     def _shutdown(self) -> None:
         """Stop the worker: pending jobs are cancelled, a running one is not waited for (its result is not
