@@ -134,7 +134,8 @@ def train_models(loaded: Loaded, *, log: Callable[[str], None] = lambda _msg: No
         models[MODEL_NAMES[PredictorModel]] = predictor_model(
             recorder.record(), spec=tr, orders=candidate_orders(tr), c_nominal=plant.c_nominal, c_min=plant.c_min,
             c_max=plant.c_max, sensors=sc.sensor_names, log=log)
-    n_sample = a.k0 + int(round(min(tr.duration, LOAD_SAMPLE_SECONDS) / sc.dt)) + 2  # as drawn for 600 s
+    # the whole record of a training of at most LOAD_SAMPLE_SECONDS (drawn for its length plus two steps)
+    n_sample = a.k0 + int(round(min(tr.duration, LOAD_SAMPLE_SECONDS) / sc.dt)) + 3
     sample = LoadSample(values=load.block(0, min(n_sample, load.n_steps)), dt=load.dt,
                         ground_motion=bool(load.is_seismic))
     out = Trained(loaded=loaded, models=models, load_sample=sample)
