@@ -309,6 +309,9 @@ def reidentify(ys: np.ndarray, us: np.ndarray, *, spec, c_nominal: float, c_min:
     ``us`` (n, 1) (:func:`scenarios.training.predictor_model_from_samples` with ``spec``), the gate of the LQ
     kind with output weights ``Q`` and force weight ``rho``, and its design.
 
+    When the gate passes a design and another is in service (``current``), the one in service is predicted on
+    the new window's half-models of every order and kept when it is predicted at least as good as the new
+    design's cross-fitted score (a design of a longer or steadier record is not given up for a worse one).
     When the gate refuses and a design is in service (``current``), that design is predicted on the new
     window's half-models of every order, both halves (:func:`scenarios.gate.predicted_ratios`: models that
     were not fitted on the data it was designed on); it is kept when its mean predicted ratio to passive is
@@ -329,17 +332,23 @@ def reidentify(ys: np.ndarray, us: np.ndarray, *, spec, c_nominal: float, c_min:
         watch = watched(pm.predictor, pm.halves[pm.order], ys, us, detect)
         kind = LQ(label="gate", Q=tuple(Q), rho=float(rho))
         decision = pm.default_decision if kind == LQ(label="gate") else pm.gate_lq(kind)
+        evals = [m for q in sorted(pm.halves) for m in pm.halves[q]]
         if decision.rho is not None:
+            score = float(np.mean(decision.ratios[(decision.order, decision.rho)]))
+            if current is not None:  # the better of the design in service and the new one, on the same models
+                r = float(np.mean(predicted_ratios(evals, [(current.order, current.K)], pm)[:, 0]))
+                if r <= score:
+                    return Outcome(None, f"{decision.reason}; the design in service (order {current.order}, rho "
+                                         f"{current.rho:g}) predicted {r:.3f} on the new half-models, at least as "
+                                         f"good: kept", keep=True, seconds=time.perf_counter() - start, watch=watch)
             K = np.asarray(kind.design(pm, decision.rho, order=decision.order).K)[0]
             _pred, cov, inflation = watched(pm.predictor_of(decision.order), pm.halves[decision.order], ys, us,
                                             detect)
-            design = Design(pm.predictor_of(decision.order), K, decision.order, decision.rho,
-                            float(np.mean(decision.ratios[(decision.order, decision.rho)])), cov, inflation)
+            design = Design(pm.predictor_of(decision.order), K, decision.order, decision.rho, score, cov, inflation)
             return Outcome(design, decision.reason, seconds=time.perf_counter() - start, watch=watch)
         if current is None or not pm.informative[0]:
             return Outcome(None, decision.reason, keep=current is not None, seconds=time.perf_counter() - start,
                            watch=watch)
-        evals = [m for q in sorted(pm.halves) for m in pm.halves[q]]
         r = float(np.mean(predicted_ratios(evals, [(current.order, current.K)], pm)[:, 0]))
         keep = r < 1.0 - pm.gate
         verdict = (f"the design in service (order {current.order}, rho {current.rho:g}) predicted {r:.3f} on the "

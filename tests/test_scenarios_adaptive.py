@@ -63,7 +63,12 @@ def _run(disc, table, *, seconds, speeds=(22.0, 31.0), seed=1, rng_seed=5):
 
 @pytest.fixture(scope="module")
 def changing(disc):
-    return _run(disc, SMALL, seconds=LONG)
+    return _run(disc, {**SMALL, "on_change": "withdraw"}, seconds=LONG)
+
+
+@pytest.fixture(scope="module")
+def reassessed(disc):
+    return _run(disc, SMALL, seconds=LONG)  # on_change = "reassess", the default
 
 
 def _times(comp, what):
@@ -87,6 +92,19 @@ def test_the_change_is_detected_and_a_new_design_swapped_in_only_after_its_gate(
     assert after and after[0] >= changes[0] + SMALL["min_data"] + SMALL["latency"], comp.events
     swaps = [d for _t, w, d in comp.events if w == "swap"]
     assert all("predicted ratio" in d for d in swaps)
+
+
+def test_a_change_is_reassessed_at_once_with_the_design_kept_meanwhile(reassessed):
+    comp, _rec = reassessed
+    service_change = CHANGE - ON
+    changes = _times(comp, "change")
+    assert changes and all(t >= service_change for t in changes), comp.events
+    # the alarm launches a re-identification at once (not after min_data of new data), the design stays in
+    # service until its verdict `latency` later: no withdrawal at the alarm itself
+    assert any(abs(t - changes[0]) < 1e-9 for t in _times(comp, "launch")), comp.events
+    assert not any(abs(t - changes[0]) < 1e-9 for t in _times(comp, "withdraw")), comp.events
+    verdicts = [(t, w) for t, w, _d in comp.events if w in ("swap", "refuse") and t > changes[0]]
+    assert verdicts and abs(verdicts[0][0] - (changes[0] + SMALL["latency"])) < 0.2 + 1e-9, comp.events
 
 
 def test_nothing_is_deployed_before_min_data(changing, disc):

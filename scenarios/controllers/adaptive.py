@@ -250,15 +250,25 @@ class AdaptiveDamping(PredictorDamping):
                 self._event(t, "change", f"mean NIS {nis:.2f} of the {whose} model over {self.kind.detect_window:g} "
                                          f"s above {self._threshold:.2f} (mean {len(WATCHED)} under the model, NIS scatter "
                                          f"x{self._inflation:.1f} of white)")
-                self._withdraw(t, "innovations: the conditions the design was identified in no longer hold")
                 self._monitor = None
-                self._t_change, self._since = t, 0
+                if self._design is not None and self.kind.on_change == "reassess":
+                    self._reassess(t)
+                else:
+                    self._withdraw(t, "innovations: the conditions the design was identified in no longer hold")
+                    self._t_change, self._since = t, 0
         if self._job is not None and t >= self._job[1] + self.kind.latency - 1e-9:
             self._apply(t)
         service = self._since * self.period
         if self._job is None and service >= self.kind.min_data - 1e-9 and (
                 t - self._t_launch >= self.kind.refit_every - 1e-9 or self._t_launch < self._t_change):
             self._launch(t)
+
+    def _reassess(self, t: float) -> None:
+        """A change with a design in service (``on_change = "reassess"``): the design stays while a
+        re-identification of the last ``window`` s judges it at once (kept, replaced or withdrawn when its
+        result is applied, ``latency`` s later); a job under way is superseded."""
+        self._job = None
+        self._launch(t)
 
     def _withdraw(self, t: float, why: str) -> None:
         if self._design is not None:
@@ -317,6 +327,8 @@ class AdaptiveDamping(PredictorDamping):
                 self._withdraw(t, "the gate refused it on the recent data")
             if self._design is None and out.watch is not None:
                 self._watch(*out.watch)
+            elif self._design is not None and self._monitor is None:  # kept after a change: watched anew
+                self._watch(self._design.predictor, self._design.noise_cov, self._design.inflation)
             return
         self._try_deploy(t, out.design, f"identified in {out.seconds:.1f} s of wall time")
 
@@ -373,6 +385,9 @@ class AdaptiveLQ(ControllerKind):
     false_alarm: float = key(1e-6, doc="chi-square false-alarm probability per test, in (0, 0.5)")
     latency: float = key(60.0, unit="s", doc="simulated time from a launch to the use of its result, >= 0")
     worker: str = key("process", choices=_WORKERS, doc="where re-identifications run")
+    on_change: str = key("reassess", choices=("reassess", "withdraw"),
+                         doc="a detected change: keep the design while the last window re-judges it at once, or "
+                             "withdraw it until min_data of new data are identified")
     sample_dt: float = key(0.2, unit="s", doc="the predictor's sample interval (control interval), > 0")
     min_order: int = key(18, doc="smallest predictor order, >= 1")
     max_order: int = key(30, doc="largest predictor order, >= min_order")
