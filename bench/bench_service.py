@@ -131,7 +131,8 @@ def _windows(res, labels, *, start: float, every: float, reference: str = "passi
 
 
 def _service_run(sc, labels, *, last: float):
-    """Run ``sc``; per label the RMS ratio to passive over the last ``last`` s and per 10-minute window."""
+    """Run ``sc``; per label the RMS ratio to passive over the last ``last`` s and per 10-minute window, the wall
+    time and the adaptive controller's events but launches."""
     with tempfile.TemporaryDirectory() as out:
         t0 = time.perf_counter()
         res = run_scenario(sc, out, write=False)
@@ -139,7 +140,7 @@ def _service_run(sc, labels, *, last: float):
     tail = _windows(res, labels, start=sc.duration - last, every=last)
     per10 = _windows(res, labels, start=0.0, every=600.0)
     events = [e for e in res.info.get("adaptive_lq", {}).get("adaptation", []) if e[1] != "launch"]
-    return res, {lab: float(tail[lab][0]) for lab in labels}, per10, wall, events
+    return {lab: float(tail[lab][0]) for lab in labels}, per10, wall, events  # the runs' records (GB) dropped
 
 
 def change_case(seeds, *, train_speed: float, hours: float) -> None:
@@ -155,7 +156,7 @@ def change_case(seeds, *, train_speed: float, hours: float) -> None:
     gaps = []
     for seed in seeds:
         sc = base.replace(seed=seed, controllers=ctrls, training=tr, duration=3600.0 * hours)
-        res, tail, per10, wall, events = _service_run(sc, labels, last=1800.0)
+        tail, per10, wall, events = _service_run(sc, labels, last=1800.0)
         gaps.append(tail["adaptive_lq"] - tail["oracle"])
         print(f"   seed {seed:>10d}: last 30 min " + "  ".join(f"{lab} {tail[lab]:.3f}" for lab in labels)
               + f"  adaptive - oracle {gaps[-1]:+.3f}; run {wall:.0f} s", flush=True)
@@ -185,7 +186,7 @@ def storm_case(seeds, *, low: float, high: float, hours: float) -> None:
     gaps, worst = [], []
     for seed in seeds:
         sc = base.replace(seed=seed, controllers=ctrls, training=tr, duration=T, warmup=w, load=load)
-        res, tail, per10, wall, events = _service_run(sc, labels, last=T)
+        tail, per10, wall, events = _service_run(sc, labels, last=T)
         gaps.append(tail["adaptive_lq"] - tail["oracle"])
         worst.append(float(np.max(per10["adaptive_lq"])))
         print(f"   seed {seed:>10d}: storm mean " + "  ".join(f"{lab} {tail[lab]:.3f}" for lab in labels)
