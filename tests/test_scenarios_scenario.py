@@ -13,18 +13,20 @@ from scenarios.errors import ScenarioError
 def test_memory_estimate_counts_every_recorded_array(monkeypatch):
     sc = scn.load("benchmark76-acrosswind")
     # 480 s (300 s automatic warm-up bound + 180 s) at 0.01 s: 48,001 rows x (153 uncontrolled + 5 x 158 TMD
-    # runs + 76 load forces); training 900 s: 90,001 rows x 76 load forces (the predictor's record is streamed
-    # into statistics; nothing recorded at the master's step without paper_smpc); 8 bytes each
-    expect = 8 * (48_001 * (153 + 5 * 158 + 76) + 90_001 * 76)
+    # runs + 76 load forces); the training of 3600 s after the warm-up: its load streamed (two 660 s segments
+    # and a 60 s join: 138,000 rows) and the clipped LQG's load sample (the warm-up + 600 s + 3 steps: 90,003
+    # rows), 76 forces each; the predictor's record is folded into statistics (nothing at the master's step
+    # without paper_smpc); 8 bytes each
+    expect = 8 * (48_001 * (153 + 5 * 158 + 76) + (138_000 + 90_003) * 76)
     assert sc.memory_estimate == expect
     seismic = scn.load("benchmark76-seismic")
     assert seismic.warmup is None  # an earthquake starts from rest: no warm-up counted, one load column
     n = round(seismic.duration / seismic.dt) + 1
     assert seismic.memory_estimate > 8 * n * (153 + len(seismic.controllers) * 158 + 1)  # plus its training run
     # the limit is the available memory (check_environment, from load): a small machine refuses the shipped scenario
-    # (446,024,760 bytes = 425.4 MiB)
+    # (529,929,976 bytes = 505.4 MiB)
     monkeypatch.setattr(environment, "available_memory", lambda: 100 * 2**20)
-    with pytest.raises(ScenarioError, match=r"would keep 425.4 MiB .* the 100 MiB of memory available"):
+    with pytest.raises(ScenarioError, match=r"would keep 505.4 MiB .* the 100 MiB of memory available"):
         scn.load("benchmark76-acrosswind")
     with pytest.raises(ScenarioError, match="would keep"):
         scn.check_environment(sc.replace(seed=1))  # replace() and with_keys() are checked there too
