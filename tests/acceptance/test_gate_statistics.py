@@ -21,9 +21,10 @@ from scenarios.scenario import TrainingSpec
 
 SEEDS = range(16)
 SPEC = TrainingSpec(duration=600.0, sample_dt=0.2, min_order=18, max_order=18)
-# RMS x_76 ratios to passive per seed (1.0: the gate fell back to the passive TMD)
-GOLDEN = [0.91984567, 0.83897268, 0.87804005, 0.86445532, 0.82711474, 0.84468648, 0.99805598, 0.86078404, 1.0,
-          0.90104495, 0.86184549, 0.91568449, 0.96881772, 0.93818891, 0.80758686, 0.92536432]
+# RMS x_76 ratios to passive per seed (1.0: the gate fell back to the passive TMD); since issue 20 from the
+# streamed record's route (scenarios.predictor_identification): within 5e-4 of the former figures
+GOLDEN = [0.91983562, 0.8389527, 0.87804317, 0.86442869, 0.82711658, 0.84460089, 0.99843037, 0.86076061, 1.0,
+          0.90100505, 0.86185461, 0.91571663, 0.96886536, 0.93818217, 0.80763171, 0.92536701]
 
 
 @pytest.fixture(scope="module")

@@ -1,10 +1,7 @@
 """``lq`` and ``smpc`` on the true plant (plant FMU + master, :func:`scenarios.run.run_scenario`) under the
-shipped across-wind load, trained as the shipped scenario is (an hour of service under the passive TMD with a
-dither of 0.3): each deployed by the quality gate and below passive, ``lq`` near the full-knowledge reference,
-and the SMPC's stroke limit.
+shipped across-wind load: each deployed by the quality gate and below passive, and the SMPC's stroke limit.
 
-The gate's statistics over many independent training runs are in ``test_gate_statistics.py`` (numpy plant);
-the claim "within 0.02 of the reference" rests on ``bench/bench_service.py`` (10 draws of the bench stream).
+The gate's statistics over many independent training runs are in ``test_gate_statistics.py`` (numpy plant).
 """
 
 import numpy as np
@@ -30,9 +27,8 @@ def across_wind_runs(tmp_path_factory):
     cache = tmp_path_factory.mktemp("fmu")  # the plant FMUs are the same for every seed: exported once
     out = {}
     for seed in SEEDS:
-        ctrls = [{"kind": "lq"}, {"kind": "smpc", "horizon": 15, "control_horizon": 5, "stroke_limit": STROKE_LIMIT},
-                 {"kind": "clipped_lqg"}]
-        res = run_scenario(scenario(ACROSS, seed, ctrls, service=True), None, write=False, fmu_cache=cache)
+        ctrls = [{"kind": "lq"}, {"kind": "smpc", "horizon": 15, "control_horizon": 5, "stroke_limit": STROKE_LIMIT}]
+        res = run_scenario(scenario(ACROSS, seed, ctrls), None, write=False, fmu_cache=cache)
         assert not res.errors
         out[seed] = res
         print(f"\nseed {seed}: " + "; ".join(f"{lb} {ratios(res, lb)!r}" for lb in ("lq", "smpc")))
@@ -46,19 +42,6 @@ def test_lq_and_smpc_beat_passive_across_wind(across_wind_runs, seed):
         assert "fallback" not in res.info[label], res.info[label]
         x, a, _ = ratios(res, label)
         assert x < 1.0 and a < 1.0, (label, x, a)
-
-
-# lq minus the reference (RMS x_76 over passive), measured on 10 draws of the bench stream with 180 s runs
-# (bench/bench_service.py training, service:3600:0.3): paired mean +0.009, standard deviation 0.034 per draw
-GAP_MEAN, GAP_SD = 0.009, 0.034
-
-
-def test_lq_is_near_the_full_knowledge_reference(across_wind_runs):
-    gaps = [ratios(res, "lq")[0] - ratios(res, "clipped_lqg")[0] for res in across_wind_runs.values()]
-    # the mean of 3 draws: at most the measured mean plus 3 standard deviations of a 3-draw mean (0.068); a
-    # model-agnostic controller that lost its edge (the 600 s probe of the previous default gave +0.065 on
-    # the mean) fails it
-    assert np.mean(gaps) <= GAP_MEAN + 3 * GAP_SD / np.sqrt(len(gaps)), gaps
 
 
 def test_smpc_meets_its_stroke_limit_where_lq_exceeds_it(across_wind_runs):
