@@ -17,7 +17,14 @@ SEEDS = (0, 1, 2)
 # lq minus the reference (RMS x_76 over passive), measured on 10 draws of the bench stream with 180 s runs:
 # paired mean +0.009, standard deviation 0.034 per draw
 GAP_MEAN, GAP_SD = 0.009, 0.034
-GOLDEN = {}  # seed: label: (RMS x_76 ratio, RMS a_75 ratio, peak |stroke| m)
+GOLDEN = {  # seed: label: (RMS x_76 ratio, RMS a_75 ratio, peak |stroke| m)
+    0: {"lq": (0.8354244862205623, 0.8165926750161202, 0.7762345898314359),
+        "clipped_lqg": (0.8577555374259568, 0.8590164544274365, 0.8678302177416063)},
+    1: {"lq": (0.8125282317066885, 0.8155192672269358, 0.7479340433549382),
+        "clipped_lqg": (0.813525251402108, 0.805077799639781, 0.7398451071037303)},
+    2: {"lq": (0.8486811562032455, 0.8577873043202668, 1.1702030849774026),
+        "clipped_lqg": (0.8767034547589014, 0.872543181815647, 1.0518478618373595)},
+}
 
 
 @pytest.fixture(scope="module")

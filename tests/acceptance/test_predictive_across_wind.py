@@ -1,5 +1,7 @@
 """``lq`` and ``smpc`` on the true plant (plant FMU + master, :func:`scenarios.run.run_scenario`) under the
-shipped across-wind load: each deployed by the quality gate and below passive, and the SMPC's stroke limit.
+shipped across-wind load, trained on a 600 s probe run: each deployed by the quality gate and below passive,
+and the SMPC's stroke limit. The shipped scenario's own training (an hour of service) is in
+``test_lq_service_training.py``.
 
 The gate's statistics over many independent training runs are in ``test_gate_statistics.py`` (numpy plant).
 """
@@ -11,13 +13,14 @@ from predictive_testlib import ACROSS, STROKE_LIMIT, ratios, scenario
 from scenarios.run import run_scenario
 
 SEEDS = (0, 1, 2)
-GOLDEN = {  # seed: label: (RMS x_76 ratio, RMS a_75 ratio, peak |stroke| m)
-    0: {"lq": (0.8088637127120271, 0.783455077813448, 0.7226462468162903),
-        "smpc": (0.8462647253983542, 0.8180300270363043, 0.601092803191033)},
-    1: {"lq": (0.8360562174878257, 0.8371590229202727, 0.5352590639915668),
-        "smpc": (0.8299790583544555, 0.8314907448003297, 0.5773020388924058)},
-    2: {"lq": (0.8708408275519898, 0.8681147520164764, 0.7953082269006039),
-        "smpc": (0.899531880434586, 0.8901821891787087, 0.6022239727790927)},
+GOLDEN = {  # seed: label: (RMS x_76 ratio, RMS a_75 ratio, peak |stroke| m); since issue 20 from the streamed
+    # record's route (scenarios.predictor_identification)
+    0: {"lq": (0.8094737012487916, 0.7838453009681139, 0.7215797591119317),
+        "smpc": (0.8476190746644777, 0.8193421899617142, 0.6011722892281766)},
+    1: {"lq": (0.8329651689457377, 0.8343982298597096, 0.5290613612418998),
+        "smpc": (0.827216183280896, 0.8279618856792431, 0.5724415412121006)},
+    2: {"lq": (0.8788285057196699, 0.8750852354692926, 0.8008053542563814),
+        "smpc": (0.9011459470994064, 0.8916796597103038, 0.6021059539796464)},
 }
 
 
