@@ -143,13 +143,14 @@ def _service_run(sc, labels, *, last: float):
     return {lab: float(tail[lab][0]) for lab in labels}, per10, wall, events  # the runs' records (GB) dropped
 
 
-def change_case(seeds, *, train_speed: float, hours: float) -> None:
+def change_case(seeds, *, train_speed: float, hours: float, adaptive: dict | None = None) -> None:
     """Trained at ``train_speed`` m/s for an hour of service, deployed at the scenario's 26.8 m/s for ``hours``:
     the static ``lq``, ``adaptive_lq`` started from the same training, and the matched reference (the clipped
     LQG with its load filter fitted to the evaluated run's own load: the oracle)."""
     base = load_scenario("benchmark76-acrosswind")
     tr = dataclasses.replace(base.training, mean_speed=train_speed)
-    ctrls = _controllers([{"kind": "passive"}, {"kind": "lq"}, {"kind": "adaptive_lq", "initial": "training"},
+    ctrls = _controllers([{"kind": "passive"}, {"kind": "lq"}, {"kind": "adaptive_lq", "initial": "training",
+                                                                 **(adaptive or {})},
                           {"kind": "clipped_lqg", "label": "oracle", "load": "evaluation"}])
     labels = ("lq", "adaptive_lq", "oracle")
     print(f"\n== trained at {train_speed:g} m/s, deployed at {base.load.mean_speed:g} m/s for {hours:g} h", flush=True)
@@ -167,7 +168,7 @@ def change_case(seeds, *, train_speed: float, hours: float) -> None:
     print(f"   adaptive_lq - oracle over the last 30 min: paired mean {m:+.3f} +- {h:.3f} (95 %), worst {max(gaps):+.3f}")
 
 
-def storm_case(seeds, *, low: float, high: float, hours: float) -> None:
+def storm_case(seeds, *, low: float, high: float, hours: float, adaptive: dict | None = None) -> None:
     """A storm: the mean speed from ``low`` up to ``high`` and back over ``hours`` (piecewise linear, the warm-up
     at ``low``); ``adaptive_lq`` trained for an hour of service at ``low``, the static ``lq`` of the same
     training, and the clipped LQG re-fitted to each 10-minute window's own load (the oracle)."""
@@ -179,7 +180,8 @@ def storm_case(seeds, *, low: float, high: float, hours: float) -> None:
     table = dict(base.table["load"], mean_speed=[[0.0, low], [w, low], [w + T / 2, high], [w + T, low]])
     load = parse_load(table)
     tr = dataclasses.replace(base.training, mean_speed=low)
-    ctrls = _controllers([{"kind": "passive"}, {"kind": "lq"}, {"kind": "adaptive_lq", "initial": "training"},
+    ctrls = _controllers([{"kind": "passive"}, {"kind": "lq"}, {"kind": "adaptive_lq", "initial": "training",
+                                                                 **(adaptive or {})},
                           {"kind": "clipped_lqg", "label": "oracle", "load": "evaluation", "refit_every": 600.0}])
     labels = ("lq", "adaptive_lq", "oracle")
     print(f"\n== storm {low:g} -> {high:g} -> {low:g} m/s over {hours:g} h", flush=True)
@@ -205,6 +207,7 @@ def main() -> None:
     ap.add_argument("case", choices=("training", "change", "storm"))
     ap.add_argument("--train-speed", type=float, default=22.0, help="change: the training's mean speed, m/s")
     ap.add_argument("--hours", type=float, default=None, help="change: 2 h of service; storm: 3 h")
+    ap.add_argument("--adaptive", default="", help="change, storm: adaptive_lq keys, e.g. gate=0.1,min_data=1200")
     ap.add_argument("--seeds", type=int, default=10)
     ap.add_argument("--skip", type=int, default=0, help="seeds of the bench stream to skip")
     ap.add_argument("--configs", default="probe:600,probe:1800,probe:3600")
@@ -213,10 +216,13 @@ def main() -> None:
     print(f"bench stream seeds: {seeds}")
     if a.case == "training":
         training_case([_config(c) for c in a.configs.split(",")], seeds)
-    elif a.case == "change":
-        change_case(seeds, train_speed=a.train_speed, hours=a.hours or 2.0)
-    else:
-        storm_case(seeds, low=20.0, high=30.0, hours=a.hours or 3.0)
+    keys = {k: (v if v.isalpha() else float(v)) for k, v in (kv.split("=") for kv in a.adaptive.split(",") if kv)}
+    if keys:
+        print(f"adaptive_lq keys: {keys}")
+    if a.case == "change":
+        change_case(seeds, train_speed=a.train_speed, hours=a.hours or 2.0, adaptive=keys)
+    elif a.case == "storm":
+        storm_case(seeds, low=20.0, high=30.0, hours=a.hours or 3.0, adaptive=keys)
 
 
 if __name__ == "__main__":
