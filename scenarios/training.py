@@ -1,13 +1,16 @@
 """Training runs and identification: the models the controllers need.
 
 A training run is the plant with its TMD under a random damping probe (levels uniform in the damping
-bounds, held ``probe_hold``), on its own draw of the scenario's load, after the same stationary warm-up as
-every run. Its sensor record gives
+bounds) or in service under the passive TMD with a bounded dither (:mod:`scenarios.training_stage`), levels
+held ``probe_hold``, on its own draw of the scenario's load, after the same stationary warm-up as every run.
+Its sensor record gives
 
 * ``"sde"`` (:func:`train_sde`): the paper's SDE of the four sensors, :func:`masmpc.identify_sde` on
   windows of the record with the damping departure as the control (for ``paper_smpc``);
-* ``"predictor"`` (:func:`train_predictor`): the output-only linear predictor with memory,
-  :func:`masmpc.varx.identify_varx` (ridge, the ridge weight chosen on the held-out end of the record) on
+* ``"predictor"`` (:func:`train_predictor` for a record held in memory; the training stage streams it through
+  :class:`scenarios.training_record.TrainingRecorder`): the output-only linear predictor with memory, the ridge
+  VARX of :func:`masmpc.varx_stats.fit_varx` on the record's statistics
+  (:func:`scenarios.predictor_identification.predictor_model`, the ridge weight chosen on the held-out end) on
   samples every ``sample_dt`` (:func:`predictor_data`): each output sample is the mean of the sensors over
   the master steps of the interval ending at the sample instant (white sensor noise divided by the square
   root of the steps per sample), and the known input is the damper force's departure from the tuned damper,

@@ -24,6 +24,7 @@ the same record from samples held in memory (the adaptive controller's window).
 
 from __future__ import annotations
 
+import itertools
 from collections import deque
 from dataclasses import dataclass
 
@@ -200,6 +201,8 @@ class TrainingRecorder(PythonComponent):
         self.start, self.dt, self.every, self.n = float(start), float(dt), int(every), int(n_samples)
         self.orders = tuple(int(p) for p in orders)
         self.P = max(self.orders)
+        if self.P > RECENT_SAMPLES:  # the gate's windows are read from the recent samples
+            raise ScenarioError(f"training.max_order: expected at most {RECENT_SAMPLES}, got {self.P}")
         self.B = blocks_per_half(self.n, self.P)
         self.c_nominal, self.w = float(c_nominal), np.asarray(sv_weights, dtype=float)
         self.ny = int(n_sensors)
@@ -211,8 +214,6 @@ class TrainingRecorder(PythonComponent):
         self._win_y = np.zeros((self._positions.size, self.P, self.ny))
         self._win_u = np.zeros((self._positions.size, self.P, 1))
         self._next_window = 0
-        self._ring_y = np.zeros((self.P, self.ny))
-        self._ring_u = np.zeros((self.P, 1))
         self._sum = np.zeros(self.ny)
         self._chunk_y, self._chunk_u = [], []
         self._recent: deque = deque(maxlen=RECENT_SAMPLES)
@@ -235,15 +236,13 @@ class TrainingRecorder(PythonComponent):
         self._chunk_y.append(yb)
         self._chunk_u.append(u)
         self._recent.append((yb, u))
-        self._ring_y = np.roll(self._ring_y, -1, axis=0)
-        self._ring_u = np.roll(self._ring_u, -1, axis=0)
-        self._ring_y[-1], self._ring_u[-1, 0] = yb, u
         self._y_ss += yb**2
         self._sv_ss += sv * sv
         k = self._k
         while self._next_window < self._positions.size and self._positions[self._next_window] == k:
-            self._win_y[self._next_window] = self._ring_y
-            self._win_u[self._next_window] = self._ring_u
+            last = list(itertools.islice(reversed(self._recent), self.P))[::-1]  # the window, oldest first
+            self._win_y[self._next_window, self.P - len(last):] = [y for y, _ in last]  # zeros before sample 0
+            self._win_u[self._next_window, self.P - len(last):, 0] = [v for _, v in last]
             self._next_window += 1
         self._k += 1
         if len(self._chunk_y) >= _CHUNK:

@@ -72,7 +72,11 @@ class TrainingSpec:
 
 
 def check_training_load(sc) -> None:
-    """``training.mean_speed`` only for a load kind with a mean speed."""
+    """``training.mean_speed`` only for a load kind with a mean speed; a dither for a service training of the
+    predictor."""
+    if sc.training.source == "service" and sc.training.dither == 0 and "predictor" in sc.needs:
+        raise ScenarioError("training.dither: expected > 0 with source = 'service' (the damper's effect is identified "
+                            "from the dither: without it the known input is zero), got 0")
     if sc.training.mean_speed is not None and with_mean_speed(sc.load, 10.0) is None:
         raise ScenarioError(f"training.mean_speed: expected a wind load with a mean speed, got load kind "
                             f"{sc.load.name!r}")

@@ -38,6 +38,13 @@ def test_bad_training_keys_name_the_key(extra, match):
         _training(extra)
 
 
+def test_a_service_training_of_the_predictor_needs_a_dither():
+    text = MINIMAL.replace('kind = "passive"', 'kind = "lq"') + '\n[training]\nsource = "service"\ndither = 0.0\n'
+    with pytest.raises(ScenarioError, match=r"training\.dither: expected > 0 with source = 'service'"):
+        scn.parse(text)
+    scn.parse(text.replace("dither = 0.0", "dither = 0.1"))  # the control: a dither is accepted
+
+
 def test_the_training_wind_replaces_the_loads_mean_speed_only_for_the_training_run():
     sc = scn.parse(MINIMAL + "\n[training]\nmean_speed = 9.0\n")
     assert sc.load.field.mean_speed == 12.0
