@@ -143,6 +143,17 @@ def _service_run(sc, labels, *, last: float):
     return {lab: float(tail[lab][0]) for lab in labels}, per10, wall, events  # the runs' records (GB) dropped
 
 
+DETAIL = False  # --detail: each event's reason
+
+
+def _print_events(events) -> None:
+    if DETAIL:
+        for t, what, detail in events:
+            print(f"      {t:7.0f} s {what}: {detail}", flush=True)
+    else:
+        print("      events: " + "; ".join(f"{t:.0f} s {what}" for t, what, _d in events), flush=True)
+
+
 def change_case(seeds, *, train_speed: float, hours: float, adaptive: dict | None = None) -> None:
     """Trained at ``train_speed`` m/s for an hour of service, deployed at the scenario's 26.8 m/s for ``hours``:
     the static ``lq``, ``adaptive_lq`` started from the same training, and the matched reference (the clipped
@@ -163,7 +174,7 @@ def change_case(seeds, *, train_speed: float, hours: float, adaptive: dict | Non
               + f"  adaptive - oracle {gaps[-1]:+.3f}; run {wall:.0f} s", flush=True)
         print("      per 10 min adaptive_lq " + " ".join(f"{x:.3f}" for x in per10["adaptive_lq"])
               + "\n      per 10 min lq          " + " ".join(f"{x:.3f}" for x in per10["lq"]), flush=True)
-        print("      events: " + "; ".join(f"{t:.0f} s {what}" for t, what, _d in events), flush=True)
+        _print_events(events)
     m, h = interval(gaps)
     print(f"   adaptive_lq - oracle over the last 30 min: paired mean {m:+.3f} +- {h:.3f} (95 %), worst {max(gaps):+.3f}")
 
@@ -196,7 +207,7 @@ def storm_case(seeds, *, low: float, high: float, hours: float, adaptive: dict |
               f"run {wall:.0f} s", flush=True)
         for lab in labels:
             print(f"      per 10 min {lab:<12s}" + " ".join(f"{x:.3f}" for x in per10[lab]), flush=True)
-        print("      events: " + "; ".join(f"{t:.0f} s {what}" for t, what, _d in events), flush=True)
+        _print_events(events)
     m, h = interval(gaps)
     print(f"   adaptive_lq - oracle over the storm: paired mean {m:+.3f} +- {h:.3f} (95 %); worst 10-minute window "
           f"of adaptive_lq over passive {max(worst):.3f}")
@@ -211,7 +222,10 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=10)
     ap.add_argument("--skip", type=int, default=0, help="seeds of the bench stream to skip")
     ap.add_argument("--configs", default="probe:600,probe:1800,probe:3600")
+    ap.add_argument("--detail", action="store_true", help="change, storm: print each event's reason")
     a = ap.parse_args()
+    global DETAIL
+    DETAIL = a.detail
     seeds = bench_seeds(a.seeds, skip=a.skip)
     print(f"bench stream seeds: {seeds}")
     if a.case == "training":

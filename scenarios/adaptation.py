@@ -304,21 +304,27 @@ def watched(predictor, halves, ys: np.ndarray, us: np.ndarray, detect: int) -> t
 
 
 def reidentify(ys: np.ndarray, us: np.ndarray, *, spec, c_nominal: float, c_min: float, c_max: float,
-               sensors, Q, rho: float, current: Design | None, detect: int) -> Outcome:
+               sensors, Q, rho: float, current: Design | None, detect: int, entry: float | None = None,
+               keep_below: float | None = None) -> Outcome:
     """The re-identification job (module docstring): the gated model from the samples ``ys`` (n, ny),
     ``us`` (n, 1) (:func:`scenarios.training.predictor_model_from_samples` with ``spec``), the gate of the LQ
     kind with output weights ``Q`` and force weight ``rho``, and its design.
 
-    When the gate passes a design and another is in service (``current``), the one in service is predicted on
-    the new window's half-models of every order and kept when it is predicted at least as good as the new
-    design's cross-fitted score (a design of a longer or steadier record is not given up for a worse one).
-    When the gate refuses and a design is in service (``current``), that design is predicted on the new
-    window's half-models of every order, both halves (:func:`scenarios.gate.predicted_ratios`: models that
-    were not fitted on the data it was designed on); it is kept when its mean predicted ratio to passive is
-    below ``1 - spec.gate``, the same bar a new design must pass. When the known input is not informative on
-    the window (the gate's step 0) no model of the damper's effect can judge it: it is kept, and its
-    innovations stay watched. A failure of the identification is returned as a refusal (``keep``: as for
-    an uninformative input)."""
+    While no design is in service (``current`` None) a design replaces the passive TMD only when its
+    cross-fitted score is also below ``1 - entry`` (default ``spec.gate``): the gate's prediction is
+    optimistic on the mean (``docs/decisions.md``, the gate's calibration), so the first design after a
+    passive spell must promise more than the bare 1 %. When the gate passes a design and another is in
+    service, the one in service is predicted on the new window's half-models of every order and kept when it
+    is predicted at least as good as the new design's cross-fitted score (a design of a longer or steadier
+    record is not given up for a worse one). When the gate refuses and a design is in service, that design
+    is predicted on the new window's half-models of every order, both halves
+    (:func:`scenarios.gate.predicted_ratios`: models that were not fitted on the data it was designed on); it
+    is kept when its mean predicted ratio to passive is below ``keep_below`` (default ``1 - spec.gate``): a
+    window recorded under the design's own closed loop judges it pessimistically (its models see the damper
+    only through the dither), so a design is withdrawn on such a verdict only when it is predicted to lose.
+    When the known input is not informative on the window (the gate's step 0) no model of the damper's effect
+    can judge it: it is kept, and its innovations stay watched. A failure of the identification is returned
+    as a refusal (``keep``: as for an uninformative input)."""
     import time
 
     from .controllers.predictive import LQ
@@ -333,8 +339,13 @@ def reidentify(ys: np.ndarray, us: np.ndarray, *, spec, c_nominal: float, c_min:
         kind = LQ(label="gate", Q=tuple(Q), rho=float(rho))
         decision = pm.default_decision if kind == LQ(label="gate") else pm.gate_lq(kind)
         evals = [m for q in sorted(pm.halves) for m in pm.halves[q]]
+        score = math.inf if decision.rho is None else float(np.mean(decision.ratios[(decision.order, decision.rho)]))
+        bar = 1.0 - (pm.gate if entry is None else float(entry))
+        if decision.rho is not None and current is None and not score < bar:
+            return Outcome(None, f"{decision.reason}; no design in service: a design must be predicted below "
+                                 f"{bar:.3f} to replace the passive TMD", seconds=time.perf_counter() - start,
+                           watch=watch)
         if decision.rho is not None:
-            score = float(np.mean(decision.ratios[(decision.order, decision.rho)]))
             if current is not None:  # the better of the design in service and the new one, on the same models
                 r = float(np.mean(predicted_ratios(evals, [(current.order, current.K)], pm)[:, 0]))
                 if r <= score:
@@ -350,7 +361,7 @@ def reidentify(ys: np.ndarray, us: np.ndarray, *, spec, c_nominal: float, c_min:
             return Outcome(None, decision.reason, keep=current is not None, seconds=time.perf_counter() - start,
                            watch=watch)
         r = float(np.mean(predicted_ratios(evals, [(current.order, current.K)], pm)[:, 0]))
-        keep = r < 1.0 - pm.gate
+        keep = r < (1.0 - pm.gate if keep_below is None else float(keep_below))
         verdict = (f"the design in service (order {current.order}, rho {current.rho:g}) predicted {r:.3f} on the "
                    f"new half-models: {'kept' if keep else 'withdrawn'}")
         return Outcome(None, f"{decision.reason}; {verdict}", keep=keep, seconds=time.perf_counter() - start,

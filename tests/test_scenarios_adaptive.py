@@ -20,9 +20,12 @@ from scenarios.loads import BuildingGeometry, parse_load
 DT = 0.05  # master step, s (4 per predictor sample of 0.2 s)
 ON = 20.0  # switch-on, s
 CHANGE = 300.0  # the load's step from 22 to 31 m/s, s of simulated time (280 s of service)
-# order 8 and windows of minutes: the identifications take 0.2-0.5 s
+# order 8 and windows of minutes: the identifications take 0.2-0.5 s; the entry bar at the gate's 1 % (the
+# shipped 10 % is calibrated on the benchmark's hour-long records; these tests exercise the mechanism, the
+# bar has its own test)
 SMALL = {"kind": "adaptive_lq", "label": "ad", "window": 300.0, "refit_every": 100.0, "min_data": 200.0,
-         "min_order": 8, "max_order": 8, "detect_window": 30.0, "latency": 10.0, "worker": "inline"}
+         "min_order": 8, "max_order": 8, "detect_window": 30.0, "latency": 10.0, "worker": "inline",
+         "entry_gate": 0.01}
 LONG = 720.0  # s of the changing run: a swap before the step, the step, two swaps after it
 
 
@@ -175,6 +178,38 @@ def test_worker_and_inline_give_identical_commands(disc, steady, worker):
     np.testing.assert_array_equal(back.design.predictor.A, d.predictor.A)
 
 
+def test_the_entry_bar_keeps_the_passive_tmd_until_a_design_promises_it(disc, steady):
+    ci, _ri = steady
+    passed = [d for _t, w, d in ci.events if w == "swap"]
+    assert passed, ci.events  # at the 1 % bar this run swaps a design in
+    predicted = float(passed[0].split("predicted ratio ")[1].split(",")[0])
+    # a bar above what that design promised: the same run stays passive + dither, and says why
+    bar = min(0.99, 1.0 - predicted + 0.02)
+    cb, _rb = _run(disc, {**STEADY, "entry_gate": bar}, seconds=ON + 140.0, speeds=(26.8,), seed=6)
+    assert not _times(cb, "swap") and cb.design is None, cb.events
+    assert any("to replace the passive TMD" in d for _t, w, d in cb.events if w == "refuse"), cb.events
+
+
+def test_keep_below_decides_whether_a_refused_refit_withdraws_the_design(steady):
+    import dataclasses
+
+    from scenarios.adaptation import reidentify
+
+    comp, _rec = steady
+    d = comp.design
+    assert d is not None, comp.events
+    ys, us = comp.ring.arrays()
+    # a gate no design can pass (99 % better than passive): the refit refuses, and the design in service is
+    # judged on the new half-models against keep_below alone
+    spec = dataclasses.replace(comp.spec, gate=0.99)
+    args = dict(spec=spec, c_nominal=comp.c_nominal, c_min=comp.c_min, c_max=comp.c_max, sensors=comp._sensors,
+                Q=comp.kind.Q, rho=comp.kind.rho, current=d, detect=comp._n_detect)
+    lenient, strict, default = (reidentify(ys, us, **args, keep_below=kb) for kb in (1e9, 1e-9, None))
+    assert lenient.design is None and lenient.keep, lenient.reason
+    assert not strict.keep and "withdrawn" in strict.reason, strict.reason
+    assert not default.keep  # default: the gate's own bar, 1 - 0.99
+
+
 def test_two_runs_with_the_same_seed_are_identical(disc):
     # the adaptation's runs with the same seeds are compared by the worker test (inline and process); here the
     # dither's stream: a second run (of the same table, a new build) restarts it
@@ -254,6 +289,8 @@ def test_the_monitor_calibrates_on_its_reference_and_sees_a_step():
     ("refit_every", 400.0, "controllers.ad.refit_every: expected at most window = 300 s"),
     ("dither", 1.5, "controllers.ad.dither: expected a fraction in [0, 1]"),
     ("dither", -0.1, "controllers.ad.dither: expected a fraction in [0, 1]"),
+    ("entry_gate", 0.001, "controllers.ad.entry_gate: expected a fraction in [gate = 0.01, 1)"),
+    ("keep_below", 0.0, "controllers.ad.keep_below: expected a ratio > 0"),
 ])
 def test_bad_keys_are_named(key, value, expected):
     with pytest.raises(ScenarioError) as err:

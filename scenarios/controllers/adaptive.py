@@ -12,10 +12,14 @@ NIS over ``detect_window`` exceeds the bound (:func:`scenarios.adaptation.nis_th
 the design is withdrawn at once and a re-identification on the data since the change is scheduled as soon as
 ``min_data`` seconds of it exist; results of launches before the change are discarded.
 
-When the gate refuses a new design while one is in service, the design in service is kept if it still passes
-the gate's bar on the new window's half-models (:func:`scenarios.adaptation.reidentify`): the recent data
-judge it as they would judge a new one, and a design that passed once is not dropped for a window in which
-no design could be made better; when it fails, it is withdrawn (passive + dither).
+Two bars, asymmetric on purpose (:func:`scenarios.adaptation.reidentify`): a design replaces the passive TMD
+only when the gate predicts it at least ``entry_gate`` better than passive (the gate's prediction is
+optimistic on the mean by about that much; the training run's design is held to it too), and a design
+replaces another only when predicted better on the same half-models. When the gate refuses a new design
+while one is in service, the design in service is kept while the new window's half-models predict it below
+``keep_below``: a window recorded under the design's own closed loop sees the damper only through the
+dither and judges the design in service pessimistically, so such a verdict withdraws it only when it is
+predicted to lose; when it fails, it is withdrawn (passive + dither).
 
 Scheduling (all decisions at the controller's sample instants, in simulated time, so a run is the same
 whatever the wall time): a re-identification is launched at ``t_launch`` with a copy of the ring; its
@@ -280,7 +284,8 @@ class AdaptiveDamping(PredictorDamping):
         ys, us = self._ring.arrays(n)
         k = self.kind
         args = dict(ys=ys, us=us, spec=self.spec, c_nominal=self.c_nominal, c_min=self.c_min, c_max=self.c_max,
-                    sensors=self._sensors, Q=k.Q, rho=k.rho, current=self._design, detect=self._n_detect)
+                    sensors=self._sensors, Q=k.Q, rho=k.rho, current=self._design, detect=self._n_detect,
+                    entry=k.entry_gate, keep_below=k.keep_below)
         self._job = (self._submit(args), t)
         self._t_launch = t
         self._event(t, "launch", f"re-identification on {n * self.period:g} s of samples ({self._worker_kind})")
@@ -338,6 +343,12 @@ class AdaptiveDamping(PredictorDamping):
         nis = self._recent_nis(d.predictor, d.noise_cov)
         mean = float(np.mean(nis)) if nis.size else math.nan
         bound = self.thresholds(d.inflation)[1]
+        if self._design is None and not d.predicted < 1.0 - self.kind.entry_gate:
+            self._event(t, "refuse", f"order {d.order}, rho {d.rho:g} ({source}) predicted {d.predicted:.3f}: a "
+                                     f"design must be predicted below {1.0 - self.kind.entry_gate:.3f} to replace "
+                                     f"the passive TMD")
+            self._watch(d.predictor, d.noise_cov, d.inflation)
+            return
         if nis.size < self._n_detect or not mean <= bound:
             self._event(t, "refuse", f"order {d.order}, rho {d.rho:g} ({source}) passed the gate but its mean NIS on "
                                      f"the latest {self.kind.detect_window:g} s is {mean:.2f} (at most {bound:.2f}): "
@@ -392,6 +403,10 @@ class AdaptiveLQ(ControllerKind):
     min_order: int = key(18, doc="smallest predictor order, >= 1")
     max_order: int = key(30, doc="largest predictor order, >= min_order")
     gate: float = key(0.01, doc="predicted improvement over passive the gate requires, in [0, 1)")
+    entry_gate: float = key(0.1, doc="predicted improvement a design needs to replace the passive TMD (the gate's "
+                                     "measured optimism), in [gate, 1)")
+    keep_below: float = key(1.05, doc="a refit that refuses a new design keeps the one in service while it is "
+                                      "predicted below this ratio to passive, > 0")
     Q: tuple[float, ...] = predictor_output_weights()
     rho: float = key(0.003, doc="force weight as lq's (the gate tries 1, 3, 10, 30 times it), > 0")
 
@@ -418,6 +433,10 @@ class AdaptiveLQ(ControllerKind):
             bad("latency", "a number >= 0 (s)")
         if not (isinstance(self.gate, int | float) and 0.0 <= self.gate < 1.0):
             bad("gate", "a fraction in [0, 1)")
+        if not (isinstance(self.entry_gate, int | float) and self.gate <= self.entry_gate < 1.0):
+            bad("entry_gate", f"a fraction in [gate = {self.gate:g}, 1)")
+        if not (isinstance(self.keep_below, int | float) and math.isfinite(self.keep_below) and self.keep_below > 0):
+            bad("keep_below", "a ratio > 0")
         if not (isinstance(self.min_order, int) and self.min_order >= 1):
             bad("min_order", "an integer >= 1")
         if not (isinstance(self.max_order, int) and self.max_order >= self.min_order):
