@@ -310,17 +310,16 @@ def reidentify(ys: np.ndarray, us: np.ndarray, *, spec, c_nominal: float, c_min:
     ``us`` (n, 1) (:func:`scenarios.training.predictor_model_from_samples` with ``spec``), the gate of the LQ
     kind with output weights ``Q`` and force weight ``rho``, and its design.
 
-    While no design is in service (``current`` None) a design replaces the passive TMD only when its
-    cross-fitted score is also below ``1 - entry`` (default ``spec.gate``): the gate's prediction is
-    optimistic on the mean (``docs/decisions.md``, the gate's calibration), so the first design after a
-    passive spell must promise more than the bare 1 %. When the gate passes a design and another is in
-    service, the one in service is predicted on the new window's half-models of every order and kept when it
+    A new design is put in service only when its cross-fitted score is also below ``1 - entry`` (default
+    ``spec.gate``): the gate's prediction is optimistic on the mean (``docs/decisions.md``, the gate's
+    calibration), so a design must promise more than the bare 1 %. When the gate passes a design and another
+    is in service, the one in service is predicted on the new window's half-models of every order and kept when it
     is predicted at least as good as the new design's cross-fitted score (a design of a longer or steadier
     record is not given up for a worse one). When the gate refuses and a design is in service, that design
     is predicted on the new window's half-models of every order, both halves
     (:func:`scenarios.gate.predicted_ratios`: models that were not fitted on the data it was designed on); it
-    is kept when its mean predicted ratio to passive is below ``keep_below`` (default ``1 - spec.gate``): a
-    window recorded under the design's own closed loop judges it pessimistically (its models see the damper
+    is kept when its mean predicted ratio to passive is below ``keep_below`` (default ``1 - spec.gate``), also
+    when the gate passed a new design above the entry bar: a window recorded under the design's own closed loop judges it pessimistically (its models see the damper
     only through the dither), so a design is withdrawn on such a verdict only when it is predicted to lose.
     When the known input is not informative on the window (the gate's step 0) no model of the damper's effect
     can judge it: it is kept, and its innovations stay watched. A failure of the identification is returned
@@ -341,31 +340,28 @@ def reidentify(ys: np.ndarray, us: np.ndarray, *, spec, c_nominal: float, c_min:
         evals = [m for q in sorted(pm.halves) for m in pm.halves[q]]
         score = math.inf if decision.rho is None else float(np.mean(decision.ratios[(decision.order, decision.rho)]))
         bar = 1.0 - (pm.gate if entry is None else float(entry))
-        if decision.rho is not None and current is None and not score < bar:
-            return Outcome(None, f"{decision.reason}; no design in service: a design must be predicted below "
-                                 f"{bar:.3f} to replace the passive TMD", seconds=time.perf_counter() - start,
-                           watch=watch)
-        if decision.rho is not None:
-            if current is not None:  # the better of the design in service and the new one, on the same models
-                r = float(np.mean(predicted_ratios(evals, [(current.order, current.K)], pm)[:, 0]))
-                if r <= score:
-                    return Outcome(None, f"{decision.reason}; the design in service (order {current.order}, rho "
-                                         f"{current.rho:g}) predicted {r:.3f} on the new half-models, at least as "
-                                         f"good: kept", keep=True, seconds=time.perf_counter() - start, watch=watch)
+        reason = decision.reason
+        if decision.rho is not None and not score < bar:
+            reason = f"{reason}; a design must be predicted below {bar:.3f} to be put in service"
+        r = math.nan
+        if current is not None and pm.informative[0]:  # the design in service on the new half-models
+            r = float(np.mean(predicted_ratios(evals, [(current.order, current.K)], pm)[:, 0]))
+        if decision.rho is not None and score < bar:
+            if current is not None and r <= score:  # the better of the two on the same models
+                return Outcome(None, f"{reason}; the design in service (order {current.order}, rho {current.rho:g}) "
+                                     f"predicted {r:.3f} on the new half-models, at least as good: kept", keep=True,
+                               seconds=time.perf_counter() - start, watch=watch)
             K = np.asarray(kind.design(pm, decision.rho, order=decision.order).K)[0]
             _pred, cov, inflation = watched(pm.predictor_of(decision.order), pm.halves[decision.order], ys, us,
                                             detect)
             design = Design(pm.predictor_of(decision.order), K, decision.order, decision.rho, score, cov, inflation)
-            return Outcome(design, decision.reason, seconds=time.perf_counter() - start, watch=watch)
+            return Outcome(design, reason, seconds=time.perf_counter() - start, watch=watch)
         if current is None or not pm.informative[0]:
-            return Outcome(None, decision.reason, keep=current is not None, seconds=time.perf_counter() - start,
-                           watch=watch)
-        r = float(np.mean(predicted_ratios(evals, [(current.order, current.K)], pm)[:, 0]))
+            return Outcome(None, reason, keep=current is not None, seconds=time.perf_counter() - start, watch=watch)
         keep = r < (1.0 - pm.gate if keep_below is None else float(keep_below))
         verdict = (f"the design in service (order {current.order}, rho {current.rho:g}) predicted {r:.3f} on the "
                    f"new half-models: {'kept' if keep else 'withdrawn'}")
-        return Outcome(None, f"{decision.reason}; {verdict}", keep=keep, seconds=time.perf_counter() - start,
-                       watch=watch)
+        return Outcome(None, f"{reason}; {verdict}", keep=keep, seconds=time.perf_counter() - start, watch=watch)
     except Exception as exc:  # noqa: BLE001 -- a failed identification refuses, it does not stop the run
         return Outcome(None, f"identification failed: {type(exc).__name__}: {exc}", keep=current is not None,
                        seconds=time.perf_counter() - start)

@@ -187,7 +187,7 @@ def test_the_entry_bar_keeps_the_passive_tmd_until_a_design_promises_it(disc, st
     bar = min(0.99, 1.0 - predicted + 0.02)
     cb, _rb = _run(disc, {**STEADY, "entry_gate": bar}, seconds=ON + 140.0, speeds=(26.8,), seed=6)
     assert not _times(cb, "swap") and cb.design is None, cb.events
-    assert any("to replace the passive TMD" in d for _t, w, d in cb.events if w == "refuse"), cb.events
+    assert any("to be put in service" in d for _t, w, d in cb.events if w == "refuse"), cb.events
 
 
 def test_keep_below_decides_whether_a_refused_refit_withdraws_the_design(steady):

@@ -12,10 +12,10 @@ NIS over ``detect_window`` exceeds the bound (:func:`scenarios.adaptation.nis_th
 the design is withdrawn at once and a re-identification on the data since the change is scheduled as soon as
 ``min_data`` seconds of it exist; results of launches before the change are discarded.
 
-Two bars, asymmetric on purpose (:func:`scenarios.adaptation.reidentify`): a design replaces the passive TMD
-only when the gate predicts it at least ``entry_gate`` better than passive (the gate's prediction is
-optimistic on the mean by about that much; the training run's design is held to it too), and a design
-replaces another only when predicted better on the same half-models. When the gate refuses a new design
+Two bars, asymmetric on purpose (:func:`scenarios.adaptation.reidentify`): a design is put in service only
+when the gate predicts it at least ``entry_gate`` better than passive (the gate's prediction is optimistic
+on the mean by about that much; the training run's design is held to it too), and it replaces another
+only when also predicted better than that one on the same half-models. When the gate refuses a new design
 while one is in service, the design in service is kept while the new window's half-models predict it below
 ``keep_below``: a window recorded under the design's own closed loop sees the damper only through the
 dither and judges the design in service pessimistically, so such a verdict withdraws it only when it is
@@ -343,10 +343,10 @@ class AdaptiveDamping(PredictorDamping):
         nis = self._recent_nis(d.predictor, d.noise_cov)
         mean = float(np.mean(nis)) if nis.size else math.nan
         bound = self.thresholds(d.inflation)[1]
-        if self._design is None and not d.predicted < 1.0 - self.kind.entry_gate:
+        if not d.predicted < 1.0 - self.kind.entry_gate:  # (a refit's design is held to it in reidentify)
             self._event(t, "refuse", f"order {d.order}, rho {d.rho:g} ({source}) predicted {d.predicted:.3f}: a "
-                                     f"design must be predicted below {1.0 - self.kind.entry_gate:.3f} to replace "
-                                     f"the passive TMD")
+                                     f"design must be predicted below {1.0 - self.kind.entry_gate:.3f} to be put in "
+                                     f"service")
             self._watch(d.predictor, d.noise_cov, d.inflation)
             return
         if nis.size < self._n_detect or not mean <= bound:
@@ -403,8 +403,8 @@ class AdaptiveLQ(ControllerKind):
     min_order: int = key(18, doc="smallest predictor order, >= 1")
     max_order: int = key(30, doc="largest predictor order, >= min_order")
     gate: float = key(0.01, doc="predicted improvement over passive the gate requires, in [0, 1)")
-    entry_gate: float = key(0.1, doc="predicted improvement a design needs to replace the passive TMD (the gate's "
-                                     "measured optimism), in [gate, 1)")
+    entry_gate: float = key(0.1, doc="predicted improvement over passive a design needs to be put in service (the "
+                                     "gate's measured optimism), in [gate, 1)")
     keep_below: float = key(1.05, doc="a refit that refuses a new design keeps the one in service while it is "
                                       "predicted below this ratio to passive, > 0")
     Q: tuple[float, ...] = predictor_output_weights()
