@@ -305,7 +305,7 @@ def watched(predictor, halves, ys: np.ndarray, us: np.ndarray, detect: int) -> t
 
 def reidentify(ys: np.ndarray, us: np.ndarray, *, spec, c_nominal: float, c_min: float, c_max: float,
                sensors, Q, rho: float, current: Design | None, detect: int, entry: float | None = None,
-               keep_below: float | None = None) -> Outcome:
+               keep_below: float | None = None, changed: bool = False) -> Outcome:
     """The re-identification job (module docstring): the gated model from the samples ``ys`` (n, ny),
     ``us`` (n, 1) (:func:`scenarios.training.predictor_model_from_samples` with ``spec``), the gate of the LQ
     kind with output weights ``Q`` and force weight ``rho``, and its design.
@@ -320,7 +320,9 @@ def reidentify(ys: np.ndarray, us: np.ndarray, *, spec, c_nominal: float, c_min:
     (:func:`scenarios.gate.predicted_ratios`: models that were not fitted on the data it was designed on); it
     is kept when its mean predicted ratio to passive is below ``keep_below`` (default ``1 - spec.gate``), also
     when the gate passed a new design above the entry bar: a window recorded under the design's own closed loop judges it pessimistically (its models see the damper
-    only through the dither), so a design is withdrawn on such a verdict only when it is predicted to lose.
+    only through the dither), so a design is withdrawn on such a verdict only when it is predicted to lose. After a detected change
+    (``changed``: the reassessment the change launched) the conditions the design was made in no longer hold,
+    and it must re-qualify as a new design would: kept only while predicted below ``1 - entry``.
     When the known input is not informative on the window (the gate's step 0) no model of the damper's effect
     can judge it: it is kept, and its innovations stay watched. A failure of the identification is returned
     as a refusal (``keep``: as for an uninformative input)."""
@@ -358,7 +360,7 @@ def reidentify(ys: np.ndarray, us: np.ndarray, *, spec, c_nominal: float, c_min:
             return Outcome(design, reason, seconds=time.perf_counter() - start, watch=watch)
         if current is None or not pm.informative[0]:
             return Outcome(None, reason, keep=current is not None, seconds=time.perf_counter() - start, watch=watch)
-        keep = r < (1.0 - pm.gate if keep_below is None else float(keep_below))
+        keep = r < (bar if changed else 1.0 - pm.gate if keep_below is None else float(keep_below))
         verdict = (f"the design in service (order {current.order}, rho {current.rho:g}) predicted {r:.3f} on the "
                    f"new half-models: {'kept' if keep else 'withdrawn'}")
         return Outcome(None, f"{reason}; {verdict}", keep=keep, seconds=time.perf_counter() - start, watch=watch)

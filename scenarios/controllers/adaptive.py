@@ -19,7 +19,9 @@ only when also predicted better than that one on the same half-models. When the 
 while one is in service, the design in service is kept while the new window's half-models predict it below
 ``keep_below``: a window recorded under the design's own closed loop sees the damper only through the
 dither and judges the design in service pessimistically, so such a verdict withdraws it only when it is
-predicted to lose; when it fails, it is withdrawn (passive + dither).
+predicted to lose; the reassessment after a detected change holds it to the entry bar (the conditions it
+was made in no longer hold: it re-qualifies as a new design would). When it fails, it is withdrawn
+(passive + dither).
 
 Scheduling (all decisions at the controller's sample instants, in simulated time, so a run is the same
 whatever the wall time): a re-identification is launched at ``t_launch`` with a copy of the ring; its
@@ -272,20 +274,20 @@ class AdaptiveDamping(PredictorDamping):
         re-identification of the last ``window`` s judges it at once (kept, replaced or withdrawn when its
         result is applied, ``latency`` s later); a job under way is superseded."""
         self._job = None
-        self._launch(t)
+        self._launch(t, changed=True)
 
     def _withdraw(self, t: float, why: str) -> None:
         if self._design is not None:
             self._event(t, "withdraw", why)
         self._design = None
 
-    def _launch(self, t: float) -> None:
+    def _launch(self, t: float, *, changed: bool = False) -> None:
         n = min(self._since, len(self._ring))
         ys, us = self._ring.arrays(n)
         k = self.kind
         args = dict(ys=ys, us=us, spec=self.spec, c_nominal=self.c_nominal, c_min=self.c_min, c_max=self.c_max,
                     sensors=self._sensors, Q=k.Q, rho=k.rho, current=self._design, detect=self._n_detect,
-                    entry=k.entry_gate, keep_below=k.keep_below)
+                    entry=k.entry_gate, keep_below=k.keep_below, changed=changed)
         self._job = (self._submit(args), t)
         self._t_launch = t
         self._event(t, "launch", f"re-identification on {n * self.period:g} s of samples ({self._worker_kind})")
