@@ -313,18 +313,19 @@ def reidentify(ys: np.ndarray, us: np.ndarray, *, spec, c_nominal: float, c_min:
     A new design is put in service only when its cross-fitted score is also below ``1 - entry`` (default
     ``spec.gate``): the gate's prediction is optimistic on the mean (``docs/decisions.md``, the gate's
     calibration), so a design must promise more than the bare 1 %. When the gate passes a design and another
-    is in service, the one in service is predicted on the new window's half-models of every order and kept when it
-    is predicted at least as good as the new design's cross-fitted score (a design of a longer or steadier
-    record is not given up for a worse one). When the gate refuses and a design is in service, that design
-    is predicted on the new window's half-models of every order, both halves
-    (:func:`scenarios.gate.predicted_ratios`: models that were not fitted on the data it was designed on); it
-    is kept when its mean predicted ratio to passive is below ``keep_below`` (default ``1 - spec.gate``), also
-    when the gate passed a new design above the entry bar: a window recorded under the design's own closed loop judges it pessimistically (its models see the damper
-    only through the dither), so a design is withdrawn on such a verdict only when it is predicted to lose. After a detected change
-    (``changed``: the reassessment the change launched) the conditions the design was made in no longer hold,
-    and it must re-qualify as a new design would: kept only while predicted below ``1 - entry``.
-    When the known input is not informative on the window (the gate's step 0) no model of the damper's effect
-    can judge it: it is kept, and its innovations stay watched. A failure of the identification is returned
+    is in service, the one in service is predicted on the new window's half-models of every order and kept
+    when it is predicted at least as good as the new design's cross-fitted score (a design of a longer or
+    steadier record is not given up for a worse one). When the gate refuses (or passes a design above the
+    entry bar) and a design is in service, that design is predicted on the new window's half-models of every
+    order, both halves (:func:`scenarios.gate.predicted_ratios`: models that were not fitted on the data it
+    was designed on). On a routine refit it is kept while its mean predicted ratio to passive is below
+    ``keep_below`` (default ``1 - spec.gate``): a window recorded under the design's own closed loop sees the
+    damper only through the dither and can judge the design in service pessimistically, so such a verdict
+    withdraws it only when it is predicted to lose. After a detected change (``changed``: the reassessment
+    the change launched) the conditions the design was made in no longer hold, and it re-qualifies as a new
+    design would: kept only while predicted below ``1 - entry``. When the known input is not informative on
+    the window (the gate's step 0) no model of the damper's effect can judge it: it is kept, and its
+    innovations stay watched. A failure of the identification is returned
     as a refusal (``keep``: as for an uninformative input)."""
     import time
 

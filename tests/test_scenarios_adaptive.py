@@ -208,6 +208,9 @@ def test_keep_below_decides_whether_a_refused_refit_withdraws_the_design(steady)
     assert lenient.design is None and lenient.keep, lenient.reason
     assert not strict.keep and "withdrawn" in strict.reason, strict.reason
     assert not default.keep  # default: the gate's own bar, 1 - 0.99
+    # after a detected change the design re-qualifies at the entry bar (here the gate's 0.01), whatever keep_below
+    changed = reidentify(ys, us, **args, keep_below=1e9, changed=True)
+    assert not changed.keep and "withdrawn" in changed.reason, changed.reason
 
 
 def test_two_runs_with_the_same_seed_are_identical(disc):
