@@ -79,7 +79,7 @@ def check_values(sc) -> None:
     t = sc.training
     for c in sc.controllers:
         if c.control_dt is not None:
-            multiple(f"controllers.{c.label}.dt", c.control_dt, sc.dt, "simulation.dt")
+            multiple(f"controllers.{c.label}.{c.control_dt_key}", c.control_dt, sc.dt, "simulation.dt")
     needs = sc.model_needs
     if needs:  # the training run is stepped by the master like the others
         multiple("training.duration", t.duration, sc.dt, "simulation.dt")

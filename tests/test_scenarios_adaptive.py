@@ -380,3 +380,12 @@ def test_memory_is_bounded_by_the_window(changing):
     comp, _rec = changing  # 700 s of service, a 300 s window
     assert len(comp.commands) == len(comp.ring) == comp.ring.capacity == round(SMALL["window"] / 0.2)
     assert len(comp._Y) <= SMALL["max_order"] + 1 and len(comp._U) <= SMALL["max_order"] + 1
+
+
+def test_the_master_step_check_names_the_kinds_own_key():
+    from scenarios import load
+
+    kind = parse_controller(1, {"kind": "adaptive_lq", "sample_dt": 0.015}, n_sensors=4)
+    with pytest.raises(ScenarioError, match=r"^controllers\.adaptive_lq\.sample_dt: expected a multiple of "
+                                            r"simulation\.dt = 0\.01 s, got 0\.015$"):
+        load("benchmark76-acrosswind").replace(controllers=(kind,))

@@ -456,9 +456,7 @@ class AdaptiveLQ(ControllerKind):
         """The training run's predictor when the kind starts from it, else nothing."""
         return (PredictorModel,) if self.initial == "training" else ()
 
-    @property
-    def control_dt(self) -> float:
-        return self.sample_dt
+    control_dt_key = "sample_dt"
 
     def training_spec(self):
         """The :class:`scenarios.TrainingSpec` of the re-identifications (the window as its duration)."""

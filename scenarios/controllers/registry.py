@@ -152,10 +152,13 @@ class ControllerKind(Kind):
     def listing(cls) -> str:
         return cls.summary + (" [full-knowledge reference]" if cls.reference else "")
 
+    #: The scenario key that holds the control interval (named in the master-step check's message).
+    control_dt_key = "dt"
+
     @property
     def control_dt(self) -> float | None:
         """The kind's control interval, s, if it has one (checked against the master's step)."""
-        return getattr(self, "dt", None)
+        return getattr(self, self.control_dt_key, None)
 
     def build(self, ctx: BuildContext) -> Built:
         raise NotImplementedError
