@@ -35,7 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 
 __all__ = ["WATCHED", "Design", "InnovationMonitor", "Outcome", "SampleRing", "cross_fitted_cov", "nis_inflation",
-           "nis_threshold", "one_step_errors", "reidentify", "watched", "window_nis"]
+           "nis_threshold", "one_step_errors", "record_seconds", "reidentify", "watched", "window_nis"]
 
 
 #: The outputs whose innovations are watched: the TMD floor's displacement and velocity (outputs 0 and 1 of
@@ -258,6 +258,9 @@ class Design:
     inflation : float
         :func:`nis_inflation` of its NIS on that data over ``detect`` samples: the detector's sample counts
         are divided by it.
+    seconds : float
+        The record its model was identified on (regression rows times the sample interval), s: the weight of
+        its evidence against a later window's verdict (:func:`reidentify`).
     """
 
     predictor: object
@@ -267,6 +270,12 @@ class Design:
     predicted: float
     noise_cov: np.ndarray
     inflation: float = 1.0
+    seconds: float = 0.0
+
+
+def record_seconds(fit) -> float:
+    """The record a :class:`masmpc.varx.VARXFit` was identified on, s (its regression rows times ``dt``)."""
+    return float(fit.n_rows) * float(fit.predictor.dt)
 
 
 @dataclass(frozen=True, eq=False)
@@ -323,7 +332,9 @@ def reidentify(ys: np.ndarray, us: np.ndarray, *, spec, c_nominal: float, c_min:
     damper only through the dither and can judge the design in service pessimistically, so such a verdict
     withdraws it only when it is predicted to lose. After a detected change (``changed``: the reassessment
     the change launched) the conditions the design was made in no longer hold, and it re-qualifies as a new
-    design would: kept only while predicted below ``1 - entry``. When the known input is not informative on
+    design would (kept only while predicted below ``1 - entry``), unless its model was identified on a longer
+    record than the window's (``Design.seconds``: the training's hour against a window of at most
+    ``window`` s): a shorter record overrules a longer one only at ``keep_below``. When the known input is not informative on
     the window (the gate's step 0) no model of the damper's effect can judge it: it is kept, and its
     innovations stay watched. A failure of the identification is returned
     as a refusal (``keep``: as for an uninformative input)."""
@@ -357,11 +368,14 @@ def reidentify(ys: np.ndarray, us: np.ndarray, *, spec, c_nominal: float, c_min:
             K = np.asarray(kind.design(pm, decision.rho, order=decision.order).K)[0]
             _pred, cov, inflation = watched(pm.predictor_of(decision.order), pm.halves[decision.order], ys, us,
                                             detect)
-            design = Design(pm.predictor_of(decision.order), K, decision.order, decision.rho, score, cov, inflation)
+            design = Design(pm.predictor_of(decision.order), K, decision.order, decision.rho, score, cov, inflation,
+                            record_seconds(pm.fits[decision.order]))
             return Outcome(design, reason, seconds=time.perf_counter() - start, watch=watch)
         if current is None or not pm.informative[0]:
             return Outcome(None, reason, keep=current is not None, seconds=time.perf_counter() - start, watch=watch)
-        keep = r < (bar if changed else 1.0 - pm.gate if keep_below is None else float(keep_below))
+        # after a change the design re-qualifies at the entry bar, unless its own record is the longer one
+        requalify = changed and not current.seconds > record_seconds(pm.fit)
+        keep = r < (bar if requalify else 1.0 - pm.gate if keep_below is None else float(keep_below))
         verdict = (f"the design in service (order {current.order}, rho {current.rho:g}) predicted {r:.3f} on the "
                    f"new half-models: {'kept' if keep else 'withdrawn'}")
         return Outcome(None, f"{reason}; {verdict}", keep=keep, seconds=time.perf_counter() - start, watch=watch)

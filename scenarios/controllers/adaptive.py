@@ -20,8 +20,9 @@ while one is in service, the design in service is kept while the new window's ha
 ``keep_below``: a window recorded under the design's own closed loop sees the damper only through the
 dither and judges the design in service pessimistically, so such a verdict withdraws it only when it is
 predicted to lose; the reassessment after a detected change holds it to the entry bar (the conditions it
-was made in no longer hold: it re-qualifies as a new design would). When it fails, it is withdrawn
-(passive + dither).
+was made in no longer hold: it re-qualifies as a new design would), unless it was identified on a longer
+record than the window that judges it (the training's hour): a shorter record overrules a longer one only
+at ``keep_below``. When it fails, it is withdrawn (passive + dither).
 
 Scheduling (all decisions at the controller's sample instants, in simulated time, so a run is the same
 whatever the wall time): a re-identification is launched at ``t_launch`` with a copy of the ring; its
@@ -52,6 +53,7 @@ from ..adaptation import (
     Outcome,
     SampleRing,
     nis_threshold,
+    record_seconds,
     reidentify,
     watched,
     window_nis,
@@ -481,8 +483,8 @@ class AdaptiveLQ(ControllerKind):
         score = float(np.mean(decision.ratios[(decision.order, decision.rho)]))
         n = max(1, int(round(self.detect_window / self.sample_dt)))
         _p, cov, inflation = watched(model.predictor_of(decision.order), model.halves[decision.order], *model.recent, n)
-        return (Design(model.predictor_of(decision.order), K, decision.order, decision.rho, score, cov, inflation),
-                decision.reason)
+        return (Design(model.predictor_of(decision.order), K, decision.order, decision.rho, score, cov, inflation,
+                       record_seconds(model.fits[decision.order])), decision.reason)
 
     def build(self, ctx: BuildContext) -> Built:
         p = ctx.plant
