@@ -314,7 +314,7 @@ def watched(predictor, halves, ys: np.ndarray, us: np.ndarray, detect: int) -> t
 
 def reidentify(ys: np.ndarray, us: np.ndarray, *, spec, c_nominal: float, c_min: float, c_max: float,
                sensors, Q, rho: float, current: Design | None, detect: int, entry: float | None = None,
-               keep_below: float | None = None, changed: bool = False) -> Outcome:
+               keep_below: float | None = None, changed: bool = False, full: float | None = None) -> Outcome:
     """The re-identification job (module docstring): the gated model from the samples ``ys`` (n, ny),
     ``us`` (n, 1) (:func:`scenarios.training.predictor_model_from_samples` with ``spec``), the gate of the LQ
     kind with output weights ``Q`` and force weight ``rho``, and its design.
@@ -334,7 +334,10 @@ def reidentify(ys: np.ndarray, us: np.ndarray, *, spec, c_nominal: float, c_min:
     the change launched) the conditions the design was made in no longer hold, and it re-qualifies as a new
     design would (kept only while predicted below ``1 - entry``), unless its model was identified on a longer
     record than the window's (``Design.seconds``: the training's hour against a window of at most
-    ``window`` s): a shorter record overrules a longer one only at ``keep_below``. When the known input is not informative on
+    ``window`` s): a shorter record overrules a longer one only at ``keep_below``. A window shorter than the
+    record of the design in service, or than ``full`` (the longest window, s) if that is shorter, neither
+    replaces nor withdraws it (its half-models are of minutes: a reassessment launched soon after the start
+    of service judges an hour's design on them otherwise). When the known input is not informative on
     the window (the gate's step 0) no model of the damper's effect can judge it: it is kept, and its
     innovations stay watched. A failure of the identification is returned
     as a refusal (``keep``: as for an uninformative input)."""
@@ -349,6 +352,11 @@ def reidentify(ys: np.ndarray, us: np.ndarray, *, spec, c_nominal: float, c_min:
         pm = predictor_model_from_samples(ys, us, spec=spec, c_nominal=c_nominal, c_min=c_min, c_max=c_max,
                                           sensors=tuple(sensors), log=lambda _m: None)
         watch = watched(pm.predictor, pm.halves[pm.order], ys, us, detect)
+        seconds = ys.shape[0] * float(spec.sample_dt)
+        if current is not None and full is not None and seconds < min(current.seconds, float(full)) - 1e-6:
+            return Outcome(None, f"the window ({seconds:g} s) is shorter than the record of the design in service "
+                                 f"({min(current.seconds, float(full)):g} s): it neither replaces nor withdraws it",
+                           keep=True, seconds=time.perf_counter() - start, watch=watch)
         kind = LQ(label="gate", Q=tuple(Q), rho=float(rho))
         decision = pm.default_decision if kind == LQ(label="gate") else pm.gate_lq(kind)
         evals = [m for q in sorted(pm.halves) for m in pm.halves[q]]

@@ -216,6 +216,13 @@ def test_keep_below_decides_whether_a_refused_refit_withdraws_the_design(steady)
     longer = reidentify(ys, us, **{**args, "current": dataclasses.replace(d, seconds=1e9)}, keep_below=1e9,
                         changed=True)
     assert longer.keep, longer.reason
+    # a window shorter than the design's record and than the longest window does not judge it at all
+    short = reidentify(ys, us, **{**args, "current": dataclasses.replace(d, seconds=1e9)}, keep_below=1e-9,
+                       full=1e9)
+    assert short.keep and "neither replaces nor withdraws" in short.reason, short.reason
+    judged = reidentify(ys, us, **{**args, "current": dataclasses.replace(d, seconds=1e9)}, keep_below=1e-9,
+                        full=float(ys.shape[0]) * 0.2)  # the ring is full: it judges
+    assert not judged.keep, judged.reason
 
 
 def test_two_runs_with_the_same_seed_are_identical(disc):

@@ -22,7 +22,7 @@ dither and judges the design in service pessimistically, so such a verdict withd
 predicted to lose; the reassessment after a detected change holds it to the entry bar (the conditions it
 was made in no longer hold: it re-qualifies as a new design would), unless it was identified on a longer
 record than the window that judges it (the training's hour): a shorter record overrules a longer one only
-at ``keep_below``. When it fails, it is withdrawn (passive + dither).
+at ``keep_below``, and a window shorter than both the design's record and ``window`` does not judge it. When it fails, it is withdrawn (passive + dither).
 
 Scheduling (all decisions at the controller's sample instants, in simulated time, so a run is the same
 whatever the wall time): a re-identification is launched at ``t_launch`` with a copy of the ring; its
@@ -289,7 +289,7 @@ class AdaptiveDamping(PredictorDamping):
         k = self.kind
         args = dict(ys=ys, us=us, spec=self.spec, c_nominal=self.c_nominal, c_min=self.c_min, c_max=self.c_max,
                     sensors=self._sensors, Q=k.Q, rho=k.rho, current=self._design, detect=self._n_detect,
-                    entry=k.entry_gate, keep_below=k.keep_below, changed=changed)
+                    entry=k.entry_gate, keep_below=k.keep_below, changed=changed, full=k.window)
         self._job = (self._submit(args), t)
         self._t_launch = t
         self._event(t, "launch", f"re-identification on {n * self.period:g} s of samples ({self._worker_kind})")
