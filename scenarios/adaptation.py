@@ -259,8 +259,8 @@ class Design:
         :func:`nis_inflation` of its NIS on that data over ``detect`` samples: the detector's sample counts
         are divided by it.
     seconds : float
-        The record its model was identified on (regression rows times the sample interval), s: the weight of
-        its evidence against a later window's verdict (:func:`reidentify`).
+        The record its model was identified on (:func:`record_seconds`), s: the weight of its evidence against
+        a later window's verdict (:func:`reidentify`).
     """
 
     predictor: object
@@ -274,8 +274,9 @@ class Design:
 
 
 def record_seconds(fit) -> float:
-    """The record a :class:`masmpc.varx.VARXFit` was identified on, s (its regression rows times ``dt``)."""
-    return float(fit.n_rows) * float(fit.predictor.dt)
+    """The record a :class:`masmpc.varx.VARXFit` was identified on, s: its regression rows and the order's
+    samples of past before the first, times ``dt`` (the same for every order of one record)."""
+    return float(fit.n_rows + fit.predictor.order) * float(fit.predictor.dt)
 
 
 @dataclass(frozen=True, eq=False)

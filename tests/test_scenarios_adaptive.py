@@ -211,7 +211,8 @@ def test_keep_below_decides_whether_a_refused_refit_withdraws_the_design(steady)
     # after a detected change the design re-qualifies at the entry bar (here the gate's 0.01), whatever keep_below
     changed = reidentify(ys, us, **args, keep_below=1e9, changed=True)
     assert not changed.keep and "withdrawn" in changed.reason, changed.reason
-    assert 0 < d.seconds <= SMALL["window"]  # identified on the ring (at most the window)
+    # identified on the ring's samples at its launch (100 s), whatever its order
+    assert d.seconds == pytest.approx(STEADY["min_data"], abs=1e-9)
     # ... unless its own record is longer than the judging window's (a training's hour): keep_below then
     longer = reidentify(ys, us, **{**args, "current": dataclasses.replace(d, seconds=1e9)}, keep_below=1e9,
                         changed=True)
