@@ -340,8 +340,8 @@ def reidentify(ys: np.ndarray, us: np.ndarray, *, spec, c_nominal: float, c_min:
     replaces nor withdraws it (its half-models are of minutes: a reassessment launched soon after the start
     of service judges an hour's design on them otherwise). When the known input is not informative on
     the window (the gate's step 0) no model of the damper's effect can judge it: it is kept, and its
-    innovations stay watched. A failure of the identification is returned
-    as a refusal (``keep``: as for an uninformative input)."""
+    innovations stay watched. A failure of the identification is returned as a refusal (``keep``: as for an
+    uninformative input)."""
     import time
 
     from .controllers.predictive import LQ
@@ -350,14 +350,16 @@ def reidentify(ys: np.ndarray, us: np.ndarray, *, spec, c_nominal: float, c_min:
 
     start = time.perf_counter()
     try:
+        seconds = ys.shape[0] * float(spec.sample_dt)
+        if current is not None and full is not None and seconds < min(current.seconds, float(full)) - 1e-6:
+            # nothing to identify: the verdict is known before the fit (its model would not be watched either,
+            # a design stays in service)
+            return Outcome(None, f"the window ({seconds:g} s) is shorter than the record of the design in service "
+                                 f"({min(current.seconds, float(full)):g} s): it neither replaces nor withdraws it",
+                           keep=True, seconds=time.perf_counter() - start)
         pm = predictor_model_from_samples(ys, us, spec=spec, c_nominal=c_nominal, c_min=c_min, c_max=c_max,
                                           sensors=tuple(sensors), log=lambda _m: None)
         watch = watched(pm.predictor, pm.halves[pm.order], ys, us, detect)
-        seconds = ys.shape[0] * float(spec.sample_dt)
-        if current is not None and full is not None and seconds < min(current.seconds, float(full)) - 1e-6:
-            return Outcome(None, f"the window ({seconds:g} s) is shorter than the record of the design in service "
-                                 f"({min(current.seconds, float(full)):g} s): it neither replaces nor withdraws it",
-                           keep=True, seconds=time.perf_counter() - start, watch=watch)
         kind = LQ(label="gate", Q=tuple(Q), rho=float(rho))
         decision = pm.default_decision if kind == LQ(label="gate") else pm.gate_lq(kind)
         evals = [m for q in sorted(pm.halves) for m in pm.halves[q]]

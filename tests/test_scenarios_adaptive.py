@@ -345,23 +345,35 @@ def test_initial_training_deploys_the_training_runs_gated_design_after_its_check
     # the training's design waits for its check on the first detect_window of service: passive + dither
     assert comp.design is None and comp.pending.order == pm.default_decision.order
     # in service under the wind it was trained in, the check passes after detect_window and it is deployed
-    m = Master(step=TRAIN_DT, scheme="jacobi")
     geo = BuildingGeometry.benchmark76()
     force = kind_load.generate(geo, duration=151.0, dt=TRAIN_DT, rng=np.random.default_rng(7)).force
-    m.add(NumpyPlant("plant", disc, force, x0=np.zeros(disc.plant.n_states), t0=0.0))
-    m.add(comp)
-    comp.switch_on(ON, disc.plant.c_nominal)
-    m.add(Sensors("sensors", 4, noise_std=NOISE, seed=3))
-    for i, s in enumerate(SENSORS, start=1):
-        m.connect(f"plant.{s}", f"sensors.x[{i}]")
-        m.connect(f"sensors.y[{i}]", f"ctrl.{s}")
-    m.connect("ctrl.c_cmd", "plant.c_cmd")
-    m.run(start_time=0.0, stop_time=150.0)
+
+    def serve(comp):
+        m = Master(step=TRAIN_DT, scheme="jacobi")
+        m.add(NumpyPlant("plant", disc, force, x0=np.zeros(disc.plant.n_states), t0=0.0))
+        m.add(comp)
+        comp.switch_on(ON, disc.plant.c_nominal)
+        m.add(Sensors("sensors", 4, noise_std=NOISE, seed=3))
+        for i, s in enumerate(SENSORS, start=1):
+            m.connect(f"plant.{s}", f"sensors.x[{i}]")
+            m.connect(f"sensors.y[{i}]", f"ctrl.{s}")
+        m.connect("ctrl.c_cmd", "plant.c_cmd")
+        m.run(start_time=0.0, stop_time=150.0)
+
+    serve(comp)
     swaps = [(t, d) for t, w, d in comp.events if w == "swap"]
     assert swaps and "the training run's design" in swaps[0][1], comp.events
     # at the first sample with detect_window of one-step errors (30 s at 0.2 s and the order's 8 samples of
     # past: 158 samples, 31.6 s), not before
     assert SMALL["detect_window"] + 8 * 0.2 <= swaps[0][0] <= SMALL["detect_window"] + 9 * 0.2, swaps
+    # the same design under an entry bar above what it promised: refused at the same instant, passive stays
+    strict = parse_controller(1, {**SMALL, "initial": "training", "entry_gate": 0.99}, n_sensors=4)
+    held = strict.build(BuildContext(plant=disc.plant, sensors=SENSORS, noise_std=(NOISE,) * 4, dt=TRAIN_DT,
+                                     models={"predictor": pm}, rng=np.random.default_rng(0))).component
+    serve(held)
+    refused = [(t, d) for t, w, d in held.events if w == "refuse" and "the training run's design" in d]
+    assert refused and abs(refused[0][0] - swaps[0][0]) < 1e-9 and "to be put in service" in refused[0][1]
+    assert not [e for e in held.events if e[1] == "swap" and "the training run's design" in e[2]], held.events
     with pytest.raises(ScenarioError, match=r"controllers\.ad\.initial: 'training' needs"):
         kind.build(BuildContext(plant=disc.plant, sensors=SENSORS, noise_std=(NOISE,) * 4, dt=DT))
 

@@ -9,8 +9,10 @@ the latest ``detect_window`` are within the chi-square bound (the conditions of 
 deployed model's innovations (the latest identified model's while none is deployed) are watched
 (:class:`scenarios.adaptation.InnovationMonitor`, against its own first ``detect_window``): when their mean
 NIS over ``detect_window`` exceeds the bound (:func:`scenarios.adaptation.nis_threshold` at ``false_alarm``),
-the design is withdrawn at once and a re-identification on the data since the change is scheduled as soon as
-``min_data`` seconds of it exist; results of launches before the change are discarded.
+a re-identification of the last window is launched at once while the design stays in service
+(``on_change = "reassess"``, the default), or the design is withdrawn at once and a re-identification on the
+data since the change is scheduled as soon as ``min_data`` seconds of it exist (``"withdraw"``: results of
+launches before the change are discarded).
 
 Two bars, asymmetric on purpose (:func:`scenarios.adaptation.reidentify`): a design is put in service only
 when the gate predicts it at least ``entry_gate`` better than passive (the gate's prediction is optimistic
@@ -22,7 +24,8 @@ dither and judges the design in service pessimistically, so such a verdict withd
 predicted to lose; the reassessment after a detected change holds it to the entry bar (the conditions it
 was made in no longer hold: it re-qualifies as a new design would), unless it was identified on a longer
 record than the window that judges it (the training's hour): a shorter record overrules a longer one only
-at ``keep_below``, and a window shorter than both the design's record and ``window`` does not judge it. When it fails, it is withdrawn (passive + dither).
+at ``keep_below``, and a window shorter than both the design's record and ``window`` does not judge it.
+When it fails, it is withdrawn (passive + dither).
 
 Scheduling (all decisions at the controller's sample instants, in simulated time, so a run is the same
 whatever the wall time): a re-identification is launched at ``t_launch`` with a copy of the ring; its
@@ -244,7 +247,13 @@ class AdaptiveDamping(PredictorDamping):
         self._since += 1
         if self._pending is not None and self._since >= self._n_detect + self._pending.order:
             d, self._pending = self._pending, None
-            self._try_deploy(t, d, "the training run's design")
+            if d.predicted < 1.0 - self.kind.entry_gate:  # the entry bar (a refit's design: in reidentify)
+                self._try_deploy(t, d, "the training run's design")
+            else:
+                self._event(t, "refuse", f"order {d.order}, rho {d.rho:g} (the training run's design) predicted "
+                                         f"{d.predicted:.3f}: a design must be predicted below "
+                                         f"{1.0 - self.kind.entry_gate:.3f} to be put in service")
+                self._watch(d.predictor, d.noise_cov, d.inflation)
         mon = self._monitor
         if mon is not None and len(self._Y) > mon.order:
             p = mon.order
@@ -347,12 +356,6 @@ class AdaptiveDamping(PredictorDamping):
         nis = self._recent_nis(d.predictor, d.noise_cov)
         mean = float(np.mean(nis)) if nis.size else math.nan
         bound = self.thresholds(d.inflation)[1]
-        if not d.predicted < 1.0 - self.kind.entry_gate:  # (a refit's design is held to it in reidentify)
-            self._event(t, "refuse", f"order {d.order}, rho {d.rho:g} ({source}) predicted {d.predicted:.3f}: a "
-                                     f"design must be predicted below {1.0 - self.kind.entry_gate:.3f} to be put in "
-                                     f"service")
-            self._watch(d.predictor, d.noise_cov, d.inflation)
-            return
         if nis.size < self._n_detect or not mean <= bound:
             self._event(t, "refuse", f"order {d.order}, rho {d.rho:g} ({source}) passed the gate but its mean NIS on "
                                      f"the latest {self.kind.detect_window:g} s is {mean:.2f} (at most {bound:.2f}): "
