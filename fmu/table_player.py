@@ -33,12 +33,12 @@ from .build import build_fmu, check_model_identifier
 from .errors import PlantExportError
 from .writer import Variable, c_stubs, check_description, content_token, model_description, read_template
 
-__all__ = ["export_table_player", "TABLE_RESOURCE"]
+__all__ = ["SIGNAL_NAME", "SIGNAL_UNITS", "TABLE_RESOURCE", "export_table_player"]
 
 TABLE_RESOURCE = "resources/table.f64"  #: where the table is inside the FMU
-_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_.\[\]]{0,63}")
+SIGNAL_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_.\[\]]{0,63}")
 #: The units an output may have (their definitions are :data:`fmu.writer.UNITS`').
-_UNITS = ("N", "m/s2", "N.s/m", "m", "s", "m/s")
+SIGNAL_UNITS = ("N", "m/s2", "N.s/m", "m", "s", "m/s")
 _C_FILE = "table_player_fmi2.c"
 
 
@@ -90,9 +90,9 @@ def export_table_player(path: str | os.PathLike, *, names: Sequence[str], table,
         gcc missing or failing.
     """
     names = list(names)
-    bad = [n for n in names if not (isinstance(n, str) and _NAME.fullmatch(n))]
+    bad = [n for n in names if not (isinstance(n, str) and SIGNAL_NAME.fullmatch(n))]
     if not names or bad or len(set(names)) != len(names):
-        raise PlantExportError(f"names: expected distinct output names matching {_NAME.pattern}, got {names!r}")
+        raise PlantExportError(f"names: expected distinct output names matching {SIGNAL_NAME.pattern}, got {names!r}")
     data = np.asarray(table, dtype=float)
     if data.ndim != 2 or data.shape[1] != len(names) or data.shape[0] < 1:
         raise PlantExportError(f"table: expected shape (n_samples >= 1, {len(names)}), got {data.shape}")
@@ -104,8 +104,8 @@ def export_table_player(path: str | os.PathLike, *, names: Sequence[str], table,
     check_description(description)
     units = dict(units or {})
     for k, u in units.items():
-        if k not in names or u not in _UNITS:
-            raise PlantExportError(f"units: {k!r}: expected an output name with a unit in {sorted(_UNITS)}, got {u!r}")
+        if k not in names or u not in SIGNAL_UNITS:
+            raise PlantExportError(f"units: {k!r}: expected an output name with a unit in {sorted(SIGNAL_UNITS)}, got {u!r}")
     # the GUID follows the content: the same table, names and step give the same FMU (reproducible SSP files)
     guid = content_token(repr((names, float(dt), model_identifier)).encode() + data.tobytes(), version=None)
     flags = (f'-DTP_GUID="\\"{guid}\\"" -DTP_N_OUT={len(names)} -DTP_N_SAMPLES={data.shape[0]}L '

@@ -368,6 +368,38 @@ def _cmd_view(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_export_controller(args: argparse.Namespace) -> int:
+    """``masmpc export-controller RUN_DIR``: a run's deployed lq controller as an FMU
+    (scenarios.controller_export)."""
+    from .controller_export import export_controller, run_designs
+
+    prog = "masmpc export-controller"
+    try:
+        designs = run_designs(args.run_dir)
+    except _errors() as exc:
+        return _fail(prog, exc, 2)
+    if not designs:
+        return _fail(prog, f"RUN_DIR: expected a run with an exportable controller (kind 'lq' deployed; a fallback "
+                           f"to passive, smpc and adaptive_lq are not), got none in {args.run_dir}", 2)
+    label = args.label
+    if label is None:
+        if len(designs) > 1:
+            return _fail(prog, f"--label: the run has several exportable controllers, expected one of "
+                               f"{', '.join(sorted(designs))}", 2)
+        label = next(iter(designs))
+    if label not in designs:
+        return _fail(prog, f"--label: expected one of {', '.join(sorted(designs))}, got {label!r}", 2)
+    out = Path(args.out) if args.out else Path(f"controller_{label}.fmu")
+    try:
+        path = export_controller(designs[label], out, fmi_version=args.fmi_version)
+    except _errors() as exc:
+        return _fail(prog, exc, 1)
+    d = designs[label]
+    print(f"controller {label!r}: order {d.order} on {', '.join(d.sensors)} every {d.period:g} s, FMI "
+          f"{args.fmi_version} Co-Simulation FMU written to {path}")
+    return 0
+
+
 def _cmd_scenarios(args: argparse.Namespace) -> int:
     from .scenario import load, shipped
 
@@ -457,6 +489,13 @@ def build_parser() -> argparse.ArgumentParser:
     p_vw.add_argument("--host", help="--web: host name the browser uses, in the printed address (default "
                                      "localhost)")
     p_vw.set_defaults(func=_cmd_view)
+    p_ex = sub.add_parser("export-controller", help="write a run's deployed lq controller as an FMI Co-Simulation "
+                          "FMU (its law, gain and sampling as the run ran it)")
+    p_ex.add_argument("run_dir", help="the output folder of a finished run (masmpc run ... --out RUN_DIR)")
+    p_ex.add_argument("--label", help="the controller's run label (default: the run's only exportable one)")
+    p_ex.add_argument("--fmi-version", choices=("2.0", "3.0"), default="2.0", help="FMI version (default 2.0)")
+    p_ex.add_argument("--out", help="the .fmu to write (default ./controller_<label>.fmu)")
+    p_ex.set_defaults(func=_cmd_export_controller)
     p_sc = sub.add_parser("scenarios", help="list the shipped scenarios (and with --kinds / --keys every table's "
                           "kinds and keys)")
     p_sc.add_argument("--kinds", "--keys", action="store_true", help="also list every table's keys with their "

@@ -174,13 +174,29 @@ def _write(req: OutputRequest) -> ScenarioResult:
     return dataclasses.replace(result, files=files)
 
 
+def _closed_loop(result: ScenarioResult, label: str):
+    """The run ``label`` as a closed loop of FMUs (:class:`scenarios.ssp_export.ClosedLoop`) when its controller
+    is an exportable law (``info["design"]``, :mod:`scenarios.controller_export`), else None."""
+    from .controller_export import ControllerDesign
+    from .run_master import run_seeds, sensor_noise
+    from .ssp_export import ClosedLoop
+
+    info = result.info.get(label) or {}
+    if "design" not in info:
+        return None
+    sc = result.scenario
+    n_instants = int(round((result.warmup + sc.duration) / sc.dt)) + 2  # every exchange instant, the last one's too
+    return ClosedLoop(design=ControllerDesign.from_dict(info["design"]), sensors=tuple(sc.sensor_names),
+                      noise=sensor_noise(sc, run_seeds(sc.seed).sensors, n_instants), delay=int(sc.sensors.delay))
+
+
 def _write_ssp(req: OutputRequest, result: ScenarioResult, log) -> ScenarioResult:
     """The finished runs as SSP systems in ``ssp/`` (:func:`scenarios.ssp_export.write_run_systems`)."""
     from .ssp_export import write_run_systems
 
     sc, folder = result.scenario, req.folder
-    runs = {label: None if label == "uncontrolled" else result.runs[label].command for label in result.responses
-            if label not in result.errors}
+    runs = {label: None if label == "uncontrolled" else _closed_loop(result, label) or result.runs[label].command
+            for label in result.responses if label not in result.errors}
     with folder.writing_folder("ssp") as tmp:
         written = write_run_systems(tmp, fmus=req.fmus, load=req.load, dt=sc.dt, stop_time=result.warmup + sc.duration,
                                     runs=runs, scenario_name=sc.name)

@@ -22,7 +22,7 @@ from .controllers import Sensors
 from .fmu_cache import PlantFMUs
 from .loads import LoadRecord
 
-__all__ = ["LoadPlayback", "Loaded", "RunSeeds", "add_sensors", "connect_measurements", "draw_load",
+__all__ = ["LoadPlayback", "Loaded", "RunSeeds", "add_sensors", "connect_measurements", "sensor_noise", "draw_load",
            "draw_scenario_load", "run_seeds", "scenario_master"]
 
 
@@ -113,6 +113,15 @@ def add_sensors(sc, m: Master, seed) -> None:
                   seed=np.random.default_rng(seed)))
     for i, s in enumerate(names, start=1):
         m.connect(f"plant.{s}", f"sensors.x[{i}]")
+
+
+def sensor_noise(sc, seed, n_instants: int) -> np.ndarray:
+    """The noise draws of :func:`add_sensors`' component over ``n_instants`` exchange instants from the start,
+    shape (n_instants, n_sensors), in the signals' units (the same generator, the same order: one draw of every
+    signal per instant)."""
+    gen = np.random.default_rng(seed)
+    std = np.broadcast_to(np.asarray(sc.sensors.noise_std, dtype=float), (len(sc.sensor_names),))
+    return np.array([gen.standard_normal(std.size) * std for _ in range(int(n_instants))]).reshape(-1, std.size)
 
 
 def connect_measurements(sc, m: Master, ctrl: str, ports) -> None:

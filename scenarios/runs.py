@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from . import components, recording
+from .controller_export import controller_design
 from .controllers import BuildContext, PassiveDamping
 from .criteria import BenchmarkResponses
 from .damper import IdealDamper
@@ -160,6 +161,10 @@ def record_controller(run: ControllerRun):
     rec = m.run(stop_time=run.warmup + sc.duration, record=list(recording.recording(sc.damper.record).tmd),
                 every=sc.dt, on_error="return")
     info = {**built.info, **m.wiring_info()} if isinstance(m, components.ScenarioMaster) else built.info
+    design = controller_design(comp, provenance={"kind": run.kind.name, "label": run.kind.label,
+                                                 **{k: built.info[k] for k in ("order", "rho") if k in built.info}})
+    if design is not None:  # an exportable law (masmpc export-controller, the SSP's closed loop)
+        info = {**info, "design": design.to_dict()}
     events = getattr(comp, "events", None)  # a controller's run-time events (adaptive_lq: launches, swaps, ...)
     if events is not None:
         info = {**info, "adaptation": [list(e) for e in events]}

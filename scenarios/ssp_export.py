@@ -14,8 +14,13 @@ load (:func:`fmu.write_ssp`):
   * ``passive`` (a constant damping): the plant's input ``c_cmd`` is bound to it
     (``ssd:ParameterBinding``; start value of the input) -- the run is fully standard;
   * the uncontrolled building has no damper;
-  * every other controller is a Python component of this package (sensors with noise and delay, an
-    observer, an optimiser): it has no FMU and no SSP representation. Its run is written as an open-loop
+  * a deployed ``lq`` (its law is a linear state update, a gain and a clip: :class:`ClosedLoop`) is written as
+    the **closed loop** it ran: ``sensors``, a sensor FMU (:func:`fmu.sensor_player.export_sensor_player`)
+    that adds the run's very noise draws (a resource table) and dead time to the plant's measured outputs,
+    and ``controller``, the controller FMU of its design (:func:`scenarios.controller_export.export_controller`)
+    commanding ``plant.c_cmd``: changing the load in the SSP changes the command;
+  * every other controller is a Python component of this package (an observer, an optimiser, a running
+    re-identification): it has no FMU and no SSP representation. Its run is written as an open-loop
     *replay*: a second table player ``command`` plays the damping the controller applied in the run
     (``plant.damping`` at every step, N s/m) into ``c_cmd``. The replay reproduces the recorded run; it is
     not the feedback law (changing the load in the SSP does not change the command). A ``<masmpc:Note>`` in
@@ -57,7 +62,8 @@ from fmu.table_player import export_table_player
 
 from .errors import ScenarioError
 
-__all__ = ["SSPRunResult", "plant_component", "read_default_experiment", "run_ssp", "write_run_systems"]
+__all__ = ["ClosedLoop", "SSPRunResult", "plant_component", "read_default_experiment", "run_ssp",
+           "write_run_systems"]
 
 SSP_TABLE_BYTES = 512 * 2**20  # the largest streamed load an SSP export writes as a table (the player holds it whole)
 
@@ -67,6 +73,51 @@ _NOTE_REPLAY = ("controller {label!r} is a Python component of the masmpc packag
 
 
 # --------------------------------------------------------------------------- writing
+@dataclass(frozen=True, eq=False)
+class ClosedLoop:
+    """A run whose controller is written as FMUs (:func:`write_run_systems`).
+
+    Attributes
+    ----------
+    design : scenarios.controller_export.ControllerDesign
+        The deployed law (its ``sensors`` are the plant's measured outputs it reads).
+    noise : ndarray, shape (n_instants, n_sensors)
+        The sensors' noise draw at every exchange instant of the run (:func:`scenarios.run_master.sensor_noise`),
+        in the signals' units; ``sensors`` the scenario's measured outputs in that order.
+    sensors : tuple of str
+    delay : int
+        The sensors' dead time, master steps.
+    """
+
+    design: Any
+    noise: np.ndarray
+    sensors: tuple[str, ...]
+    delay: int = 0
+
+
+def _closed_loop(m: Master, tmp: Path, label: str, loop: ClosedLoop, dt: float) -> str:
+    """Add the sensor and controller FMUs of ``loop`` to ``m`` and connect them to its plant; the note."""
+    from fmu.sensor_player import export_sensor_player
+
+    from .controller_export import export_controller
+
+    sensors = export_sensor_player(tmp / f"sensors_{label}.fmu", noise=loop.noise, delay=loop.delay, dt=dt,
+                                   names=list(loop.sensors), model_identifier="sensors",
+                                   description=f"sensors of run {label!r}: the run's noise draws, dead time "
+                                               f"{loop.delay} steps")
+    ctrl = export_controller(loop.design, tmp / f"controller_{label}.fmu", fmi_version="2.0",
+                             description=f"controller of run {label!r} (masmpc lq, the gate's design)")
+    m.add(FMUComponent("sensors", sensors))
+    m.add(FMUComponent("controller", ctrl))
+    for s in loop.sensors:
+        m.connect(f"plant.{s}", f"sensors.{s}_in")
+    for s in loop.design.sensors:
+        m.connect(f"sensors.{s}", f"controller.{s}")
+    m.connect("controller.c_cmd", "plant.c_cmd")
+    return (f"run {label!r}: closed loop, the controller FMU 'controller' (clipped LQ of order {loop.design.order}, "
+            f"every {loop.design.period:g} s) on the sensor FMU 'sensors' (the run's noise draws)")
+
+
 def _load_player(path: Path, load, plant_fmu: Path) -> Path:
     """The load record as a table-player FMU whose outputs are named like the plant's load inputs."""
     if load.streamed and load.n_steps * load.n_columns * 8 > SSP_TABLE_BYTES:
@@ -101,10 +152,11 @@ def write_run_systems(folder: Path, *, fmus: Mapping[str, Path], load, dt: float
         Macro step, s.
     stop_time : float
         End of the runs in master time (warm-up + duration), s.
-    runs : mapping of str to (None, float or ndarray)
+    runs : mapping of str to (None, float, ndarray or ClosedLoop)
         Per run label: ``None`` the uncontrolled building (the bare plant), a float a constant damping
         command (N s/m, bound to ``plant.c_cmd``), an array of shape (n,) the damping applied at every step
-        from master time 0 (N s/m), replayed by a table player.
+        from master time 0 (N s/m), replayed by a table player, a :class:`ClosedLoop` the controller and its
+        sensors as FMUs.
     scenario_name : str
         Goes into the files' names (``ssd`` ``name``).
 
@@ -129,7 +181,9 @@ def write_run_systems(folder: Path, *, fmus: Mapping[str, Path], load, dt: float
             m.add(FMUComponent("plant", fmus[key], parameters=params))
             m.add(FMUComponent("load", players[key]))
             m.connect("load.a_g" if load.is_seismic else "load.F", "plant.a_g" if load.is_seismic else "plant.F")
-            if command is not None and not isinstance(command, int | float):
+            if isinstance(command, ClosedLoop):
+                notes.append(_closed_loop(m, tmp, label, command, dt))
+            elif command is not None and not isinstance(command, int | float):
                 c = np.asarray(command, dtype=float)
                 cmd = export_table_player(tmp / f"command_{label}.fmu", names=["c_cmd"], table=c[:, None], dt=dt,
                                           units={"c_cmd": "N.s/m"}, model_identifier="command_player",

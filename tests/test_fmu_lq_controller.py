@@ -2,6 +2,7 @@
 (scenarios.controllers.predictive.PredictorDamping with the lq law), FMI 2.0 and 3.0."""
 
 import json
+import math
 import zipfile
 
 import numpy as np
@@ -23,10 +24,8 @@ ORDER, PERIOD, H = 4, 0.2, 0.05  # 4 master steps per sample: the boxcar mean is
 C_NOM, C_MIN, C_MAX = 1.0e5, 1.0e4, 2.0e5
 T_ON = 1.0  # s: before it c_before, recorded in the history
 N_STEPS = 400
-# Relative tolerance on the commands: the C core sums the dot products K z and w' y in index order, numpy's
-# BLAS in another; with terms of 1e4-1e5 N s/m the rounding differs by ~1e-16 relative of the largest term,
-# and the histories differ through the recorded inputs by as little. 1e-12 of the damping range fails on
-# any semantic difference (a sample late, the mean of the wrong interval, a missed clip: >= 1e-3).
+# The C core sums K z exactly (correctly rounded, as math.fsum in the lq law) and does every other operation in
+# numpy's order: the commands are the same doubles. RTOL is only the scale of the control below (a sample late).
 RTOL = 1e-12
 
 
@@ -64,7 +63,7 @@ def _python_component():
     pred = LinearPredictor(A=np.zeros((ORDER, ny, ny)), B=np.zeros((ORDER, ny, 1)), noise_cov=np.eye(ny), dt=PERIOD)
 
     def law(z, y):  # the lq kind's law (scenarios.controllers.predictive.LQ.build)
-        u_star = -float(K @ z)
+        u_star = -math.fsum(K * z)
         sv = float(W @ y)
         return C_NOM if abs(sv) < 1e-9 else C_NOM - u_star / sv
 
@@ -112,7 +111,7 @@ def test_validates(fmus, version):
 @pytest.mark.parametrize("version", ["2.0", "3.0"])
 def test_commands_equal_the_python_component_in_a_master(fmus, version):
     py, fm = _master_commands(fmus[version])
-    np.testing.assert_allclose(fm, py, rtol=0, atol=RTOL * (C_MAX - C_MIN))
+    assert np.array_equal(fm, py)
     on = np.arange(len(py)) * H >= T_ON + PERIOD * ORDER
     # the law acts: the commands move over the range and reach a bound (the comparison is not of constants)
     assert np.ptp(py[on]) > 0.5 * (C_MAX - C_MIN) and np.any(py[on] == C_MAX)
@@ -165,7 +164,7 @@ def _fmpy_loop(path, version, signals):
 def test_fmpy_on_the_recorded_signals(fmus, version):
     py, _fm = _master_commands(fmus[version])
     got = _fmpy_loop(fmus[version], version, _signals(N_STEPS))
-    np.testing.assert_allclose(got, py, rtol=0, atol=RTOL * (C_MAX - C_MIN))
+    assert np.array_equal(got, py)
 
 
 def test_design_resource_and_parameters(fmus):

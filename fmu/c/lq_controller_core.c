@@ -1,8 +1,9 @@
 /* Core of the clipped-LQ controller FMU (see lq_controller_core.h). Written for masmpc.
  *
  * The law and its sampling are those of scenarios.controllers.predictive.PredictorDamping with the lq kind's
- * law (and DampingController's switch-on), with the same arithmetic in the same order except the dot products
- * (summed here in index order), so that the FMU and the Python component agree to rounding:
+ * law (and DampingController's switch-on), with the same arithmetic in the same order, and K z summed exactly
+ * (the sum of the rounded products correctly rounded, as Python's math.fsum, which the lq law uses), so that
+ * the FMU and the Python component agree bit for bit:
  *
  *   - samples at the instants t0 + k LQ_PERIOD of the grid (within 1e-6 of a period; t0 the start time); a
  *     sample is the mean of the inputs at the communication points of the interval ending at it (included);
@@ -70,6 +71,44 @@ static int lifecycle_check(PlantInstance *p, const char *fn) {
 
 /* ------------------------------------------------------------------ the law */
 
+/* The sum of the finite doubles x[0..n-1] correctly rounded (round to nearest, ties to even): the exact sum
+ * kept as non-overlapping partials (Shewchuk's adaptive-precision addition, Discrete Comput. Geom. 18 (1997)
+ * 305), added from the largest with the half-way case corrected at the end. Whatever the order of x, the
+ * same double. */
+#define EXACT_PARTIALS 128 /* doubles' exponents span 2098 bits: at most ~40 non-overlapping partials */
+static double exact_sum(const double *x, long n) {
+    double p[EXACT_PARTIALS];
+    int np = 0, i, j;
+    long k;
+    double hi = 0.0, lo = 0.0;
+    for (k = 0; k < n; k++) {
+        double v = x[k];
+        for (i = 0, j = 0; j < np; j++) {
+            double w = p[j], a, b, s;
+            if (fabs(v) < fabs(w)) { a = w; b = v; } else { a = v; b = w; }
+            s = a + b;
+            b = b - (s - a); /* the rounding error of a + b, exactly */
+            if (b != 0.0) p[i++] = b;
+            v = s;
+        }
+        if (i < EXACT_PARTIALS) p[i++] = v;
+        np = i;
+    }
+    if (np == 0) return 0.0;
+    hi = p[--np];
+    while (np > 0) {  /* from the top: stop at the first inexact addition */
+        double v = hi, w = p[--np];
+        hi = v + w;
+        lo = w - (hi - v);
+        if (lo != 0.0) break;
+    }
+    if (np > 0 && ((lo < 0.0 && p[np - 1] < 0.0) || (lo > 0.0 && p[np - 1] > 0.0))) {
+        double w = lo * 2.0, v = hi + w;  /* a half-way case broken by the partials below: round away */
+        if (w == v - hi) hi = v;
+    }
+    return hi;
+}
+
 static int on_grid(const PlantState *s, double t) {
     const double k = (t - s->t0) / LQ_PERIOD;
     return fabs(k - nearbyint(k)) < 1e-6;
@@ -92,15 +131,16 @@ static void sample(const PlantState *s, const double y[LQ_NY], int on, double yb
     } else if (s->n_samples < LQ_ORDER - 1) {
         c = q[P_C_NOMINAL];  /* not yet a full history */
     } else {
-        double kz = 0.0, u_star;
+        double prod[LQ_NZ], u_star;
         long k = s->n_samples;  /* this sample's index */
-        for (i = 0; i < LQ_NY; i++) kz += K_GAIN[i] * yb[i];
+        for (i = 0; i < LQ_NY; i++) prod[i] = K_GAIN[i] * yb[i];
         for (j = 1; j < LQ_ORDER; j++) {
             const double *yj = s->Y[(k - j) % LQ_ORDER];
-            for (i = 0; i < LQ_NY; i++) kz += K_GAIN[j * LQ_NY + i] * yj[i];
+            for (i = 0; i < LQ_NY; i++) prod[j * LQ_NY + i] = K_GAIN[j * LQ_NY + i] * yj[i];
         }
-        for (j = 1; j < LQ_ORDER; j++) kz += K_GAIN[LQ_ORDER * LQ_NY + (j - 1)] * s->U[(k - j) % LQ_ORDER];
-        u_star = -kz;
+        for (j = 1; j < LQ_ORDER; j++)
+            prod[LQ_ORDER * LQ_NY + (j - 1)] = K_GAIN[LQ_ORDER * LQ_NY + (j - 1)] * s->U[(k - j) % LQ_ORDER];
+        u_star = -exact_sum(prod, LQ_NZ);
         c = fabs(sv) < 1e-9 ? q[P_C_NOMINAL] : q[P_C_NOMINAL] - u_star / sv;
     }
     c = fmin(fmax(c, q[P_C_MIN]), q[P_C_MAX]);

@@ -107,6 +107,11 @@ class DampingController(PythonComponent):
         self._c_before = _finite(c_before, "c_before", minimum=0.0)
 
     @property
+    def t_on(self) -> float:
+        """The switch-on time, s (-inf until :meth:`switch_on` is called: the law commands from the start)."""
+        return self._t_on
+
+    @property
     def c_before(self) -> float:
         """The damping commanded before the switch-on, N s/m (0 until :meth:`switch_on` is called)."""
         return self._c_before

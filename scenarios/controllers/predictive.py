@@ -25,6 +25,7 @@ and reports the fallback in :attr:`Built.info`.
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 
@@ -76,7 +77,18 @@ class PredictorDamping(DampingController):
         self.w = np.asarray(sv_weights, dtype=float)
         self.period = float(predictor.dt)
         self._order = int(predictor.order)
+        self.gain = None  # the lq kind's K (nz,): an exportable law (scenarios.controller_export)
         super().__init__(name, inputs=tuple(_port(s) for s in self._sensors))
+
+    @property
+    def order(self) -> int:
+        """``p``: the samples of memory."""
+        return self._order
+
+    @property
+    def sensors(self) -> tuple[str, ...]:
+        """The input port names, one per predictor output."""
+        return self._sensors
 
     def reset(self, t):
         self._Y: list[np.ndarray] = []
@@ -180,7 +192,7 @@ class LQ(ControllerKind):
         w = model.sv_weights
 
         def law(z, y):
-            u_star = -float(K @ z)
+            u_star = -math.fsum(K * z)  # correctly rounded: the controller FMU computes the same double
             sv = float(w @ y)
             if abs(sv) < 1e-9:
                 return p.c_nominal
@@ -188,6 +200,7 @@ class LQ(ControllerKind):
 
         comp = PredictorDamping("ctrl", pred, law, sensors=ctx.sensors, c_nominal=p.c_nominal,
                                 c_min=p.c_min, c_max=p.c_max, sv_weights=w)
+        comp.gain = K  # the law is K, w and the clip: exportable as an FMU (scenarios.controller_export)
         return Built(comp, tuple(ctx.sensors), info={"rho": decision.rho, "gate": decision.reason,
                                                      "order": decision.order})
 
