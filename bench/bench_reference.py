@@ -1,6 +1,6 @@
 """The clipped-LQG references side by side on the true plant: oracle, full knowledge, design model.
 
-Run ``python bench/bench_reference.py [--draws N] [--zones JSON] [--refit-every S] [--duration S]``
+Run ``python bench/bench_reference.py [--draws N] [--skip K] [--zones JSON] [--refit-every S] [--duration S]``
 (defaults: 10 draws, the design model 15 % softer in storey stiffness over the upper half, floors 39-76,
 ``[[39, 76, 0.85, 1.0]]``; the shipped scenario's 180 s). Single-threaded BLAS.
 
@@ -14,9 +14,9 @@ On the shipped ``benchmark76-acrosswind`` (FMUs + master: the true 77-DOF plant,
   is the scenario's (tuned on site), the controller runs on the true building;
 * with ``--refit-every``: ``oracle_refit``, the oracle re-fitted every that many seconds.
 
-The draws' scenario seeds come from ``numpy.random.SeedSequence(20261224).spawn(N)`` (the bench stream no
-test uses; each child's first 32-bit word is the scenario's seed, from which the load, training load and
-sensor streams are spawned). Printed: per draw the RMS roof displacement (``x_76``) of each reference over
+The draws' scenario seeds are the bench stream of ``bench/bench_service.py``
+(``numpy.random.SeedSequence(20261224).generate_state(skip + N, uint32)[skip:]``, ``--skip``; no test uses it),
+from which the load, training load and sensor streams are spawned. Printed: per draw the RMS roof displacement (``x_76``) of each reference over
 the passive TMD's on the same draw, then per reference the paired mean with its 95 % t-interval and the
 paired differences between the references.
 """
@@ -45,9 +45,10 @@ BENCH_ENTROPY = 20261224
 UPPER_HALF_SOFTER = [[39, 76, 0.85, 1.0]]
 
 
-def draw_seeds(n: int) -> list[int]:
-    """The scenario seeds of ``n`` draws: the first 32-bit word of each child of the bench stream."""
-    return [int(c.generate_state(1)[0]) for c in np.random.SeedSequence(BENCH_ENTROPY).spawn(n)]
+def draw_seeds(n: int, *, skip: int = 0) -> list[int]:
+    """The scenario seeds of ``n`` draws after ``skip``: the bench stream of ``bench_service.py``
+    (``SeedSequence(BENCH_ENTROPY).generate_state``), one stream for every controller comparison of the bench."""
+    return [int(s) for s in np.random.SeedSequence(BENCH_ENTROPY).generate_state(skip + n, dtype=np.uint32)[skip:]]
 
 
 def references(zones, refit_every: float | None):
@@ -65,6 +66,7 @@ def references(zones, refit_every: float | None):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--draws", type=int, default=10)
+    ap.add_argument("--skip", type=int, default=0, help="draws of the bench stream to skip")
     ap.add_argument("--zones", default=json.dumps(UPPER_HALF_SOFTER),
                     help="design_model zones as JSON [[first, last, stiffness_factor, mass_factor], ...]")
     ap.add_argument("--refit-every", type=float, default=None, help="s; adds the re-fitted oracle")
@@ -79,7 +81,7 @@ def main():
     print(f"   design model zones {a.zones}; refit every {a.refit_every} s; seeds from SeedSequence({BENCH_ENTROPY})")
     ratios: dict[str, list[float]] = {lab: [] for lab in labels}
     with tempfile.TemporaryDirectory() as cache:
-        for i, seed in enumerate(draw_seeds(a.draws)):
+        for i, seed in enumerate(draw_seeds(a.draws, skip=a.skip)):
             sc = base.replace(seed=seed, **changes)
             with tempfile.TemporaryDirectory() as out:
                 t0 = time.perf_counter()
