@@ -413,11 +413,13 @@ def _cmd_scenarios(args: argparse.Namespace) -> int:
 def kinds_text() -> str:
     """Every table's keys with their defaults and units (``masmpc scenarios --kinds`` / ``--keys``): the kinds of
     ``[building]``, ``[damper]``, ``[load]`` and ``[[controllers]]`` (each kind's summary and keys), ``[tmd]``,
-    ``[simulation]``, ``[sensors]``, ``[training]``, and the ``[[components]]`` / ``[[connections]]`` sections."""
+    ``[simulation]``, ``[sensors]``, ``[training]``, the ``[[faults]]`` kinds, and the ``[[components]]`` /
+    ``[[connections]]`` sections."""
     from .buildings import BUILDING_KINDS, TMDSpec
     from .components import keys_text
     from .controllers import CONTROLLER_KINDS
     from .damper import damper_kinds_lines
+    from .faults import FAULT_KINDS
     from .loads import LOAD_KINDS
     from .registry import key_lines
     from .scenario import SensorSpec, SimulationSpec, TrainingSpec
@@ -429,6 +431,7 @@ def kinds_text() -> str:
     lines += CONTROLLER_KINDS.kinds_lines("controller kinds ([[controllers]] kind = ...):")
     for table, spec in (("[simulation]", SimulationSpec), ("[sensors]", SensorSpec), ("[training]", TrainingSpec)):
         lines += ["", f"{table}:", *key_lines(spec)]
+    lines += FAULT_KINDS.kinds_lines("sensor fault kinds ([[faults]] kind = ..., start in s after the warm-up):")
     return "\n".join([*lines, "", keys_text()])
 
 
@@ -500,7 +503,7 @@ def build_parser() -> argparse.ArgumentParser:
                           "kinds and keys)")
     p_sc.add_argument("--kinds", "--keys", action="store_true", help="also list every table's keys with their "
                       "defaults and units: the kinds of [building], [damper], [load] and [[controllers]], [tmd], "
-                      "[simulation], [sensors], [training], [[components]] and [[connections]]")
+                      "[simulation], [sensors], [training], [[faults]], [[components]] and [[connections]]")
     p_sc.set_defaults(func=_cmd_scenarios)
     p_re = sub.add_parser("reproduce", help="re-measure the paper's experiments on the true systems and write our "
                           "values beside the paper's (table2, noise, setpoint, deadtime, satmd or all)")

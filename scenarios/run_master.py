@@ -105,12 +105,14 @@ def scenario_master(sc, plant_fmu: Path, load: LoadRecord) -> Master:
     return m
 
 
-def add_sensors(sc, m: Master, seed) -> None:
+def add_sensors(sc, m: Master, seed, *, faults: bool = False, t_faults: float = 0.0) -> None:
     """Add the scenario's sensors (``"sensors"``: noise and delay of ``[sensors]``, generator from ``seed``)
-    reading the plant's measured outputs."""
+    reading the plant's measured outputs; with ``faults`` the scenario's ``[[faults]]`` too, their starts
+    counted from ``t_faults`` (s: the end of the warm-up)."""
     names = sc.sensor_names
+    hits = tuple((names.index(f.signal), f) for f in sc.faults) if faults else ()
     m.add(Sensors("sensors", len(names), noise_std=sc.sensors.noise_std, delay=sc.sensors.delay,
-                  seed=np.random.default_rng(seed)))
+                  seed=np.random.default_rng(seed), faults=hits, t_faults=t_faults))
     for i, s in enumerate(names, start=1):
         m.connect(f"plant.{s}", f"sensors.x[{i}]")
 

@@ -153,8 +153,10 @@ def record_controller(run: ControllerRun):
     for extra in built.components:  # e.g. the FMU of a controller of kind "fmu"
         m.add(extra)
     if built.uses_sensors:
-        add_sensors(sc, m, run.sensor_seed)
+        add_sensors(sc, m, run.sensor_seed, faults=True, t_faults=run.warmup)
         connect_measurements(sc, m, comp.name, built.ports)
+        if hasattr(comp, "guard"):  # a damping controller: a failed sensor makes it passive (scenarios.faults)
+            comp.guard(max(1, int(round(sc.sensors.flat_seconds / sc.dt))))
     for src, dst in built.connections:
         m.connect(src, dst)
     sc.damper.connect(m, comp.name, run.fmus, b)  # ctrl.c_cmd -> plant.c_cmd (or the MR damper's law)
@@ -165,6 +167,10 @@ def record_controller(run: ControllerRun):
                                                  **{k: built.info[k] for k in ("order", "rho") if k in built.info}})
     if design is not None:  # an exportable law (masmpc export-controller, the SSP's closed loop)
         info = {**info, "design": design.to_dict()}
+    if sc.faults:
+        fault = getattr(comp, "fault", None)
+        info = {**info, "faults": {"injected": [f.describe() for f in sc.faults],
+                                   "detected": None if fault is None else [round(fault[0] - run.warmup, 9), *fault[1:]]}}
     events = getattr(comp, "events", None)  # a controller's run-time events (adaptive_lq: launches, swaps, ...)
     if events is not None:
         info = {**info, "adaptation": [list(e) for e in events]}

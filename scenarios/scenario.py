@@ -71,6 +71,7 @@ from .controllers.registry import CONTROLLER_KINDS, ControllerKind, parse_contro
 from .damper import DamperKind, IdealDamper, parse_damper
 from .environment import check_environment, memory_use
 from .errors import ScenarioError
+from .faults import FaultKind, check_faults, parse_faults
 from .loads import LoadKind, parse_load
 from .model_needs import need_names, needs_of
 from .registry import key as spec_key
@@ -164,12 +165,17 @@ class SensorSpec:
         White-noise standard deviation of ``x_<floor>`` (m), ``v_<floor>`` (m/s), ``x_tmd`` (m), ``v_tmd`` (m/s).
     delay : int
         Dead time in master steps.
+    flat_seconds : float
+        A reading unchanged, bit for bit, this long (s) is a dead or stuck sensor: the controllers' guard
+        (:class:`scenarios.faults.SensorGuard`) then falls back to the passive TMD.
     """
 
     noise_std: tuple[float, float, float, float] = spec_key((0.0, 0.0, 0.0, 0.0), unit="m or m/s", minimum=0.0,
                                                             length=4, entries="x_floor, v_floor, x_tmd, v_tmd",
                                                             doc="of x_floor, v_floor, x_tmd, v_tmd")
     delay: int = spec_key(0, unit="steps", minimum=0, doc="dead time in master steps")
+    flat_seconds: float = spec_key(1.0, unit="s", positive=True,
+                                   doc="a reading unchanged this long is a dead or stuck sensor (scenarios.faults)")
 
 
 @dataclass(frozen=True)
@@ -211,6 +217,8 @@ class Scenario:
     damper : scenarios.damper.DamperKind
         The device between the TMD and its floor (``[damper]``, :mod:`scenarios.damper`; the ideal dashpot by
         default, or an MR damper).
+    faults : tuple of scenarios.faults.FaultKind
+        Sensor faults injected into the controlled runs (``[[faults]]``, :mod:`scenarios.faults`).
     path : Path or None
         The file it was read from.
     table : dict or None
@@ -235,6 +243,7 @@ class Scenario:
     components: tuple[ComponentSpec, ...] = ()
     connections: tuple[ConnectionSpec, ...] = ()
     damper: DamperKind = field(default_factory=IdealDamper)
+    faults: tuple[FaultKind, ...] = ()
     path: Path | None = None
     table: dict | None = field(default=None, compare=False, repr=False)
 
@@ -242,6 +251,7 @@ class Scenario:
         _check_types(self)
         check_training_load(self)
         check_values(self)  # scenarios.scenario_checks
+        check_faults(self)
 
     @property
     def memory_estimate(self) -> int:
@@ -362,7 +372,7 @@ def table_with_keys(table: dict, changes: dict[str, Any], *, path: Path | None =
 
 # --------------------------------------------------------------------------- parsing
 _TOP = ("name", "description", "seed", "building", "tmd", "load", "simulation", "sensors", "training",
-        "controllers", "components", "connections", "damper")
+        "controllers", "components", "connections", "damper", "faults")
 
 
 def _parse_building(t: dict, *, base_dir: Path | None, where: str = "") -> dict:
@@ -487,6 +497,7 @@ def parse_table(doc: dict, *, path: Path | None = None) -> Scenario:
     args["components"] = parse_components(doc.get("components", []), base_dir=base, path=path)
     args["connections"] = parse_connections(doc.get("connections", []), path=path)
     args["damper"] = parse_damper(doc.get("damper", {}), path=path)
+    args["faults"] = parse_faults(doc.get("faults", []), path=path)
     return Scenario(**args)  # __post_init__ checks the whole
 
 

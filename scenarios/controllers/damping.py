@@ -96,6 +96,7 @@ class DampingController(PythonComponent):
         self._t_done = None
         self._t_on = -math.inf
         self._c_before = 0.0
+        self._guard = None
 
     def switch_on(self, t_on: float, c_before: float) -> None:
         """Command ``c_before`` (N s/m, e.g. the passive TMD's damping) until ``t_on`` (s), then this law.
@@ -105,6 +106,21 @@ class DampingController(PythonComponent):
         """
         self._t_on = float(t_on)
         self._c_before = _finite(c_before, "c_before", minimum=0.0)
+
+    def guard(self, flat_steps: int) -> None:
+        """Watch the inputs from the switch-on (:class:`scenarios.faults.SensorGuard`): after a non-finite reading,
+        or one unchanged for ``flat_steps`` master steps, the controller commands ``c_before`` (the passive
+        TMD's damping) for the rest of the run, and :attr:`fault` says what was detected."""
+        from ..faults import SensorGuard
+
+        names = tuple(ch for p in self.inputs for ch in p.channel_names())
+        self._guard = SensorGuard(names, int(flat_steps)) if names else None
+        self._guarded = tuple((p.name, p.size is not None) for p in self.inputs)
+
+    @property
+    def fault(self) -> tuple[float, str, str] | None:
+        """The guard's detection ``(t, signal, what)`` of the last run (None: none, or no guard)."""
+        return None if self._guard is None else self._guard.tripped
 
     @property
     def t_on(self) -> float:
@@ -129,6 +145,8 @@ class DampingController(PythonComponent):
     def initialize(self, t):
         self._t_done = None
         self._t0 = t
+        if self._guard is not None:
+            self._guard.reset()
         self.reset(t)
         if not self.inputs:
             self.y["c_cmd"] = self._command(t)
@@ -138,9 +156,21 @@ class DampingController(PythonComponent):
 
     def _command(self, t: float) -> float:
         if self.is_on(t):
+            if self._guard is not None and self._guard.check(t, self._readings()) is not None:
+                return self._c_before  # a sensor failed: the passive damping, never its reading
             return self.command(t)
         self.observe(t)
         return self._c_before
+
+    def _readings(self) -> list[float]:
+        out: list[float] = []
+        for name, vector in self._guarded:
+            v = self.u[name]
+            if vector:
+                out.extend(v)
+            else:
+                out.append(v)
+        return out
 
     def reset(self, t):  # noqa: B027 -- optional hook
         """Restore the initial state before a run."""
@@ -342,9 +372,15 @@ class Sensors(PythonComponent):
         Dead time in samples, one sample per exchange of the master (its macro step); 0: the sample of the
         same instant.
     seed : int or numpy.random.Generator, optional
+    faults : sequence of (int, scenarios.faults.FaultKind), optional
+        Faults on signal ``i`` (0-based): from ``t_faults + fault.start`` (s) the reading (after the noise and the
+        dead time) is ``fault.apply(reading, reading at the start, time since the start)``.
+    t_faults : float
+        The time the faults' ``start`` counts from, s (the end of the warm-up).
     """
 
-    def __init__(self, name: str, n: int, *, noise_std=0.0, delay: int = 0, seed=None):
+    def __init__(self, name: str, n: int, *, noise_std=0.0, delay: int = 0, seed=None, faults=(),
+                 t_faults: float = 0.0):
         if not (isinstance(n, int | np.integer) and n >= 1):
             raise ScenarioError(f"n: expected an integer >= 1, got {n!r}")
         if not (isinstance(delay, int | np.integer) and delay >= 0):
@@ -353,6 +389,8 @@ class Sensors(PythonComponent):
         if not np.all(np.isfinite(std)) or np.any(std < 0):
             raise ScenarioError(f"noise_std: expected {n} finite values >= 0, got {np.asarray(noise_std).tolist()}")
         self.noise_std, self.delay, self._seed, self.n = std, int(delay), seed, int(n)
+        self.faults = tuple((int(i), f) for i, f in faults)
+        self.t_faults = _finite(t_faults, "t_faults")
         # declared as feedthrough so that the sample of each instant is taken when its inputs are known
         super().__init__(name, inputs=(Port("x", size=n),), outputs=(Port("y", size=n),),
                          feedthrough={"y": ("x",)})
@@ -362,6 +400,7 @@ class Sensors(PythonComponent):
         self._samples: list[np.ndarray] = []
         self._t_last = None
         self._noise = np.zeros(self.n)
+        self._at_start: dict[int, float] = {}  # each fault's sound reading at its start
 
     def compute_outputs(self, t):
         x = np.array(self.u["x"])
@@ -374,4 +413,10 @@ class Sensors(PythonComponent):
             if len(self._samples) > self.delay + 1:
                 self._samples.pop(0)
         past = self._samples[-1 - self.delay] if len(self._samples) > self.delay else np.zeros(self.n)
-        self.y["y"] = past + self._noise
+        y = past + self._noise
+        for i, f in self.faults:
+            since = t - (self.t_faults + f.start)
+            if since >= -1e-9:
+                at = self._at_start.setdefault(i, float(y[i]))
+                y[i] = f.apply(float(y[i]), at, max(since, 0.0))
+        self.y["y"] = y

@@ -1,0 +1,185 @@
+"""Sensor faults (``[[faults]]``, scenarios.faults): their table, their effect on the sensors, the controllers'
+guard, and a run where a sensor dies or reads NaN."""
+
+import math
+
+import numpy as np
+import pytest
+from scenario_testlib import C_NOMINAL
+
+from fmu import Master, Port, PythonComponent
+from scenarios import ScenarioError
+from scenarios.controllers.damping import GroundhookDamping, Sensors
+from scenarios.faults import FAULT_KINDS, SensorGuard, parse_faults
+from scenarios.run import run_scenario
+from scenarios.scenario import parse
+
+BASE = """
+name = "f"
+[load]
+kind = "along_wind"
+mean_speed = 12.0
+[simulation]
+duration = 20.0
+warmup = 2.0
+[sensors]
+noise_std = 1e-4
+[[controllers]]
+kind = "passive"
+[[controllers]]
+kind = "groundhook"
+"""
+
+
+def _with(faults: str) -> str:
+    return BASE + faults
+
+
+# ------------------------------------------------------------------------------------------ the table
+def test_fault_kinds_and_their_table():
+    sc = parse(_with('[[faults]]\nkind = "drift"\nsignal = "v_tmd"\nstart = 3.0\nrate = 1e-3\n'
+                     '[[faults]]\nkind = "dead"\nsignal = "x_76"\n'))
+    assert [f.name for f in sc.faults] == ["drift", "dead"] and sc.faults[0].rate == 1e-3
+    assert sc.faults[1].start == 0.0 and sc.sensors.flat_seconds == 1.0
+    assert list(FAULT_KINDS) == ["dead", "stuck", "nan", "drift"]
+
+
+@pytest.mark.parametrize("table, match", [
+    ('kind = "ded"\nsignal = "x_76"', r"faults\[0\].kind: .*'ded'.*did you mean 'dead'"),
+    ('signal = "x_76"', r"faults\[0\].kind: required, one of dead, stuck, nan, drift"),
+    ('kind = "dead"', r"faults\[0\].signal: required \(the measured signal"),
+    ('kind = "dead"\nsignal = "x_75"', r"faults\[0\].signal: expected one of the measured signals x_76, v_76, "
+                                       r"x_tmd, v_tmd, got 'x_75'"),
+    ('kind = "dead"\nsignal = "x_76"\nstart = 20.0', r"faults\[0\].start: expected less than simulation.duration = "
+                                                     r"20 s, got 20"),
+    ('kind = "dead"\nsignal = "x_76"\nstart = -1.0', r"faults\[0\].start: expected a finite number >= 0 s"),
+    ('kind = "dead"\nsignal = "x_76"\nrate = 1.0', r"faults\[0\].rate: unknown key; expected one of signal, start"),
+    ('kind = "drift"\nsignal = "x_76"', r"faults\[0\].rate: required \(signal units per second\)"),
+    ('kind = "drift"\nsignal = "x_76"\nrate = "fast"', r"faults\[0\].rate: expected a number in signal units/s, "
+                                                       r"got 'fast'"),
+])
+def test_bad_fault_tables_are_one_clear_error(table, match):
+    with pytest.raises(ScenarioError, match=match):
+        parse(_with(f"[[faults]]\n{table}\n"))
+
+
+def test_one_fault_per_signal_and_the_array_shape():
+    with pytest.raises(ScenarioError, match=r"faults\[1\].signal: expected at most one fault per signal"):
+        parse(_with('[[faults]]\nkind = "dead"\nsignal = "x_76"\n[[faults]]\nkind = "nan"\nsignal = "x_76"\n'))
+    with pytest.raises(ScenarioError, match=r"faults: expected an array of tables \[\[faults\]\]"):
+        parse_faults({"kind": "dead"})
+    with pytest.raises(ScenarioError, match=r"sensors.flat_seconds: expected a finite number > 0 s"):
+        parse(BASE.replace("noise_std = 1e-4", "noise_std = 1e-4\nflat_seconds = 0.0"))
+
+
+# ------------------------------------------------------------------------------------------ the sensors
+class _Ramp(PythonComponent):
+    """x = [t, 2 t] at every instant."""
+
+    def __init__(self):
+        super().__init__("src", outputs=(Port("x", size=2),))
+
+    def initialize(self, t):
+        self.y["x"] = [t, 2 * t]
+
+    def do_step(self, t, h):
+        self.y["x"] = [t + h, 2 * (t + h)]
+
+
+@pytest.mark.parametrize("kind, expected", [
+    ("dead", lambda t, x: 0.0), ("stuck", lambda t, x: 2.0 * 1.5), ("nan", lambda t, x: math.nan),
+    ("drift", lambda t, x: x + 0.5 * (t - 1.5)),
+])
+def test_sensors_apply_the_fault_from_its_start(kind, expected):
+    table = f'kind = "{kind}"\nsignal = "v"\nstart = 0.5' + ('\nrate = 0.5' if kind == "drift" else "")
+    import tomllib
+
+    (fault,) = parse_faults([tomllib.loads(table)])
+    m = Master(step=0.1)
+    m.add(_Ramp())
+    m.add(Sensors("sensors", 2, faults=[(1, fault)], t_faults=1.0))  # the fault at 1.0 + 0.5 s
+    m.connect("src.x", "sensors.x")
+    rec = m.run(3.0, record=["sensors.y[1]", "sensors.y[2]"])
+    t, y0, y1 = rec.time, np.asarray(rec["sensors.y[1]"]), np.asarray(rec["sensors.y[2]"])
+    assert np.allclose(y0, t, rtol=0, atol=1e-12)  # the other signal is sound (t + h sums: 1e-12)
+    before = t < 1.5 - 1e-9
+    assert np.allclose(y1[before], 2 * t[before], rtol=0, atol=1e-12)  # sound until the start
+    want = np.array([expected(tk, 2 * tk) for tk in t[~before]])
+    np.testing.assert_allclose(y1[~before], want, rtol=0, atol=1e-12, equal_nan=True)
+
+
+# ------------------------------------------------------------------------------------------ the guard
+def test_guard_trips_on_nan_at_once_and_on_a_flat_reading_after_its_steps():
+    g = SensorGuard(("a", "b"), flat_steps=5)
+    rng = np.random.default_rng(0)
+    for k in range(200):  # live noisy signals never repeat a float64 reading: the guard stays quiet (control)
+        assert g.check(0.01 * k, rng.standard_normal(2)) is None
+    assert g.check(2.0, [0.3, math.nan]) == (2.0, "b", "non-finite reading nan")
+    assert g.check(2.01, [0.1, 0.2])[1] == "b"  # latched: the first detection is kept
+    g.reset()
+    hits = [g.check(0.01 * k, [0.25, float(k)]) for k in range(10)]
+    assert hits[:5] == [None] * 5 and hits[5] == (0.05, "a", "flat: the same reading 0.25 for 5 steps")
+    g.reset()
+    for _k in range(20):  # the same instant computed again does not count as a step
+        assert g.check(0.0, [0.25, 1.0]) is None
+
+
+def test_a_guarded_controller_commands_passive_and_never_its_reading():
+    ctrl = GroundhookDamping("ctrl", c_min=0.0, c_max=2e5)
+    ctrl.switch_on(0.0, C_NOMINAL)
+    ctrl.guard(flat_steps=3)
+
+    class Src(PythonComponent):
+        def initialize(self, t):
+            self.do_step(t - 0.01, 0.01)
+
+        def do_step(self, t, h):
+            k = int(round((t + h) / 0.01))
+            self.y["v_76"] = math.nan if k >= 10 else 0.3 * math.sin(k)
+            self.y["v_tmd"] = 0.2 * math.cos(k)
+
+    m = Master(step=0.01)
+    m.add(Src("src", outputs=(Port("v_76"), Port("v_tmd"))))
+    m.add(ctrl)
+    m.connect("src.v_76", "ctrl.v_76")
+    m.connect("src.v_tmd", "ctrl.v_tmd")
+    c = np.asarray(m.run(0.3, record=["ctrl.c_cmd"])["ctrl.c_cmd"])
+    assert np.all(np.isfinite(c)) and np.all(c[10:] == C_NOMINAL)
+    assert set(c[:10]) <= {0.0, 2e5} and len(set(c[:10])) == 2  # the law switched before (not passive already)
+    assert ctrl.fault == (pytest.approx(0.1), "v_76", "non-finite reading nan")
+
+
+# ------------------------------------------------------------------------------------------ a run
+@pytest.fixture(scope="module")
+def fault_runs(tmp_path_factory):
+    cache = tmp_path_factory.mktemp("fmus")
+    out = {}
+    for kind in ("dead", "nan"):
+        sc = parse(_with(f'[[faults]]\nkind = "{kind}"\nsignal = "v_76"\nstart = 5.0\n'))
+        out[kind] = run_scenario(sc, None, write=False, fmu_cache=cache)
+    out["none"] = run_scenario(parse(BASE), None, write=False, fmu_cache=cache)
+    return out
+
+
+def test_a_dead_sensor_is_detected_and_the_rest_of_the_run_is_passive(fault_runs):
+    res = fault_runs["dead"]
+    det = res.info["groundhook"]["faults"]["detected"]
+    # detected flat_seconds (1 s) after the start at 5 s: the sensor's noise keeps a live reading moving
+    assert det[0] == pytest.approx(6.0, abs=0.011) and det[1] == "v_76" and det[2].startswith("flat")
+    d, t = res.damping["groundhook"], res.time
+    passive = res.damping["passive"][0]  # the tuned damping, N s/m
+    assert passive == pytest.approx(C_NOMINAL, rel=1e-6) and np.all(d[t >= 6.0 + 0.011] == passive)
+    clean = fault_runs["none"]
+    assert clean.info["groundhook"].get("faults") is None  # no [[faults]]: nothing reported
+    assert np.array_equal(clean.damping["groundhook"][t < 5.0], d[t < 5.0])  # the same run until the fault
+    assert not np.all(d[(t > 1.0) & (t < 5.0)] == d[1])  # and the law switched meanwhile
+
+
+def test_a_nan_never_reaches_the_plant(fault_runs):
+    res = fault_runs["nan"]
+    det = res.info["groundhook"]["faults"]["detected"]
+    assert det[0] == pytest.approx(5.0, abs=1e-9) and det[2] == "non-finite reading nan"
+    assert res.errors == {}  # the run completed
+    d = res.damping["groundhook"]
+    assert np.all(np.isfinite(d)) and np.all(d[res.time >= 5.0] == res.damping["passive"][0])
+    assert np.all(np.isfinite(res.responses["groundhook"].displacement))
