@@ -16,6 +16,7 @@ for _v in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_v, "1")
 
 import argparse  # noqa: E402
+import tempfile  # noqa: E402
 import time  # noqa: E402
 
 import numpy as np  # noqa: E402
@@ -46,10 +47,11 @@ def main() -> None:
     seeds = bench_seeds(a.seeds, skip=a.skip)
     print(f"bench stream seeds: {seeds}; fault {faults[0].describe()} (s after the warm-up)")
     rest: dict[str, list[float]] = {"lq": [], "clipped_lqg": []}
+    cache = tempfile.mkdtemp(prefix="bench_faults_fmus_")
     for seed in seeds:
         sc = base.replace(seed=seed, controllers=keep, faults=faults)
         t0 = time.perf_counter()
-        res = run_scenario(sc, None, write=False)
+        res = run_scenario(sc, None, write=False, fmu_cache=cache)
         wall = time.perf_counter() - t0
         t = res.time
         before, after = t < a.start, t >= a.start

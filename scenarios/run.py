@@ -153,6 +153,9 @@ def run_scenario(sc: Scenario, out_dir, *, log: Callable[[str], None] | None = N
         What the run has is written, marked incomplete (``run.json``: ``interrupted``; any other exception too).
     """
     log = log or (lambda _msg: None)
+    if out_dir is None and (write or fmu_cache is None):
+        raise ScenarioError(f"out_dir: expected a folder for the run's {'files' if write else 'FMUs'} (or "
+                            f"write=False with an fmu_cache folder), got None")
     wired = _check_request(sc, write=write, rrd_every=rrd_every, ssp=ssp, environment_checked=environment_checked)
     clock, assembled = StageClock(), None
     result = ScenarioResult(scenario=sc, timings=clock.timings)  # filled stage by stage

@@ -100,3 +100,14 @@ def test_non_utf8_scenario_file_is_a_scenario_error(tmp_path):
     path.write_bytes(b'name = "\xff"\n')
     with pytest.raises(ScenarioError, match="expected UTF-8 text"):
         scn.load(path)
+
+
+def test_run_scenario_without_a_folder_names_what_it_needs():
+    from scenarios.run import run_scenario
+
+    sc = scn.parse(MINIMAL)
+    with pytest.raises(ScenarioError, match=r"out_dir: expected a folder for the run's FMUs \(or write=False with an "
+                                            r"fmu_cache folder\), got None"):
+        run_scenario(sc, None, write=False)
+    with pytest.raises(ScenarioError, match="out_dir: expected a folder for the run's files"):
+        run_scenario(sc, None)
