@@ -1,8 +1,10 @@
 """A sensor that dies in service (issue 21): detection time and what the rest of the run costs, paired by draw.
 
-Run ``python bench/bench_faults.py [--seeds 5] [--skip 130] [--kind dead] [--signal x_76] [--start 60]``: the shipped
+Run ``python bench/bench_faults.py [--seeds 5] [--skip 130] [--kind dead] [--signal x_76] [--start 60] [--spare x_tmd]``:
+the shipped
 ``benchmark76-acrosswind`` (its hour of service training) with ``passive``, ``lq`` and ``clipped_lqg``, a
-``[[faults]]`` entry of that kind on that signal ``start`` s into the evaluated 180 s, on the bench stream of
+``[[faults]]`` entry of that kind on that signal ``start`` s into the evaluated 180 s (with ``--spare``, ``lq``
+also trained without those signals: its fallback design), on the bench stream of
 seeds (``bench_service.bench_seeds``: no test and no tuning uses it). Printed per draw and controller: when
 the guard detected it (s after the fault), the RMS roof displacement over the passive TMD's over the run before
 the fault, and over the rest of the run from the fault on (the must-hold: at most 1.02).
@@ -39,11 +41,17 @@ def main() -> None:
     ap.add_argument("--signal", default="x_76")
     ap.add_argument("--start", type=float, default=60.0)
     ap.add_argument("--rate", type=float, default=1e-3, help="drift: signal units per second")
+    ap.add_argument("--spare", default="", help="training.spare signals, comma-separated (lq's design without them)")
     a = ap.parse_args()
     base = load_scenario("benchmark76-acrosswind")
     keep = tuple(k for k in base.controllers if k.name in ("passive", "lq", "clipped_lqg"))
     table = {"kind": a.kind, "signal": a.signal, "start": a.start, **({"rate": a.rate} if a.kind == "drift" else {})}
     faults = parse_faults([table])
+    spare = tuple(x for x in a.spare.split(",") if x)
+    if spare:
+        import dataclasses
+
+        base = base.replace(training=dataclasses.replace(base.training, spare=spare))
     seeds = bench_seeds(a.seeds, skip=a.skip)
     print(f"bench stream seeds: {seeds}; fault {faults[0].describe()} (s after the warm-up)")
     rest: dict[str, list[float]] = {"lq": [], "clipped_lqg": []}
@@ -59,8 +67,9 @@ def main() -> None:
         line = [f"   seed {seed:>10d} ({wall:.0f} s):"]
         for lab in rest:
             x = res.responses[lab].displacement[:, 75]
-            det = (res.info[lab].get("faults") or {}).get("detected")
-            late = "not detected" if det is None else f"detected {det[0] - a.start:+.2f} s ({det[1]}: {det[2][:28]})"
+            dets = (res.info[lab].get("faults") or {}).get("detected") or []
+            late = ("not detected" if not dets else
+                    f"detected {dets[0][0] - a.start:+.2f} s ({dets[0][1]}, {dets[0][2][:5]}: {dets[0][3][:24]})")
             r_before, r_after = _rms(x[before]) / _rms(xp[before]), _rms(x[after]) / _rms(xp[after])
             rest[lab].append(r_after)
             line.append(f"{lab} {late}, before {r_before:.3f}, rest {r_after:.3f};")

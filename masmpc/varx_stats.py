@@ -126,6 +126,23 @@ class Moments:
                        n_runs=a.n_runs + b.n_runs - int(joined), start=a.start, stop=max(a.stop, b.stop),
                        max_order=a.max_order, n_outputs=a.n_outputs, n_inputs=a.n_inputs)
 
+    def select(self, outputs) -> Moments:
+        """The moments of the regression on the outputs ``outputs`` alone (indices into ``0 .. ny - 1``, in the
+        order given) and every input: the rows and columns of those channels at every lag (the sub-regression's
+        normal equations are a part of the whole one's)."""
+        idx = [operator.index(i) for i in outputs]
+        ny, nu = self.n_outputs, self.n_inputs
+        if not idx or len(set(idx)) != len(idx) or not all(0 <= i < ny for i in idx):
+            raise IdentificationError(f"outputs: expected distinct indices of the {ny} outputs, got {list(outputs)!r}")
+        w = ny + nu
+        cols = np.array([lag * w + c for lag in range(self.max_order) for c in (*idx, *range(ny, w))])
+        o = np.array(idx)
+        return Moments(G=self.G[np.ix_(cols, cols)], C=self.C[np.ix_(cols, o)], YY=self.YY[np.ix_(o, o)], N=self.N,
+                       y_sum=self.y_sum[o], y_sq=self.y_sq[o], u_sum=self.u_sum, u_sq=self.u_sq,
+                       head_y_sum=self.head_y_sum[o], head_y_sq=self.head_y_sq[o], head_u_sum=self.head_u_sum,
+                       head_u_sq=self.head_u_sq, n_runs=self.n_runs, start=self.start, stop=self.stop,
+                       max_order=self.max_order, n_outputs=len(idx), n_inputs=nu)
+
     @property
     def y_rms(self) -> np.ndarray:
         """RMS of each output over the targets and heads, shape (ny,) (the scale identify_varx uses)."""

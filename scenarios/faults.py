@@ -26,8 +26,9 @@ The guard (:class:`SensorGuard`, in every damping controller from its switch-on,
   or a moving structure never repeats a float64 reading over seconds; the threshold is the scenario's
   ``[sensors] flat_seconds``, 1 s by default);
 
-and from then on the controller commands its safe damping (the passive TMD's tuned value) for the rest of the
-run; the detection (time, signal, what) is in the run's info (``faults``). A drift keeps the signal alive and
+and from then on the controller goes on without that signal when it can (``lq`` with a design on the remaining
+sensors, ``training.spare``), else commands its safe damping (the passive TMD's tuned value) for the rest of
+the run; every detection (time, signal, what, what was done) is in the run's info (``faults``). A drift keeps the signal alive and
 is not detected by the guard (what detects it, the model's innovations, is :mod:`scenarios.adaptation`'s,
 watched by ``adaptive_lq`` only).
 """
@@ -163,8 +164,8 @@ def check_faults(sc) -> None:
 @dataclass
 class SensorGuard:
     """The detector of the module docstring on a controller's ``names`` inputs: :meth:`check` once per master
-    instant from the switch-on; :attr:`tripped` the first detection ``(t, signal, what)`` (then the controller
-    commands its safe damping).
+    instant from the switch-on returns each new detection ``(t, signal, what)``; the controller then goes on
+    without that signal (:meth:`ignore`: it is no longer watched) or falls back to its safe damping.
 
     Parameters
     ----------
@@ -184,24 +185,33 @@ class SensorGuard:
         self._last = [math.nan] * len(self.names)
         self._same = [0] * len(self.names)
         self._t_last = None
-        self.tripped: tuple[float, str, str] | None = None
+        self._ignored: set[int] = set()
+        self.detections: list[tuple[float, str, str]] = []
+
+    def ignore(self, signal: str) -> None:
+        """Stop watching ``signal`` (the controller goes on without it)."""
+        self._ignored.add(self.names.index(signal))
 
     def check(self, t: float, values) -> tuple[float, str, str] | None:
-        """Look at the readings ``values`` (one per name) of instant ``t`` (s); returns the detection, once
-        tripped (the first one is kept)."""
-        if self.tripped is not None:
-            return self.tripped
+        """Look at the readings ``values`` (one per name) of instant ``t`` (s); returns a new detection (also
+        appended to :attr:`detections`), else None. A detected signal is not reported again."""
         new = t != self._t_last
+        self._t_last = t
+        found = None
         for i, v in enumerate(values):
+            if i in self._ignored:
+                continue
             v = float(v)
             if not math.isfinite(v):
-                self.tripped = (t, self.names[i], f"non-finite reading {v!r}")
-                return self.tripped
-            if new:
-                self._same[i] = self._same[i] + 1 if v == self._last[i] else 0
-            self._last[i] = v  # the same instant again: its latest reading
-            if new and self._same[i] >= self.flat_steps:
-                self.tripped = (t, self.names[i], f"flat: the same reading {v!r} for {self._same[i]} steps")
-                return self.tripped
-        self._t_last = t
+                found = (t, self.names[i], f"non-finite reading {v!r}")
+            else:
+                if new:
+                    self._same[i] = self._same[i] + 1 if v == self._last[i] else 0
+                self._last[i] = v  # the same instant again: its latest reading
+                if new and self._same[i] >= self.flat_steps:
+                    found = (t, self.names[i], f"flat: the same reading {v!r} for {self._same[i]} steps")
+            if found is not None:
+                self._ignored.add(i)
+                self.detections.append(found)
+                return found
         return None

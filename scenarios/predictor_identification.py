@@ -25,22 +25,24 @@ import numpy as np
 from masmpc.varx_stats import fit_varx
 
 from .errors import ScenarioError
-from .predictor_model import STROKE_WEIGHTS, SV_WEIGHTS, PredictorModel
+from .predictor_model import STROKE_WEIGHTS, SV_WEIGHTS, PredictorModel, spare_weights
 from .training_record import TrainingRecord, held_out_blocks
 
 __all__ = ["predictor_model"]
 
 
-def _blocks(stats, first: int, stop: int, *, last: bool):
-    """The moments of blocks ``first .. stop - 1`` (and of the incomplete block after them when ``last``)."""
+def _blocks(stats, first: int, stop: int, *, last: bool, outputs=None):
+    """The moments of blocks ``first .. stop - 1`` (and of the incomplete block after them when ``last``), of the
+    regression on ``outputs`` (indices; None: all) alone."""
     idx = list(range(first, stop))
     if last:
         idx += list(range(stop, stats.n_blocks))  # the remainder samples after the last full block
-    return stats.moments(blocks=idx, include_current=last)
+    m = stats.moments(blocks=idx, include_current=last)
+    return m if outputs is None else m.select(outputs)
 
 
 def predictor_model(record: TrainingRecord, *, spec, orders, c_nominal: float, c_min: float, c_max: float,
-                    sensors, log=lambda _msg: None) -> PredictorModel:
+                    sensors, log=lambda _msg: None, outputs=None) -> PredictorModel:
     """The gated predictor model of ``record`` (module docstring).
 
     Parameters
@@ -56,35 +58,46 @@ def predictor_model(record: TrainingRecord, *, spec, orders, c_nominal: float, c
         Names of the outputs.
     log : callable
         Receives the summary line.
+    outputs : sequence of int, optional
+        Identify on these outputs alone (indices into ``sensors``; a design on the remaining sensors,
+        ``training.spare``), its default design weighted by :func:`scenarios.predictor_model.spare_weights`;
+        None: all.
     """
     from .controllers.predictive import LQ
 
-    y_scale = record.y_scale
+    sel = np.arange(len(sensors)) if outputs is None else np.asarray(list(outputs), dtype=int)
+    names = tuple(sensors[i] for i in sel)
+    y_scale = record.y_scale[sel]
     if not np.all(y_scale > 0):
-        raise ScenarioError(f"training: a sensor signal is identically zero ({dict(zip(sensors, y_scale, strict=True))})")
+        raise ScenarioError(f"training: a sensor signal is identically zero ({dict(zip(names, y_scale, strict=True))})")
     st = record.statistics
     B = record.blocks_per_half
     h = held_out_blocks(spec.validation, B)
-    whole = (_blocks(st, 0, 2 * B - 2 * h, last=False), _blocks(st, 2 * B - 2 * h, 2 * B, last=True))
-    halves_m = ((_blocks(st, 0, B - h, last=False), _blocks(st, B - h, B, last=False)),
-                (_blocks(st, B, 2 * B - h, last=False), _blocks(st, 2 * B - h, 2 * B, last=True)))
+    o = outputs
+    whole = (_blocks(st, 0, 2 * B - 2 * h, last=False, outputs=o), _blocks(st, 2 * B - 2 * h, 2 * B, last=True, outputs=o))
+    halves_m = ((_blocks(st, 0, B - h, last=False, outputs=o), _blocks(st, B - h, B, last=False, outputs=o)),
+                (_blocks(st, B, 2 * B - h, last=False, outputs=o), _blocks(st, 2 * B - h, 2 * B, last=True, outputs=o)))
     dt = spec.sample_dt
     fits, halves, refs = {}, {}, {}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         for p in orders:
-            fits[p] = fit_varx(*whole, dt=dt, orders=[p], output_names=tuple(sensors), input_names=("u",))
+            fits[p] = fit_varx(*whole, dt=dt, orders=[p], output_names=names, input_names=("u",))
             refs[p] = fit_varx(*whole, dt=dt, orders=[p], use_inputs=False)
             halves[p] = tuple(fit_varx(tr, va, dt=dt, orders=[p]).predictor for tr, va in halves_m)
     from .gate import informative_input
 
     u_scale = 0.5 * (c_max - c_min) * float(np.sqrt(record.sv_ms))
-    pm = PredictorModel(fits=fits, halves=halves, order=min(fits), windows=record.windows,
-                        recent=(record.recent_y, record.recent_u), y_scale=y_scale,
-                        u_scale=u_scale, sv_weights=SV_WEIGHTS, stroke_weights=STROKE_WEIGHTS, c_nominal=c_nominal,
-                        c_min=c_min, c_max=c_max, gate=spec.gate, informative=informative_input(fits, refs))
-    decision = pm.gate_lq(LQ(label="gate"))
+    windows = record.windows if outputs is None else dataclasses.replace(record.windows, y=record.windows.y[..., sel])
+    pm = PredictorModel(fits=fits, halves=halves, order=min(fits), windows=windows,
+                        recent=(record.recent_y[:, sel], record.recent_u), y_scale=y_scale,
+                        u_scale=u_scale, sv_weights=SV_WEIGHTS[sel], stroke_weights=STROKE_WEIGHTS[sel],
+                        c_nominal=c_nominal, c_min=c_min, c_max=c_max, gate=spec.gate,
+                        informative=informative_input(fits, refs), signals=tuple(int(i) for i in sel))
+    gate_kind = LQ(label="gate") if outputs is None else LQ(label="gate", Q=spare_weights(LQ.Q, sel, sensors))
+    decision = pm.gate_lq(gate_kind)
     pm = dataclasses.replace(pm, order=decision.order or min(fits), deploy=decision.rho is not None,
                              reason=decision.reason, default_decision=decision)
-    log(f"  predictor: orders {sorted(fits)} at {dt:g} s, {record.n_samples} samples; gate: {decision.reason}")
+    what = "predictor" if outputs is None else f"predictor on {', '.join(names)}"
+    log(f"  {what}: orders {sorted(fits)} at {dt:g} s, {record.n_samples} samples; gate: {decision.reason}")
     return pm

@@ -8,14 +8,15 @@ the training that makes it (:mod:`scenarios.training`) both import it without im
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
+from .errors import ScenarioError
 from .gate import GateDecision, gate_lq
 
-__all__ = ["PredictorModel", "STROKE_WEIGHTS", "SV_WEIGHTS"]
+__all__ = ["PredictorModel", "STROKE_WEIGHTS", "SV_WEIGHTS", "spare_weights"]
 
 SV_WEIGHTS = np.array([0.0, -1.0, 0.0, 1.0])  # sv = v_tmd - v_floor (m/s) from [x_floor, v_floor, x_tmd, v_tmd]
 STROKE_WEIGHTS = np.array([-1.0, 0.0, 1.0, 0.0])  # stroke = x_tmd - x_floor (m)
@@ -55,6 +56,11 @@ class PredictorModel:
         Whether the default ``lq`` design passed the gate (the ``smpc`` kind's condition).
     reason : str
     default_decision : GateDecision or None
+    signals : tuple of int
+        The sensor signals it is identified on (indices into the scenario's; all of them but for a spare).
+    spares : dict of str to PredictorModel
+        By sensor signal: the model identified and gated without it (``training.spare``), a controller's
+        design when that sensor fails (:mod:`scenarios.faults`).
     """
 
     fits: dict[int, Any]
@@ -74,6 +80,8 @@ class PredictorModel:
     deploy: bool = True
     reason: str = ""
     default_decision: GateDecision | None = None
+    signals: tuple[int, ...] = ()
+    spares: dict[str, Any] = field(default_factory=dict)
 
     @property
     def fit(self):
@@ -94,3 +102,15 @@ class PredictorModel:
         the record by :func:`scenarios.gate.gate_lq`; the passive TMD when the input is not informative.
         ``ctx`` (a :class:`scenarios.controllers.BuildContext`) is accepted and not used."""
         return gate_lq(self, kind)
+
+
+def spare_weights(Q, keep, sensors) -> tuple[float, ...]:
+    """The output weights of a design on the signals ``keep`` (indices into ``sensors``) from ``Q`` on all of
+    them: ``Q`` restricted to them. A design without a weighted signal has no measured cost left: refused
+    (``docs/decisions.md``: a design on the roof velocity in place of its displacement, predicted 0.685, lost 9 %
+    to the passive TMD)."""
+    lost = [sensors[i] for i, w in enumerate(Q) if w and i not in keep]
+    if lost:
+        raise ScenarioError(f"training.spare: the design's cost weighs {', '.join(lost)}; a design without "
+                            f"{'it' if len(lost) == 1 else 'them'} has no measured cost (spare another signal)")
+    return tuple(float(Q[i]) for i in keep)

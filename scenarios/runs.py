@@ -167,10 +167,10 @@ def record_controller(run: ControllerRun):
                                                  **{k: built.info[k] for k in ("order", "rho") if k in built.info}})
     if design is not None:  # an exportable law (masmpc export-controller, the SSP's closed loop)
         info = {**info, "design": design.to_dict()}
-    if sc.faults:
-        fault = getattr(comp, "fault", None)
+    if sc.faults:  # what was injected, and what the controller's guard detected and did (t after the warm-up)
         info = {**info, "faults": {"injected": [f.describe() for f in sc.faults],
-                                   "detected": None if fault is None else [round(fault[0] - run.warmup, 9), *fault[1:]]}}
+                                   "detected": [[round(f[0] - run.warmup, 9), *f[1:]]
+                                                for f in getattr(comp, "faults", [])]}}
     events = getattr(comp, "events", None)  # a controller's run-time events (adaptive_lq: launches, swaps, ...)
     if events is not None:
         info = {**info, "adaptation": [list(e) for e in events]}

@@ -51,6 +51,12 @@ class TrainingSpec:
         Quality gate: the deployed controller must be predicted to beat the passive TMD by at least this
         fraction on average over the cross-fitted half-models of the training record; else the passive TMD is deployed
         and the fallback is reported.
+    spare : tuple of str
+        ``lq``: sensor signals (e.g. ``x_76``) the predictor is also identified and gated without, from the same
+        record (its statistics hold every subset's): when that sensor fails in service
+        (:mod:`scenarios.faults`), ``lq`` switches to the design on the remaining sensors instead of the passive
+        TMD. The stroke velocity's signals (``v_<floor>``, ``v_tmd``) cannot be spared (the clip law needs them),
+        nor a signal an ``lq``'s ``Q`` weighs (no measured cost would be left).
     """
 
     duration: float = spec_key(600.0, unit="s", positive=True, doc="the training run, after its warm-up")
@@ -69,6 +75,8 @@ class TrainingSpec:
     max_order: int = spec_key(30, minimum=1, doc="lq / smpc: largest predictor order")
     validation: float = spec_key(0.25, positive=True, doc="fraction of the record held out, below 0.9")
     gate: float = spec_key(0.01, minimum=0.0, doc="predicted improvement over the passive TMD required")
+    spare: tuple[str, ...] = spec_key((), doc="lq: signals the predictor is also identified and gated without (the "
+                                              "design on the remaining sensors when that one fails)")
 
 
 def check_training_load(sc) -> None:
@@ -77,6 +85,22 @@ def check_training_load(sc) -> None:
     if sc.training.source == "service" and sc.training.dither == 0 and "predictor" in sc.needs:
         raise ScenarioError("training.dither: expected > 0 with source = 'service' (the damper's effect is identified "
                             "from the dither: without it the known input is zero), got 0")
+    names = sc.sensor_names
+    for i, sig in enumerate(sc.training.spare):
+        if sig not in names or not sig.startswith("x_"):
+            spareable = [n for n in names if n.startswith("x_")]
+            raise ScenarioError(f"training.spare[{i}]: expected one of {', '.join(spareable)} (the velocities "
+                                f"{', '.join(n for n in names if n.startswith('v_'))} make the stroke velocity of "
+                                f"the clip law and cannot be spared), got {sig!r}")
+    for ctrl in sc.controllers:  # a spared signal the cost weighs leaves no measured cost
+        Q = getattr(ctrl, "Q", None) if ctrl.name == "lq" else None
+        hit = [sig for sig in sc.training.spare if Q is not None and Q[names.index(sig)]]
+        if hit:
+            raise ScenarioError(f"training.spare: controllers.{ctrl.label}.Q weighs {', '.join(hit)}: a design without "
+                                f"it has no measured cost; expected signals its Q does not weigh, got "
+                                f"{list(sc.training.spare)!r}")
+    if len(set(sc.training.spare)) != len(sc.training.spare):
+        raise ScenarioError(f"training.spare: expected distinct signals, got {list(sc.training.spare)!r}")
     if sc.training.mean_speed is not None and with_mean_speed(sc.load, 10.0) is None:
         raise ScenarioError(f"training.mean_speed: expected a wind load with a mean speed, got load kind "
                             f"{sc.load.name!r}")

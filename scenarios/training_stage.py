@@ -12,6 +12,7 @@ recording the sensors and the applied damping (:data:`scenarios.recording.TRAINI
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -131,9 +132,13 @@ def train_models(loaded: Loaded, *, log: Callable[[str], None] = lambda _msg: No
         models[MODEL_NAMES[IdentifiedSDE]] = train_sde(y, c, dt=sc.dt, spec=tr, c_nominal=plant.c_nominal,
                                                        rng=np.random.default_rng(id_seeds[0]), log=log)
     if recorder is not None:
-        models[MODEL_NAMES[PredictorModel]] = predictor_model(
-            recorder.record(), spec=tr, orders=candidate_orders(tr), c_nominal=plant.c_nominal, c_min=plant.c_min,
-            c_max=plant.c_max, sensors=sc.sensor_names, log=log)
+        record, names = recorder.record(), sc.sensor_names
+        args = dict(spec=tr, orders=candidate_orders(tr), c_nominal=plant.c_nominal, c_min=plant.c_min,
+                    c_max=plant.c_max, sensors=names, log=log)
+        pm = predictor_model(record, **args)
+        spares = {s: predictor_model(record, outputs=[i for i, n in enumerate(names) if n != s], **args)
+                  for s in tr.spare}  # the same record's statistics: no second pass over the data
+        models[MODEL_NAMES[PredictorModel]] = dataclasses.replace(pm, spares=spares) if spares else pm
     # the whole record of a training of at most LOAD_SAMPLE_SECONDS (drawn for its length plus two steps)
     n_sample = a.k0 + int(round(min(tr.duration, LOAD_SAMPLE_SECONDS) / sc.dt)) + 3
     sample = LoadSample(values=load.block(0, min(n_sample, load.n_steps)), dt=load.dt,

@@ -252,3 +252,24 @@ def test_the_validation_figure_matches_validate_on_the_held_out_part(record):
     e = validate(f.predictor, y[4 * L - q:5 * L], u[4 * L - q:5 * L], horizons=(1,))
     np.testing.assert_allclose(f.validation_error.ratio[0],
                                e.ratio[0] * y[4 * L - q:5 * L].var(axis=0) / y[4 * L:5 * L].var(axis=0), rtol=RTOL)
+
+
+def test_moments_of_a_subset_of_outputs_are_those_of_its_own_statistics():
+    """Moments.select: the regression on some outputs alone from the whole one's normal equations (a design on
+    the remaining sensors, training.spare), exactly the statistics of a stream of those outputs."""
+    rng = np.random.default_rng(5)
+    y = rng.standard_normal((3000, 4)).cumsum(0) * 0.01 + rng.standard_normal((3000, 4))
+    u = rng.standard_normal((3000, 1))
+    whole = VARXStatistics(n_outputs=4, n_inputs=1, max_order=5, block_length=400)
+    whole.update(y, u)
+    keep = [3, 0, 2]
+    part = VARXStatistics(n_outputs=3, n_inputs=1, max_order=5, block_length=400)
+    part.update(y[:, keep], u)
+    a, b = whole.moments(blocks=[1, 2, 3]).select(keep), part.moments(blocks=[1, 2, 3])
+    for f in ("G", "C", "YY", "y_sum", "y_sq", "u_sum", "u_sq", "head_y_sum", "head_y_sq", "head_u_sum", "head_u_sq"):
+        # the same sums, selected; BLAS blocks the products of 4 and 3 channels differently: rounding only
+        np.testing.assert_allclose(getattr(a, f), getattr(b, f), rtol=1e-12, atol=1e-9, err_msg=f)
+    assert (a.N, a.n_outputs, a.n_runs) == (b.N, 3, b.n_runs)
+    assert not np.allclose(whole.moments(blocks=[1, 2, 3]).select([0, 2, 3]).C, b.C)  # the order matters
+    with pytest.raises(IdentificationError, match=r"outputs: expected distinct indices of the 4 outputs, got \[0, 0\]"):
+        whole.moments().select([0, 0])

@@ -109,19 +109,21 @@ def test_sensors_apply_the_fault_from_its_start(kind, expected):
 
 
 # ------------------------------------------------------------------------------------------ the guard
-def test_guard_trips_on_nan_at_once_and_on_a_flat_reading_after_its_steps():
+def test_guard_reports_nan_at_once_and_a_flat_reading_after_its_steps():
     g = SensorGuard(("a", "b"), flat_steps=5)
     rng = np.random.default_rng(0)
     for k in range(200):  # live noisy signals never repeat a float64 reading: the guard stays quiet (control)
         assert g.check(0.01 * k, rng.standard_normal(2)) is None
     assert g.check(2.0, [0.3, math.nan]) == (2.0, "b", "non-finite reading nan")
-    assert g.check(2.01, [0.1, 0.2])[1] == "b"  # latched: the first detection is kept
-    g.reset()
-    hits = [g.check(0.01 * k, [0.25, float(k)]) for k in range(10)]
-    assert hits[:5] == [None] * 5 and hits[5] == (0.05, "a", "flat: the same reading 0.25 for 5 steps")
+    assert g.check(2.01, [0.1, math.nan]) is None  # reported once: b is no longer watched
+    hits = [g.check(2.02 + 0.01 * k, [0.25, math.nan]) for k in range(10)]
+    assert hits[:5] == [None] * 5 and hits[5][1:] == ("a", "flat: the same reading 0.25 for 5 steps")
+    assert [d[1] for d in g.detections] == ["b", "a"]
     g.reset()
     for _k in range(20):  # the same instant computed again does not count as a step
         assert g.check(0.0, [0.25, 1.0]) is None
+    g.ignore("a")
+    assert g.check(1.0, [math.nan, 1.0]) is None  # an ignored signal is not watched
 
 
 def test_a_guarded_controller_commands_passive_and_never_its_reading():
@@ -146,7 +148,8 @@ def test_a_guarded_controller_commands_passive_and_never_its_reading():
     c = np.asarray(m.run(0.3, record=["ctrl.c_cmd"])["ctrl.c_cmd"])
     assert np.all(np.isfinite(c)) and np.all(c[10:] == C_NOMINAL)
     assert set(c[:10]) <= {0.0, 2e5} and len(set(c[:10])) == 2  # the law switched before (not passive already)
-    assert ctrl.fault == (pytest.approx(0.1), "v_76", "non-finite reading nan")
+    ((t, sig, what, action),) = ctrl.faults
+    assert (t, sig, what) == (pytest.approx(0.1), "v_76", "non-finite reading nan") and action.startswith("passive")
 
 
 # ------------------------------------------------------------------------------------------ a run
@@ -163,7 +166,7 @@ def fault_runs(tmp_path_factory):
 
 def test_a_dead_sensor_is_detected_and_the_rest_of_the_run_is_passive(fault_runs):
     res = fault_runs["dead"]
-    det = res.info["groundhook"]["faults"]["detected"]
+    (det,) = res.info["groundhook"]["faults"]["detected"]
     # detected flat_seconds (1 s) after the start at 5 s: the sensor's noise keeps a live reading moving
     assert det[0] == pytest.approx(6.0, abs=0.011) and det[1] == "v_76" and det[2].startswith("flat")
     d, t = res.damping["groundhook"], res.time
@@ -177,9 +180,80 @@ def test_a_dead_sensor_is_detected_and_the_rest_of_the_run_is_passive(fault_runs
 
 def test_a_nan_never_reaches_the_plant(fault_runs):
     res = fault_runs["nan"]
-    det = res.info["groundhook"]["faults"]["detected"]
+    (det,) = res.info["groundhook"]["faults"]["detected"]
     assert det[0] == pytest.approx(5.0, abs=1e-9) and det[2] == "non-finite reading nan"
     assert res.errors == {}  # the run completed
     d = res.damping["groundhook"]
     assert np.all(np.isfinite(d)) and np.all(d[res.time >= 5.0] == res.damping["passive"][0])
     assert np.all(np.isfinite(res.responses["groundhook"].displacement))
+
+
+# ------------------------------------------------------------------------------------------ spare designs
+def test_spare_weights_keep_the_cost_or_refuse():
+    from scenarios.predictor_model import spare_weights
+
+    names = ("x_76", "v_76", "x_tmd", "v_tmd")
+    assert spare_weights((1.0, 0.0, 0.0, 0.0), [0, 1, 3], names) == (1.0, 0.0, 0.0)  # x_tmd gone: Q kept
+    with pytest.raises(ScenarioError, match="training.spare: the design's cost weighs x_76; a design without it"):
+        spare_weights((1.0, 0.0, 0.0, 0.0), [1, 2, 3], names)
+
+
+@pytest.mark.parametrize("spare, match", [
+    ('["v_76"]', r"training.spare\[0\]: expected one of x_76, x_tmd \(the velocities v_76, v_tmd make the stroke "
+                 r"velocity of the clip law and cannot be spared\), got 'v_76'"),
+    ('["x_75"]', r"training.spare\[0\]: expected one of x_76, x_tmd"),
+    ('["x_tmd", "x_tmd"]', r"training.spare: expected distinct signals"),
+    ('["x_76"]', r"training.spare: controllers.lq.Q weighs x_76: a design without it has no measured cost"),
+])
+def test_bad_spares(spare, match):
+    with pytest.raises(ScenarioError, match=match):
+        parse(BASE + f'[[controllers]]\nkind = "lq"\n[training]\nspare = {spare}\n')
+    assert parse(BASE + '[training]\nspare = ["x_tmd"]\n').training.spare == ("x_tmd",)
+
+
+def test_a_predictor_controller_goes_on_with_its_spare_design():
+    """PredictorDamping.on_fault: the design without the failed signal takes over, reading the others only (a NaN
+    in the failed one never enters its state or its known input)."""
+    from masmpc.predictor import LinearPredictor
+    from scenarios.controllers.predictive import PredictorDamping
+
+    names = ("x_76", "v_76", "x_tmd", "v_tmd")
+    full = LinearPredictor(A=np.zeros((2, 4, 4)), B=np.zeros((2, 4, 1)), noise_cov=np.eye(4), dt=0.1)
+    part = LinearPredictor(A=np.zeros((3, 3, 3)), B=np.zeros((3, 3, 1)), noise_cov=np.eye(3), dt=0.1)
+    seen = []
+
+    def law_full(z, y):
+        return 1.5e5
+
+    def law_part(z, y):
+        seen.append(z.copy())
+        return 0.5e5
+
+    ctrl = PredictorDamping("ctrl", full, law_full, sensors=names, c_nominal=1e5, c_min=0.0, c_max=2e5,
+                            sv_weights=[0.0, -1.0, 0.0, 1.0])
+    ctrl.add_spare("x_76", part, law_part, [1, 2, 3])
+    ctrl.switch_on(0.0, 1e5)
+    ctrl.guard(flat_steps=1000)
+
+    class Src(PythonComponent):
+        def initialize(self, t):
+            self.do_step(t - 0.05, 0.05)
+
+        def do_step(self, t, h):
+            k = int(round((t + h) / 0.05))
+            self.y["x_76"] = math.nan if k >= 20 else 0.01 * math.sin(k)
+            for i, n in enumerate(names[1:]):
+                self.y[n] = 0.1 * math.cos(k + i)
+
+    m = Master(step=0.05)
+    m.add(Src("src", outputs=tuple(Port(n) for n in names)))
+    m.add(ctrl)
+    for n in names:
+        m.connect(f"src.{n}", f"ctrl.{n}")
+    c = np.asarray(m.run(2.0, record=["ctrl.c_cmd"])["ctrl.c_cmd"])
+    assert np.all(c[2:20] == 1.5e5) and np.all(c[20:][::2] == 0.5e5)  # the spare's law from the NaN on
+    ((t, sig, what, action),) = ctrl.faults
+    assert sig == "x_76" and what == "non-finite reading nan" and "v_76, x_tmd, v_tmd (order 3)" in action
+    assert seen and all(z.shape == (3 * 3 + 2,) and np.all(np.isfinite(z)) for z in seen)
+    ctrl.initialize(0.0)  # a new run starts with the main design again
+    assert ctrl.predictor is full and ctrl.faults == []

@@ -97,6 +97,8 @@ class DampingController(PythonComponent):
         self._t_on = -math.inf
         self._c_before = 0.0
         self._guard = None
+        self._faults: list[tuple[float, str, str, str]] = []
+        self._failed = False
 
     def switch_on(self, t_on: float, c_before: float) -> None:
         """Command ``c_before`` (N s/m, e.g. the passive TMD's damping) until ``t_on`` (s), then this law.
@@ -109,18 +111,25 @@ class DampingController(PythonComponent):
 
     def guard(self, flat_steps: int) -> None:
         """Watch the inputs from the switch-on (:class:`scenarios.faults.SensorGuard`): after a non-finite reading,
-        or one unchanged for ``flat_steps`` master steps, the controller commands ``c_before`` (the passive
-        TMD's damping) for the rest of the run, and :attr:`fault` says what was detected."""
+        or one unchanged for ``flat_steps`` master steps, the controller goes on without that signal if
+        :meth:`on_fault` says it can, else commands ``c_before`` (the passive TMD's damping) for the rest of the
+        run; :attr:`faults` says what was detected and done."""
         from ..faults import SensorGuard
 
         names = tuple(ch for p in self.inputs for ch in p.channel_names())
         self._guard = SensorGuard(names, int(flat_steps)) if names else None
         self._guarded = tuple((p.name, p.size is not None) for p in self.inputs)
 
+    def on_fault(self, fault: tuple[float, str, str]) -> str | None:
+        """A watched signal failed (``fault = (t, signal, what)``): what the controller does without it (a short
+        description; it must no longer read that signal), or None to fall back to ``c_before`` for the rest
+        of the run (the default)."""
+        return None
+
     @property
-    def fault(self) -> tuple[float, str, str] | None:
-        """The guard's detection ``(t, signal, what)`` of the last run (None: none, or no guard)."""
-        return None if self._guard is None else self._guard.tripped
+    def faults(self) -> list[tuple[float, str, str, str]]:
+        """The last run's detections ``(t, signal, what, action)`` (empty without a guard)."""
+        return list(self._faults) if self._guard is not None else []
 
     @property
     def t_on(self) -> float:
@@ -145,6 +154,8 @@ class DampingController(PythonComponent):
     def initialize(self, t):
         self._t_done = None
         self._t0 = t
+        self._faults: list[tuple[float, str, str, str]] = []
+        self._failed = False  # a sensor failed and the controller could not go on: c_before from then on
         if self._guard is not None:
             self._guard.reset()
         self.reset(t)
@@ -156,8 +167,14 @@ class DampingController(PythonComponent):
 
     def _command(self, t: float) -> float:
         if self.is_on(t):
-            if self._guard is not None and self._guard.check(t, self._readings()) is not None:
-                return self._c_before  # a sensor failed: the passive damping, never its reading
+            if self._guard is not None:
+                hit = None if self._failed else self._guard.check(t, self._readings())
+                if hit is not None:
+                    action = self.on_fault(hit)
+                    self._failed = action is None
+                    self._faults.append((*hit, "passive (c_before) for the rest of the run" if action is None else action))
+                if self._failed:
+                    return self._c_before  # a sensor failed: the passive damping, never its reading
             return self.command(t)
         self.observe(t)
         return self._c_before

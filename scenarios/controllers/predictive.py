@@ -33,7 +33,7 @@ from masmpc import ControlError
 
 from ..errors import ScenarioError
 from ..gate import GATE_SECONDS, predicted_ratios
-from ..predictor_model import PredictorModel
+from ..predictor_model import PredictorModel, spare_weights
 from .damping import DampingController, PassiveDamping
 from .registry import BuildContext, Built, ControllerKind, key, register
 from .shared_keys import departure_weight, increment_weight, predictor_output_weights
@@ -77,8 +77,33 @@ class PredictorDamping(DampingController):
         self.w = np.asarray(sv_weights, dtype=float)
         self.period = float(predictor.dt)
         self._order = int(predictor.order)
+        self._memory = self._order  # samples kept: the largest order of the designs it may switch to
+        self._keep = np.arange(ny)  # the signals the law reads (all but a failed one)
         self.gain = None  # the lq kind's K (nz,): an exportable law (scenarios.controller_export)
+        self.spares: dict[str, tuple] = {}  # signal -> (predictor, law, keep): the design without it
+        self._main = (predictor, law, self._keep)  # what a run starts with (a spare replaces it after a fault)
         super().__init__(name, inputs=tuple(_port(s) for s in self._sensors))
+
+    def add_spare(self, signal: str, predictor, law, keep) -> None:
+        """The design to go on with when the sensor ``signal`` fails (:meth:`on_fault`): ``predictor`` on the
+        signals ``keep`` (indices into ``sensors``, ``signal`` not among them) and its ``law(z, y)`` (``y`` all
+        the signals of the sample; it reads ``keep`` only)."""
+        keep = np.asarray(keep, dtype=int)
+        if self._sensors.index(signal) in keep or int(predictor.n_outputs) != keep.size:
+            raise ScenarioError(f"spare {signal!r}: expected a predictor on {keep.size} signals without it, got "
+                                f"signals {keep.tolist()} and a predictor of {predictor.n_outputs} outputs")
+        self.spares[signal] = (predictor, law, keep)
+        self._memory = max(self._memory, int(predictor.order))
+
+    def on_fault(self, fault):
+        """Go on with the design without the failed signal when there is one (``training.spare``)."""
+        spare = self.spares.get(fault[1])
+        if spare is None or not set(spare[2]) <= set(self._keep):
+            return None
+        self.predictor, self.law, self._keep = spare
+        self._order = int(self.predictor.order)
+        return (f"the design on {', '.join(self._sensors[i] for i in self._keep)} (order {self._order}) from then "
+                f"on")
 
     @property
     def order(self) -> int:
@@ -91,6 +116,8 @@ class PredictorDamping(DampingController):
         return self._sensors
 
     def reset(self, t):
+        self.predictor, self.law, self._keep = self._main
+        self._order = int(getattr(self.predictor, "order", self._order))
         self._Y: list[np.ndarray] = []
         self._U: list[float] = []
         self._ybuf: dict[float, np.ndarray] = {}  # measured outputs per master instant since the last sample
@@ -114,11 +141,13 @@ class PredictorDamping(DampingController):
         # the sample: the mean of the outputs over the interval ending now (as in training.predictor_data)
         yb = np.mean(self._window + [y], axis=0)
         self._Y.append(yb)
-        if len(self._Y) > self._order:
+        if len(self._Y) > self._memory:
             self._Y.pop(0)
         c = float(min(max(c_of(yb), self.c_min), self.c_max))
-        self._U.append(-(c - self.c_nominal) * float(self.w @ yb))
-        if len(self._U) > self._order:
+        k = self._keep
+        sv = float(self.w @ yb) if k.size == yb.size else float(self.w[k] @ yb[k])  # never a failed signal
+        self._U.append(-(c - self.c_nominal) * sv)
+        if len(self._U) > self._memory:
             self._U.pop(0)
         self._t_last = t
         self._held = c
@@ -126,7 +155,9 @@ class PredictorDamping(DampingController):
         return c
 
     def _state(self):
-        Y = np.asarray(self._Y)
+        Y = np.asarray(self._Y[len(self._Y) - self._order:])
+        if self._keep.size != Y.shape[1]:
+            Y = Y[:, self._keep]
         n_u = self._order - 1  # u_{k-p+1} .. u_{k-1}: u_k is appended after the law has chosen it
         U = np.asarray(self._U[len(self._U) - n_u:] if n_u else [], dtype=float).reshape(n_u, 1)
         return self.predictor.state(Y, U)
@@ -188,21 +219,47 @@ class LQ(ControllerKind):
         if decision.rho is None:
             return _fallback(ctx, decision.reason)
         K = np.asarray(self.design(model, decision.rho, order=decision.order).K)[0]
-        pred = model.predictor_of(decision.order)
-        w = model.sv_weights
-
-        def law(z, y):
-            u_star = -math.fsum(K * z)  # correctly rounded: the controller FMU computes the same double
-            sv = float(w @ y)
-            if abs(sv) < 1e-9:
-                return p.c_nominal
-            return p.c_nominal - u_star / sv
-
-        comp = PredictorDamping("ctrl", pred, law, sensors=ctx.sensors, c_nominal=p.c_nominal,
-                                c_min=p.c_min, c_max=p.c_max, sv_weights=w)
+        comp = PredictorDamping("ctrl", model.predictor_of(decision.order), _clipped_law(K, model.sv_weights, p.c_nominal),
+                                sensors=ctx.sensors, c_nominal=p.c_nominal, c_min=p.c_min, c_max=p.c_max,
+                                sv_weights=model.sv_weights)
         comp.gain = K  # the law is K, w and the clip: exportable as an FMU (scenarios.controller_export)
-        return Built(comp, tuple(ctx.sensors), info={"rho": decision.rho, "gate": decision.reason,
-                                                     "order": decision.order})
+        info = {"rho": decision.rho, "gate": decision.reason, "order": decision.order}
+        spares = {}
+        for signal, sub in model.spares.items():  # the designs on the remaining sensors (training.spare)
+            spares[signal] = self._spare(comp, signal, sub, ctx)
+        if spares:
+            info["spares"] = spares
+        return Built(comp, tuple(ctx.sensors), info=info)
+
+    def _spare(self, comp, signal: str, sub, ctx) -> str:
+        """Give ``comp`` the gated design of the spare model ``sub`` (identified without ``signal``); what was done."""
+        keep = list(sub.signals)
+        kind = dataclasses.replace(self, Q=spare_weights(self.Q, keep, tuple(ctx.sensors)))
+        same = dataclasses.replace(kind, label="gate") == LQ(label="gate", Q=kind.Q)
+        decision = sub.default_decision if same and sub.default_decision is not None else sub.gate_lq(kind, ctx)
+        if decision.rho is None:
+            return f"none (the gate refused the design without {signal}: {decision.reason})"
+        K = np.asarray(kind.design(sub, decision.rho, order=decision.order).K)[0]
+        w = np.zeros(len(ctx.sensors))
+        w[keep] = sub.sv_weights
+        comp.add_spare(signal, sub.predictor_of(decision.order), _clipped_law(K, w, ctx.plant.c_nominal, keep=keep), keep)
+        return f"order {decision.order}, rho {decision.rho:g} on {', '.join(ctx.sensors[i] for i in keep)}: {decision.reason}"
+
+
+def _clipped_law(K, w, c_nominal: float, *, keep=None):
+    """The lq law ``(z, y) -> c``: ``c_nominal - u* / sv`` with ``u* = -K z`` and ``sv = w' y`` (``c_nominal`` when
+    ``|sv| < 1e-9``), on the signals ``keep`` of ``y`` only when given (a failed one is never read)."""
+    K, w = np.asarray(K, dtype=float), np.asarray(w, dtype=float)
+    k = None if keep is None else np.asarray(keep, dtype=int)
+
+    def law(z, y):
+        u_star = -math.fsum(K * z)  # correctly rounded: the controller FMU computes the same double
+        sv = float(w @ y) if k is None else float(w[k] @ np.asarray(y)[k])
+        if abs(sv) < 1e-9:
+            return c_nominal
+        return c_nominal - u_star / sv
+
+    return law
 
 
 def _gated_rho(model) -> float:

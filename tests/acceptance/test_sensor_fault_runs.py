@@ -39,8 +39,8 @@ def test_the_fault_is_detected_within_5_s_and_the_rest_is_passive(fault_run):
     fault, res = fault_run
     info = res.info["lq"]
     assert "design" in info  # the gate deployed a design: the law ran until the fault
-    det = info["faults"]["detected"]
-    assert det is not None and det[1] == fault["signal"] and 0.0 <= det[0] - START <= 5.0
+    (det,) = info["faults"]["detected"]
+    assert det[1] == fault["signal"] and 0.0 <= det[0] - START <= 5.0
     t = res.time
     xp, xl = res.responses["passive"].displacement[:, 75], res.responses["lq"].displacement[:, 75]
     rest = np.sqrt(np.mean(xl[t >= START] ** 2) / np.mean(xp[t >= START] ** 2))
