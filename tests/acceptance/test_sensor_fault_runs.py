@@ -1,7 +1,9 @@
-"""A roof sensor that dies, and one that reads NaN, 60 s into an ``lq`` run on the true plant (FMUs + master):
-detected within 5 s, the rest of the run within 2 % of the passive TMD, no NaN reaching the plant (two draws;
-``bench/bench_faults.py`` measures five on the bench stream)."""
+"""Sensors that fail 60 s into an ``lq`` run on the true plant (FMUs + master): the TMD's displacement sensor dead
+(``lq`` trained with ``training.spare = ["x_tmd"]`` goes on with its design on the remaining sensors) and the
+roof velocity reading NaN (the clip law needs it: passive). Detected within 5 s; no NaN reaches the plant.
+``bench/bench_faults.py`` measures five bench draws of each."""
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -13,40 +15,49 @@ from scenarios.scenario import parse
 
 SHIPPED = Path(__file__).resolve().parents[2] / "scenarios" / "data" / "benchmark76-acrosswind.toml"
 START = 60.0  # s after the warm-up
-# The rest of the run from the fault on is passive after the detection (1 s for a flat reading, at once for a
-# NaN): what is left over passive is the law's last second and the TMD's transient from the last command. On the
-# bench (bench_faults.py, 5 draws) it was 1.000-1.00x; 1.02 is the issue's bound.
-REST_BOUND = 1.02
+# The rest of the run from the fault on, over the passive TMD's (bench_faults.py, 5 bench draws):
+# - the spare design (dead x_tmd): 0.786 +- 0.053, worst 0.843: 0.95 still fails a spare that gives the gain away;
+# - passive after the detection (a NaN on v_76): 0.962 +- 0.084, 0.95-1.035 (two passive TMDs from different states
+#   at the fault: the difference decays over the TMD's 20-30 s and its cross term with the load response goes
+#   either way): 1.05 bounds that spread; the claim here is the fallback itself (commands, no NaN), below.
+SPARE_BOUND, PASSIVE_BOUND = 0.95, 1.05
 
 
-def _scenario(seed: int, fault: dict):
+def _scenario(seed: int, fault: dict, spare: tuple[str, ...]):
     """The shipped scenario (its hour of service training), passive and lq only, the fault."""
     text = SHIPPED.read_text()
     text = text[:text.index("[[controllers]]")] + '[[controllers]]\nkind = "passive"\n[[controllers]]\nkind = "lq"\n'
     sc = parse(text, path=SHIPPED)
-    return sc.replace(seed=seed, faults=parse_faults([fault]))
+    return sc.replace(seed=seed, faults=parse_faults([fault]), training=dataclasses.replace(sc.training, spare=spare))
 
 
-@pytest.fixture(scope="module", params=[(11, {"kind": "dead", "signal": "x_76", "start": START}),
-                                        (12, {"kind": "nan", "signal": "v_76", "start": START})],
-                ids=["dead-x_76", "nan-v_76"])
+@pytest.fixture(scope="module", params=[(11, {"kind": "dead", "signal": "x_tmd", "start": START}, ("x_tmd",)),
+                                        (12, {"kind": "nan", "signal": "v_76", "start": START}, ())],
+                ids=["dead-x_tmd-spare", "nan-v_76-passive"])
 def fault_run(request, fmu_cache):
-    seed, fault = request.param
-    return fault, run_scenario(_scenario(seed, fault), None, write=False, fmu_cache=fmu_cache)
+    seed, fault, spare = request.param
+    return fault, spare, run_scenario(_scenario(seed, fault, spare), None, write=False, fmu_cache=fmu_cache)
 
 
-def test_the_fault_is_detected_within_5_s_and_the_rest_is_passive(fault_run):
-    fault, res = fault_run
+def _ratio(res, mask):
+    xp, xl = res.responses["passive"].displacement[:, 75], res.responses["lq"].displacement[:, 75]
+    return float(np.sqrt(np.mean(xl[mask] ** 2) / np.mean(xp[mask] ** 2)))
+
+
+def test_the_fault_is_detected_within_5_s_and_handled(fault_run):
+    fault, spare, res = fault_run
     info = res.info["lq"]
     assert "design" in info  # the gate deployed a design: the law ran until the fault
-    (det,) = info["faults"]["detected"]
-    assert det[1] == fault["signal"] and 0.0 <= det[0] - START <= 5.0
-    t = res.time
-    xp, xl = res.responses["passive"].displacement[:, 75], res.responses["lq"].displacement[:, 75]
-    rest = np.sqrt(np.mean(xl[t >= START] ** 2) / np.mean(xp[t >= START] ** 2))
-    before = np.sqrt(np.mean(xl[t < START] ** 2) / np.mean(xp[t < START] ** 2))
-    assert rest <= REST_BOUND
-    assert before < 0.98  # the law did work before the fault (so passive afterwards is a real fallback)
-    d = res.damping["lq"]
-    assert np.all(np.isfinite(d)) and np.all(d[t >= det[0] + 0.011] == res.damping["passive"][0])
-    assert res.errors == {}
+    ((t_det, signal, what, action),) = info["faults"]["detected"]
+    assert signal == fault["signal"] and 0.0 <= t_det - START <= 5.0
+    t, d = res.time, res.damping["lq"]
+    assert _ratio(res, t < START) < 0.98  # the law worked before the fault (a fallback is a real change)
+    assert np.all(np.isfinite(d)) and res.errors == {}
+    rest = _ratio(res, t >= START)
+    if spare:
+        assert action.startswith("the design on x_76, v_76, v_tmd") and "order" in info["spares"]["x_tmd"]
+        assert rest <= SPARE_BOUND
+        assert not np.all(d[t >= t_det + 0.011] == res.damping["passive"][0])  # it keeps controlling
+    else:
+        assert action.startswith("passive") and what == "non-finite reading nan"
+        assert np.all(d[t >= t_det + 0.011] == res.damping["passive"][0]) and rest <= PASSIVE_BOUND
