@@ -28,9 +28,11 @@ from .rrd import TIMELINE, read_rrd_entities, write_rrd
 from .run_record import RunRecord, check_runs, floor_heights, roof_and_below, run_colors
 
 __all__ = [
+    "DEVICE_WINDOW",
     "FIGURE_NAMES",
     "RunRecord",
     "TIMELINE",
+    "command_statistics",
     "read_rrd_entities",
     "write_figures",
     "write_rrd",
@@ -42,6 +44,30 @@ FIGURE_NAMES = ("time_histories", "profiles", "device", "criteria")
 #: Criteria shown by the bar chart (the dimensionless response ratios; J5/J11 and J6/J12 are device
 #: quantities with other scales).
 _BAR_CRITERIA = ("J1", "J2", "J3", "J4", "J7", "J8", "J9", "J10")
+
+DEVICE_WINDOW = 20.0  # s: the device figure's readable window (the last seconds of the runs)
+
+
+def command_statistics(runs: Sequence[RunRecord]) -> list[str]:
+    """One line per run with a damping command: the time at the smallest and the largest damping any of the
+    runs commands (the device's bounds when a law reaches them; 0.1 % of the range counts as at it), the
+    switching rate (changes of more than 1 % of the range per second) and the mean (kN s/m); a constant
+    command is said so."""
+    vals = [np.asarray(r.damping, dtype=float) for r in runs]
+    lo, hi = min(float(v.min()) for v in vals), max(float(v.max()) for v in vals)
+    span = hi - lo
+    lines = []
+    for r, v in zip(runs, vals, strict=True):
+        if span <= 0 or np.ptp(v) <= 1e-9 * max(span, abs(hi)):
+            lines.append(f"{r.label[:12]:<12s} constant {v[0] / 1e3:.1f} kN s/m")
+            continue
+        dt = float(np.mean(np.diff(r.time))) if r.time.size > 1 else 1.0
+        at_lo, at_hi = np.mean(v <= lo + 1e-3 * span), np.mean(v >= hi - 1e-3 * span)
+        rate = np.count_nonzero(np.abs(np.diff(v)) > 1e-2 * span) / max(dt * (v.size - 1), dt)
+        lines.append(f"{r.label[:12]:<12s} at min {100 * at_lo:4.1f} %, at max {100 * at_hi:4.1f} %, "
+                     f"{rate:5.2f} switches/s, mean {np.mean(v) / 1e3:.1f} kN s/m")
+    return lines
+
 
 def _new_figure(nrows: int, ncols: int, size: tuple[float, float]):
     from matplotlib.figure import Figure
@@ -77,7 +103,8 @@ def write_figures(
     - ``profiles.png``: RMS and peak displacement and acceleration of every floor over the floor
       elevation, all runs (after ``skip``);
     - ``device.png``: damping command and stroke over time of the runs that have them (only when
-      one does);
+      one does): the whole run beside its last :data:`DEVICE_WINDOW` seconds (a switching command reads as
+      a solid block over minutes), and per run the command's statistics (:func:`command_statistics`);
     - ``criteria.png``: grouped bars of J1..J4 and J7..J10 per controlled run, with the
       uncontrolled level 1 marked (only with ``criteria``).
 
@@ -174,21 +201,41 @@ def write_figures(
     fig.suptitle(f"Response profiles over height (first {skip:g} s left out)")
     paths.append(_save(fig, out / f"{FIGURE_NAMES[1]}.png", dpi))
 
-    # (c) device signals
+    # (c) device signals: the whole run, a window one can read, the command's statistics
     dev = [r for r in runs if r.damping is not None or r.stroke is not None]
     if dev:
-        fig, ax = _new_figure(2, 1, (9.0, 6.0))
+        from matplotlib.figure import Figure
+
+        fig = Figure(figsize=(13.0, 8.0), layout="constrained")
+        grid = fig.add_gridspec(3, 2, height_ratios=(1.0, 1.0, 0.32), width_ratios=(1.0, 1.0))
+        ax = np.array([[fig.add_subplot(grid[i, j]) for j in range(2)] for i in range(2)])
+        t_end = max(float(r.time[-1]) for r in dev)
+        t_win = max(0.0, t_end - DEVICE_WINDOW)
         for r in dev:
-            if r.damping is not None:
-                ax[0, 0].plot(r.time, r.damping, lw=0.8, color=colors[r.label], label=r.label)
-            if r.stroke is not None:
-                ax[1, 0].plot(r.time, r.stroke, lw=0.8, color=colors[r.label], label=r.label)
+            win = r.time >= t_win - 1e-9
+            for row, sig in ((0, r.damping), (1, r.stroke)):
+                if sig is None:
+                    continue
+                ax[row, 0].plot(r.time, sig, lw=0.5, alpha=0.8, color=colors[r.label], label=r.label)
+                ax[row, 1].plot(r.time[win], sig[win], lw=1.0, color=colors[r.label], label=r.label,
+                                drawstyle="steps-post" if row == 0 else "default")
         ax[0, 0].set(title="Damping command of the semi-active TMD", ylabel="damping c [N s/m]")
+        ax[0, 1].set(title=f"the last {t_end - t_win:g} s")
         ax[1, 0].set(title="TMD stroke (TMD minus its floor)", xlabel="time [s]", ylabel="stroke [m]")
-        for a in ax[:, 0]:
+        ax[1, 1].set(title=f"the last {t_end - t_win:g} s", xlabel="time [s]")
+        for a in ax.ravel():
             a.grid(True, alpha=0.3)
-            if a.get_lines():
-                a.legend(loc="center left", bbox_to_anchor=(1.0, 0.5), fontsize="small")
+        ax[0, 0].axvspan(t_win, t_end, color="0.85", zorder=0)
+        ax[1, 0].axvspan(t_win, t_end, color="0.85", zorder=0)
+        if ax[0, 1].get_lines():
+            ax[0, 1].legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small")
+        text = fig.add_subplot(grid[2, :])
+        text.axis("off")
+        stats = [r for r in dev if r.damping is not None]
+        if stats:
+            text.text(0.0, 1.0, f"damping command over the whole run (0 to {t_end:g} s)\n"
+                      + "\n".join(command_statistics(stats)), va="top", ha="left", fontsize="small",
+                      family="monospace", transform=text.transAxes)
         paths.append(_save(fig, out / f"{FIGURE_NAMES[2]}.png", dpi))
 
     # (d) criteria

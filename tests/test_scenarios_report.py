@@ -77,9 +77,9 @@ def test_write_figures_all(tmp_path, runs, criteria):
     paths = write_figures(out, runs, criteria=criteria, skip=5.0, dpi=50)
     assert [p.name for p in paths] == [f"{s}.png" for s in FIGURE_NAMES]
     assert sorted(out.iterdir()) == sorted(paths)
-    sizes = {"time_histories": (300, 450), "profiles": (400, 450), "device": (300, 450), "criteria": (225, 450)}
+    sizes = {"time_histories": (300, 450), "profiles": (400, 450), "device": (400, 650), "criteria": (225, 450)}
     for p in paths:
-        _check_png(p, (*sizes[p.stem], 4))  # figsize (9, 6), (9, 8), (9, 6), (9, 4.5) in at 50 dpi
+        _check_png(p, (*sizes[p.stem], 4))  # figsize (9, 6), (9, 8), (13, 8), (9, 4.5) in at 50 dpi
 
 
 def test_write_figures_without_device_or_criteria(tmp_path, runs):
@@ -271,3 +271,28 @@ def test_read_rrd_entities_rejects_other_files(tmp_path):
     with pytest.raises(ScenarioError, match=r"path must be a rerun recording \(\.rrd\), got '.*junk\.rrd'"):
         read_rrd_entities(p)
 
+
+
+def test_command_statistics_of_a_switching_and_a_constant_command():
+    from scenarios.report import command_statistics
+
+    t = np.arange(1000) * 0.01  # 10 s
+    on_off = np.where((np.arange(1000) // 50) % 2 == 0, 2e5, 0.0)  # 0.5 s at each bound in turn: 19 switches
+    z = np.zeros((1000, 76))
+    runs = [RunRecord(label="law", time=t, displacement=z, acceleration=z, damping=on_off),
+            RunRecord(label="passive", time=t, displacement=z, acceleration=z, damping=np.full(1000, 7e4))]
+    law, passive = command_statistics(runs)
+    assert law.split() == ["law", "at", "min", "50.0", "%,", "at", "max", "50.0", "%,", "1.90", "switches/s,", "mean",
+                           "100.0", "kN", "s/m"]  # 19 switches over 9.99 s
+    assert passive == "passive      constant 70.0 kN s/m"
+
+
+def test_the_device_figure_shows_a_readable_window(tmp_path):
+    from scenarios.report import DEVICE_WINDOW
+
+    t = np.arange(30000) * 0.01  # 300 s of on-off switching: over the whole run a solid block
+    runs = [_run("a", 0.1, t=t)]
+    paths = write_figures(tmp_path, runs)
+    img = imread(tmp_path / "device.png")
+    assert (tmp_path / "device.png") in paths and img.shape[1] > img.shape[0]  # two columns: run and window
+    assert DEVICE_WINDOW == 20.0
