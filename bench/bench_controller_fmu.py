@@ -42,10 +42,8 @@ sys.path.insert(0, str(ROOT))
 from fmu import Master, Port, PythonComponent, read_ssp  # noqa: E402
 from fmu.ssp import SSD_NS  # noqa: E402
 from fmu.table_player import export_table_player  # noqa: E402
-from masmpc.predictor import LinearPredictor  # noqa: E402
 from scenarios.cli import main as cli  # noqa: E402
 from scenarios.controller_export import run_designs  # noqa: E402
-from scenarios.controllers.predictive import PredictorDamping  # noqa: E402
 
 DT = 0.01
 
@@ -126,15 +124,6 @@ def _signals(run_dir: pathlib.Path, sensors):
 def _python(design, signals, repeat: int):
     """The lq component in a master fed by a Python player of ``signals``; (best seconds of the component's own
     share: the run minus the same master with the player alone, interleaved; its commands)."""
-    ny = len(design.sensors)
-    pred = LinearPredictor(A=np.zeros((design.order, ny, ny)), B=np.zeros((design.order, ny, 1)),
-                           noise_cov=np.eye(ny), dt=design.period)
-    K, w, cn = design.K, design.sv_weights, design.c_nominal
-
-    def law(z, y):  # scenarios.controllers.predictive.LQ.build's law
-        sv = float(w @ y)
-        return cn if abs(sv) < 1e-9 else cn + math.fsum(K * z) / sv
-
     class Player(PythonComponent):
         def initialize(self, t):
             self.do_step(t - DT, DT)
@@ -149,10 +138,7 @@ def _python(design, signals, repeat: int):
         m.add(Player("src", outputs=tuple(Port(s) for s in design.sensors)))
         record = []
         if with_component:
-            comp = PredictorDamping("py", pred, law, sensors=design.sensors, c_nominal=cn, c_min=design.c_min,
-                                    c_max=design.c_max, sv_weights=w)
-            comp.switch_on(design.t_on, design.c_before)
-            m.add(comp)
+            m.add(design.component("py"))
             for s in design.sensors:
                 m.connect(f"src.{s}", f"py.{s}")
             record = ["py.c_cmd"]

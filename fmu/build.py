@@ -157,6 +157,7 @@ def build_fmu(
     cflags: Sequence[str] = ("-O2",),
     include_sources: bool = True,
     build_description: str | None = None,
+    resources: Mapping[str, bytes | str] | None = None,
 ) -> pathlib.Path:
     """Compile ``sources`` with gcc and pack a Co-Simulation FMU at ``path``.
 
@@ -181,6 +182,9 @@ def build_fmu(
     build_description : str, optional
         FMI 3.0 only: text of ``sources/buildDescription.xml``; a default listing the ``.c`` files
         is written when omitted (and ``include_sources`` is true).
+    resources : mapping of str to bytes or str, optional
+        Files of the FMU's ``resources/`` folder by their name in it (e.g. ``{"table.f64": data}``): what the
+        binary reads at instantiation, or describes it.
 
     Returns
     -------
@@ -196,6 +200,8 @@ def build_fmu(
     fmi_version = _check_version(fmi_version)  # type: ignore[assignment]
     check_model_identifier(model_identifier)
     for name in sources:
+        _check_source_name(name)
+    for name in resources or {}:
         _check_source_name(name)
     c_files = sorted(n for n in sources if n.endswith(".c"))
     if not c_files:
@@ -241,6 +247,8 @@ def build_fmu(
                     if fmi_version == "3.0":
                         bd = build_description or _default_build_description(model_identifier, c_files)
                         z.writestr("sources/buildDescription.xml", bd)
+                for name, data in sorted((resources or {}).items()):
+                    z.writestr(f"resources/{name}", data)
             os.replace(tmp_zip, out)
         finally:
             if tmp_zip.exists():

@@ -42,7 +42,6 @@ import math
 import os
 import pathlib
 import re
-import zipfile
 from collections.abc import Mapping, Sequence
 
 import numpy as np
@@ -239,14 +238,6 @@ def export_lq_controller(
         f"clipped LQ damping law, order {order} on {ny} signals sampled every {period:g} s (masmpc)",
         token=token, step=period, c_files=sorted(n for n in sources if n.endswith(".c")),
         generation_tool="masmpc fmu.lq_controller")
-    tmp = out.with_name(f".{out.name}.{os.getpid()}.controller.tmp")
-    try:
-        build_fmu(tmp, model_identifier=model_identifier, model_description=md, sources=sources,
-                  fmi_version=fmi_version, cflags=_CFLAGS, include_sources=include_sources)
-        with zipfile.ZipFile(tmp, "a", zipfile.ZIP_DEFLATED) as z:
-            z.writestr(DESIGN_RESOURCE, design_text)
-        os.replace(tmp, out)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-    return out
+    return build_fmu(out, model_identifier=model_identifier, model_description=md, sources=sources,
+                     fmi_version=fmi_version, cflags=_CFLAGS, include_sources=include_sources,
+                     resources={DESIGN_RESOURCE.removeprefix("resources/"): design_text})

@@ -35,8 +35,6 @@ from __future__ import annotations
 import math
 import os
 import pathlib
-import sys
-import zipfile
 from collections.abc import Mapping, Sequence
 
 import numpy as np
@@ -44,7 +42,15 @@ import numpy as np
 from .build import build_fmu, check_model_identifier
 from .errors import PlantExportError
 from .table_player import SIGNAL_NAME, SIGNAL_UNITS  # the names and units the table player allows
-from .writer import Variable, c_stubs, check_description, content_token, model_description, read_template
+from .writer import (
+    Variable,
+    c_stubs,
+    check_description,
+    content_token,
+    float64_le,
+    model_description,
+    read_template,
+)
 
 __all__ = ["export_sensor_player", "NOISE_RESOURCE", "INPUT_SUFFIX"]
 
@@ -175,16 +181,5 @@ def export_sensor_player(path: str | os.PathLike, *, noise, delay: int, dt: floa
                                "not provide.")}
     md = _model_description(outs, ins, units, delay=delay, model_identifier=model_identifier, guid=guid,
                             n_instants=n_instants, dt=dt, description=description, flags=flags)
-    out = pathlib.Path(path).absolute()
-    tmp = out.with_name(f".{out.name}.{os.getpid()}.sensors.tmp")
-    try:
-        build_fmu(tmp, model_identifier=model_identifier, model_description=md, sources=sources, fmi_version="2.0",
-                  cflags=cflags)
-        raw = data.astype("<f8", copy=False) if sys.byteorder == "little" else data.astype("<f8")
-        with zipfile.ZipFile(tmp, "a", zipfile.ZIP_DEFLATED) as z:
-            z.writestr(NOISE_RESOURCE, np.ascontiguousarray(raw).tobytes())
-        os.replace(tmp, out)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-    return out
+    return build_fmu(pathlib.Path(path), model_identifier=model_identifier, model_description=md, sources=sources,
+                     fmi_version="2.0", cflags=cflags, resources={NOISE_RESOURCE.removeprefix("resources/"): float64_le(data)})

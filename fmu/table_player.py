@@ -23,15 +23,21 @@ import math
 import os
 import pathlib
 import re
-import sys
-import zipfile
 from collections.abc import Mapping, Sequence
 
 import numpy as np
 
 from .build import build_fmu, check_model_identifier
 from .errors import PlantExportError
-from .writer import Variable, c_stubs, check_description, content_token, model_description, read_template
+from .writer import (
+    Variable,
+    c_stubs,
+    check_description,
+    content_token,
+    float64_le,
+    model_description,
+    read_template,
+)
 
 __all__ = ["SIGNAL_NAME", "SIGNAL_UNITS", "TABLE_RESOURCE", "export_table_player"]
 
@@ -118,16 +124,5 @@ def export_table_player(path: str | os.PathLike, *, names: Sequence[str], table,
                                "not provide.")}
     md = _model_description(names, units, model_identifier=model_identifier, guid=guid, n_samples=data.shape[0],
                             dt=float(dt), description=description, flags=flags)
-    out = pathlib.Path(path).absolute()
-    tmp = out.with_name(f".{out.name}.{os.getpid()}.player.tmp")
-    try:
-        build_fmu(tmp, model_identifier=model_identifier, model_description=md, sources=sources, fmi_version="2.0",
-                  cflags=cflags)
-        raw = data.astype("<f8", copy=False) if sys.byteorder == "little" else data.astype("<f8")
-        with zipfile.ZipFile(tmp, "a", zipfile.ZIP_DEFLATED) as z:
-            z.writestr(TABLE_RESOURCE, np.ascontiguousarray(raw).tobytes())
-        os.replace(tmp, out)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-    return out
+    return build_fmu(pathlib.Path(path), model_identifier=model_identifier, model_description=md, sources=sources,
+                     fmi_version="2.0", cflags=cflags, resources={TABLE_RESOURCE.removeprefix("resources/"): float64_le(data)})

@@ -41,7 +41,7 @@ from .errors import PlantExportError
 
 __all__ = [
     "FMIVersion", "UNITS", "Variable", "CORE_WRAPPERS", "model_description", "c_stubs", "core_sources",
-    "c_string", "c_array", "content_token", "read_template", "check_fmi_version", "check_step",
+    "c_string", "c_array", "content_token", "float64_le", "read_template", "check_fmi_version", "check_step",
     "check_description", "check_destination", "PLANT_LOG_CATEGORIES",
 ]
 
@@ -379,6 +379,11 @@ def c_array(ctype: str, name: str, values, *, size: str) -> str:
     pad = "0" if ctype != "double" else "0.0"
     text = f"{text},{pad}" if text else pad
     return f"static const {ctype} {name}[{size} + 1] = {{{text}}};\n"
+
+
+def float64_le(values) -> bytes:
+    """``values`` as IEEE-754 float64, little-endian, row-major (the resource tables the generated C reads)."""
+    return np.ascontiguousarray(np.asarray(values, dtype="<f8")).tobytes()
 
 
 def content_token(data: bytes, *, version: int | None = 4) -> str:

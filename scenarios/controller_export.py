@@ -70,6 +70,23 @@ class ControllerDesign:
         """The signals' units by name (from their names' prefixes; unknown prefixes have none)."""
         return {s: _SIGNAL_UNITS[s.split("_")[0]] for s in self.sensors if s.split("_")[0] in _SIGNAL_UNITS}
 
+    def component(self, name: str = "ctrl"):
+        """The Python component that runs this design (:class:`scenarios.controllers.predictive.PredictorDamping`
+        with the lq law of :func:`scenarios.controllers.predictive.clipped_law`, switched on at ``t_on``): what
+        the run ran, and what the FMU of :func:`export_controller` equals."""
+        from masmpc.predictor import LinearPredictor
+
+        from .controllers.predictive import PredictorDamping, clipped_law
+
+        ny, p = len(self.sensors), self.order
+        layout = LinearPredictor(A=np.zeros((p, ny, ny)), B=np.zeros((p, ny, 1)), noise_cov=np.eye(ny), dt=self.period)
+        comp = PredictorDamping(name, layout, clipped_law(self.K, self.sv_weights, self.c_nominal), sensors=self.sensors,
+                                c_nominal=self.c_nominal, c_min=self.c_min, c_max=self.c_max,
+                                sv_weights=self.sv_weights)
+        comp.gain = self.K
+        comp.switch_on(self.t_on, self.c_before)
+        return comp
+
     def to_dict(self) -> dict:
         """A JSON-serialisable dict (:meth:`from_dict` reads it back)."""
         return {"K": [float(x) for x in self.K], "order": int(self.order), "sensors": list(self.sensors),

@@ -38,7 +38,7 @@ from .damping import DampingController, PassiveDamping
 from .registry import BuildContext, Built, ControllerKind, key, register
 from .shared_keys import departure_weight, increment_weight, predictor_output_weights
 
-__all__ = ["PredictorDamping", "LQ", "PredictorSMPCKind"]
+__all__ = ["PredictorDamping", "LQ", "PredictorSMPCKind", "clipped_law"]
 
 
 class PredictorDamping(DampingController):
@@ -219,7 +219,7 @@ class LQ(ControllerKind):
         if decision.rho is None:
             return _fallback(ctx, decision.reason)
         K = np.asarray(self.design(model, decision.rho, order=decision.order).K)[0]
-        comp = PredictorDamping("ctrl", model.predictor_of(decision.order), _clipped_law(K, model.sv_weights, p.c_nominal),
+        comp = PredictorDamping("ctrl", model.predictor_of(decision.order), clipped_law(K, model.sv_weights, p.c_nominal),
                                 sensors=ctx.sensors, c_nominal=p.c_nominal, c_min=p.c_min, c_max=p.c_max,
                                 sv_weights=model.sv_weights)
         comp.gain = K  # the law is K, w and the clip: exportable as an FMU (scenarios.controller_export)
@@ -242,11 +242,11 @@ class LQ(ControllerKind):
         K = np.asarray(kind.design(sub, decision.rho, order=decision.order).K)[0]
         w = np.zeros(len(ctx.sensors))
         w[keep] = sub.sv_weights
-        comp.add_spare(signal, sub.predictor_of(decision.order), _clipped_law(K, w, ctx.plant.c_nominal, keep=keep), keep)
+        comp.add_spare(signal, sub.predictor_of(decision.order), clipped_law(K, w, ctx.plant.c_nominal, keep=keep), keep)
         return f"order {decision.order}, rho {decision.rho:g} on {', '.join(ctx.sensors[i] for i in keep)}: {decision.reason}"
 
 
-def _clipped_law(K, w, c_nominal: float, *, keep=None):
+def clipped_law(K, w, c_nominal: float, *, keep=None):
     """The lq law ``(z, y) -> c``: ``c_nominal - u* / sv`` with ``u* = -K z`` and ``sv = w' y`` (``c_nominal`` when
     ``|sv| < 1e-9``), on the signals ``keep`` of ``y`` only when given (a failed one is never read)."""
     K, w = np.asarray(K, dtype=float), np.asarray(w, dtype=float)

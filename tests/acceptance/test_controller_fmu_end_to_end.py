@@ -4,7 +4,6 @@ RUN_DIR`` writes the controller that fmpy runs on the recorded sensor signals to
 commands (FMI 2.0 and 3.0)."""
 
 import json
-import math
 import tempfile
 import xml.etree.ElementTree as ET
 import zipfile
@@ -19,10 +18,8 @@ from fmpy.validation import validate_fmu
 
 from fmu import Master, Port, PythonComponent, read_ssp
 from fmu.ssp import SSD_NS
-from masmpc.predictor import LinearPredictor
 from scenarios.cli import main
 from scenarios.controller_export import run_designs
-from scenarios.controllers.predictive import PredictorDamping
 from scenarios.criteria import benchmark_criteria
 from scenarios.runs import record_responses
 
@@ -82,18 +79,7 @@ def test_the_ssp_closed_loop_gives_the_runs_criteria(run_dir, closed_loop):
 
 def _python_commands(design, signals):
     """The lq component of ``design`` (the Python one the run ran) on ``signals`` (n, ny) at every master step."""
-    ny = len(design.sensors)
-    pred = LinearPredictor(A=np.zeros((design.order, ny, ny)), B=np.zeros((design.order, ny, 1)),
-                           noise_cov=np.eye(ny), dt=design.period)
-    K, w, cn = design.K, design.sv_weights, design.c_nominal
-
-    def law(z, y):  # scenarios.controllers.predictive.LQ.build's law
-        sv = float(w @ y)
-        return cn if abs(sv) < 1e-9 else cn + math.fsum(K * z) / sv
-
-    comp = PredictorDamping("py", pred, law, sensors=design.sensors, c_nominal=cn, c_min=design.c_min,
-                            c_max=design.c_max, sv_weights=w)
-    comp.switch_on(design.t_on, design.c_before)
+    comp = design.component("py")
 
     class Player(PythonComponent):
         def initialize(self, t):
