@@ -21,6 +21,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include "fmi2Functions.h"
+#include "resource_table.inc"
 
 #define SP_RING (SP_DELAY > 0 ? SP_DELAY : 1) /* rows of the ring (one unused row for SP_DELAY = 0) */
 
@@ -34,33 +35,7 @@ typedef struct {
     long k;
 } Sensors;
 
-static void sp_log(const fmi2CallbackFunctions *cb, const char *name, const char *msg) {
-    if (cb && cb->logger) cb->logger(cb->componentEnvironment, name ? name : "", fmi2Error, "logStatusError", "%s", msg);
-}
 
-/* file:///a/b%20c/resources or file:/a/b/resources -> /a/b c/resources/noise.f64 */
-static int sp_noise_path(const char *uri, char *out, size_t n) {
-    const char *p = uri;
-    size_t j = 0;
-    if (strncmp(p, "file://", 7) == 0) {
-        p += 7;
-        if (strncmp(p, "localhost/", 10) == 0) p += 9;
-    } else if (strncmp(p, "file:", 5) == 0) {
-        p += 5;
-    }
-    for (; *p && j + 1 < n; p++) {
-        if (p[0] == '%' && p[1] && p[2]) {
-            char hex[3] = {p[1], p[2], 0};
-            out[j++] = (char)strtol(hex, NULL, 16);
-            p += 2;
-        } else {
-            out[j++] = *p;
-        }
-    }
-    out[j] = 0;
-    if (j > 0 && out[j - 1] == '/') out[--j] = 0;
-    return snprintf(out + j, n - j, "/noise.f64") < (int)(n - j) ? 0 : -1;
-}
 
 static void sp_restart(Sensors *m, double t0) {
     m->time = t0;
@@ -80,25 +55,18 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
                               const fmi2CallbackFunctions *cb, fmi2Boolean visible, fmi2Boolean logging) {
     (void)visible; (void)logging;
     char path[4096], msg[4400];
-    if (type != fmi2CoSimulation) { sp_log(cb, name, "only Co-Simulation is provided"); return NULL; }
-    if (!guid || strcmp(guid, SP_GUID) != 0) { sp_log(cb, name, "GUID does not match the model description"); return NULL; }
-    if (!res || sp_noise_path(res, path, sizeof path) != 0) { sp_log(cb, name, "no resource location"); return NULL; }
+    if (type != fmi2CoSimulation) { rt_log(cb, name, "only Co-Simulation is provided"); return NULL; }
+    if (!guid || strcmp(guid, SP_GUID) != 0) { rt_log(cb, name, "GUID does not match the model description"); return NULL; }
+    if (!res || rt_resource_path(res, "noise.f64", path, sizeof path) != 0) { rt_log(cb, name, "no resource location"); return NULL; }
     Sensors *m = calloc(1, sizeof(Sensors));
     if (!m) return NULL;
     m->cb = *cb;
     snprintf(m->name, sizeof m->name, "%s", name ? name : "");
-    m->noise = malloc(sizeof(double) * (size_t)SP_N_INSTANTS * SP_N);
+    m->noise = rt_read_table(path, (size_t)SP_N_INSTANTS * SP_N);
     m->ring = calloc((size_t)SP_RING * SP_N, sizeof(double));
-    FILE *f = fopen(path, "rb");
-    size_t got = 0;
-    if (f && m->noise && m->ring) {
-        got = fread(m->noise, sizeof(double), (size_t)SP_N_INSTANTS * SP_N, f);
-        if (fgetc(f) != EOF) got = 0; /* longer than declared */
-    }
-    if (f) fclose(f);
-    if (got != (size_t)SP_N_INSTANTS * SP_N) {
+    if (!m->noise || !m->ring) {
         snprintf(msg, sizeof msg, "noise table %s: expected %ld x %d float64 values", path, (long)SP_N_INSTANTS, SP_N);
-        sp_log(cb, name, msg);
+        rt_log(cb, name, msg);
         free(m->noise);
         free(m->ring);
         free(m);
@@ -145,7 +113,7 @@ static double sp_output(const Sensors *m, int i) {
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[]) {
     Sensors *m = (Sensors *)c;
     for (size_t i = 0; i < nvr; i++) {
-        if (vr[i] >= 2 * SP_N) { sp_log(&m->cb, m->name, "fmi2GetReal: unknown value reference"); return fmi2Error; }
+        if (vr[i] >= 2 * SP_N) { rt_log(&m->cb, m->name, "fmi2GetReal: unknown value reference"); return fmi2Error; }
         value[i] = vr[i] < SP_N ? m->x[vr[i]] : sp_output(m, (int)(vr[i] - SP_N));
     }
     return fmi2OK;
@@ -166,7 +134,7 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
         } else {
             continue;
         }
-        sp_log(&m->cb, m->name, msg);
+        rt_log(&m->cb, m->name, msg);
         return fmi2Error;
     }
     for (size_t i = 0; i < nvr; i++) m->x[vr[i]] = value[i];
@@ -178,7 +146,7 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     fmi2Status fn(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, T value[]) { \
         (void)vr; (void)value; \
         if (nvr == 0) return fmi2OK; \
-        sp_log(&((Sensors *)c)->cb, ((Sensors *)c)->name, #fn ": the sensor player has no such variables"); \
+        rt_log(&((Sensors *)c)->cb, ((Sensors *)c)->name, #fn ": the sensor player has no such variables"); \
         return fmi2Error; \
     }
 SP_REFUSE(fmi2GetInteger, fmi2Integer)
@@ -194,13 +162,13 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSet
     char msg[300];
     if (!isfinite(t) || !isfinite(h) || !(h > 0.0)) {
         snprintf(msg, sizeof msg, "doStep: expected a finite time and a step > 0 s, got t = %g s, h = %g s", t, h);
-        sp_log(&m->cb, m->name, msg);
+        rt_log(&m->cb, m->name, msg);
         return fmi2Error;
     }
     if (m->k + 1 >= SP_N_INSTANTS) {
         snprintf(msg, sizeof msg, "doStep: instant %ld is beyond the noise table, which has %ld instants "
                  "(0 .. %ld, one every %g s)", m->k + 1, (long)SP_N_INSTANTS, (long)SP_N_INSTANTS - 1, SP_DT);
-        sp_log(&m->cb, m->name, msg);
+        rt_log(&m->cb, m->name, msg);
         return fmi2Error;
     }
     if (SP_DELAY > 0) memcpy(m->ring + (size_t)(m->k % SP_RING) * SP_N, m->x, sizeof m->x);

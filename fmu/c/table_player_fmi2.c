@@ -16,6 +16,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include "fmi2Functions.h"
+#include "resource_table.inc"
 
 typedef struct {
     fmi2CallbackFunctions cb;
@@ -25,9 +26,6 @@ typedef struct {
     long row;
 } Player;
 
-static void tp_log(const fmi2CallbackFunctions *cb, const char *name, const char *msg) {
-    if (cb && cb->logger) cb->logger(cb->componentEnvironment, name ? name : "", fmi2Error, "logStatusError", "%s", msg);
-}
 
 static long tp_row(double t) {
     double k = nearbyint(t / TP_DT);
@@ -36,29 +34,6 @@ static long tp_row(double t) {
     return (long)k;
 }
 
-/* file:///a/b%20c/resources or file:/a/b/resources -> /a/b c/resources/table.f64 */
-static int tp_table_path(const char *uri, char *out, size_t n) {
-    const char *p = uri;
-    size_t j = 0;
-    if (strncmp(p, "file://", 7) == 0) {
-        p += 7;
-        if (strncmp(p, "localhost/", 10) == 0) p += 9;
-    } else if (strncmp(p, "file:", 5) == 0) {
-        p += 5;
-    }
-    for (; *p && j + 1 < n; p++) {
-        if (p[0] == '%' && p[1] && p[2]) {
-            char hex[3] = {p[1], p[2], 0};
-            out[j++] = (char)strtol(hex, NULL, 16);
-            p += 2;
-        } else {
-            out[j++] = *p;
-        }
-    }
-    out[j] = 0;
-    if (j > 0 && out[j - 1] == '/') out[--j] = 0;
-    return snprintf(out + j, n - j, "/table.f64") < (int)(n - j) ? 0 : -1;
-}
 
 const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
 const char *fmi2GetVersion(void) { return fmi2Version; }
@@ -72,24 +47,17 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
                               const fmi2CallbackFunctions *cb, fmi2Boolean visible, fmi2Boolean logging) {
     (void)visible; (void)logging;
     char path[4096], msg[4400];
-    if (type != fmi2CoSimulation) { tp_log(cb, name, "only Co-Simulation is provided"); return NULL; }
-    if (!guid || strcmp(guid, TP_GUID) != 0) { tp_log(cb, name, "GUID does not match the model description"); return NULL; }
-    if (!res || tp_table_path(res, path, sizeof path) != 0) { tp_log(cb, name, "no resource location"); return NULL; }
+    if (type != fmi2CoSimulation) { rt_log(cb, name, "only Co-Simulation is provided"); return NULL; }
+    if (!guid || strcmp(guid, TP_GUID) != 0) { rt_log(cb, name, "GUID does not match the model description"); return NULL; }
+    if (!res || rt_resource_path(res, "table.f64", path, sizeof path) != 0) { rt_log(cb, name, "no resource location"); return NULL; }
     Player *m = calloc(1, sizeof(Player));
     if (!m) return NULL;
     m->cb = *cb;
     snprintf(m->name, sizeof m->name, "%s", name ? name : "");
-    m->table = malloc(sizeof(double) * (size_t)TP_N_SAMPLES * TP_N_OUT);
-    FILE *f = fopen(path, "rb");
-    size_t got = 0;
-    if (f && m->table) {
-        got = fread(m->table, sizeof(double), (size_t)TP_N_SAMPLES * TP_N_OUT, f);
-        if (fgetc(f) != EOF) got = 0; /* longer than declared */
-    }
-    if (f) fclose(f);
-    if (got != (size_t)TP_N_SAMPLES * TP_N_OUT) {
+    m->table = rt_read_table(path, (size_t)TP_N_SAMPLES * TP_N_OUT);
+    if (!m->table) {
         snprintf(msg, sizeof msg, "table %s: expected %ld x %d float64 values", path, (long)TP_N_SAMPLES, TP_N_OUT);
-        tp_log(cb, name, msg);
+        rt_log(cb, name, msg);
         free(m->table);
         free(m);
         return NULL;
@@ -128,7 +96,7 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     Player *m = (Player *)c;
     const double *row = m->table + (size_t)m->row * TP_N_OUT;
     for (size_t i = 0; i < nvr; i++) {
-        if (vr[i] >= TP_N_OUT) { tp_log(&m->cb, m->name, "unknown value reference"); return fmi2Error; }
+        if (vr[i] >= TP_N_OUT) { rt_log(&m->cb, m->name, "unknown value reference"); return fmi2Error; }
         value[i] = row[vr[i]];
     }
     return fmi2OK;
@@ -139,7 +107,7 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     fmi2Status fn(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, T value[]) { \
         (void)vr; (void)value; \
         if (nvr == 0) return fmi2OK; \
-        tp_log(&((Player *)c)->cb, ((Player *)c)->name, #fn ": the table player has " why); \
+        rt_log(&((Player *)c)->cb, ((Player *)c)->name, #fn ": the table player has " why); \
         return fmi2Error; \
     }
 TP_REFUSE(fmi2GetInteger, fmi2Integer, "no such variables")
@@ -153,7 +121,7 @@ TP_REFUSE(fmi2SetString, const fmi2String, "no inputs or parameters")
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSetPrior) {
     (void)noSetPrior;
     Player *m = (Player *)c;
-    if (!isfinite(t) || !isfinite(h) || h < 0.0) { tp_log(&m->cb, m->name, "doStep: bad time or step"); return fmi2Error; }
+    if (!isfinite(t) || !isfinite(h) || h < 0.0) { rt_log(&m->cb, m->name, "doStep: bad time or step"); return fmi2Error; }
     m->time = t + h;
     m->row = tp_row(m->time);
     return fmi2OK;
