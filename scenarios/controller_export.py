@@ -138,10 +138,14 @@ def controller_design(component, *, provenance: Mapping | None = None) -> Contro
     K = getattr(component, "gain", None)
     if not isinstance(component, PredictorDamping) or K is None:
         return None
-    return ControllerDesign(K=np.asarray(K, dtype=float).copy(), order=component.order, sensors=component.sensors,
+    facts = dict(provenance or {})
+    facts["not exported"] = ("the sensor guard and the spare designs (scenarios.faults): the FMU runs the main design's "
+                             "law on whatever it reads" + (f"; spares in the package: {', '.join(component.spares)}"
+                                                           if component.spares else ""))
+    return ControllerDesign(K=np.asarray(K, dtype=float).copy(), order=component.main_order, sensors=component.sensors,
                             sv_weights=component.w.copy(), c_nominal=component.c_nominal, c_min=component.c_min,
                             c_max=component.c_max, period=component.period, t_on=component.t_on,
-                            c_before=component.c_before, provenance=dict(provenance or {}))
+                            c_before=component.c_before, provenance=facts)
 
 
 def run_designs(run_dir) -> dict[str, ControllerDesign]:

@@ -255,5 +255,10 @@ def test_a_predictor_controller_goes_on_with_its_spare_design():
     ((t, sig, what, action),) = ctrl.faults
     assert sig == "x_76" and what == "non-finite reading nan" and "v_76, x_tmd, v_tmd (order 3)" in action
     assert seen and all(z.shape == (3 * 3 + 2,) and np.all(np.isfinite(z)) for z in seen)
+    from scenarios.controller_export import controller_design
+
+    ctrl.gain = np.zeros(2 * 4 + 1)
+    design = controller_design(ctrl)  # after the switch: still the main design's (the FMU has no spares)
+    assert design.order == 2 and "spares in the package: x_76" in design.provenance["not exported"]
     ctrl.initialize(0.0)  # a new run starts with the main design again
     assert ctrl.predictor is full and ctrl.faults == []

@@ -111,6 +111,11 @@ class PredictorDamping(DampingController):
         return self._order
 
     @property
+    def main_order(self) -> int:
+        """The order of the design a run starts with (a spare may replace it after a sensor fault)."""
+        return int(getattr(self._main[0], "order", self._order))
+
+    @property
     def sensors(self) -> tuple[str, ...]:
         """The input port names, one per predictor output."""
         return self._sensors
