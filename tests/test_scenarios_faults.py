@@ -20,7 +20,7 @@ name = "f"
 kind = "along_wind"
 mean_speed = 12.0
 [simulation]
-duration = 20.0
+duration = 12.0
 warmup = 2.0
 [sensors]
 noise_std = 1e-4
@@ -50,8 +50,8 @@ def test_fault_kinds_and_their_table():
     ('kind = "dead"', r"faults\[0\].signal: required \(the measured signal"),
     ('kind = "dead"\nsignal = "x_75"', r"faults\[0\].signal: expected one of the measured signals x_76, v_76, "
                                        r"x_tmd, v_tmd, got 'x_75'"),
-    ('kind = "dead"\nsignal = "x_76"\nstart = 20.0', r"faults\[0\].start: expected less than simulation.duration = "
-                                                     r"20 s, got 20"),
+    ('kind = "dead"\nsignal = "x_76"\nstart = 12.0', r"faults\[0\].start: expected less than simulation.duration = "
+                                                     r"12 s, got 12"),
     ('kind = "dead"\nsignal = "x_76"\nstart = -1.0', r"faults\[0\].start: expected a finite number >= 0 s"),
     ('kind = "dead"\nsignal = "x_76"\nrate = 1.0', r"faults\[0\].rate: unknown key; expected one of signal, start"),
     ('kind = "drift"\nsignal = "x_76"', r"faults\[0\].rate: required \(signal units per second\)"),

@@ -290,9 +290,9 @@ def test_command_statistics_of_a_switching_and_a_constant_command():
 def test_the_device_figure_shows_a_readable_window(tmp_path):
     from scenarios.report import DEVICE_WINDOW
 
-    t = np.arange(30000) * 0.01  # 300 s of on-off switching: over the whole run a solid block
+    t = np.arange(3000) * 0.1  # 300 s of switching: over the whole run a solid block
     runs = [_run("a", 0.1, t=t)]
-    paths = write_figures(tmp_path, runs)
+    paths = write_figures(tmp_path, runs, dpi=40)
     img = imread(tmp_path / "device.png")
     assert (tmp_path / "device.png") in paths and img.shape[1] > img.shape[0]  # two columns: run and window
     assert DEVICE_WINDOW == 20.0
