@@ -11,7 +11,6 @@ from fmu import Master, Port, PythonComponent
 from scenarios import ScenarioError
 from scenarios.controllers.damping import GroundhookDamping, Sensors
 from scenarios.faults import FAULT_KINDS, SensorGuard, parse_faults
-from scenarios.run import run_scenario
 from scenarios.scenario import parse
 
 BASE = """
@@ -150,42 +149,6 @@ def test_a_guarded_controller_commands_passive_and_never_its_reading():
     assert set(c[:10]) <= {0.0, 2e5} and len(set(c[:10])) == 2  # the law switched before (not passive already)
     ((t, sig, what, action),) = ctrl.faults
     assert (t, sig, what) == (pytest.approx(0.1), "v_76", "non-finite reading nan") and action.startswith("passive")
-
-
-# ------------------------------------------------------------------------------------------ a run
-@pytest.fixture(scope="module")
-def fault_runs(tmp_path_factory):
-    cache = tmp_path_factory.mktemp("fmus")
-    out = {}
-    for kind in ("dead", "nan"):
-        sc = parse(_with(f'[[faults]]\nkind = "{kind}"\nsignal = "v_76"\nstart = 5.0\n'))
-        out[kind] = run_scenario(sc, None, write=False, fmu_cache=cache)
-    out["none"] = run_scenario(parse(BASE), None, write=False, fmu_cache=cache)
-    return out
-
-
-def test_a_dead_sensor_is_detected_and_the_rest_of_the_run_is_passive(fault_runs):
-    res = fault_runs["dead"]
-    (det,) = res.info["groundhook"]["faults"]["detected"]
-    # detected flat_seconds (1 s) after the start at 5 s: the sensor's noise keeps a live reading moving
-    assert det[0] == pytest.approx(6.0, abs=0.011) and det[1] == "v_76" and det[2].startswith("flat")
-    d, t = res.damping["groundhook"], res.time
-    passive = res.damping["passive"][0]  # the tuned damping, N s/m
-    assert passive == pytest.approx(C_NOMINAL, rel=1e-6) and np.all(d[t >= 6.0 + 0.011] == passive)
-    clean = fault_runs["none"]
-    assert clean.info["groundhook"].get("faults") is None  # no [[faults]]: nothing reported
-    assert np.array_equal(clean.damping["groundhook"][t < 5.0], d[t < 5.0])  # the same run until the fault
-    assert not np.all(d[(t > 1.0) & (t < 5.0)] == d[1])  # and the law switched meanwhile
-
-
-def test_a_nan_never_reaches_the_plant(fault_runs):
-    res = fault_runs["nan"]
-    (det,) = res.info["groundhook"]["faults"]["detected"]
-    assert det[0] == pytest.approx(5.0, abs=1e-9) and det[2] == "non-finite reading nan"
-    assert res.errors == {}  # the run completed
-    d = res.damping["groundhook"]
-    assert np.all(np.isfinite(d)) and np.all(d[res.time >= 5.0] == res.damping["passive"][0])
-    assert np.all(np.isfinite(res.responses["groundhook"].displacement))
 
 
 # ------------------------------------------------------------------------------------------ spare designs

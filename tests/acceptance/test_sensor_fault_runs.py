@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from scenario_testlib import C_NOMINAL
 
 from scenarios.faults import parse_faults
 from scenarios.run import run_scenario
@@ -61,3 +62,57 @@ def test_the_fault_is_detected_within_5_s_and_handled(fault_run):
     else:
         assert action.startswith("passive") and what == "non-finite reading nan"
         assert np.all(d[t >= t_det + 0.011] == res.damping["passive"][0]) and rest <= PASSIVE_BOUND
+
+
+# --------------------------------------------------------------------------- groundhook on a small along-wind run
+# the guard in a controller that has no spare: a dead roof velocity and a NaN, 5 s into 12 s (flat_seconds 1 s)
+SMALL = """
+name = "f"
+[load]
+kind = "along_wind"
+mean_speed = 12.0
+[simulation]
+duration = 12.0
+warmup = 2.0
+[sensors]
+noise_std = 1e-4
+[[controllers]]
+kind = "passive"
+[[controllers]]
+kind = "groundhook"
+"""
+
+
+@pytest.fixture(scope="module")
+def fault_runs(tmp_path_factory):
+    cache = tmp_path_factory.mktemp("fmus")
+    out = {}
+    for kind in ("dead", "nan"):
+        sc = parse(SMALL + f'[[faults]]\nkind = "{kind}"\nsignal = "v_76"\nstart = 5.0\n')
+        out[kind] = run_scenario(sc, None, write=False, fmu_cache=cache)
+    out["none"] = run_scenario(parse(SMALL), None, write=False, fmu_cache=cache)
+    return out
+
+
+def test_a_dead_sensor_is_detected_and_the_rest_of_the_run_is_passive(fault_runs):
+    res = fault_runs["dead"]
+    (det,) = res.info["groundhook"]["faults"]["detected"]
+    # detected flat_seconds (1 s) after the start at 5 s: the sensor's noise keeps a live reading moving
+    assert det[0] == pytest.approx(6.0, abs=0.011) and det[1] == "v_76" and det[2].startswith("flat")
+    d, t = res.damping["groundhook"], res.time
+    passive = res.damping["passive"][0]  # the tuned damping, N s/m
+    assert passive == pytest.approx(C_NOMINAL, rel=1e-6) and np.all(d[t >= 6.0 + 0.011] == passive)
+    clean = fault_runs["none"]
+    assert clean.info["groundhook"].get("faults") is None  # no [[faults]]: nothing reported
+    assert np.array_equal(clean.damping["groundhook"][t < 5.0], d[t < 5.0])  # the same run until the fault
+    assert not np.all(d[(t > 1.0) & (t < 5.0)] == d[1])  # and the law switched meanwhile
+
+
+def test_a_nan_never_reaches_the_plant(fault_runs):
+    res = fault_runs["nan"]
+    (det,) = res.info["groundhook"]["faults"]["detected"]
+    assert det[0] == pytest.approx(5.0, abs=1e-9) and det[2] == "non-finite reading nan"
+    assert res.errors == {}  # the run completed
+    d = res.damping["groundhook"]
+    assert np.all(np.isfinite(d)) and np.all(d[res.time >= 5.0] == res.damping["passive"][0])
+    assert np.all(np.isfinite(res.responses["groundhook"].displacement))
