@@ -38,8 +38,11 @@ import numpy as np
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "tests"))  # the signal playback of the tests (as bench_master.py)
 
-from fmu import Master, Port, PythonComponent, read_ssp  # noqa: E402
+from controllers_testlib import Playback  # noqa: E402
+
+from fmu import Master, read_ssp  # noqa: E402
 from fmu.ssp import SSD_NS  # noqa: E402
 from fmu.table_player import export_table_player  # noqa: E402
 from scenarios.cli import main as cli  # noqa: E402
@@ -124,18 +127,9 @@ def _signals(run_dir: pathlib.Path, sensors):
 def _python(design, signals, repeat: int):
     """The lq component in a master fed by a Python player of ``signals``; (best seconds of the component's own
     share: the run minus the same master with the player alone, interleaved; its commands)."""
-    class Player(PythonComponent):
-        def initialize(self, t):
-            self.do_step(t - DT, DT)
-
-        def do_step(self, t, h):
-            k = min(int(round((t + h) / DT)), len(signals) - 1)
-            for i, s in enumerate(design.sensors):
-                self.y[s] = float(signals[k, i])
-
     def run(with_component: bool):
         m = Master(step=DT, scheme="jacobi")
-        m.add(Player("src", outputs=tuple(Port(s) for s in design.sensors)))
+        m.add(Playback("src", design.sensors, signals, dt=DT))
         record = []
         if with_component:
             m.add(design.component("py"))

@@ -121,9 +121,9 @@ def sensor_noise(sc, seed, n_instants: int) -> np.ndarray:
     """The noise draws of :func:`add_sensors`' component over ``n_instants`` exchange instants from the start,
     shape (n_instants, n_sensors), in the signals' units (the same generator, the same order: one draw of every
     signal per instant)."""
-    gen = np.random.default_rng(seed)
     std = np.broadcast_to(np.asarray(sc.sensors.noise_std, dtype=float), (len(sc.sensor_names),))
-    return np.array([gen.standard_normal(std.size) * std for _ in range(int(n_instants))]).reshape(-1, std.size)
+    # one array of draws in C order is the generator's stream drawn n_sensors at a time (the same doubles)
+    return np.random.default_rng(seed).standard_normal((int(n_instants), std.size)) * std
 
 
 def connect_measurements(sc, m: Master, ctrl: str, ports) -> None:

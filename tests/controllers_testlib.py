@@ -8,11 +8,12 @@ H = 0.01  # s
 
 
 class Playback(PythonComponent):
-    """Outputs ``values[k]`` at t_k on the port ``name``."""
+    """Outputs ``values[k, j]`` at t_k = k ``dt`` on the port ``ports[j]`` (the last row after the table's end)."""
 
-    def __init__(self, name, ports, values):
+    def __init__(self, name, ports, values, dt=H):
         self.values = np.asarray(values, dtype=float)
         self.names = ports
+        self.dt = dt
         super().__init__(name, outputs=tuple(Port(p) for p in ports))
 
     def _write(self, k):
@@ -24,4 +25,4 @@ class Playback(PythonComponent):
         self._write(0)
 
     def do_step(self, t, h):
-        self._write(int(round((t + h) / H)))
+        self._write(int(round((t + h) / self.dt)))

@@ -21,6 +21,24 @@ warmup = 0.0
 kind = "passive"
 """
 
+# the sensor-fault tests' scenario: 12 s of along-wind load after 2 s of warm-up, sensors with noise (a live reading
+# never repeats), the passive TMD and the groundhook law (a guarded controller without a model)
+GUARDED = """
+name = "f"
+[load]
+kind = "along_wind"
+mean_speed = 12.0
+[simulation]
+duration = 12.0
+warmup = 2.0
+[sensors]
+noise_std = 1e-4
+[[controllers]]
+kind = "passive"
+[[controllers]]
+kind = "groundhook"
+"""
+
 # a paper-SMPC scenario on white noise with a short training run (60 s) and no warm-up
 PAPER = """
 name = "p"

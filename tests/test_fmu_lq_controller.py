@@ -7,12 +7,13 @@ import zipfile
 
 import numpy as np
 import pytest
+from controllers_testlib import Playback
 from fmpy import read_model_description
 from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
 from fmpy.validation import validate_fmu
 
-from fmu import FMUComponent, Master, Port, PythonComponent
+from fmu import FMUComponent, Master
 from fmu.errors import PlantExportError
 from fmu.lq_controller import DESIGN_RESOURCE, export_lq_controller
 from masmpc.predictor import LinearPredictor
@@ -72,27 +73,9 @@ def _python_component():
     return comp
 
 
-class _Player(PythonComponent):
-    """The signals of :func:`_signals` at the master's instants."""
-
-    def __init__(self, table):
-        super().__init__("src", outputs=tuple(Port(n) for n in NAMES))
-        self.table = table
-
-    def initialize(self, t):
-        self._set(0)
-
-    def _set(self, k):
-        for i, n in enumerate(NAMES):
-            self.y[n] = float(self.table[min(k, len(self.table) - 1), i])
-
-    def do_step(self, t, h):
-        self._set(int(round((t + h) / H)))
-
-
 def _master_commands(fmu_path):
     m = Master(step=H)
-    m.add(_Player(_signals(N_STEPS)))
+    m.add(Playback("src", NAMES, _signals(N_STEPS), dt=H))
     m.add(_python_component())
     m.add(FMUComponent("fmu", fmu_path))
     for n in NAMES:

@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 import pytest
-from scenario_testlib import C_NOMINAL
+from scenario_testlib import C_NOMINAL, GUARDED
 
 from fmu import Master, Port, PythonComponent
 from scenarios import ScenarioError
@@ -13,25 +13,9 @@ from scenarios.controllers.damping import GroundhookDamping, Sensors
 from scenarios.faults import FAULT_KINDS, SensorGuard, parse_faults
 from scenarios.scenario import parse
 
-BASE = """
-name = "f"
-[load]
-kind = "along_wind"
-mean_speed = 12.0
-[simulation]
-duration = 12.0
-warmup = 2.0
-[sensors]
-noise_std = 1e-4
-[[controllers]]
-kind = "passive"
-[[controllers]]
-kind = "groundhook"
-"""
-
 
 def _with(faults: str) -> str:
-    return BASE + faults
+    return GUARDED + faults
 
 
 # ------------------------------------------------------------------------------------------ the table
@@ -68,7 +52,7 @@ def test_one_fault_per_signal_and_the_array_shape():
     with pytest.raises(ScenarioError, match=r"faults: expected an array of tables \[\[faults\]\]"):
         parse_faults({"kind": "dead"})
     with pytest.raises(ScenarioError, match=r"sensors.flat_seconds: expected a finite number > 0 s"):
-        parse(BASE.replace("noise_std = 1e-4", "noise_std = 1e-4\nflat_seconds = 0.0"))
+        parse(GUARDED.replace("noise_std = 1e-4", "noise_std = 1e-4\nflat_seconds = 0.0"))
 
 
 # ------------------------------------------------------------------------------------------ the sensors
@@ -170,8 +154,8 @@ def test_spare_weights_keep_the_cost_or_refuse():
 ])
 def test_bad_spares(spare, match):
     with pytest.raises(ScenarioError, match=match):
-        parse(BASE + f'[[controllers]]\nkind = "lq"\n[training]\nspare = {spare}\n')
-    assert parse(BASE + '[training]\nspare = ["x_tmd"]\n').training.spare == ("x_tmd",)
+        parse(GUARDED + f'[[controllers]]\nkind = "lq"\n[training]\nspare = {spare}\n')
+    assert parse(GUARDED + '[training]\nspare = ["x_tmd"]\n').training.spare == ("x_tmd",)
 
 
 def test_a_predictor_controller_goes_on_with_its_spare_design():

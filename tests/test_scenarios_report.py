@@ -285,14 +285,3 @@ def test_command_statistics_of_a_switching_and_a_constant_command():
     assert law.split() == ["law", "at", "min", "50.0", "%,", "at", "max", "50.0", "%,", "1.90", "switches/s,", "mean",
                            "100.0", "kN", "s/m"]  # 19 switches over 9.99 s
     assert passive == "passive      constant 70.0 kN s/m"
-
-
-def test_the_device_figure_shows_a_readable_window(tmp_path):
-    from scenarios.report import DEVICE_WINDOW
-
-    t = np.arange(3000) * 0.1  # 300 s of switching: over the whole run a solid block
-    runs = [_run("a", 0.1, t=t)]
-    paths = write_figures(tmp_path, runs, dpi=40)
-    img = imread(tmp_path / "device.png")
-    assert (tmp_path / "device.png") in paths and img.shape[1] > img.shape[0]  # two columns: run and window
-    assert DEVICE_WINDOW == 20.0

@@ -129,7 +129,7 @@ class DampingController(PythonComponent):
     @property
     def faults(self) -> list[tuple[float, str, str, str]]:
         """The last run's detections ``(t, signal, what, action)`` (empty without a guard)."""
-        return list(self._faults) if self._guard is not None else []
+        return list(self._faults)
 
     @property
     def t_on(self) -> float:

@@ -11,12 +11,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from controllers_testlib import Playback
 from fmpy import read_model_description
 from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
 from fmpy.validation import validate_fmu
 
-from fmu import Master, Port, PythonComponent, read_ssp
+from fmu import Master, read_ssp
 from fmu.ssp import SSD_NS
 from scenarios.cli import main
 from scenarios.controller_export import run_designs
@@ -81,17 +82,8 @@ def _python_commands(design, signals):
     """The lq component of ``design`` (the Python one the run ran) on ``signals`` (n, ny) at every master step."""
     comp = design.component("py")
 
-    class Player(PythonComponent):
-        def initialize(self, t):
-            self.do_step(t - DT, DT)
-
-        def do_step(self, t, h):
-            k = min(int(round((t + h) / DT)), len(signals) - 1)
-            for i, s in enumerate(design.sensors):
-                self.y[s] = float(signals[k, i])
-
     m = Master(step=DT, scheme="jacobi")
-    m.add(Player("src", outputs=tuple(Port(s) for s in design.sensors)))
+    m.add(Playback("src", design.sensors, signals, dt=DT))
     m.add(comp)
     for s in design.sensors:
         m.connect(f"src.{s}", f"py.{s}")

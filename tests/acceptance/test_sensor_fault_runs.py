@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from scenario_testlib import C_NOMINAL
+from scenario_testlib import C_NOMINAL, GUARDED
 
 from scenarios.faults import parse_faults
 from scenarios.run import run_scenario
@@ -66,21 +66,6 @@ def test_the_fault_is_detected_within_5_s_and_handled(fault_run):
 
 # --------------------------------------------------------------------------- groundhook on a small along-wind run
 # the guard in a controller that has no spare: a dead roof velocity and a NaN, 5 s into 12 s (flat_seconds 1 s)
-SMALL = """
-name = "f"
-[load]
-kind = "along_wind"
-mean_speed = 12.0
-[simulation]
-duration = 12.0
-warmup = 2.0
-[sensors]
-noise_std = 1e-4
-[[controllers]]
-kind = "passive"
-[[controllers]]
-kind = "groundhook"
-"""
 
 
 @pytest.fixture(scope="module")
@@ -88,9 +73,9 @@ def fault_runs(tmp_path_factory):
     cache = tmp_path_factory.mktemp("fmus")
     out = {}
     for kind in ("dead", "nan"):
-        sc = parse(SMALL + f'[[faults]]\nkind = "{kind}"\nsignal = "v_76"\nstart = 5.0\n')
+        sc = parse(GUARDED + f'[[faults]]\nkind = "{kind}"\nsignal = "v_76"\nstart = 5.0\n')
         out[kind] = run_scenario(sc, None, write=False, fmu_cache=cache)
-    out["none"] = run_scenario(parse(SMALL), None, write=False, fmu_cache=cache)
+    out["none"] = run_scenario(parse(GUARDED), None, write=False, fmu_cache=cache)
     return out
 
 
