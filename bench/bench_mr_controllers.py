@@ -46,14 +46,18 @@ def main():
     ap.add_argument("--draws", type=int, default=10)
     ap.add_argument("--skip", type=int, default=160, help="draws of the bench stream to skip")
     ap.add_argument("--scenario", default=str(DEFAULT))
+    ap.add_argument("--commissioning", type=float, default=0.0,
+                    help="s of commissioning at the damping bounds before the training (0: none)")
     a = ap.parse_args()
     base = load_scenario(a.scenario)
     keep = [k for k in base.controllers if k.label in ("passive", "clipped_lqg", "passive_off", "passive_on")]
     kinds = (*keep, CONTROLLER_KINDS["lq"](label="lq"))
-    training = TrainingSpec(source="service", duration=3600.0, dither=0.3, probe_hold=0.5)
+    training = TrainingSpec(source="service", duration=3600.0, dither=0.3, probe_hold=0.5,
+                            commissioning=a.commissioning)
     labels = [k.label for k in kinds if k.label != "passive"]
     ratios: dict[str, list[float]] = {lab: [] for lab in labels}
-    print(f"== {base.name} with lq (an hour of service, dither 0.3): draws {a.skip}..{a.skip + a.draws - 1}")
+    what = f", {a.commissioning:g} s of commissioning" if a.commissioning else ""
+    print(f"== {base.name} with lq (an hour of service, dither 0.3{what}): draws {a.skip}..{a.skip + a.draws - 1}")
     with tempfile.TemporaryDirectory() as cache:
         for i, seed in enumerate(draw_seeds(a.draws, skip=a.skip)):
             sc = base.replace(seed=seed, controllers=kinds, training=training,

@@ -33,10 +33,12 @@ class RunSeeds:
 
     Attributes
     ----------
-    load, training_load, probe, sensors, identify, controllers : numpy.random.SeedSequence
+    load, training_load, probe, sensors, identify, controllers, commissioning : numpy.random.SeedSequence
         The evaluated runs' load, the training run's load, its damping probe, the sensor noise (restarted
         for every run: all controllers see the same sensor noise draws), the identification (spawned into
-        the SDE's and the predictor's) and the controllers (spawned one per controller).
+        the SDE's and the predictor's), the controllers (spawned one per controller) and the commissioning run
+        (:mod:`scenarios.commissioning`: spawned into its load and its probe). The seventh child leaves the first
+        six as they were.
     """
 
     load: np.random.SeedSequence
@@ -45,12 +47,13 @@ class RunSeeds:
     sensors: np.random.SeedSequence
     identify: np.random.SeedSequence
     controllers: np.random.SeedSequence
+    commissioning: np.random.SeedSequence
 
 
 def run_seeds(seed: int) -> RunSeeds:
     """The :class:`RunSeeds` of the scenario seed ``seed`` (fresh sequences: spawning from them is
     reproducible call after call)."""
-    return RunSeeds(*np.random.SeedSequence(seed).spawn(6))
+    return RunSeeds(*np.random.SeedSequence(seed).spawn(7))
 
 
 class LoadPlayback(PythonComponent):

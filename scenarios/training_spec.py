@@ -51,6 +51,11 @@ class TrainingSpec:
         Quality gate: the deployed controller must be predicted to beat the passive TMD by at least this
         fraction on average over the cross-fitted half-models of the training record; else the passive TMD is deployed
         and the fallback is reported.
+    commissioning : float
+        ``lq`` / ``smpc`` through a device that does not apply the damping commanded (``[damper] kind = "mr"``): a
+        commissioning run of this many seconds at the damping bounds before the training, whose realised range
+        replaces the TMD's bounds for the dither, the designs, their gate and their command
+        (:mod:`scenarios.commissioning`); 0: none (the TMD's bounds).
     spare : tuple of str
         ``lq``: sensor signals (e.g. ``x_76``) the predictor is also identified and gated without, from the same
         record (its statistics hold every subset's): when that sensor fails in service
@@ -75,6 +80,8 @@ class TrainingSpec:
     max_order: int = spec_key(30, minimum=1, doc="lq / smpc: largest predictor order")
     validation: float = spec_key(0.25, positive=True, doc="fraction of the record held out, below 0.9")
     gate: float = spec_key(0.01, minimum=0.0, doc="predicted improvement over the passive TMD required")
+    commissioning: float = spec_key(0.0, unit="s", minimum=0.0, doc="lq / smpc through an MR damper: a run at the "
+                                    "damping bounds measuring the range the device realises (0: none)")
     spare: tuple[str, ...] = spec_key((), doc="lq: signals the predictor is also identified and gated without (the "
                                               "design on the remaining sensors when that one fails)")
 

@@ -22,6 +22,7 @@ import numpy as np
 from masmpc import IdentifiedSDE
 
 from . import components, recording
+from .commissioning import DampingBounds, commission
 from .controllers import RandomDampingProbe
 from .model_needs import MODEL_NAMES, LoadSample
 from .predictor_identification import predictor_model
@@ -100,9 +101,13 @@ def train_models(loaded: Loaded, *, log: Callable[[str], None] = lambda _msg: No
     if not needs:
         return Trained(loaded=loaded)
     tr, seeds, plant = sc.training, run_seeds(sc.seed), b.plant
+    bounds = DampingBounds(c_nominal=float(plant.c_nominal), c_min=float(plant.c_min), c_max=float(plant.c_max))
+    if PredictorModel in needs and tr.commissioning > 0 and sc.damper.measured_force is not None:
+        bounds = commission(sc, a, fmus, load_kind=training_load_kind(sc), seconds=tr.commissioning,
+                            seed=seeds.commissioning, log=log)
     load = draw_load(sc, b, a.warmup + tr.duration, seeds.training_load, kind=training_load_kind(sc))
     m = scenario_master(sc, fmus["tmd"], load)
-    lo, hi = training_levels(tr, plant)
+    lo, hi = training_levels(tr, bounds)
     probe = RandomDampingProbe("probe", c_min=lo, c_max=hi, hold=tr.probe_hold, seed=np.random.default_rng(seeds.probe))
     probe.switch_on(a.warmup, plant.c_nominal)
     m.add(probe)
@@ -137,8 +142,8 @@ def train_models(loaded: Loaded, *, log: Callable[[str], None] = lambda _msg: No
                                                        rng=np.random.default_rng(id_seeds[0]), log=log)
     if recorder is not None:
         record, names = recorder.record(), sc.sensor_names
-        args = dict(spec=tr, orders=candidate_orders(tr), c_nominal=plant.c_nominal, c_min=plant.c_min,
-                    c_max=plant.c_max, sensors=names, log=log, weights=sc.signal_weights)
+        args = dict(spec=tr, orders=candidate_orders(tr), c_nominal=plant.c_nominal, c_min=bounds.c_min,
+                    c_max=bounds.c_max, sensors=names, log=log, weights=sc.signal_weights)
         pm = predictor_model(record, **args)
         spares = {s: predictor_model(record, outputs=[i for i, n in enumerate(names) if n != s], **args)
                   for s in tr.spare}  # the same record's statistics: no second pass over the data

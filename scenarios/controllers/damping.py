@@ -276,11 +276,15 @@ class RandomDampingProbe(DampingController):
         Holding time of a level, s (> 0).
     seed : int or numpy.random.Generator, optional
         The levels are drawn from it; a run restarts the sequence from the seed when given as an int.
+    bounds_only : bool
+        Each level is ``c_min`` or ``c_max`` with probability 1/2 instead (a commissioning run of a device's
+        bounds, :mod:`scenarios.commissioning`).
     """
 
     def __init__(self, name: str, *, c_min: float, c_max: float, hold: float, seed=None,
-                 step: float | None = None):
+                 step: float | None = None, bounds_only: bool = False):
         self.c_min, self.c_max = _damping_range(c_min, c_max)
+        self.bounds_only = bool(bounds_only)
         self.hold = _finite(hold, "hold")
         if self.hold <= 0:
             raise ScenarioError(f"hold: expected a holding time > 0 s, got {hold!r}")
@@ -295,7 +299,10 @@ class RandomDampingProbe(DampingController):
     def command(self, t):
         k = int(math.floor((t - self._t0) / self.hold + 1e-9))
         while len(self._levels) <= k:
-            self._levels.append(float(self._gen.uniform(self.c_min, self.c_max)))
+            if self.bounds_only:
+                self._levels.append(self.c_max if self._gen.random() < 0.5 else self.c_min)
+            else:
+                self._levels.append(float(self._gen.uniform(self.c_min, self.c_max)))
         return self._levels[k]
 
 

@@ -245,7 +245,7 @@ class LQ(ControllerKind):
             return _fallback(ctx, decision.reason)
         K = np.asarray(self.design(model, decision.rho, order=decision.order).K)[0]
         comp = PredictorDamping("ctrl", model.predictor_of(decision.order), clipped_law(K, model.sv_weights, p.c_nominal),
-                                sensors=ctx.sensors, c_nominal=p.c_nominal, c_min=p.c_min, c_max=p.c_max,
+                                sensors=ctx.sensors, c_nominal=p.c_nominal, c_min=model.c_min, c_max=model.c_max,
                                 sv_weights=model.sv_weights, force=ctx.measured_force is not None)
         comp.gain = K  # the law is K, w and the clip: exportable as an FMU (scenarios.controller_export)
         info = {"rho": decision.rho, "gate": decision.reason, "order": decision.order}
@@ -401,7 +401,7 @@ class PredictorSMPCKind(ControllerKind):
             return p.c_nominal + float(np.asarray(out.v).ravel()[0])
 
         comp = PredictorDamping("ctrl", model.predictor, law, sensors=ctx.sensors, c_nominal=p.c_nominal,
-                                c_min=p.c_min, c_max=p.c_max, sv_weights=model.sv_weights,
+                                c_min=model.c_min, c_max=model.c_max, sv_weights=model.sv_weights,
                                 force=ctx.measured_force is not None)
         comp.steps = steps
         return Built(comp, tuple(ctx.sensors), info={"order": model.predictor.order, "gate": f"{model.reason}; {why}"},

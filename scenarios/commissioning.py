@@ -1,0 +1,117 @@
+"""The commissioning run of a semi-active device: the damping range it realises, measured before the training.
+
+An ideal dashpot applies any damping inside the TMD's ``[c_min, c_max]``. A device that does not apply the
+damping commanded (an MR damper behind the clipped-optimal law, :class:`scenarios.damper.MRDamperKind`) realises
+a narrower range, and which range depends on the closed loop's switching as much as on the device: on bench
+draw 165 an ``lq`` design commanding ``c = 0`` and ``c = 3 c_nominal`` got 0.36 and 1.44 ``c_nominal``, where the
+damper's steady harmonic loops give 0.42 and 1.72 (``docs/decisions.md``). The identified controllers predict
+through the range they are given (their gate clips to it), so it must be the realised one.
+
+:func:`commission` measures it as a commissioning engineer would: after the warm-up, ``training.commissioning``
+seconds of random holds (``training.probe_hold``) at the two bounds through the device, on a load draw of its
+own (the training's wind); the realised range is the equivalent damping ``sum(F sv) / sum(sv^2)`` (N s/m) of
+the device's measured force ``F`` over the steps commanded at each bound. It then replaces the TMD's bounds
+for the training's dither, the identified designs, their gate and their command (:class:`DampingBounds`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import components
+from .controllers import RandomDampingProbe
+from .errors import ScenarioError
+from .run_master import draw_load, scenario_master
+
+__all__ = ["DampingBounds", "commission"]
+
+
+@dataclass(frozen=True)
+class DampingBounds:
+    """The damping the identified controllers work with, N s/m.
+
+    Attributes
+    ----------
+    c_nominal : float
+        The tuned damping (the passive TMD's).
+    c_min, c_max : float
+        The range: the TMD's bounds, or the device's realised range (:func:`commission`).
+    measured : bool
+        Whether the range was measured by a commissioning run.
+    """
+
+    c_nominal: float
+    c_min: float
+    c_max: float
+    measured: bool = False
+
+
+def commission(sc, assembly, fmus, *, load_kind, seconds: float, seed: np.random.SeedSequence,
+               log: Callable[[str], None] = lambda _msg: None) -> DampingBounds:
+    """The device's realised damping range, from a commissioning run at its bounds (module docstring).
+
+    Parameters
+    ----------
+    sc : scenarios.Scenario
+    assembly : scenarios.assembly.Assembly
+        The run's building, warm-up and plant.
+    fmus : dict
+        The plant (and device) FMUs.
+    load_kind : scenarios.loads.LoadKind
+        The commissioning run's load kind (the training's).
+    seconds : float
+        Length of the commissioning after the warm-up, s.
+    seed : numpy.random.SeedSequence
+        Spawned into the run's load draw and its probe.
+    log : callable, optional
+
+    Returns
+    -------
+    DampingBounds
+        ``measured`` True, ``c_min < c_max`` inside the TMD's bounds.
+
+    Raises
+    ------
+    ScenarioError
+        The device has no measured force, or the run did not command both bounds while the stroke moved.
+    """
+    b, plant = assembly.building, assembly.building.plant
+    force = sc.damper.measured_force
+    if force is None:
+        raise ScenarioError(f"training.commissioning: the damper kind {sc.damper.name!r} has no measured force to "
+                            f"commission (it applies the damping commanded)")
+    load_seed, probe_seed = seed.spawn(2)
+    load = draw_load(sc, b, assembly.warmup + seconds, load_seed, kind=load_kind)
+    m = scenario_master(sc, fmus["tmd"], load)
+    lo, hi = float(plant.c_min), float(plant.c_max)
+    probe = RandomDampingProbe("probe", c_min=lo, c_max=hi, hold=sc.training.probe_hold,
+                               seed=np.random.default_rng(probe_seed), bounds_only=True)
+    probe.switch_on(assembly.warmup, plant.c_nominal)
+    m.add(probe)
+    sc.damper.connect(m, "probe", fmus, b)
+    quiet = {"record_outputs": False} if isinstance(m, components.ScenarioMaster) else {}
+    rec = m.run(stop_time=assembly.warmup + seconds, record=["probe.c_cmd", force, "plant.stroke_velocity"],
+                every=sc.dt, **quiet)
+    k0 = assembly.k0
+    c = np.asarray(rec["probe.c_cmd"])[k0:].reshape(-1)
+    F = np.asarray(rec[force])[k0:].reshape(-1)
+    sv = np.asarray(rec["plant.stroke_velocity"])[k0:].reshape(-1)
+    realised = []
+    for level in (lo, hi):
+        at = c == level
+        ss = float(sv[at] @ sv[at])
+        if not at.any() or not ss > 0.0:
+            raise ScenarioError(f"training.commissioning: {seconds:g} s did not command the damping bound "
+                                f"{level:g} N s/m while the stroke moved; expected a longer commissioning")
+        realised.append(float(F[at] @ sv[at]) / ss)
+    c_lo, c_hi = max(lo, min(realised)), min(hi, max(realised))
+    if not c_lo < c_hi:
+        raise ScenarioError(f"training.commissioning: the device realised the same damping {c_lo:g} N s/m at both "
+                            f"bounds; it cannot be controlled")
+    log(f"  commissioning: {seconds:g} s of random holds at the damping bounds: the device realised "
+        f"[{c_lo / 1e3:.1f}, {c_hi / 1e3:.1f}] kN s/m ({c_lo / plant.c_nominal:.2f}, {c_hi / plant.c_nominal:.2f} x "
+        f"tuned) for the commanded [{lo / 1e3:.1f}, {hi / 1e3:.1f}]: the identified controllers' range")
+    return DampingBounds(c_nominal=float(plant.c_nominal), c_min=c_lo, c_max=c_hi, measured=True)
