@@ -1,13 +1,14 @@
 """The model-agnostic ``lq`` through the MR damper against the MR damper's references, on paired draws.
 
-Run ``python bench/bench_mr_controllers.py [--draws N] [--skip K] [--scenario PATH]`` (defaults: 10 draws after
-skipping 160 of the bench stream; ``docs/benchmark76-mr.toml`` with an hour of service training and an ``lq``
-row). Single-threaded BLAS.
+Run ``python bench/bench_mr_controllers.py [--draws N] [--skip K] [--scenario PATH] [--commissioning S]``
+(defaults: 10 draws after skipping 160 of the bench stream, the draws the commissioning was tuned on; ``--skip 175``
+gives the validation's; ``docs/benchmark76-mr.toml`` with an hour of service training, 120 s of commissioning at
+the damping bounds and an ``lq`` row). Single-threaded BLAS.
 
 Every draw runs, through :func:`scenarios.run_scenario` (plant FMU + MR damper FMU + master), the tuned law
 (``passive``: the tuned damping through the clipped-optimal law), passive-off (0 V), passive-on (full voltage),
-the full-knowledge ``clipped_lqg`` and ``lq`` (its known input the damper's measured force: ``[damper]
-identified = true``). Printed: per draw
+the full-knowledge ``clipped_lqg`` and ``lq`` (its known input the damper's measured force, ``[damper]
+identified = true``, in the range the commissioning measured). Printed: per draw
 the RMS roof displacement (``x_76``) of each over the tuned law's on the same draw, then the paired means with
 their 95 % t-intervals and the draws on which ``lq`` is worse than the tuned law.
 
@@ -46,8 +47,8 @@ def main():
     ap.add_argument("--draws", type=int, default=10)
     ap.add_argument("--skip", type=int, default=160, help="draws of the bench stream to skip")
     ap.add_argument("--scenario", default=str(DEFAULT))
-    ap.add_argument("--commissioning", type=float, default=0.0,
-                    help="s of commissioning at the damping bounds before the training (0: none)")
+    ap.add_argument("--commissioning", type=float, default=120.0,
+                    help="s of commissioning at the damping bounds before the training")
     a = ap.parse_args()
     base = load_scenario(a.scenario)
     keep = [k for k in base.controllers if k.label in ("passive", "clipped_lqg", "passive_off", "passive_on")]

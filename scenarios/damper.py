@@ -39,8 +39,11 @@ The MR damper in a run (docs/mr_damper.md, "Scenario wiring")
 * with ``identified = true``, ``lq`` and ``smpc`` identify their predictor with the device's measured force as the
   known input (a load cell, :attr:`DamperKind.measured_force`): the departure ``-(F - c_nominal sv)`` from the
   tuned dashpot over each sample interval, in the training record and in the controller's own past inputs; their
-  command goes through the clipped-optimal law. Off by default: their gate predicts through an ideal damper, and
-  ``lq`` lost to the tuned law on several bench draws (``docs/decisions.md``). ``paper_smpc`` and ``adaptive_lq``
+  command goes through the clipped-optimal law. They also need ``training.commissioning > 0``: a commissioning run
+  at the damping bounds measures the range the device realises behind the law (:mod:`scenarios.commissioning`), and
+  their training's dither, designs, gate and command work in that range. Without it their gate predicted through
+  the ideal damper's range and ``lq`` lost to the tuned law on 3 of 10 bench draws (``docs/decisions.md``).
+  ``paper_smpc`` and ``adaptive_lq``
   are refused (their models take the ideal damper's force departure ``-(c - c_nominal) sv``, which the MR device
   does not apply); [[connections]] into ``plant.c_cmd`` or ``plant.f_a`` are refused (the device owns those inputs).
 
@@ -201,9 +204,8 @@ class MRDamperKind(DamperKind):
         Internal RK4 step of the FMU, s (None: the default of the module docstring).
     identified : bool
         Let ``lq`` and ``smpc`` run through the device, their predictor identified with its measured force as the
-        known input. Off by default: their gate predicts through an ideal damper and cannot see what the on-off
-        law loses, and on 10 bench draws ``lq`` was worse than the tuned damping through the law on several
-        (``docs/decisions.md``).
+        known input, in the range a commissioning run measures (``training.commissioning``, required with them).
+        Off by default: an opt-in to the model-agnostic controllers on a device they did not design.
     """
 
     design_stroke: float = key(0.5, unit="m", positive=True, doc="the TMD's design stroke amplitude")
@@ -213,7 +215,7 @@ class MRDamperKind(DamperKind):
                                                     doc="values replacing the published set's (SI)")
     v_max: float | None = key(None, unit="V", positive=True, doc="full voltage of the law (default u_max)")
     step: float | None = key(None, unit="s", positive=True, doc="the FMU's RK4 step, a divisor of simulation.dt")
-    identified: bool = key(False, doc="allow lq and smpc on the device's measured force (not gated through it)")
+    identified: bool = key(False, doc="allow lq and smpc on the device's measured force (with training.commissioning)")
 
     name: ClassVar[str] = "mr"
     summary: ClassVar[str] = ("MR damper (Spencer et al. 1997 Bouc-Wen) as its own FMU, damping commands mapped to "
@@ -278,10 +280,16 @@ class MRDamperKind(DamperKind):
                                     f"(use passive, groundhook, clipped_lqg, mr_voltage or fmu), got {c.kind!r}"
                                     f"{_where(path)}")
             if not self.identified:
-                raise ScenarioError(f"controllers[{i}].kind: {c.kind!r} through the MR damper is not gated through the "
-                                    f"device (its gate predicts an ideal damper; measured worse than the tuned law on "
-                                    f"several draws): set damper.identified = true to run it anyway, or use passive, "
-                                    f"groundhook, clipped_lqg, mr_voltage or fmu; got {c.kind!r}{_where(path)}")
+                raise ScenarioError(f"controllers[{i}].kind: {c.kind!r} through the MR damper needs damper.identified "
+                                    f"= true (its predictor on the damper's measured force) and training.commissioning "
+                                    f"> 0 (the range the damper realises, which its gate predicts through), or use "
+                                    f"passive, groundhook, clipped_lqg, mr_voltage or fmu; got {c.kind!r}{_where(path)}")
+            if not sc.training.commissioning > 0:
+                raise ScenarioError(f"training.commissioning: {c.kind!r} through the MR damper designs and gates on the "
+                                    f"damping range the damper realises, measured by a commissioning run at the bounds: "
+                                    f"expected a duration > 0 s (e.g. 120), got {sc.training.commissioning!r} (without "
+                                    f"it the gate predicts an ideal damper's range and lost to the tuned law on 3 of 10 "
+                                    f"bench draws){_where(path)}")
         for spec in sc.components:
             if spec.name in ("mr", "law"):
                 raise ScenarioError(f"{spec.key}.name: with [damper] kind = 'mr' the runs have the components 'mr' "

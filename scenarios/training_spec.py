@@ -116,6 +116,10 @@ def check_training_load(sc) -> None:
                                 f"{list(sc.training.spare)!r}")
     if len(set(sc.training.spare)) != len(sc.training.spare):
         raise ScenarioError(f"training.spare: expected distinct signals, got {list(sc.training.spare)!r}")
+    if sc.training.commissioning > 0 and sc.damper.measured_force is None:
+        raise ScenarioError(f"training.commissioning: measures the range a device with a load cell realises "
+                            f"([damper] kind = 'mr'); the damper kind {sc.damper.name!r} applies the damping commanded: "
+                            f"expected 0, got {sc.training.commissioning!r}")
     if sc.training.mean_speed is not None and with_mean_speed(sc.load, 10.0) is None:
         raise ScenarioError(f"training.mean_speed: expected a wind load with a mean speed, got load kind "
                             f"{sc.load.name!r}")

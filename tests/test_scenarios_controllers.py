@@ -40,6 +40,17 @@ def test_random_probe_holds_levels_within_bounds_and_repeats_under_a_seed():
     assert not np.array_equal(c, run(4))
 
 
+def test_a_bounds_only_probe_holds_one_of_the_two_bounds():
+    m = Master(step=H)
+    m.add(RandomDampingProbe("probe", c_min=2e4, c_max=8e4, hold=0.5, seed=3, bounds_only=True))
+    c = m.run(stop_time=20.0, record=["probe.c_cmd"], every=H)["probe.c_cmd"]
+    assert set(np.unique(c)) == {2e4, 8e4}
+    blocks = c[:2000].reshape(40, 50)  # 0.5 s holds at 0.01 s
+    assert np.all(blocks == blocks[:, :1])
+    # a fair coin per hold: 40 holds give 20 +- 3.2 at each bound; 8..32 is +-3.8 sigma
+    assert 8 <= int(np.sum(blocks[:, 0] == 8e4)) <= 32
+
+
 def test_sensors_delay_and_noise(rng):
     n = 3000
     x = rng.normal(size=(n + 1, 2))

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 from tower20_scenario import CONTROLLERS, DAMPER, MR_TOWER, parse_tower
 
@@ -75,11 +76,21 @@ def test_controllers_and_connections_the_mr_damper_does_not_support_are_refused(
                                             r"not supported with \[damper\] kind = 'mr' \(use passive.*got 'paper_smpc'.*" + _FILE):
         parse_tower(MR_TOWER + DAMPER + '[[controllers]]\nkind = "passive"\n[[controllers]]\nkind = "paper_smpc"\n')
     lq = '[[controllers]]\nkind = "passive"\n[[controllers]]\nkind = "lq"\n'
-    with pytest.raises(ScenarioError, match=r"controllers\[1\].kind: 'lq' through the MR damper is not gated through the "
-                                            r"device .* set damper.identified = true to run it anyway"):
+    with pytest.raises(ScenarioError, match=r"controllers\[1\].kind: 'lq' through the MR damper needs damper.identified "
+                                            r"= true .* and training.commissioning > 0"):
         parse_tower(MR_TOWER + DAMPER + lq)
     long = MR_TOWER.replace("[training]\nduration = 60.0\n", "[training]\nduration = 600.0\n")  # lq's orders need it
-    assert parse_tower(long + DAMPER + "identified = true\n" + lq).damper.identified
+    with pytest.raises(ScenarioError, match=r"training.commissioning: 'lq' through the MR damper designs and gates on the "
+                                            r"damping range the damper realises.* expected a duration > 0 s \(e.g. 120\), "
+                                            r"got 0.0"):
+        parse_tower(long + DAMPER + "identified = true\n" + lq)
+    commissioned = long.replace("duration = 600.0\n", "duration = 600.0\ncommissioning = 60.0\n")
+    assert parse_tower(commissioned + DAMPER + "identified = true\n" + lq).training.commissioning == 60.0
+    # the ideal dashpot applies the damping commanded: nothing to commission
+    with pytest.raises(ScenarioError, match=r"training.commissioning: measures the range a device with a load cell "
+                                            r"realises .* the damper kind 'ideal' applies the damping commanded: expected "
+                                            r"0, got 60.0"):
+        parse_tower(commissioned + lq)
     with pytest.raises(ScenarioError, match=r"controllers\[0\].kind: 'mr_voltage' commands an MR damper's voltage: "
                                             r"expected \[damper\] kind = 'mr', got 'ideal'.*" + _FILE):
         parse_tower(MR_TOWER + '[[controllers]]\nkind = "mr_voltage"\n')
@@ -109,3 +120,57 @@ def test_kinds_listing_names_the_damper_kinds_and_their_keys(capsys):
     assert "damper kinds ([damper] kind = ..., default ideal):" in out
     assert "keys: design_stroke, force_ratio, scaled, parameters, v_max, step, identified" in out
     assert "mr_voltage" in out and "clipped-optimal" in out
+
+
+def test_commissioning_measures_the_range_the_mr_damper_realises_at_its_bounds(tmp_path):
+    # 60 s of random holds at the damping bounds through the MR damper behind the clipped-optimal law: the
+    # equivalent damping realised at each bound, inside the TMD's [0, 3 c_nominal] and narrower than it
+    from scenarios.assembly import assemble
+    from scenarios.commissioning import commission
+    from scenarios.fmu_cache import FMURequest, export_fmus
+    from scenarios.training_stage import training_load_kind
+
+    sc = parse_tower(MR_TOWER + DAMPER + CONTROLLERS)
+    a = assemble(sc)
+    fmus = export_fmus(FMURequest(a, cache=tmp_path / "cache")).fmus
+    lines = []
+    got = commission(sc, a, fmus, load_kind=training_load_kind(sc), seconds=60.0,
+                     seed=np.random.SeedSequence(1), log=lines.append)
+    p = a.building.plant
+    assert got.measured and got.c_nominal == p.c_nominal
+    # measured on this tower: 0.65 and 1.96 x tuned. 0 V still dissipates (the viscous and yield parts), and full
+    # voltage falls short of 3 x tuned (the damper is sized to twice the tuned force at its design stroke)
+    assert p.c_min < got.c_min < p.c_nominal < got.c_max < p.c_max
+    assert "commissioning: 60 s of random holds at the damping bounds: the device realised" in lines[0]
+    # the same seed, the same range; the ideal dashpot has nothing to commission
+    again = commission(sc, a, fmus, load_kind=training_load_kind(sc), seconds=60.0, seed=np.random.SeedSequence(1))
+    assert again == got
+    ideal = parse_tower(MR_TOWER + CONTROLLERS.split("[[controllers]]\nkind = \"mr_voltage\"")[0])
+    with pytest.raises(ScenarioError, match=r"training.commissioning: the damper kind 'ideal' has no measured force"):
+        commission(ideal, a, fmus, load_kind=training_load_kind(ideal), seconds=60.0, seed=np.random.SeedSequence(1))
+
+
+def test_lq_through_the_mr_damper_trains_designs_and_commands_in_the_commissioned_range(tmp_path):
+    from scenarios.assembly import assemble
+    from scenarios.commissioning import commission
+    from scenarios.fmu_cache import FMURequest, export_fmus
+    from scenarios.run_master import run_seeds
+    from scenarios.training_stage import training_load_kind
+
+    training = ('[training]\nduration = 120.0\nsource = "service"\ndither = 0.3\ncommissioning = 60.0\n'
+                'min_order = 2\nmax_order = 4\n')
+    text = MR_TOWER.replace("[training]\nduration = 60.0\n", training) + DAMPER + "identified = true\n" + \
+        '[[controllers]]\nkind = "passive"\n[[controllers]]\nkind = "lq"\n'
+    sc = parse_tower(text)
+    lines = []
+    res = scn.run_scenario(sc, None, write=False, fmu_cache=tmp_path, log=lines.append)
+    pm = res.models["predictor"]
+    # the model's range is the commissioning run's, drawn from the run's own commissioning stream
+    a = assemble(sc)
+    fmus = export_fmus(FMURequest(a, cache=tmp_path)).fmus
+    band = commission(sc, a, fmus, load_kind=training_load_kind(sc), seconds=60.0, seed=run_seeds(sc.seed).commissioning)
+    assert (pm.c_min, pm.c_max) == (band.c_min, band.c_max) != (a.building.plant.c_min, a.building.plant.c_max)
+    assert any("commissioning: 60 s of random holds" in line for line in lines)
+    # the deployed command (a design, or the tuned damping when the gate refuses) stays in that range
+    c = np.asarray(res.runs["lq"].damping)
+    assert np.all((c >= band.c_min) & (c <= band.c_max))
