@@ -171,6 +171,9 @@ def test_lq_through_the_mr_damper_trains_designs_and_commands_in_the_commissione
     band = commission(sc, a, fmus, load_kind=training_load_kind(sc), seconds=60.0, seed=run_seeds(sc.seed).commissioning)
     assert (pm.c_min, pm.c_max) == (band.c_min, band.c_max) != (a.building.plant.c_min, a.building.plant.c_max)
     assert any("commissioning: 60 s of random holds" in line for line in lines)
-    # the deployed command (a design, or the tuned damping when the gate refuses) stays in that range
+    # the deployed command (a design, or the tuned damping when the gate refuses) stays in that range, which a
+    # deployed design's report states
+    if "damping_range" in res.info["lq"]:
+        assert res.info["lq"]["damping_range"] == [band.c_min, band.c_max]
     c = np.asarray(res.runs["lq"].damping)
     assert np.all((c >= band.c_min) & (c <= band.c_max))

@@ -248,7 +248,8 @@ class LQ(ControllerKind):
                                 sensors=ctx.sensors, c_nominal=p.c_nominal, c_min=model.c_min, c_max=model.c_max,
                                 sv_weights=model.sv_weights, force=ctx.measured_force is not None)
         comp.gain = K  # the law is K, w and the clip: exportable as an FMU (scenarios.controller_export)
-        info = {"rho": decision.rho, "gate": decision.reason, "order": decision.order}
+        info = {"rho": decision.rho, "gate": decision.reason, "order": decision.order,
+                "damping_range": [model.c_min, model.c_max]}  # N s/m: the TMD's, or the commissioned device's
         spares = {}
         for signal, sub in model.spares.items():  # the designs on the remaining sensors (training.spare)
             spares[signal] = self._spare(comp, signal, sub, ctx)
@@ -404,5 +405,6 @@ class PredictorSMPCKind(ControllerKind):
                                 c_min=model.c_min, c_max=model.c_max, sv_weights=model.sv_weights,
                                 force=ctx.measured_force is not None)
         comp.steps = steps
-        return Built(comp, tuple(ctx.sensors), info={"order": model.predictor.order, "gate": f"{model.reason}; {why}"},
+        return Built(comp, tuple(ctx.sensors), info={"order": model.predictor.order, "gate": f"{model.reason}; {why}",
+                                                     "damping_range": [model.c_min, model.c_max]},
                      connections=_force_connection(ctx))
