@@ -10,8 +10,11 @@ through the range they are given (their gate clips to it), so it must be the rea
 :func:`commission` measures it as a commissioning engineer would: after the warm-up, ``training.commissioning``
 seconds of random holds (``training.probe_hold``) at the two bounds through the device, on a load draw of its
 own (the training's wind); the realised range is the equivalent damping ``sum(F sv) / sum(sv^2)`` (N s/m) of
-the device's measured force ``F`` over the steps commanded at each bound. It then replaces the TMD's bounds
-for the training's dither, the identified designs, their gate and their command (:class:`DampingBounds`).
+the device's measured force ``F`` (its load cell) and the stroke velocity ``sv`` over the steps commanded at
+each bound. The stroke velocity is the plant's, as the commissioning's own instrumentation gives it, not the
+scenario's sensors' reading: a reading's white noise would only add its variance to the mean of ``sv^2``, below
+1e-4 of it for the shipped sensors (3.5 mm/s per step against an RMS stroke velocity of about 0.5 m/s). The range then replaces the TMD's bounds for the training's dither, the
+identified designs, their gate and their command (:class:`DampingBounds`).
 """
 
 from __future__ import annotations
