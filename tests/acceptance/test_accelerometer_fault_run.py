@@ -16,7 +16,7 @@ def _rms(a):
 
 def test_a_dead_floor_75_accelerometer_leaves_lq_on_floor_50s(fmu_cache):
     # bench_faults.py --scenario benchmark76-accelerometers --signal a_75 --spare a_75 (bench draws 170-174): the rest
-    # of the run 0.827 +- 0.094 of passive, worst 0.929 (passive after the detection instead: worst 1.044); the
+    # of the run 0.806 +- 0.074 of passive, worst 0.880 (passive after the detection instead: worst 1.044); the
     # must-hold is 1.02 (at most 2 % worse than passive), here on one more draw
     base = load("benchmark76-accelerometers")
     kinds = tuple(k for k in base.controllers if k.label in ("passive", "lq"))

@@ -10,9 +10,10 @@ from scenarios import load
 from scenarios.run import run_scenario
 
 SEEDS = (21, 22)
-# bench_sensors.py, draws 150-159: lq over passive 0.842 +- 0.035 (roof; standard deviation 0.049 over the draws),
-# worst 0.917; 0.848 +- 0.038 on floor 75's acceleration, worst 0.932. Each draw below 1 is the must-hold; the mean
-# of two draws has a standard deviation of 0.035, so 0.95 is the bench mean plus 3.1 of them.
+# bench_sensors.py, fresh draws 185-194 (the shipped dither 0.6): lq over passive 0.832 +- 0.036 (roof; standard
+# deviation 0.050 over the draws), worst 0.907; 0.834 +- 0.035 on floor 75's acceleration, worst 0.913. Each draw
+# below 1 is the must-hold; the mean of two draws has a standard deviation of 0.036, so 0.95 is the bench mean plus
+# 3.3 of them.
 EACH, MEAN = 1.0, 0.95
 
 
@@ -43,7 +44,7 @@ def test_lq_on_the_accelerometers_beats_the_passive_tmd(runs):
 def test_the_reference_filters_the_same_readings_and_beats_passive(runs):
     for res in runs:
         p, r = res.responses["passive"], res.responses["clipped_lqg"]
-        # bench draws 150-159: 0.808 +- 0.049, worst 0.906; the reference's claim here is that it runs on these
+        # bench draws 185-194: 0.805 +- 0.046, worst 0.893; the reference's claim here is that it runs on these
         # readings (accelerations with their feedthrough) and still controls
         assert _rms(r.displacement[:, 75]) / _rms(p.displacement[:, 75]) < EACH
 
