@@ -199,3 +199,35 @@ def test_the_filter_with_feedthrough_tracks_the_stroke_velocity_and_without_it_d
         assert rms > 0.1, (seed, rms)  # the TMD moves (a stroke velocity of 0.29-0.58 m/s RMS measured)
         assert err < 5e-3, (seed, err)
         assert err0 > 3e-2 and err0 > 10 * err, (seed, err, err0)
+
+
+def test_the_steady_state_filter_is_filterpys_kalman_filter_run_to_convergence(accel):
+    # filterpy's KalmanFilter (the field's reference implementation of the recursions) on the design's discrete
+    # model: F = Phi, B = g0, Q = Qd, H = C, R = R. Its covariance recursion does not depend on the data, so
+    # run to convergence its prior covariance and gain are the design's DARE solution P and gain L.
+    from filterpy.kalman import KalmanFilter
+
+    d = accel
+    n, m = d.Phi.shape[0], d.C.shape[0]
+    kf = KalmanFilter(dim_x=n, dim_z=m, dim_u=1)
+    kf.F, kf.B, kf.Q, kf.H, kf.R = np.array(d.Phi), np.array(d.g0)[:, None], np.array(d.Qd), np.array(d.C), np.array(d.R)
+    kf.P = np.array(d.P) * 10.0  # any start: the recursion forgets it
+    radius = float(np.max(np.abs(d.eig_estimator)))
+    # the Riccati recursion's error decays as (Phi - Phi L C)^k on both sides, radius^(2k): the start is forgotten
+    assert radius ** (2 * 3000) < 1e-12
+    for _ in range(3000):
+        kf.predict(u=np.zeros(1))
+        kf.update(np.zeros(m))
+    # 1e-7 of the largest entry: the rounding of 3000 recursions and of the DARE solver (the iteration from 10 P
+    # itself converges to 1e-12 relative; a wrong R, Q or a missing feedthrough changes P by percents)
+    np.testing.assert_allclose(kf.P_prior, d.P, atol=1e-7 * np.abs(d.P).max())
+    np.testing.assert_allclose(kf.K, d.L, atol=1e-7 * np.abs(d.L).max())
+    # the measurement update with the feedthrough is filterpy's on the readings less D u: the design's prediction
+    # of the readings C x + D u (what ClippedLQGDamping subtracts) against filterpy's residual of z - D u
+    rng = np.random.default_rng(3)
+    x = rng.standard_normal(n) * np.sqrt(np.diag(d.P))
+    u, z = 1e5 * rng.standard_normal(), rng.standard_normal(m) * np.sqrt(np.diag(d.R))
+    kf.predict(u=np.zeros(1))  # back to the prior covariance (the gain of the update is the steady one)
+    kf.x = x.copy()  # the prior state estimate
+    kf.update(z - np.array(d.D) * u)
+    np.testing.assert_allclose(kf.x, x + d.L @ (z - d.C @ x - d.D * u), rtol=1e-9, atol=1e-12)
