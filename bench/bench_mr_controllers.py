@@ -25,6 +25,7 @@ for _v in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 
 import argparse  # noqa: E402
 import dataclasses  # noqa: E402
+import re  # noqa: E402
 import tempfile  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
@@ -76,7 +77,9 @@ def main():
                     continue
                 ratios[lab].append(_rms(res.responses[lab].displacement[:, ROOF]) / xp)
                 cells.append(f"{lab} {ratios[lab][-1]:.3f}")
-            gate = str(res.info.get("lq", {}).get("gate", ""))[:60]
+            reason = str(res.info.get("lq", {}).get("gate", ""))
+            hit = re.search(r"predicted ratio to passive over \d+ half-models ([0-9.]+)", reason)
+            gate = f"predicted {hit.group(1)}" if hit else "refused"
             print(f"   draw {a.skip + i} (seed {seed}, {wall:.0f} s): " + "; ".join(cells) + f" [lq gate: {gate}]",
                   flush=True)
     print(f"   {'controller':<12s} {'x_76 / tuned law: paired mean +- 95 %':>40s} {'[min, max]':>16s} worse")
