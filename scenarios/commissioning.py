@@ -2,19 +2,18 @@
 
 An ideal dashpot applies any damping inside the TMD's ``[c_min, c_max]``. A device that does not apply the
 damping commanded (an MR damper behind the clipped-optimal law, :class:`scenarios.damper.MRDamperKind`) realises
-a narrower range, and which range depends on the closed loop's switching as much as on the device: on bench
-draw 165 an ``lq`` design commanding ``c = 0`` and ``c = 3 c_nominal`` got 0.36 and 1.44 ``c_nominal``, where the
-damper's steady harmonic loops give 0.42 and 1.72 (``docs/decisions.md``). The identified controllers predict
-through the range they are given (their gate clips to it), so it must be the realised one.
+a narrower range, and which range depends on the law's switching in the closed loop as much as on the device's
+steady loops (``docs/decisions.md``, "The MR damper's range from a commissioning run"). The identified
+controllers predict through the range they are given (their gate clips to it), so it must be the realised one.
 
-:func:`commission` measures it as a commissioning engineer would: after the warm-up, ``training.commissioning``
-seconds of random holds (``training.probe_hold``) at the two bounds through the device, on a load draw of its
-own (the training's wind); the realised range is the equivalent damping ``sum(F sv) / sum(sv^2)`` (N s/m) of
-the device's measured force ``F`` (its load cell) and the stroke velocity ``sv`` over the steps commanded at
-each bound. The stroke velocity is the plant's, as the commissioning's own instrumentation gives it, not the
-scenario's sensors' reading: a reading's white noise would only add its variance to the mean of ``sv^2``, below
-1e-4 of it for the shipped sensors (3.5 mm/s per step against an RMS stroke velocity of about 0.5 m/s). The range then replaces the TMD's bounds for the training's dither, the
-identified designs, their gate and their command (:class:`DampingBounds`).
+:func:`commission` measures it as a commissioning engineer would. After the warm-up, on a load draw of its own (the
+training's wind), it runs ``training.commissioning`` seconds of random holds (``training.probe_hold``) at the two
+bounds through the device. The realised range is the equivalent damping ``sum(F sv) / sum(sv^2)`` (N s/m) over the
+steps commanded at each bound, from the device's measured force ``F`` (its load cell) and the stroke velocity
+``sv``. The stroke velocity is the plant's, as the commissioning's own instrumentation gives it, not the scenario's
+sensors' reading: a reading's white noise would only add its variance to the mean of ``sv^2``. The range then
+replaces the TMD's bounds for the training's dither, the identified designs, their gate and their command
+(:class:`DampingBounds`).
 """
 
 from __future__ import annotations
