@@ -55,7 +55,8 @@ class TrainingSpec:
         ``lq`` / ``smpc`` through a device that does not apply the damping commanded (``[damper] kind = "mr"``): a
         commissioning run of this many seconds at the damping bounds before the training, whose realised range
         replaces the TMD's bounds for the dither, the designs, their gate and their command
-        (:mod:`scenarios.commissioning`); 0: none (the TMD's bounds).
+        (:mod:`scenarios.commissioning`); 0: none (the TMD's bounds). At least :data:`COMMISSIONING_HOLDS` holds of
+        ``probe_hold``, and only for an identified controller.
     spare : tuple of str
         ``lq``: sensor signals (e.g. ``x_76``) the predictor is also identified and gated without, from the same
         record (its statistics hold every subset's): when that sensor fails in service
@@ -86,6 +87,10 @@ class TrainingSpec:
                                               "design on the remaining sensors when that one fails)")
 
 
+#: The fewest random holds at the bounds a commissioning run may have (each bound is then held by some of them).
+COMMISSIONING_HOLDS = 20
+
+
 def check_training_load(sc) -> None:
     """``training.mean_speed`` only for a load kind with a mean speed; a dither for a service training of the
     predictor."""
@@ -105,17 +110,30 @@ def check_training_load(sc) -> None:
                 raise ScenarioError(f"training.spare[{i}]: expected one of {', '.join(spareable)} (the signals "
                                     f"{', '.join(n for n, w in zip(names, sv, strict=True) if w != 0)} make the "
                                     f"stroke velocity of the clip law and cannot be spared), got {sig!r}")
-    acc = [n for n in names if n.startswith("a_") and n != "a_tmd"]
-    for ctrl in sc.controllers:  # a spared signal the cost weighs leaves no measured cost (but another accelerometer)
+    from .predictor_model import spare_weights
+
+    for ctrl in sc.controllers:  # each spare design's cost, as the training will make it (spare_weights)
         Q = getattr(ctrl, "Q", None) if ctrl.name == "lq" else None
-        hit = [sig for sig in sc.training.spare if Q is not None and Q[names.index(sig)]
-               and not (sig in acc and set(acc) - set(sc.training.spare))]
+        hit = []
+        for sig in sc.training.spare if Q is not None else ():
+            try:
+                spare_weights(Q, [i for i, n in enumerate(names) if n != sig], names)
+            except ScenarioError:
+                hit.append(sig)
         if hit:
             raise ScenarioError(f"training.spare: controllers.{ctrl.label}.Q weighs {', '.join(hit)}: a design without "
                                 f"it has no measured cost; expected signals its Q does not weigh, got "
                                 f"{list(sc.training.spare)!r}")
     if len(set(sc.training.spare)) != len(sc.training.spare):
         raise ScenarioError(f"training.spare: expected distinct signals, got {list(sc.training.spare)!r}")
+    if sc.training.commissioning > 0 and "predictor" not in sc.needs:
+        raise ScenarioError(f"training.commissioning: measures the damping range for the identified controllers (lq, "
+                            f"smpc), and the scenario lists none; expected 0, got {sc.training.commissioning!r}")
+    holds = sc.training.commissioning / sc.training.probe_hold
+    if 0 < holds < COMMISSIONING_HOLDS:  # a bound held by none of them: P = 2^(1 - holds), 2e-6 at 20
+        raise ScenarioError(f"training.commissioning: expected at least {COMMISSIONING_HOLDS} holds of training.probe_hold "
+                            f"= {sc.training.probe_hold:g} s ({COMMISSIONING_HOLDS * sc.training.probe_hold:g} s), got "
+                            f"{sc.training.commissioning!r}")
     if sc.training.commissioning > 0 and sc.damper.measured_force is None:
         raise ScenarioError(f"training.commissioning: measures the range a device with a load cell realises "
                             f"([damper] kind = 'mr'); the damper kind {sc.damper.name!r} applies the damping commanded: "

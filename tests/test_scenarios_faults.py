@@ -1,6 +1,7 @@
 """Sensor faults (``[[faults]]``, scenarios.faults): their table, their effect on the sensors, the controllers'
 guard, and a run where a sensor dies or reads NaN."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -162,6 +163,23 @@ def test_bad_spares(spare, match):
     with pytest.raises(ScenarioError, match=match):
         parse(GUARDED + f'[[controllers]]\nkind = "lq"\n[training]\nspare = {spare}\n')
     assert parse(GUARDED + '[training]\nspare = ["x_tmd"]\n').training.spare == ("x_tmd",)
+
+
+def test_the_spare_check_is_the_spare_designs_cost_rule():
+    # check_training_load asks spare_weights what each spare design (the model without one signal) would weigh:
+    # two floor accelerometers may both be spared (each design keeps the other one), the only one may not
+    from scenarios import load as load_scenario
+
+    base = load_scenario("benchmark76-accelerometers")
+    both = base.replace(training=dataclasses.replace(base.training, spare=("a_50", "a_75")))
+    assert both.training.spare == ("a_50", "a_75")
+    one = GUARDED.replace('[[controllers]]\nkind = "groundhook"\n', "").replace("[sensors]\nnoise_std = 1e-4\n", '[sensors]\nsignals = ["a_76", "a_tmd", "stroke_velocity"]\n'
+                          '[sensors.models.a_tmd]\nlatency = 0.01\n[sensors.models.a_76]\nlatency = 0.01\n')
+    lq = '[[controllers]]\nkind = "lq"\nQ = [1.0, 0.0, 0.0]\n'
+    assert parse(one + lq).sensor_names == ("a_76", "a_tmd", "stroke_velocity")
+    with pytest.raises(ScenarioError, match=r"training.spare: controllers.lq.Q weighs a_76: a design without it has "
+                                            r"no measured cost"):
+        parse(one + lq + '[training]\nspare = ["a_76"]\n')
 
 
 def test_a_predictor_controller_goes_on_with_its_spare_design():

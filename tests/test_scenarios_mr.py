@@ -91,6 +91,15 @@ def test_controllers_and_connections_the_mr_damper_does_not_support_are_refused(
                                             r"realises .* the damper kind 'ideal' applies the damping commanded: expected "
                                             r"0, got 60.0"):
         parse_tower(commissioned + lq)
+    # nor one too short to hold both bounds (20 holds of 0.5 s at least), checked before any run
+    with pytest.raises(ScenarioError, match=r"training.commissioning: expected at least 20 holds of "
+                                            r"training.probe_hold = 0.5 s \(10 s\), got 3.0"):
+        parse_tower(commissioned.replace("commissioning = 60.0", "commissioning = 3.0") + DAMPER + "identified = true\n"
+                    + lq)
+    # nor without a controller that uses it
+    with pytest.raises(ScenarioError, match=r"training.commissioning: measures the damping range for the identified "
+                                            r"controllers \(lq, smpc\), and the scenario lists none; expected 0, got 60.0"):
+        parse_tower(commissioned + DAMPER + CONTROLLERS)
     with pytest.raises(ScenarioError, match=r"controllers\[0\].kind: 'mr_voltage' commands an MR damper's voltage: "
                                             r"expected \[damper\] kind = 'mr', got 'ideal'.*" + _FILE):
         parse_tower(MR_TOWER + '[[controllers]]\nkind = "mr_voltage"\n')
@@ -171,9 +180,8 @@ def test_lq_through_the_mr_damper_trains_designs_and_commands_in_the_commissione
     band = commission(sc, a, fmus, load_kind=training_load_kind(sc), seconds=60.0, seed=run_seeds(sc.seed).commissioning)
     assert (pm.c_min, pm.c_max) == (band.c_min, band.c_max) != (a.building.plant.c_min, a.building.plant.c_max)
     assert any("commissioning: 60 s of random holds" in line for line in lines)
-    # the deployed command (a design, or the tuned damping when the gate refuses) stays in that range, which a
-    # deployed design's report states
-    if "damping_range" in res.info["lq"]:
-        assert res.info["lq"]["damping_range"] == [band.c_min, band.c_max]
+    # the deployed command (a design, or the tuned damping when the gate refuses) stays in that range, which the
+    # report states either way
+    assert res.info["lq"]["damping_range"] == [band.c_min, band.c_max]
     c = np.asarray(res.runs["lq"].damping)
     assert np.all((c >= band.c_min) & (c <= band.c_max))

@@ -211,8 +211,10 @@ def _model(ctx: BuildContext, label: str):
     return model
 
 
-def _fallback(ctx: BuildContext, reason: str) -> Built:
-    return Built(PassiveDamping("ctrl", ctx.plant.c_nominal), info={"fallback": reason, "deployed": "passive"})
+def _fallback(ctx: BuildContext, reason: str, model) -> Built:
+    """The passive TMD's damping in place of a refused design; the report keeps the model's damping range."""
+    return Built(PassiveDamping("ctrl", ctx.plant.c_nominal),
+                 info={"fallback": reason, "deployed": "passive", "damping_range": [model.c_min, model.c_max]})
 
 
 @register
@@ -242,7 +244,7 @@ class LQ(ControllerKind):
         same = dataclasses.replace(self, label="gate") == LQ(label="gate", Q=model.cost)  # the training's design
         decision = model.default_decision if same and model.default_decision is not None else model.gate_lq(self, ctx)
         if decision.rho is None:
-            return _fallback(ctx, decision.reason)
+            return _fallback(ctx, decision.reason, model)
         K = np.asarray(self.design(model, decision.rho, order=decision.order).K)[0]
         comp = PredictorDamping("ctrl", model.predictor_of(decision.order), clipped_law(K, model.sv_weights, p.c_nominal),
                                 sensors=ctx.sensors, c_nominal=p.c_nominal, c_min=model.c_min, c_max=model.c_max,
@@ -385,14 +387,14 @@ class PredictorSMPCKind(ControllerKind):
     def build(self, ctx: BuildContext) -> Built:
         model = _model(ctx, self.label)
         if not model.deploy:
-            return _fallback(ctx, model.reason)
+            return _fallback(ctx, model.reason, model)
         p = ctx.plant
         try:
             passed, why = self.gate(model, ctx.rng)
         except ControlError as exc:  # the SMPC cannot be solved on a half-model: not deployable
             passed, why = False, f"smpc on a half-model failed: {exc}"
         if not passed:
-            return _fallback(ctx, why)
+            return _fallback(ctx, why, model)
         smpc = self.controller(model, model.predictor, ctx.rng)
         steps: list = []
 
