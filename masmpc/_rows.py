@@ -214,14 +214,15 @@ class RegressionRows:
             uc = (cu[:, k + L] - cu[:, k]) / L
         return xh, uc
 
-    def gram(self, sl) -> np.ndarray:
+    def gram(self, sl, rows: np.ndarray | None = None) -> np.ndarray:
         """Sum over the rows of the chunk of ``phi phi^T``, shape (K, K).
 
-        In ``"corrected"`` mode the unbiased estimate from the product terms; their per-path sums are kept
+        ``rows``: the chunk's :meth:`library_rows` when the caller has them (not evaluated again). In
+        ``"corrected"`` mode the unbiased estimate from the product terms; their per-path sums are kept
         in ``path_sums`` (n_chunk, n_products) for :func:`project_gram`.
         """
         if self.mode != "corrected":
-            Lr = self.library_rows(sl).reshape(-1, self.library.n_terms)
+            Lr = (self.library_rows(sl) if rows is None else rows).reshape(-1, self.library.n_terms)
             return Lr.T @ Lr
         t0 = time.perf_counter()
         plib, index = self.products

@@ -205,73 +205,107 @@ class _Problem:
     invw: np.ndarray
     offset: np.ndarray
 
-    @property
-    def has_offset(self) -> bool:
-        return bool(np.any(self.offset != 0))
+    def __post_init__(self) -> None:
+        # derived once: the chain asks for them every sweep
+        self.has_offset = bool(np.any(self.offset != 0))
+        self.b = self.Gb[:, 0]
+        self.half_logw = 0.5 * self.logw
+        self.supports: dict[bytes, _Support] = {}
+
+    def support(self, z) -> _Support:
+        """The slab-variance-free part of support ``z``'s factor, computed once per support visited."""
+        key = z.tobytes()
+        sup = self.supports.get(key)
+        if sup is None:
+            if len(self.supports) >= _MAX_SUPPORTS:  # a chain that wanders: keep the memory bounded
+                self.supports.clear()
+            sup = self.supports[key] = _Support(self, z)
+        return sup
+
+
+#: Supports whose eigendecomposition a chain keeps (a few k x K arrays each); a chain revisits few of them.
+_MAX_SUPPORTS = 4096
+
+
+class _Support:
+    """Eigendecomposition of the active block of one support, for every slab variance.
+
+    With ``S = diag(sqrt(w_A))`` and ``S G_AA S = Q diag(lam) Q^T``, the block of the slab variance ``v``,
+    ``M = G_AA + diag(1 / (v w_A)) = S^-1 (S G_AA S + I / v) S^-1``, has ``M^-1 = S Q D Q^T S`` with
+    ``D = 1 / (lam + 1 / v)`` and ``log det M = sum log(lam + 1 / v) - sum log w_A``: every quantity of
+    :class:`_Factor` is then a few products with ``D`` (``P = Q^T S G_A:`` gives the terms to add,
+    ``SQ = S Q`` the terms to remove, ``Qb = Q^T S b_A`` the fit).
+    """
+
+    __slots__ = ("A", "h", "lam", "P", "P2", "SQ", "SQ2", "Qb", "logw_A", "invw_A")
+
+    def __init__(self, prob: _Problem, z):
+        A = np.flatnonzero(z)
+        self.A, self.h = A, A.size
+        self.logw_A = float(prob.logw[A].sum())
+        if self.h:
+            sw = np.exp(0.5 * prob.logw[A])
+            lam, Q = np.linalg.eigh(prob.G[A[:, None], A] * np.outer(sw, sw))
+            self.lam = lam
+            self.SQ = sw[:, None] * Q
+            self.SQ2 = self.SQ * self.SQ
+            self.P = self.SQ.T @ prob.G[A]
+            self.P2 = self.P * self.P
+            self.Qb = self.SQ.T @ prob.b[A]
 
 
 class _Factor:
-    """Cholesky factor of the active block and the log marginal likelihood of every single flip."""
+    """The active block at one slab variance and the log marginal likelihood of every single flip."""
 
-    __slots__ = ("A", "R", "w", "mu", "quad", "logdet", "lml", "lml_in", "lml_out")
+    __slots__ = ("A", "sup", "D", "mu", "quad", "logdet", "lml", "lml_in", "lml_out")
 
     def __init__(self, P: _Problem, z, v):
-        G, Gb, diagG, yty, n, prior, logw, invw = P.G, P.Gb, P.diagG, P.yty, P.n, P.prior, P.logw, P.invw
-        K = diagG.shape[0]
-        A = np.flatnonzero(z)
-        h = A.size
-        c = prior.a_sigma + n / 2
-        bs = prior.b_sigma
-        b = Gb[:, 0]
+        sup = P.support(z)
+        A, h = sup.A, sup.h
+        c = P.prior.a_sigma + P.n / 2
+        bs = P.prior.b_sigma
         logv = math.log(v)
-        ridge = invw / v  # 1 / (v_s w_k)
+        ridge = P.invw / v  # 1 / (v_s w_k)
         if h:
-            M = G[np.ix_(A, A)]
-            M.flat[:: h + 1] += ridge[A]
-            R = np.linalg.cholesky(M)
-            # one triangular solve for [b_A | G_A: | I]
-            rhs = np.concatenate([Gb[A], np.eye(h)], axis=1)
-            # numpy's LU solve on the small triangular factor, not scipy's solve_triangular (docs/decisions.md)
-            S = np.linalg.solve(R, rhs)
-            w = S[:, 0]
-            W = S[:, 1:K + 1]
-            Rinv = S[:, K + 1:]
-            quad = float(w @ w)
-            logdet = 2.0 * float(np.log(np.diag(R)).sum())
+            D = 1.0 / (sup.lam + 1.0 / v)
+            DQb = D * sup.Qb
+            quad = float(DQb @ sup.Qb)
+            logdet = -float(np.log(D).sum()) - sup.logw_A
             # candidates to add
-            s = diagG + ridge - np.einsum("ij,ij->j", W, W)
-            s = np.maximum(s, 1e-12 * ridge)
-            cc = b - W.T @ w
+            s = np.maximum(P.diagG + ridge - D @ sup.P2, 1e-12 * ridge)
+            cc = P.b - sup.P.T @ DQb
             quad_add = quad + cc * cc / s
             logdet_add = logdet + np.log(s)
-            # candidates to remove
-            minv_diag = np.einsum("ij,ij->j", Rinv, Rinv)
-            mu = Rinv.T @ w
+            # candidates to remove: diag(M^-1) and M^-1 b_A
+            minv_diag = sup.SQ2 @ D
+            mu = sup.SQ @ DQb
             quad_rem = quad - mu * mu / minv_diag
             logdet_rem = logdet + np.log(minv_diag)
         else:
-            R = np.zeros((0, 0))
-            w = mu = np.zeros(0)
+            D = mu = np.zeros(0)
             quad = logdet = 0.0
-            s = diagG + ridge
-            quad_add = b * b / s
+            s = P.diagG + ridge
+            quad_add = P.b * P.b / s
             logdet_add = np.log(s)
             quad_rem = logdet_rem = np.zeros(0)
         # -1/2 log|v_s W_A| for the prior covariance of the active block
-        lw = float(logw[A].sum()) if h else 0.0
-        lml = -h / 2 * logv - 0.5 * lw - 0.5 * logdet - c * math.log(bs + 0.5 * max(yty - quad, 0.0))
-        lml_add = (-(h + 1) / 2 * logv - 0.5 * (lw + logw) - 0.5 * logdet_add
-                   - c * np.log(bs + 0.5 * np.maximum(yty - quad_add, 0.0)))
-        lml_rem = (-(h - 1) / 2 * logv - 0.5 * (lw - logw[A]) - 0.5 * logdet_rem
-                   - c * np.log(bs + 0.5 * np.maximum(yty - quad_rem, 0.0)))
-        lml_in = lml_add
-        lml_out = np.full(K, lml)
+        lw = sup.logw_A
+        lml = -h / 2 * logv - 0.5 * lw - 0.5 * logdet - c * math.log(bs + 0.5 * max(P.yty - quad, 0.0))
+        lml_in = (-(h + 1) / 2 * logv - 0.5 * lw - P.half_logw - 0.5 * logdet_add
+                  - c * np.log(bs + 0.5 * np.maximum(P.yty - quad_add, 0.0)))
+        lml_out = np.full(P.diagG.shape[0], lml)
         if h:
             lml_in[A] = lml
-            lml_out[A] = lml_rem
-        self.A, self.R, self.w, self.mu = A, R, w, mu
+            lml_out[A] = (-(h - 1) / 2 * logv - 0.5 * (lw - P.logw[A]) - 0.5 * logdet_rem
+                          - c * np.log(bs + 0.5 * np.maximum(P.yty - quad_rem, 0.0)))
+        self.A, self.sup, self.D, self.mu = A, sup, D, mu
         self.quad, self.logdet, self.lml = quad, logdet, lml
         self.lml_in, self.lml_out = lml_in, lml_out
+
+    def draw_theta(self, rng, sigma2: float) -> np.ndarray:
+        """theta_A ~ N(M^-1 b_A, sigma^2 M^-1): ``mu + sigma S Q sqrt(D) xi``."""
+        xi = rng.standard_normal(self.A.size)
+        return self.mu + math.sqrt(sigma2) * (self.sup.SQ @ (np.sqrt(self.D) * xi))
 
 
 _factor = _Factor
@@ -296,12 +330,14 @@ def _greedy_support(P: _Problem, v0, p0) -> np.ndarray:
     return z
 
 
-def _log_prior_ratio(p0, z, offset):
-    """log prod_k [pi_k / p0]^Z_k [(1 - pi_k) / (1 - p0)]^(1 - Z_k), pi_k = sigmoid(logit p0 + offset_k)."""
-    lo = math.log(p0) - math.log1p(-p0) + offset
-    log_pi = -np.logaddexp(0.0, -lo)
-    log_1mpi = -np.logaddexp(0.0, lo)
-    return float(np.where(z, log_pi - math.log(p0), log_1mpi - math.log1p(-p0)).sum())
+def _log_prior_ratio(p, off_out, h, K, offset):
+    """log prod_k [pi_k / p]^Z_k [(1 - pi_k) / (1 - p)]^(1 - Z_k), pi_k = sigmoid(logit p + offset_k), for a
+    support of ``h`` of the ``K`` terms whose excluded terms' offsets sum to ``off_out``.
+
+    ``log(1 - pi_k) = log(pi_k) - logit(pi_k)``, so one ``logaddexp`` over the terms per ``p``."""
+    logit = math.log(p) - math.log1p(-p)
+    log_pi = -np.logaddexp(0.0, -(logit + offset))
+    return float(log_pi.sum()) - (K - h) * logit - off_out - h * math.log(p) - (K - h) * math.log1p(-p)
 
 
 def _update_p0(rng, p0, z, h, K, P):
@@ -311,7 +347,8 @@ def _update_p0(rng, p0, z, h, K, P):
     prop = min(max(prop, 1e-300), 1 - 1e-16)
     if not P.has_offset:
         return prop
-    log_acc = _log_prior_ratio(prop, z, P.offset) - _log_prior_ratio(p0, z, P.offset)
+    off_out = float(P.offset.sum() - P.offset[z].sum())
+    log_acc = _log_prior_ratio(prop, off_out, h, K, P.offset) - _log_prior_ratio(p0, off_out, h, K, P.offset)
     return prop if math.log(rng.random()) < log_acc else p0
 
 
@@ -352,13 +389,14 @@ def _run_chain(P: _Problem, z0, n_iter, rng, v0=10.0, p00=0.1):
     for it in range(n_iter):
         f = _factor(P, z, v)
         U = rng.random(K)
+        # P(Z_k = 1) = 1 / (1 + exp(-logit)); Z_k = 1 iff U_k < P  <=>  log(U/(1-U)) < logit
+        with np.errstate(divide="ignore"):
+            lu = np.log(U) - np.log1p(-U)
         log_odds = math.log(p0) - math.log1p(-p0)
         k0 = 0
         while k0 < K:
             logit = log_odds + P.offset[k0:] + f.lml_in[k0:] - f.lml_out[k0:]
-            # P(Z_k = 1) = 1 / (1 + exp(-logit)); Z_k = 1 iff U_k < P  <=>  log(U/(1-U)) < logit
-            with np.errstate(divide="ignore"):
-                new = np.log(U[k0:]) - np.log1p(-U[k0:]) < logit
+            new = lu[k0:] < logit
             diff = np.flatnonzero(new != z[k0:])
             if diff.size == 0:
                 break
@@ -373,8 +411,7 @@ def _run_chain(P: _Problem, z0, n_iter, rng, v0=10.0, p00=0.1):
         h = f.A.size
         theta = np.zeros(K)
         if h:
-            xi = rng.standard_normal(h)
-            theta[f.A] = f.mu + math.sqrt(sigma2) * np.linalg.solve(f.R.T, xi)
+            theta[f.A] = f.draw_theta(rng, sigma2)
         # v_s | theta, sigma^2, Z
         v = _inv_gamma(rng, prior.a_v + h / 2,
                        prior.b_v + float(theta @ (theta * P.invw)) / (2 * sigma2))

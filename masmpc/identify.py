@@ -191,7 +191,7 @@ def identify_sde(x, dt, u=None, library: Library | None = None, *, prior: SpikeS
     for sl in rows.chunks():
         Lr = rows.library_rows(sl).reshape(-1, K)
         y = rows.targets(sl).reshape(-1, m)
-        gram += rows.gram(sl)
+        gram += rows.gram(sl, Lr)
         if mode == "corrected":
             path_sums.append(rows.path_sums)  # (n_chunk, n_products)
         cross += Lr.T @ y

@@ -89,3 +89,33 @@ def test_library_errors(kwargs, call, match):
             lib(np.ones((3, 2)))
         else:
             _ = lib.names
+
+
+@pytest.mark.parametrize("families, degree, m, q", [
+    (None, 6, 3, 0),  # the paper's degree-6 library on Lorenz's three states (84 terms)
+    (("constant", "polynomial", "sign", "abs", "state_abs", "control", "state_control"), 3, 2, 2),
+])
+def test_product_tree_evaluation_matches_term_by_term(families, degree, m, q):
+    """Inputs of 4096 rows or more go through the product tree (in blocks, the last one partial); each term
+    recomputed on its own as prod |x_i|^e_i sgn(x_i)^o_i prod u_k^c_k must agree with it, and the factor route
+    of smaller inputs with its rows."""
+    lib = (Library.paper(degree=degree) if families is None else Library(families=families, degree=degree,
+                                                                          control_degree=2)).bind(m, q)
+    rng = np.random.default_rng(3)
+    n = 4096 + 1500
+    x = rng.normal(size=(n, m))
+    x[:10, 0] = 0.0  # sgn(0) = 0 and 0^0 = 1
+    u = rng.normal(size=(n, q)) if q else None
+    got = lib.evaluate(x, u)
+    ref = np.empty_like(got)
+    for k, t in enumerate(lib.terms):
+        col = np.prod(np.abs(x) ** np.array(t.abs_pow) * np.sign(x) ** np.array(t.sgn_pow), axis=1)
+        ref[:, k] = col * (np.prod(u ** np.array(t.u_pow), axis=1) if q else 1.0)
+    # the same factors multiplied in another order: a few ulps of products of at most 7 factors
+    np.testing.assert_allclose(got, ref, rtol=1e-13, atol=1e-300)
+    small = lib.evaluate(x[:1000], None if u is None else u[:1000])  # below the block: the factor route
+    np.testing.assert_allclose(small, got[:1000], rtol=1e-13, atol=1e-300)
+    s2 = np.linspace(0.0, 0.2, m)  # the first state exact: its own powers, the others Hermite polynomials
+    big = lib.evaluate_unbiased(x, u, s2)
+    small = lib.evaluate_unbiased(x[:1000], None if u is None else u[:1000], s2)
+    np.testing.assert_allclose(small, big[:1000], rtol=1e-12, atol=1e-12)  # Hermite recursions: a few ulps more
