@@ -265,7 +265,8 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         result = sweep(sc, args.vary or None, seeds=args.seeds, out=out, workers=args.workers,
                        scheduler=args.scheduler, retry_failed=args.retry_failed, reference=args.reference,
                        fmu_dir=args.fmu_dir, figures=not args.no_figures, progress=not args.no_progress,
-                       log=print, overwrite=args.overwrite)
+                       log=print, overwrite=args.overwrite,
+                       **({} if args.max_cases is None else {"max_cases": args.max_cases}))
     except _errors() as exc:  # the sweep checks every grid point before it runs anything; a case's own
         # failure is a row of the results, not an exception
         return _fail("masmpc sweep", exc, 2 if isinstance(exc, ScenarioError) else 1)
@@ -468,6 +469,8 @@ def build_parser() -> argparse.ArgumentParser:
                       help="a dotted scenario key and its values: a list 10,15,20 or a range 10:40:5 (stop "
                            "included); repeat for a full grid")
     p_sw.add_argument("--seeds", type=int, default=1, help="load draws per grid point (default 1)")
+    p_sw.add_argument("--max-cases", type=int, default=None, help="the most cases (grid points x seeds) the "
+                      "sweep accepts before it starts (default 10,000); raise it for a larger study")
     where = p_sw.add_mutually_exclusive_group()
     where.add_argument("--workers", type=int, help="worker processes of the local Dask cluster (default: cores)")
     where.add_argument("--scheduler", metavar="ADDRESS", help="a running Dask scheduler (tcp://host:8786)")
@@ -550,6 +553,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                 bad(f"--seeds must be at least 1, got {args.seeds}")
             if args.workers is not None and args.workers < 1:
                 bad(f"--workers must be at least 1, got {args.workers}")
+            if args.max_cases is not None and args.max_cases < 1:
+                bad(f"--max-cases must be at least 1, got {args.max_cases}")
     except _ArgumentError as exc:
         print(exc, file=sys.stderr)
         return 2

@@ -14,6 +14,7 @@ from masmpc import IdentifiedSDE
 from .component_specs import check_component_specs, check_controller_kinds
 from .damper import check_damper
 from .errors import ScenarioError
+from .physical_ranges import check_physical_ranges
 from .predictor_model import PredictorModel
 from .scenario_keys import FIELD_KEYS
 
@@ -44,6 +45,7 @@ def check_values(sc) -> None:
                             f"with a letter or digit, at most 100 characters, got {sc.name!r}")
     if isinstance(sc.seed, bool) or not isinstance(sc.seed, int) or sc.seed < 0:
         raise ScenarioError(f"seed: expected an integer >= 0, got {sc.seed!r}")
+    check_physical_ranges(sc)  # a wind speed, PGA or mass that can only be a typo (1e300 m/s)
     sc.tmd.check(sc.building)  # the floor range, a TMD mass
     for name, unit in (("duration", "s"), ("dt", "s"), ("skip", "s")):
         v = getattr(sc, name)

@@ -173,6 +173,9 @@ class ClippedLQG(ControllerKind):
         from .design_model import check_zones_on
 
         at = f"controllers.{self.label}"
+        if self.modes > sc.building.n_floors:  # the reduced model's modes are the building's (reduce_plant)
+            raise ScenarioError(f"{at}.modes: expected at most the building's {sc.building.n_floors} modes (one per "
+                                f"floor), got {self.modes}")
         check_zones_on(f"{at}.design_model", self.design_model, sc.building)
         if self.refit_every is not None:
             k, n = self.refit_every / self.dt, sc.duration / self.refit_every

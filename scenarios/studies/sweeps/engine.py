@@ -50,7 +50,7 @@ import pyarrow as pa
 from ...errors import ScenarioError
 from ...scenario import Scenario, check_environment, read
 from .cases import CaseSpec, case_id, case_seed, run_case
-from .grid import Grid, make_grid
+from .grid import MAX_CASES, Grid, make_grid
 from .stats import PAIRED_COLUMNS, SUMMARY_COLUMNS, paired_differences, summarize
 from .store import SweepStore, schema, write_csv_atomic
 
@@ -293,7 +293,8 @@ def _failed(rows: list[dict]) -> bool:
 def sweep(scenario, vary: Mapping[str, Any] | Sequence[str] | None = None, *, seeds=1, client=None,
           out=None, workers: int | None = None, scheduler: str | None = None, retry_failed: bool = False,
           reference: str = "passive", fmu_dir=None, figures: bool = True, level: float = 0.95,
-          progress: bool = False, log: Callable[[str], None] | None = None, overwrite: bool = False) -> SweepResult:
+          progress: bool = False, log: Callable[[str], None] | None = None, overwrite: bool = False,
+          max_cases: int = MAX_CASES) -> SweepResult:
     """Run every controller of ``scenario`` over a grid of scenario keys and several load draws on Dask.
 
     Parameters
@@ -335,6 +336,10 @@ def sweep(scenario, vary: Mapping[str, Any] | Sequence[str] | None = None, *, se
         run's files; the FMU cache ``out/fmu`` stays) and start afresh, instead of resuming (or refusing a
         folder of another sweep or of a run).
 
+    max_cases : int
+        The largest number of cases (grid points x load draws) the call accepts (default
+        :data:`scenarios.studies.sweeps.grid.MAX_CASES`); checked before the grid is expanded or anything runs.
+
     Returns
     -------
     SweepResult
@@ -343,16 +348,17 @@ def sweep(scenario, vary: Mapping[str, Any] | Sequence[str] | None = None, *, se
     ------
     ScenarioError
         Bad arguments (before anything runs): the grid (unknown key, bad value, zero step, ...), ``seeds``,
-        ``workers``, ``client`` together with ``workers`` or ``scheduler``, an ``out`` folder of another
-        sweep or of a run (without ``overwrite``).
+        more than ``max_cases`` cases, ``workers``, ``client`` together with ``workers`` or ``scheduler``, a
+        ``reference`` that is not a run label of the scenario, an ``fmu_dir`` that is a file, an ``out`` folder
+        of another sweep or of a run (without ``overwrite``).
     KeyboardInterrupt
         Ctrl-C: the finished cases are recorded; call again with the same arguments to resume.
     """
     t_start = time.perf_counter()
     log = log or (lambda _msg: None)
     sc = _scenario(scenario)
-    grid = make_grid(sc, vary)
     n, explicit = _seed_plan(seeds)
+    grid = make_grid(sc, vary, n_seeds=n, max_cases=max_cases)  # the case count first, then each point
     if explicit is not None and "seed" in grid.keys:
         raise ScenarioError("seeds: explicit seeds and a varied 'seed' key exclude each other; give a number of "
                             "draws")
@@ -362,8 +368,12 @@ def sweep(scenario, vary: Mapping[str, Any] | Sequence[str] | None = None, *, se
              if v is not None]
     if len(given) > 1:
         raise ScenarioError(f"{' and '.join(given)}: expected at most one of client, workers, scheduler")
-    if not isinstance(reference, str):
-        raise ScenarioError(f"reference: expected a run label, got {reference!r}")
+    runs = ("uncontrolled", *sc.labels)
+    if not isinstance(reference, str) or reference not in runs:  # else paired.csv would be empty
+        raise ScenarioError(f"reference (--reference): expected one of the scenario's run labels "
+                            f"{', '.join(runs)}, got {reference!r}")
+    if fmu_dir is not None and Path(fmu_dir).exists() and not Path(fmu_dir).is_dir():
+        raise ScenarioError(f"fmu_dir (--fmu-dir): expected a folder for the plant FMUs, got the file {fmu_dir}")
     if not isinstance(overwrite, bool):
         raise ScenarioError(f"overwrite: expected True or False, got {overwrite!r}")
     key_types = {k: grid.value_type(k) for k in grid.keys}
