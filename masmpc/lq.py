@@ -81,11 +81,31 @@ class LQDesign:
         return 0.5 * (T + T.T)
 
     def command(self, z) -> np.ndarray:
-        """``u = -K z`` for a companion state ``z`` of shape (nz,); returns shape (nu,)."""
-        z = np.asarray(z, dtype=float)
+        """``u = -K z`` for a companion state ``z`` of shape (nz,); returns shape (nu,).
+
+        Raises
+        ------
+        ControlError
+            ``z`` of another shape, not numbers, or with a NaN or infinite entry (never a NaN command), or a
+            command that overflows.
+        """
+        try:
+            z = np.asarray(z, dtype=float)
+        except (TypeError, ValueError):
+            raise ControlError(f"z: expected a companion state of {self.K.shape[1]} numbers, got "
+                               f"{type(z).__name__}") from None
         if z.shape != (self.K.shape[1],):
             raise ControlError(f"z: expected shape ({self.K.shape[1]},), got {z.shape}")
-        return -(self.K @ z)
+        bad = np.flatnonzero(~np.isfinite(z))
+        if bad.size:
+            raise ControlError(f"z: expected finite values (the measured outputs and applied inputs of the "
+                               f"companion state), got {z[bad[0]]!r} at entry {int(bad[0])}")
+        with np.errstate(over="ignore", invalid="ignore"):
+            u = -(self.K @ z)
+        if not np.all(np.isfinite(u)):
+            raise ControlError(f"z: the command -K z overflows (largest |z| entry {np.max(np.abs(z)):.3g}); "
+                               f"expected a state of the predictor's scale")
+        return u
 
 
 def _weight(name: str, W, n: int) -> np.ndarray:

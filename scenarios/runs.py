@@ -167,7 +167,8 @@ def record_controller(run: ControllerRun):
                                                  **{k: built.info[k] for k in ("order", "rho") if k in built.info}})
     if design is not None:  # an exportable law (masmpc export-controller, the SSP's closed loop)
         info = {**info, "design": design.to_dict()}
-    if sc.faults:  # what was injected, and what the controller's guard detected and did (t after the warm-up)
+    if sc.faults or getattr(comp, "faults", None):  # what was injected, and what the controller's guard detected
+        # and did (t after the warm-up; also a non-finite command of the law without any injected fault)
         info = {**info, "faults": {"injected": [f.describe() for f in sc.faults],
                                    "detected": [[round(f[0] - run.warmup, 9), *f[1:]]
                                                 for f in getattr(comp, "faults", [])]}}

@@ -76,7 +76,7 @@ from .loads import LoadKind, parse_load
 from .model_needs import need_names, needs_of
 from .registry import key as spec_key
 from .registry import number, parse_spec
-from .scenario_checks import check_values
+from .scenario_checks import MAX_STEPS, check_values
 from .scenario_keys import FIELD_KEYS, legacy_changes, set_key
 from .sensors import (
     SensorSpec,
@@ -155,6 +155,9 @@ class SimulationSpec:
         Warm-up before each run, s (None: ``'auto'``).
     fmi_version : {"2.0", "3.0"}
         FMI version of the exported plant FMUs.
+    max_steps : int
+        The most master steps a run (warm-up included) or the training run may take
+        (:func:`scenarios.scenario_checks.check_steps`); raise it for a longer run.
     """
 
     dt: float = spec_key(0.01, unit="s", positive=True, doc="the master's and the FMUs' step")
@@ -162,6 +165,7 @@ class SimulationSpec:
     skip: float = spec_key(0.0, unit="s", minimum=0.0, doc="start left out of the criteria")
     warmup: float | None = spec_key(None, unit="s", parse=_warmup, doc="'auto' (None) or seconds before each run")
     fmi_version: str = spec_key("2.0", parse=_fmi_version, doc="'2.0' or '3.0'")
+    max_steps: int = spec_key(MAX_STEPS, minimum=1, doc="the most master steps of a run, warm-up included")
 
 
 @dataclass(frozen=True)
@@ -194,6 +198,8 @@ class Scenario:
     dt : float
         Master and FMU step, s.
     fmi_version : {"2.0", "3.0"}
+    max_steps : int
+        The most master steps of a run, warm-up included (``simulation.max_steps``).
     sensors : SensorSpec
     training : TrainingSpec
     components : tuple of scenarios.components.ComponentSpec
@@ -224,6 +230,7 @@ class Scenario:
     warmup: float | None = None
     dt: float = 0.01
     fmi_version: str = "2.0"
+    max_steps: int = MAX_STEPS
     sensors: SensorSpec = field(default_factory=SensorSpec)
     training: TrainingSpec = field(default_factory=TrainingSpec)
     components: tuple[ComponentSpec, ...] = ()

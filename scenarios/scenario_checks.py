@@ -8,17 +8,23 @@ from __future__ import annotations
 
 import math
 import re
+import unicodedata
 
 from masmpc import IdentifiedSDE
 
 from .component_specs import check_component_specs, check_controller_kinds
 from .damper import check_damper
+from .environment import AUTO_WARMUP_BOUND
 from .errors import ScenarioError
 from .physical_ranges import check_physical_ranges
 from .predictor_model import PredictorModel
 from .scenario_keys import FIELD_KEYS
 
-__all__ = ["NAME", "check_values", "multiple"]
+__all__ = ["MAX_DESCRIPTION", "MAX_STEPS", "NAME", "check_description", "check_steps", "check_values", "multiple"]
+
+#: The default bound on the master steps of one run, warm-up included (``simulation.max_steps``): nine times
+#: the longest shipped scenario's (the 3-hour storm: 1.11 million); docs/decisions.md argues it.
+MAX_STEPS = 10_000_000
 
 
 def multiple(where: str, value: float, dt: float, what: str) -> None:
@@ -32,6 +38,26 @@ def multiple(where: str, value: float, dt: float, what: str) -> None:
 NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,99}")
 
 
+#: The longest description accepted, characters (it heads criteria.txt and the listing of masmpc scenarios).
+MAX_DESCRIPTION = 1000
+
+
+def check_description(text) -> None:
+    """``description`` is one line of printable text of at most :data:`MAX_DESCRIPTION` characters, or a
+    ScenarioError naming the first character that is not (a control, format or line-separator character: an
+    escape sequence or a bidirectional override would reach the terminal and criteria.txt raw)."""
+    if not isinstance(text, str):
+        raise ScenarioError(f"description: expected a string, got {text!r}")
+    if len(text) > MAX_DESCRIPTION:
+        raise ScenarioError(f"description: expected at most {MAX_DESCRIPTION} characters (one line), got "
+                            f"{len(text):,}")
+    for i, ch in enumerate(text):
+        if unicodedata.category(ch) in ("Cc", "Cf", "Zl", "Zp"):
+            raise ScenarioError(f"description: expected one line of printable text (it is written to criteria.txt "
+                                f"and listed by masmpc scenarios), got the control character U+{ord(ch):04X} at "
+                                f"position {i + 1}")
+
+
 def check_values(sc) -> None:
     """The scenario's own values and their consistency (pure: no file, FMU or host is asked).
 
@@ -43,6 +69,7 @@ def check_values(sc) -> None:
     if not isinstance(sc.name, str) or not NAME.fullmatch(sc.name):
         raise ScenarioError(f"name: expected letters, digits, '.', '_' or '-' (it names the output files), starting "
                             f"with a letter or digit, at most 100 characters, got {sc.name!r}")
+    check_description(sc.description)
     if isinstance(sc.seed, bool) or not isinstance(sc.seed, int) or sc.seed < 0:
         raise ScenarioError(f"seed: expected an integer >= 0, got {sc.seed!r}")
     check_physical_ranges(sc)  # a wind speed, PGA or mass that can only be a typo (1e300 m/s)
@@ -62,6 +89,7 @@ def check_values(sc) -> None:
         raise ScenarioError(f"simulation.dt: expected at most a tenth of simulation.duration = {sc.duration:g} s, "
                             f"got {sc.dt:g}")
     multiple("simulation.duration", sc.duration, sc.dt, "simulation.dt")
+    check_steps(sc)
     if sc.warmup:
         multiple("simulation.warmup", sc.warmup, sc.dt, "simulation.dt")
     elif sc.warmup is None and not sc.load.seismic and abs(1 / sc.dt - round(1 / sc.dt)) > 1e-9 / sc.dt:
@@ -112,3 +140,24 @@ def check_values(sc) -> None:
     sc.load.check_grid(dt=sc.dt, duration=sc.duration)
     check_component_specs(sc)  # [[components]]: names, an FMU or a factory (their FMUs: check_environment)
     check_controller_kinds(sc, reading_files=False)  # the kinds' own checks (an FMU controller's: check_environment)
+
+
+def check_steps(sc) -> None:
+    """The master steps of each run (warm-up and duration; an automatic warm-up counted as 300 s) and of the
+    training run are at most ``simulation.max_steps``, or a ScenarioError naming the key, the count and the
+    limit. Pure, before the memory estimate (which depends on the host): a machine with the memory for a
+    run of a billion steps would still take days on it."""
+    limit = sc.max_steps
+    if isinstance(limit, bool) or not isinstance(limit, int) or limit < 1:
+        raise ScenarioError(f"simulation.max_steps: expected an integer >= 1, got {limit!r}")
+    warmup = (0.0 if sc.load.seismic else AUTO_WARMUP_BOUND) if sc.warmup is None else float(sc.warmup)
+    runs = [("simulation.duration", sc.duration)]
+    if sc.model_needs:
+        runs.append(("training.duration", sc.training.duration))
+    for key, duration in runs:
+        steps = (warmup + duration) / sc.dt  # float: no huge integer from a tiny step
+        if steps > limit:
+            raise ScenarioError(f"{key}: the run would take {steps:,.0f} master steps ((warm-up {warmup:g} s + "
+                                f"{duration:g} s) / simulation.dt = {sc.dt:g} s); expected at most "
+                                f"simulation.max_steps = {limit:,} (raise simulation.max_steps if you mean a run "
+                                f"this long)")

@@ -13,7 +13,8 @@ __all__ = ["FIELD_KEYS", "legacy_changes", "set_key"]
 FIELD_KEYS = {"name": "name", "description": "description", "seed": "seed", "source": "building.source",
                "tmd_mass": "tmd.mass", "tmd_rule": "tmd.rule", "tmd_floor": "tmd.floor",
                "duration": "simulation.duration", "skip": "simulation.skip", "warmup": "simulation.warmup",
-               "dt": "simulation.dt", "fmi_version": "simulation.fmi_version"}
+               "dt": "simulation.dt", "fmi_version": "simulation.fmi_version",
+               "max_steps": "simulation.max_steps"}
 
 
 def set_key(table: dict, dotted: str, value) -> None:

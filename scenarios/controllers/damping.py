@@ -59,6 +59,10 @@ def _rng(seed) -> np.random.Generator:
     return seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
 
 
+#: What a controller does after a failed sensor it cannot do without, or a non-finite command of its law.
+_PASSIVE = "passive (c_before) for the rest of the run"
+
+
 class DampingController(PythonComponent):
     """Base of the damping controllers: a component whose output ``c_cmd`` (N s/m) is computed once per instant.
 
@@ -75,6 +79,10 @@ class DampingController(PythonComponent):
       passive TMD's) until ``t_on`` and its own law from then on; before ``t_on`` it receives its inputs
       through :meth:`observe`, so a controller with memory starts with a full history (the main job's
       stationary warm-up).
+    * **Never a non-finite command.** A law whose command is NaN or infinite (or raises an ArithmeticError: its
+      numbers overflowed) makes the controller command ``c_before`` (the passive damping) for the rest of the
+      run, recorded in :attr:`faults` as a detection on ``c_cmd``, as after a failed sensor
+      (:mod:`scenarios.faults`): a long run goes on passive instead of failing or feeding NaN to the plant.
     * **Own sampling.** A controller with its own interval sets ``period`` (s); :meth:`on_grid` tells its
       sampling instants ``t0 + k period`` (``t0`` the start of the run, kept by :meth:`initialize`).
 
@@ -168,15 +176,25 @@ class DampingController(PythonComponent):
 
     def _command(self, t: float) -> float:
         if self.is_on(t):
-            if self._guard is not None:
-                hit = None if self._failed else self._guard.check(t, self._readings())
+            if self._guard is not None and not self._failed:
+                hit = self._guard.check(t, self._readings())
                 if hit is not None:
                     action = self.on_fault(hit)
                     self._failed = action is None
-                    self._faults.append((*hit, "passive (c_before) for the rest of the run" if action is None else action))
-                if self._failed:
-                    return self._c_before  # a sensor failed: the passive damping, never its reading
-            return self.command(t)
+                    self._faults.append((*hit, _PASSIVE if action is None else action))
+            if self._failed:
+                return self._c_before  # a sensor (or the law) failed: the passive damping, never its reading
+            try:
+                c = float(self.command(t))
+            except ArithmeticError as exc:  # an overflow in the law's numbers
+                c, what = math.nan, f"{type(exc).__name__} in the law ({exc})"
+            else:
+                what = f"non-finite command {c!r}"
+            if not math.isfinite(c):  # never to the plant: the passive damping for the rest of the run, reported
+                self._failed = True
+                self._faults.append((t, "c_cmd", what, _PASSIVE))
+                return self._c_before
+            return c
         self.observe(t)
         return self._c_before
 

@@ -164,7 +164,10 @@ class PredictorDamping(DampingController):
         self._Y.append(yb)
         if len(self._Y) > self._memory:
             self._Y.pop(0)
-        c = float(min(max(c_of(yb), self.c_min), self.c_max))
+        c = float(c_of(yb))
+        if not math.isfinite(c):  # the law lost its numbers: no history entry, the base falls back (passive)
+            return c
+        c = min(max(c, self.c_min), self.c_max)
         self._U.append(-(c - self.c_nominal) * sv)
         if len(self._U) > self._memory:
             self._U.pop(0)
@@ -281,7 +284,10 @@ def clipped_law(K, w, c_nominal: float, *, keep=None):
     k = None if keep is None else np.asarray(keep, dtype=int)
 
     def law(z, y):
-        u_star = -math.fsum(K * z)  # correctly rounded: the controller FMU computes the same double
+        try:
+            u_star = -math.fsum(K * z)  # correctly rounded: the controller FMU computes the same double
+        except (ValueError, OverflowError):  # inf - inf or an intermediate overflow: no command (the controller
+            return math.nan  # then goes passive, DampingController)
         sv = float(w @ y) if k is None else float(w[k] @ np.asarray(y)[k])
         if abs(sv) < 1e-9:
             return c_nominal
