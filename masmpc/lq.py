@@ -99,7 +99,7 @@ class LQDesign:
         bad = np.flatnonzero(~np.isfinite(z))
         if bad.size:
             raise ControlError(f"z: expected finite values (the measured outputs and applied inputs of the "
-                               f"companion state), got {z[bad[0]]!r} at entry {int(bad[0])}")
+                               f"companion state), got {float(z[bad[0]])!r} at entry {int(bad[0])}")
         with np.errstate(over="ignore", invalid="ignore"):
             u = -(self.K @ z)
         if not np.all(np.isfinite(u)):

@@ -47,6 +47,7 @@ RANGES = {
                                 "faster than any wind measured: the highest gust on record is 113 m/s"),
     "pga": PhysicalRange("a peak ground acceleration", 100.0, "m/s^2",
                          "about 10 g: the largest PGA on record is about 4.4 g"),
+    "pga_g": PhysicalRange("a peak ground acceleration", 10.0, "g", "the largest PGA on record is about 4.4 g"),
     "tmd_mass": PhysicalRange("a TMD mass", 1e8, "kg",
                               "100,000 t, a hundred times the heaviest TMD built (1,000 t)"),
     "floor_mass": PhysicalRange("a floor mass", 1e8, "kg",
@@ -86,6 +87,9 @@ def check_physical_ranges(sc) -> None:
     """
     for v in _mean_speeds(sc.load):
         check_range("load.mean_speed", v, "mean_speed")
+    given = (sc.table or {}).get("load", {})
+    if isinstance(given, dict) and isinstance(given.get("pga_g"), int | float):  # as the file gave it, in g
+        check_range("load.pga_g", given["pga_g"], "pga_g")
     if getattr(sc.load, "pga", None) is not None:  # pga_g is held as pga (m/s^2) once parsed
         check_range("load.pga (or pga_g x 9.80665)", sc.load.pga, "pga")
     if sc.tmd.mass is not None:
