@@ -12,7 +12,7 @@ import numpy as np
 
 from .errors import ScenarioError
 
-__all__ = ["float_array", "check_finite", "readonly", "positive", "non_negative", "available_memory",
+__all__ = ["MAX_ROLLOUT_STEPS", "check_rollouts", "float_array", "check_finite", "readonly", "positive", "non_negative", "available_memory",
            "format_bytes", "did_you_mean", "file_digest"]
 
 
@@ -27,6 +27,20 @@ def file_digest(path) -> str:
 @functools.lru_cache(maxsize=256)
 def _digest(path: str, _mtime_ns: int, _size: int) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+#: The most rollout steps (horizon x paths) of one SMPC solve: over 300 times the defaults' (15 x 20, 10 x 20).
+MAX_ROLLOUT_STEPS = 100_000
+
+
+def check_rollouts(where: str, horizon: int, n_paths: int) -> None:
+    """An SMPC kind's ``horizon`` x ``n_paths`` (the rollout steps of every solve, each control instant) is at most
+    :data:`MAX_ROLLOUT_STEPS`, or a ScenarioError naming ``where``, the product and the limit: a run solves
+    thousands of times, so a typo there (``horizon = 150000``) makes a run of days or a failed allocation."""
+    n = int(horizon) * int(n_paths)
+    if n > MAX_ROLLOUT_STEPS:
+        raise ScenarioError(f"{where}.horizon: expected horizon x n_paths at most {MAX_ROLLOUT_STEPS:,} rollout steps "
+                            f"per solve, got {int(horizon):,} x {int(n_paths):,} = {n:,}")
 
 
 def did_you_mean(name, choices) -> str:

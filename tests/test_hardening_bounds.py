@@ -122,3 +122,20 @@ def test_shipped_scenarios_are_within_the_default_step_bound():
         assert sc.max_steps == 10_000_000
     storm = scn.read("benchmark76-storm")
     assert (300.0 + storm.duration) / storm.dt < storm.max_steps / 9
+
+
+# --------------------------------------------------------------------------- rollouts of an SMPC solve
+@pytest.mark.parametrize("text, needle", [
+    (MINIMAL.replace('kind = "passive"', 'kind = "smpc"\nhorizon = 150000'),
+     "controllers[0].horizon: expected horizon x n_paths at most 100,000 rollout steps per solve, got 150,000 x 20 "
+     "= 3,000,000"),
+    (PAPER.replace("dt = 0.05", "dt = 0.05\nn_paths = 100000"), "got 10 x 100,000 = 1,000,000"),
+])
+def test_an_smpc_of_too_many_rollout_steps_per_solve_exits_2(tmp_path, capsys, nothing_built, text, needle):
+    # each of the thousands of solves of a run rolls horizon x n_paths steps: the typo made a run of days
+    out = tmp_path / "out"
+    assert main(["run", str(write_scenario(tmp_path, text)), "--out", str(out)]) == 2
+    _one_line(capsys, needle)
+    assert not out.exists()
+    # the bound is inclusive: 5000 x 20 = 100,000 rollout steps per solve is accepted
+    assert parse(MINIMAL.replace('kind = "passive"', 'kind = "smpc"\nhorizon = 5000')).controllers[0].horizon == 5000

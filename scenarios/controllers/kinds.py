@@ -13,6 +13,7 @@ import numpy as np
 
 from masmpc import SMPC, IdentifiedSDE
 
+from .._checks import check_rollouts
 from ..errors import ScenarioError
 from ..model_needs import LoadSample
 from .damping import GroundhookDamping, PassiveDamping, SMPCDamping
@@ -75,7 +76,8 @@ class PaperSMPC(ControllerKind):
     R_du: float = increment_weight()
 
     def check_scenario(self, sc, where: str) -> None:
-        """The SDE's states are the four signals x_<floor>, v_<floor>, x_tmd, v_tmd."""
+        """The SDE's states are the four signals x_<floor>, v_<floor>, x_tmd, v_tmd; the rollouts per solve bounded."""
+        check_rollouts(where, self.horizon, self.n_paths)
         legacy_sensors(sc, where, "paper_smpc", "identifies its SDE on the states x_<floor>, v_<floor>, x_tmd, v_tmd")
 
     def build(self, ctx: BuildContext) -> Built:

@@ -31,6 +31,7 @@ import numpy as np
 
 from masmpc import ControlError
 
+from .._checks import check_rollouts
 from ..errors import ScenarioError
 from ..gate import GATE_SECONDS, predicted_ratios
 from ..predictor_model import PredictorModel, spare_weights
@@ -329,6 +330,7 @@ class PredictorSMPCKind(ControllerKind):
         """Refuse more free moves than the horizon has steps, and a stroke limit the sensors do not measure (else
         the build fails after the training run)."""
         at = f" (scenario {sc.path})" if getattr(sc, "path", None) is not None else ""
+        check_rollouts(where, self.horizon, self.n_paths)
         if self.control_horizon > self.horizon:
             raise ScenarioError(f"{where}.control_horizon: expected at most horizon = {self.horizon}, got "
                                 f"{self.control_horizon}{at}")
