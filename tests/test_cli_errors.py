@@ -84,8 +84,11 @@ def test_training_keys_below_the_step_exit_2(tmp_path, capsys, nothing_built, ed
 # --------------------------------------------------------------------------- the memory estimate
 def test_a_run_that_cannot_fit_in_memory_is_refused_with_the_estimate_and_the_limit(tmp_path, capsys,
                                                                                       nothing_built):
-    # refused before the FMUs are built (the recorded arrays would take 5.53 TiB)
-    assert main(["run", "benchmark76-acrosswind", "--out", str(tmp_path / "out"), "--duration", "1e7"]) == 2
+    # refused before the FMUs are built (the recorded arrays would take 5.53 TiB); simulation.max_steps raised above
+    # the run's billion steps, so that the memory check is the one that refuses
+    text = Path(scn.read("benchmark76-acrosswind").path).read_text()
+    path = write_scenario(tmp_path, text.replace("[simulation]\n", "[simulation]\nmax_steps = 2_000_000_000\n", 1))
+    assert main(["run", str(path), "--out", str(tmp_path / "out"), "--duration", "1e7"]) == 2
     line = _one_line(capsys, "simulation.duration: the run would keep", "TiB of recorded arrays",
                      "6 runs of 1,000,030,001 steps at dt = 0.01 s", "of memory available")
     assert "expected at most the" in line

@@ -37,8 +37,8 @@ def test_a_reference_that_names_no_run_exits_2_naming_the_labels(tmp_path, capsy
     out = tmp_path / "out"
     assert main(["sweep", str(write_scenario(tmp_path, TINY)), "--out", str(out), "--reference", "nope",
                  "--no-progress"]) == 2
-    _one_line(capsys, "reference (--reference): expected one of the scenario's run labels uncontrolled, passive, "
-                      "groundhook, got 'nope'")
+    _one_line(capsys, "reference: expected a run label of the scenario (uncontrolled, passive, groundhook), got "
+                      "'nope' (--reference)")
     assert not out.exists()
 
 

@@ -32,11 +32,12 @@ def test_memory_estimate_counts_every_recorded_array(monkeypatch):
         scn.check_environment(sc.replace(seed=1))  # replace() and with_keys() are checked there too
     monkeypatch.setattr(environment, "available_memory", lambda: None)  # not reported: 8 GiB assumed, said so
     # an hour-long training of the predictor streams its load and its record: a 1e6 s one is not refused
-    scn.check_environment(sc.with_keys({"training.duration": 1e6}))
+    # (simulation.max_steps raised: 1e8 steps are beyond its default, the memory check is what is tested here)
+    scn.check_environment(sc.with_keys({"training.duration": 1e6, "simulation.max_steps": 200_000_000}))
     # the SDE's training (paper_smpc) records at the master's step: a 1e6 s one (1e8 rows) is
     paper = scn.parse(PAPER)
     with pytest.raises(ScenarioError, match=r"training.duration: .* 8 GiB \(the system does not report"):
-        scn.check_environment(paper.with_keys({"training.duration": 1e6}))
+        scn.check_environment(paper.with_keys({"training.duration": 1e6, "simulation.max_steps": 200_000_000}))
 
 
 def test_scenario_built_in_python_is_checked_like_a_file(tmp_path):

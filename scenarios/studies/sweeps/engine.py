@@ -370,8 +370,8 @@ def sweep(scenario, vary: Mapping[str, Any] | Sequence[str] | None = None, *, se
         raise ScenarioError(f"{' and '.join(given)}: expected at most one of client, workers, scheduler")
     runs = ("uncontrolled", *sc.labels)
     if not isinstance(reference, str) or reference not in runs:  # else paired.csv would be empty
-        raise ScenarioError(f"reference (--reference): expected one of the scenario's run labels "
-                            f"{', '.join(runs)}, got {reference!r}")
+        raise ScenarioError(f"reference: expected a run label of the scenario ({', '.join(runs)}), got "
+                            f"{reference!r} (--reference)")
     if fmu_dir is not None and Path(fmu_dir).exists() and not Path(fmu_dir).is_dir():
         raise ScenarioError(f"fmu_dir (--fmu-dir): expected a folder for the plant FMUs, got the file {fmu_dir}")
     if not isinstance(overwrite, bool):
