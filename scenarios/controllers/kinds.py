@@ -13,6 +13,7 @@ import numpy as np
 
 from masmpc import SMPC, IdentifiedSDE
 
+from .._checks import check_rollouts
 from ..errors import ScenarioError
 from ..model_needs import LoadSample
 from .damping import GroundhookDamping, PassiveDamping, SMPCDamping
@@ -75,7 +76,8 @@ class PaperSMPC(ControllerKind):
     R_du: float = increment_weight()
 
     def check_scenario(self, sc, where: str) -> None:
-        """The SDE's states are the four signals x_<floor>, v_<floor>, x_tmd, v_tmd."""
+        """The SDE's states are the four signals x_<floor>, v_<floor>, x_tmd, v_tmd; the rollouts per solve bounded."""
+        check_rollouts(where, self.horizon, self.n_paths)
         legacy_sensors(sc, where, "paper_smpc", "identifies its SDE on the states x_<floor>, v_<floor>, x_tmd, v_tmd")
 
     def build(self, ctx: BuildContext) -> Built:
@@ -173,6 +175,9 @@ class ClippedLQG(ControllerKind):
         from .design_model import check_zones_on
 
         at = f"controllers.{self.label}"
+        if self.modes > sc.building.n_floors:  # the reduced model's modes are the building's (reduce_plant)
+            raise ScenarioError(f"{at}.modes: expected at most the building's {sc.building.n_floors} modes (one per "
+                                f"floor), got {self.modes}")
         check_zones_on(f"{at}.design_model", self.design_model, sc.building)
         if self.refit_every is not None:
             k, n = self.refit_every / self.dt, sc.duration / self.refit_every
