@@ -29,14 +29,17 @@ schema wants; files with the older root ``ssc:Annotations`` are still read) that
 
 from __future__ import annotations
 
+import math
 import os
 import pathlib
+import re
 import shutil
 import tempfile
 import urllib.parse
 import weakref
 import xml.etree.ElementTree as ET
 import zipfile
+import zlib
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -44,7 +47,7 @@ from .errors import TopologyError
 from .fmu_component import FMUComponent
 from .master import Master
 
-__all__ = ["read_ssp", "write_ssd", "write_ssp", "SSD_NS", "SSC_NS", "SSV_NS"]
+__all__ = ["MAX_SSP_UNPACKED_BYTES", "read_ssp", "ssd_root", "write_ssd", "write_ssp", "SSD_NS", "SSC_NS", "SSV_NS"]
 
 SSD_NS = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SSC_NS = "http://ssp-standard.org/SSP1/SystemStructureCommon"
@@ -67,36 +70,70 @@ def _resolve_source(base: pathlib.Path, source: str) -> pathlib.Path:
     return (base / urllib.parse.unquote(source)).resolve()
 
 
-def _parameter_set(elem: ET.Element, prefix: str) -> dict[str, Any]:
+_INTEGER = re.compile(r"[+-]?[0-9]+")  # xs:int, as SSV writes it (no "3_5", no "1e3", no spaces inside)
+_INT32 = (-2**31, 2**31 - 1)
+_BOOLEANS = {"true": True, "1": True, "false": False, "0": False}  # xs:boolean, exactly
+
+
+def _double(text: str) -> float:
+    """``text`` read as an xs:double (NaN if it is not one: Python's ``float`` also reads ``"3_5"`` as 35)."""
+    try:
+        return float(text) if "_" not in text else math.nan
+    except ValueError:
+        return math.nan
+
+
+def _ssv_value(tag: str, text: str | None, name: str, where: str):
+    """The value of one ``<ssv:Real|Integer|Enumeration|Boolean|String value=...>`` or a TopologyError
+    naming ``where`` (the file), the parameter, the element and the text."""
+    if tag not in ("Real", "Integer", "Enumeration", "Boolean", "String"):
+        raise TopologyError(f"{where}: parameter {name!r}: SSV type {tag} is not supported (Real, Integer, "
+                            "Enumeration, Boolean or String)")
+    if text is None:
+        raise TopologyError(f"{where}: parameter {name!r}: <ssv:{tag}> has no value attribute")
+    if tag == "String":
+        return text
+    s = text.strip()
+    if tag == "Real":
+        value = _double(s)
+        if not math.isfinite(value):
+            raise TopologyError(f"{where}: parameter {name!r}: <ssv:Real value={text!r}>: expected a finite "
+                                "number")
+        return value
+    if tag == "Boolean":
+        if s.lower() not in _BOOLEANS:
+            raise TopologyError(f"{where}: parameter {name!r}: <ssv:Boolean value={text!r}>: expected true, "
+                                "false, 1 or 0")
+        return _BOOLEANS[s.lower()]
+    if not _INTEGER.fullmatch(s) or not _INT32[0] <= int(s) <= _INT32[1]:
+        raise TopologyError(f"{where}: parameter {name!r}: <ssv:{tag} value={text!r}>: expected an integer "
+                            f"in [{_INT32[0]}, {_INT32[1]}]")
+    return int(s)
+
+
+def _parameter_set(elem: ET.Element, prefix: str, where: str) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for p in elem.iter(_q(SSV_NS, "Parameter")):
-        name = prefix + p.get("name", "")
-        for child in p:
-            tag = child.tag.split("}", 1)[-1]
-            v = child.get("value")
-            if tag == "Real":
-                out[name] = float(v)
-            elif tag in ("Integer", "Enumeration"):
-                out[name] = int(v)
-            elif tag == "Boolean":
-                out[name] = v.strip().lower() in ("true", "1")
-            elif tag == "String":
-                out[name] = v
-            else:
-                raise TopologyError(f"parameter {name!r}: SSV type {tag} is not supported")
+        if not p.get("name"):
+            raise TopologyError(f"{where}: an ssv:Parameter without a name (attribute name)")
+        name = prefix + p.get("name")
+        values = [child for child in p if child.tag.split("}", 1)[-1] != "Annotations"]
+        if len(values) != 1:
+            raise TopologyError(f"{where}: parameter {name!r}: expected one value element (ssv:Real, "
+                                f"ssv:Integer, ...), got {len(values)}")
+        out[name] = _ssv_value(values[0].tag.split("}", 1)[-1], values[0].get("value"), name, where)
     return out
 
 
 def _tag(elem: ET.Element) -> str:
     """``prefix:Name`` of an element in one of the SSP namespaces (for messages), else its tag."""
     ns, _, local = elem.tag[1:].partition("}") if elem.tag.startswith("{") else ("", "", elem.tag)
-    prefix = {SSD_NS: "ssd", SSC_NS: "ssc", SSV_NS: "ssv"}.get(ns)
+    prefix = {SSD_NS: "ssd", SSC_NS: "ssc", SSV_NS: "ssv", MASMPC_NS: "masmpc"}.get(ns)
     return f"{prefix}:{local}" if prefix else elem.tag
 
 
-def _bindings(comp: ET.Element, base: pathlib.Path, what: str | None = None) -> dict[str, Any]:
+def _bindings(comp: ET.Element, base: pathlib.Path, what: str) -> dict[str, Any]:
     params: dict[str, Any] = {}
-    what = what or f"component '{comp.get('name')}'"
     for b in comp.findall(f"{_q(SSD_NS, 'ParameterBindings')}/{_q(SSD_NS, 'ParameterBinding')}"):
         if b.find(_q(SSD_NS, "ParameterMapping")) is not None:
             raise TopologyError(f"{what}: parameter mappings (ssd:ParameterMapping) are not supported")
@@ -110,16 +147,21 @@ def _bindings(comp: ET.Element, base: pathlib.Path, what: str | None = None) -> 
             ssv = _resolve_source(base, src)
             try:
                 root = ET.parse(ssv).getroot()
-            except (OSError, ET.ParseError) as exc:
+            except (OSError, *_XML_ERRORS) as exc:
                 raise TopologyError(f"{what}: parameter set {src!r} ({ssv}) cannot be read: {exc}") from None
             if root.tag != _q(SSV_NS, "ParameterSet"):
                 raise TopologyError(f"{what}: parameter set {src!r}: root element must be ssv:ParameterSet in "
                                     f"namespace {SSV_NS}, got {root.tag}")
-            params.update(_parameter_set(root, prefix))
+            params.update(_parameter_set(root, prefix, f"{what}: parameter set {src!r}"))
         values = b.find(_q(SSD_NS, "ParameterValues"))
         if values is not None:
-            params.update(_parameter_set(values, prefix))
+            params.update(_parameter_set(values, prefix, what))
     return params
+
+
+#: What parsing bad XML raises: malformed text, bytes invalid in its encoding, an encoding Python does not know
+#: (LookupError) or cannot read (ValueError: "multi-byte encodings are not supported").
+_XML_ERRORS = (ET.ParseError, UnicodeError, LookupError, ValueError)
 
 
 _SYSTEM_CHILDREN = {"Connectors", "Elements", "Connections", "ParameterBindings", "Annotations",
@@ -137,10 +179,11 @@ def _check_system(system: ET.Element, ssd_name: str) -> None:
                                 "supported")
 
 
-def _system_bindings(system: ET.Element, base: pathlib.Path, names: set[str]) -> dict[str, dict[str, Any]]:
+def _system_bindings(system: ET.Element, base: pathlib.Path, names: set[str],
+                     ssd_name: str) -> dict[str, dict[str, Any]]:
     """Parameter bindings of the system itself, by component: ``"comp.var"`` -> ``{comp: {var: value}}``."""
     out: dict[str, dict[str, Any]] = {}
-    for name, value in _bindings(system, base, f"ssd:System {system.get('name')!r}").items():
+    for name, value in _bindings(system, base, f"{ssd_name}: ssd:System {system.get('name')!r}").items():
         comp, dot, var = name.partition(".")
         if not dot or not var or comp not in names:
             raise TopologyError(
@@ -155,11 +198,8 @@ def _float_attr(elem: ET.Element, key: str, default: float, where: str) -> float
     text = elem.get(key)
     if text is None:
         return default
-    try:
-        value = float(text)
-    except ValueError:
-        value = float("nan")
-    if value != value or value in (float("inf"), float("-inf")):
+    value = _double(text)
+    if not math.isfinite(value):
         raise TopologyError(f"{where}: {_tag(elem)} {key}={text!r} is not a finite number")
     return value
 
@@ -185,6 +225,67 @@ def _annotation(root: ET.Element) -> ET.Element | None:
         if a.get("type") == _ANNOTATION:
             return a.find(_q(MASMPC_NS, "Cosim"))
     return None
+
+
+#: Most bytes an ``.ssp`` archive may unpack to (its members' declared sizes, checked before extracting): an
+#: exported system of the benchmark is about 1 MB, a 400-floor plant FMU about 10 MB (C sources included).
+MAX_SSP_UNPACKED_BYTES = 2 * 1024**3
+
+#: What reading a damaged zip raises: a bad CRC or header, a truncated member, a bad deflate stream.
+_ZIP_ERRORS = (zipfile.BadZipFile, zipfile.LargeZipFile, zlib.error, EOFError, ValueError, NotImplementedError)
+
+
+def _extract(path: pathlib.Path, into: str) -> None:
+    """Unpack the archive ``path`` into ``into``: a TopologyError for a corrupt archive (a member's CRC, a
+    truncated file) or one that unpacks to more than :data:`MAX_SSP_UNPACKED_BYTES`."""
+    try:
+        with zipfile.ZipFile(path) as z:
+            total = sum(info.file_size for info in z.infolist())
+            if total > MAX_SSP_UNPACKED_BYTES:
+                raise TopologyError(f"{path}: the archive unpacks to {total} bytes, expected at most "
+                                    f"{MAX_SSP_UNPACKED_BYTES} (fmu.ssp.MAX_SSP_UNPACKED_BYTES)")
+            z.extractall(into)
+    except _ZIP_ERRORS as exc:
+        raise TopologyError(f"{path}: not a readable SSP archive (a corrupt zip member: {exc})") from None
+
+
+def _parse_xml(file: pathlib.Path, archive: pathlib.Path | None = None) -> ET.Element:
+    """The root element of the XML ``file`` (of ``archive``, for the message), or a TopologyError."""
+    where = f"{archive}: {file.name}" if archive else str(file)
+    try:
+        return ET.parse(file).getroot()
+    except OSError as exc:
+        raise TopologyError(f"{where}: cannot be read ({exc})") from None
+    except _XML_ERRORS as exc:
+        raise TopologyError(f"{where}: not well-formed XML ({exc})") from None
+
+
+def ssd_root(path: str | os.PathLike) -> ET.Element:
+    """The root element of the ``SystemStructure.ssd`` of an ``.ssp`` archive, or of an ``.ssd`` file.
+
+    Raises
+    ------
+    TopologyError
+        A corrupt archive, one without ``SystemStructure.ssd``, XML that is not well-formed.
+    """
+    path = pathlib.Path(path)
+    if not zipfile.is_zipfile(path):
+        return _parse_xml(path)
+    try:
+        with zipfile.ZipFile(path) as z:
+            info = z.getinfo("SystemStructure.ssd")
+            if info.file_size > MAX_SSP_UNPACKED_BYTES:
+                raise TopologyError(f"{path}: SystemStructure.ssd unpacks to {info.file_size} bytes, expected at "
+                                    f"most {MAX_SSP_UNPACKED_BYTES} (fmu.ssp.MAX_SSP_UNPACKED_BYTES)")
+            data = z.read(info)
+    except KeyError:
+        raise TopologyError(f"{path} has no SystemStructure.ssd at its root") from None
+    except _ZIP_ERRORS as exc:
+        raise TopologyError(f"{path}: not a readable SSP archive (a corrupt zip member: {exc})") from None
+    try:
+        return ET.fromstring(data)
+    except _XML_ERRORS as exc:
+        raise TopologyError(f"{path}: SystemStructure.ssd: not well-formed XML ({exc})") from None
 
 
 def read_ssp(path: str | os.PathLike, *, step: float | None = None, scheme: str | None = None,
@@ -216,9 +317,8 @@ def read_ssp(path: str | os.PathLike, *, step: float | None = None, scheme: str 
     if zipfile.is_zipfile(path):
         tmp = tempfile.mkdtemp(prefix="masmpc_ssp_")
         try:
-            with zipfile.ZipFile(path) as z:
-                z.extractall(tmp)
-        except Exception:
+            _extract(path, tmp)
+        except BaseException:
             shutil.rmtree(tmp, ignore_errors=True)
             raise
         ssd = pathlib.Path(tmp, "SystemStructure.ssd")
@@ -228,7 +328,7 @@ def read_ssp(path: str | os.PathLike, *, step: float | None = None, scheme: str 
     else:
         ssd = path
     try:
-        root = ET.parse(ssd).getroot()
+        root = _parse_xml(ssd, path if tmp else None)
         if root.tag != _q(SSD_NS, "SystemStructureDescription"):
             raise TopologyError(f"{ssd.name}: root element must be ssd:SystemStructureDescription in "
                                 f"namespace {SSD_NS}, got {root.tag}")
@@ -239,10 +339,13 @@ def read_ssp(path: str | os.PathLike, *, step: float | None = None, scheme: str 
         steps = {}
         order = None
         if ann is not None:
-            step = float(ann.get("step")) if step is None and ann.get("step") else step
+            where = f"{ssd.name}: annotation {_ANNOTATION}"
+            if step is None and ann.get("step"):
+                step = _float_attr(ann, "step", 0.0, where)
             scheme = scheme or ann.get("scheme")
-            steps = {c.get("name"): float(c.get("step")) for c in ann.findall(_q(MASMPC_NS, "Component"))
-                     if c.get("step")}
+            for c in ann.findall(_q(MASMPC_NS, "Component")):
+                if c.get("step"):
+                    steps[c.get("name")] = _float_attr(c, "step", 0.0, f"{where}: component {c.get('name')!r}")
             order = ann.get("order", "").split() or None
         steps.update(component_steps or {})
         if step is None:
@@ -252,7 +355,7 @@ def read_ssp(path: str | os.PathLike, *, step: float | None = None, scheme: str 
         elements = system.find(_q(SSD_NS, "Elements"))
         base = ssd.parent
         names = {el.get("name") for el in ([] if elements is None else list(elements))}
-        from_system = _system_bindings(system, base, names)
+        from_system = _system_bindings(system, base, names, ssd.name)
         for el in ([] if elements is None else list(elements)):
             tag = el.tag.split("}", 1)[-1]
             if tag != "Component":
@@ -262,7 +365,7 @@ def read_ssp(path: str | os.PathLike, *, step: float | None = None, scheme: str 
             if el.get("type", _FMU_TYPE) != _FMU_TYPE:
                 raise TopologyError(f"component '{name}': type {el.get('type')!r} is not an FMU", component=name)
             src = _resolve_source(base, el.get("source", ""))
-            params = {**_bindings(el, base), **from_system.get(name, {})}  # the system's binding wins
+            params = {**_bindings(el, base, f"{ssd.name}: component '{name}'"), **from_system.get(name, {})}  # the system's binding wins
             master.add(FMUComponent(name, src, step=steps.get(name), parameters=params))
         conns = system.find(_q(SSD_NS, "Connections"))
         for c in ([] if conns is None else conns.findall(_q(SSD_NS, "Connection"))):

@@ -12,6 +12,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
@@ -93,6 +94,8 @@ class Connection(SignalEnds):
 def step_ratio(big: float, small: float) -> int | None:
     """``big / small`` if it is an integer (>= 1) to the relative tolerance :data:`RTOL`, else None."""
     r = big / small
+    if not math.isfinite(r):  # a step of 1e-320 s: no whole number of substeps
+        return None
     n = round(r)
     if n >= 1 and abs(r - n) <= RTOL * n:
         return int(n)

@@ -47,8 +47,6 @@ from __future__ import annotations
 import json
 import math
 import tempfile
-import xml.etree.ElementTree as ET
-import zipfile
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -56,8 +54,8 @@ from typing import Any
 
 import numpy as np
 
-from fmu import CosimError, FMUComponent, Master, read_ssp, write_ssp
-from fmu.ssp import SSD_NS
+from fmu import CosimError, FMUComponent, Master, TopologyError, read_ssp, write_ssp
+from fmu.ssp import SSD_NS, ssd_root
 from fmu.table_player import export_table_player
 
 from .errors import ScenarioError
@@ -204,12 +202,8 @@ def read_default_experiment(path) -> tuple[float | None, float | None]:
     """``(startTime, stopTime)`` of the ``ssd:DefaultExperiment`` of an ``.ssp`` or ``.ssd`` (None if absent), s."""
     path = Path(path)
     try:
-        if zipfile.is_zipfile(path):
-            with zipfile.ZipFile(path) as z:
-                root = ET.fromstring(z.read("SystemStructure.ssd"))
-        else:
-            root = ET.parse(path).getroot()
-    except (KeyError, ET.ParseError, OSError) as exc:
+        root = ssd_root(path)
+    except TopologyError as exc:
         raise ScenarioError(f"{path}: expected an SSP archive (.ssp with SystemStructure.ssd) or an .ssd file, "
                             f"got an unreadable file ({exc})") from None
     exp = root.find(f"{{{SSD_NS}}}DefaultExperiment")
@@ -284,11 +278,7 @@ class SSPRunResult:
 
 
 def _notes(path: Path) -> list[str]:
-    if zipfile.is_zipfile(path):
-        with zipfile.ZipFile(path) as z:
-            root = ET.fromstring(z.read("SystemStructure.ssd"))
-    else:
-        root = ET.parse(path).getroot()
+    root = ssd_root(path)
     return [n.text or "" for n in root.iter("{urn:masmpc:cosim}Note")]
 
 
