@@ -24,7 +24,14 @@ from ..loads import BuildingGeometry
 from ..registry import Kind, Registry, key
 from ..registry import number as _checked_number
 
-__all__ = ["BUILDING_KINDS", "BuildingKind", "building_kind", "floor_names", "parse_building", "register"]
+__all__ = ["BUILDING_KINDS", "MAX_FLOORS", "BuildingKind", "building_kind", "check_floor_count", "floor_names",
+           "parse_building", "register"]
+
+#: Most floors a building file may give unless its ``[building]`` table raises ``max_floors``. The plant FMU
+#: holds the stepper's dense (2n + 2) x (2n + 2) matrices in its C source: measured on two cores, the export
+#: takes 1.4 s at 76 floors, 5.5 s at 300 and 14 s at 500 (a 13 MB FMU), growing as n^2 to n^3 (minutes for
+#: 2500 floors); the tallest buildings have about 160 floors, one lateral DOF each.
+MAX_FLOORS = 500
 
 _LABEL = re.compile(r"[A-Za-z_][A-Za-z0-9_.-]{0,63}")
 
@@ -211,6 +218,21 @@ def rayleigh_key():
 
 def plan_key(along: bool):
     return key(42.0, unit="m", positive=True, doc=f"plan dimension {'along' if along else 'across'} the wind")
+
+
+def max_floors_key():
+    return key(MAX_FLOORS, minimum=1, doc=f"most floors the file may give (default {MAX_FLOORS}: bounds the FMU export)")
+
+
+def check_floor_count(where: str, n: int, max_floors: int) -> int:
+    """``n`` floors, 1..``max_floors``, or a ScenarioError naming ``where`` (the file), the count and the bound."""
+    if n < 1:
+        raise ScenarioError(f"{where}: expected at least 1 floor, got {n}")
+    if n > max_floors:
+        raise ScenarioError(f"{where}: {n} floors, expected at most building.max_floors = {max_floors} (the plant "
+                            f"FMU's size and export time grow as floors^2 or faster: 14 s at 500 floors); raise "
+                            "building.max_floors if you mean it")
+    return n
 
 
 def parse_dof_labels(where: str, value, meta=None, context=None) -> tuple[str, ...]:

@@ -43,14 +43,18 @@ from typing import Any, ClassVar
 import numpy as np
 
 from .._checks import file_digest
+from ..decimal_text import decimal
 from ..errors import ScenarioError
 from ..registry import key
 from .base import (
+    MAX_FLOORS,
     BuildingKind,
     check_damping,
+    check_floor_count,
     damping_for,
     damping_ratios_key,
     file_key,
+    max_floors_key,
     plan_key,
     rayleigh_key,
     register,
@@ -74,7 +78,7 @@ _SPELLINGS = "storey_height_m, floor_mass_kg | floor_mass_t, and EI_Nm2 | EI_kNm
              "storey_stiffness_kN_per_m (shear building); optional floor"
 
 
-def read_floor_table(path: Path, *, where: str = "building.file") -> dict[str, np.ndarray]:
+def read_floor_table(path: Path, *, where: str = "building.file", max_floors: int = MAX_FLOORS) -> dict[str, np.ndarray]:
     """The columns of a floor table in SI units (see the module docstring), each shape (n_floors,).
 
     Returns
@@ -87,8 +91,9 @@ def read_floor_table(path: Path, *, where: str = "building.file") -> dict[str, n
     ------
     ScenarioError
         Naming the file, the column, the row and the value: unreadable file, missing, unknown or repeated
-        column, a row with another number of fields than the header, a value that is not a number, a
-        non-positive height, mass or stiffness, a negative distributed mass, a ``floor`` column not 1..n.
+        column, a row with another number of fields than the header, a value that is not a decimal number
+        (``3_5`` too, which Python's ``float`` reads as 35), a non-positive height, mass or stiffness, a negative
+        distributed mass, a ``floor`` column not 1..n, more than ``max_floors`` rows (floors).
     """
     name = f"{where} {path}"
     try:
@@ -127,6 +132,7 @@ def read_floor_table(path: Path, *, where: str = "building.file") -> dict[str, n
     body = rows[1:]
     if not body:
         raise ScenarioError(f"{name}: expected one row per floor after the header, got none")
+    check_floor_count(name, len(body), max_floors)
     out: dict[str, np.ndarray] = {}
     for q, (j, h, factor) in quantities.items():
         vals = np.empty(len(body))
@@ -136,7 +142,7 @@ def read_floor_table(path: Path, *, where: str = "building.file") -> dict[str, n
                 raise ScenarioError(f"{name}: line {line} has {len(row)} fields, expected {len(header)} (one per "
                                     f"header column)")
             try:
-                v = float(row[j])
+                v = decimal(row[j])
             except ValueError:
                 raise ScenarioError(f"{name}: column {h!r}, line {line} (floor {r + 1}): expected a number, got "
                                     f"{row[j]!r}") from None
@@ -154,6 +160,13 @@ def read_floor_table(path: Path, *, where: str = "building.file") -> dict[str, n
             r = int(bad[0])
             raise ScenarioError(f"{name}: column 'floor', line {lines[r + 1][0]}: expected floor {r + 1} (rows are "
                                 f"floors 1..{len(body)}, bottom first), got {body[r][quantities['floor'][0]]!r}")
+    z = np.cumsum(out["storey_height"])
+    lost = np.flatnonzero(np.diff(z) <= 0)
+    if lost.size:  # e.g. 5e-324 m: a height the elevation cannot hold (the floors would coincide)
+        r = int(lost[0]) + 1
+        h = quantities["storey_height"]
+        raise ScenarioError(f"{name}: column {h[1]!r}, line {lines[r + 1][0]} (floor {r + 1}): the storey height "
+                            f"{body[r][h[0]]!r} is lost in the round-off of the elevation {z[r - 1]:g} m below it")
     if "EI" in out and "mass_per_length" not in out:
         out["mass_per_length"] = np.zeros(len(body))
     for v in out.values():
@@ -188,12 +201,13 @@ class FloorTable(BuildingKind):
     rayleigh: tuple[tuple[float, float], tuple[float, float]] | None = rayleigh_key()
     width: float = plan_key(along=False)
     depth: float = plan_key(along=True)
+    max_floors: int = max_floors_key()
 
     def __post_init__(self) -> None:
         if (self.damping_ratios is None) == (self.rayleigh is None):
             raise ScenarioError("building.damping_ratios: a floor table needs its damping: give damping_ratios = "
                                 "[..] (modal) or rayleigh = [[f1_hz, zeta1], [f2_hz, zeta2]], one of them")
-        object.__setattr__(self, "_table", read_floor_table(Path(self.file)))
+        object.__setattr__(self, "_table", read_floor_table(Path(self.file), max_floors=self.max_floors))
 
     @classmethod
     def from_values(cls, values: dict[str, Any], *, section: str, context: dict[str, Any]) -> FloorTable:

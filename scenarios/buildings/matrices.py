@@ -18,13 +18,17 @@ scenario gives ``damping_ratios`` or ``rayleigh`` as for a floor table, and the 
     depth = 42.0
 
 Refused (naming the file, the key and the value): a missing file or variable, matrices that are not square,
-of different sizes, not finite, not symmetric (the relative asymmetry is given), M or K not positive
-definite (a fixed-base building has no rigid-body mode; the smallest eigenvalue is given), elevations of
-another length or not increasing, unknown units.
+of different sizes, empty, not real numbers (complex, text, booleans), not finite, not symmetric (the
+relative asymmetry is given), M or K not positive definite (a fixed-base building has no rigid-body mode;
+the smallest eigenvalue is given), C not positive semidefinite (it would feed energy in), elevations of
+another length, not numbers or not increasing, unknown units, more floors than ``max_floors`` (default
+:data:`~scenarios.buildings.base.MAX_FLOORS`; the shapes are read from the file's headers, so a small
+compressed file of huge matrices is refused before it is unpacked).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar
@@ -32,14 +36,18 @@ from typing import Any, ClassVar
 import numpy as np
 
 from .._checks import file_digest
+from ..array_files import array_shapes, load_arrays, real_array
 from ..errors import ScenarioError
 from ..registry import key
 from .base import (
+    MAX_FLOORS,
     BuildingKind,
     check_damping,
+    check_floor_count,
     damping_for,
     damping_ratios_key,
     file_key,
+    max_floors_key,
     number,
     parse_dof_labels,
     plan_key,
@@ -53,28 +61,16 @@ __all__ = ["Matrices", "read_matrices"]
 UNITS = {"SI": (1.0, 1.0, 1.0), "t-kN-m": (1e3, 1e3, 1e3)}
 #: Relative asymmetry ``max|A - A'| / max|A|`` accepted as round-off (then A is symmetrised).
 SYMMETRY_RTOL = 1e-10
-
-
-def _variables(path: Path, where: str) -> dict[str, np.ndarray]:
-    try:
-        if path.suffix.lower() == ".npz":
-            with np.load(path, allow_pickle=False) as d:
-                return {k: np.asarray(d[k]) for k in d.files}
-        import scipy.io
-
-        return {k: np.asarray(v) for k, v in scipy.io.loadmat(path).items() if not k.startswith("__")}
-    except Exception as exc:  # noqa: BLE001 -- any unreadable file is the user's input: say which and why
-        raise ScenarioError(f"{where} {path}: cannot read ({type(exc).__name__}: {exc})") from None
+#: A damping matrix's smallest eigenvalue may be this fraction of its largest below 0 (round-off of eigvalsh,
+#: about n eps for n floors: 1e-13 at 500); below it the matrix feeds energy in.
+SEMIDEFINITE_RTOL = 1e-10
 
 
 def _matrix(name: str, arr: np.ndarray, var: str, key: str, n: int | None) -> np.ndarray:
     if arr.ndim != 2 or arr.shape[0] != arr.shape[1] or (n is not None and arr.shape[0] != n):
         want = "a square matrix" if n is None else f"shape ({n}, {n}) like the mass matrix"
         raise ScenarioError(f"{name}: variable {var!r} ({key}): expected {want}, got shape {arr.shape}")
-    try:
-        a = np.array(arr, dtype=float)
-    except (TypeError, ValueError):
-        raise ScenarioError(f"{name}: variable {var!r} ({key}): expected numbers, got {arr.dtype}") from None
+    a = real_array(name, var, arr, key)
     if not np.all(np.isfinite(a)):
         i, j = np.argwhere(~np.isfinite(a))[0]
         raise ScenarioError(f"{name}: variable {var!r} ({key}): expected finite entries, got {a[i, j]} at row "
@@ -89,6 +85,15 @@ def _matrix(name: str, arr: np.ndarray, var: str, key: str, n: int | None) -> np
     return a  # symmetrised by structures.StructuralModel (as the benchmark's published matrices)
 
 
+def _semidefinite(name: str, c: np.ndarray, var: str) -> None:
+    """A damping matrix dissipates: no eigenvalue below -:data:`SEMIDEFINITE_RTOL` times the largest."""
+    lam = np.linalg.eigvalsh(0.5 * (c + c.T))
+    if lam[0] < -SEMIDEFINITE_RTOL * max(abs(lam[-1]), abs(lam[0])):
+        raise ScenarioError(f"{name}: variable {var!r} (building.damping_matrix) is not positive semidefinite: "
+                            f"smallest eigenvalue {lam[0]:.6g} N s/m (largest {lam[-1]:.6g}); a negative one feeds "
+                            "energy into the building")
+
+
 def _positive_definite(name: str, a: np.ndarray, var: str, key: str, unit: str) -> None:
     lam = np.linalg.eigvalsh(0.5 * (a + a.T))
     if not lam[0] > 1e-12 * max(abs(lam[-1]), np.finfo(float).tiny):
@@ -98,7 +103,7 @@ def _positive_definite(name: str, a: np.ndarray, var: str, key: str, unit: str) 
 
 def read_matrices(path: Path, *, units: str, mass_matrix: str = "M", stiffness_matrix: str = "K",
                   damping_matrix: str | None = "C", elevations: str | None = None,
-                  where: str = "building.file") -> dict[str, np.ndarray]:
+                  where: str = "building.file", max_floors: int = MAX_FLOORS) -> dict[str, np.ndarray]:
     """M, K (and C, elevations when named and present) of a matrices file, in SI units.
 
     Parameters
@@ -110,6 +115,8 @@ def read_matrices(path: Path, *, units: str, mass_matrix: str = "M", stiffness_m
         The file's variable names (``damping_matrix`` None: C not read).
     elevations : str, optional
         Variable with the floor elevations, m (read when present).
+    max_floors : int
+        Most floors (the mass matrix's size, read from the file's header before anything is loaded).
 
     Returns
     -------
@@ -125,25 +132,40 @@ def read_matrices(path: Path, *, units: str, mass_matrix: str = "M", stiffness_m
     if units not in UNITS:
         raise ScenarioError(f"building.units: expected one of {', '.join(map(repr, UNITS))}, got {units!r}")
     fm, fk, fc = UNITS[units]
-    data = _variables(Path(path), where)
+    shapes = array_shapes(Path(path), name)
     for what, var in (("building.mass_matrix", mass_matrix), ("building.stiffness_matrix", stiffness_matrix)):
-        if var not in data:
-            raise ScenarioError(f"{name}: no variable {var!r} ({what}); the file has {', '.join(sorted(data)) or 'none'}")
-    M = _matrix(name, data[mass_matrix], mass_matrix, "building.mass_matrix", None) * fm
-    n = M.shape[0]
+        if var not in shapes:
+            raise ScenarioError(f"{name}: no variable {var!r} ({what}); the file has "
+                                f"{', '.join(sorted(shapes)) or 'none'}")
+    m_shape = shapes[mass_matrix]  # from the headers: nothing is unpacked before its size is known
+    if len(m_shape) != 2 or m_shape[0] != m_shape[1]:
+        raise ScenarioError(f"{name}: variable {mass_matrix!r} (building.mass_matrix): expected a square matrix, got "
+                            f"shape {m_shape}")
+    n = check_floor_count(f"{name}: variable {mass_matrix!r} (building.mass_matrix)", m_shape[0], max_floors)
+    for var, what in ((stiffness_matrix, "building.stiffness_matrix"), (damping_matrix, "building.damping_matrix")):
+        if var in shapes and shapes[var] != (n, n):
+            raise ScenarioError(f"{name}: variable {var!r} ({what}): expected shape ({n}, {n}) like the mass matrix, "
+                                f"got shape {shapes[var]}")
+    if elevations in shapes and math.prod(shapes[elevations]) != n:
+        raise ScenarioError(f"{name}: variable {elevations!r} (building.elevations): expected {n} elevations (one "
+                            f"per floor, m), got shape {shapes[elevations]}")
+    wanted = [mass_matrix, stiffness_matrix] + [v for v in (damping_matrix, elevations) if v is not None]
+    data = load_arrays(Path(path), name, wanted)
+    M = _matrix(name, data[mass_matrix], mass_matrix, "building.mass_matrix", n) * fm
     K = _matrix(name, data[stiffness_matrix], stiffness_matrix, "building.stiffness_matrix", n) * fk
     _positive_definite(name, M, mass_matrix, "building.mass_matrix", "kg")
     _positive_definite(name, K, stiffness_matrix, "building.stiffness_matrix", "N/m")
     out = {"M": M, "K": K}
     if damping_matrix is not None and damping_matrix in data:
         out["C"] = _matrix(name, data[damping_matrix], damping_matrix, "building.damping_matrix", n) * fc
+        _semidefinite(name, out["C"], damping_matrix)
     if elevations is not None and elevations in data:
-        out["elevations"] = np.asarray(data[elevations], dtype=float).reshape(-1)
+        out["elevations"] = real_array(name, elevations, data[elevations], "building.elevations").reshape(-1)
     return out
 
 
 def _check_elevations(where: str, z, n: int) -> tuple[float, ...]:
-    z = np.asarray(z, dtype=float).reshape(-1)
+    z = np.asarray(z, dtype=float).reshape(-1)  # a file's variable is a float array (real_array)
     if z.shape[0] != n:
         raise ScenarioError(f"{where}: expected {n} elevations (one per floor, m), got {z.shape[0]}")
     if not np.all(np.isfinite(z)) or z[0] <= 0 or np.any(np.diff(z) <= 0):
@@ -212,13 +234,15 @@ class Matrices(BuildingKind):
     dof_labels: tuple[str, ...] | None = key(None, parse=parse_dof_labels, doc="default floor_1..floor_n")
     width: float = plan_key(along=False)
     depth: float = plan_key(along=True)
+    max_floors: int = max_floors_key()
 
     def __post_init__(self) -> None:
         given_damping = self.damping_ratios is not None or self.rayleigh is not None
         d = read_matrices(Path(self.file), units=self.units, mass_matrix=self.mass_matrix,
                           stiffness_matrix=self.stiffness_matrix,
                           damping_matrix=None if given_damping else self.damping_matrix,
-                          elevations=self.elevations if isinstance(self.elevations, str) else None)
+                          elevations=self.elevations if isinstance(self.elevations, str) else None,
+                          max_floors=self.max_floors)
         n = d["M"].shape[0]
         name = f"building.file {self.file}"
         if not given_damping and "C" not in d:
