@@ -60,7 +60,12 @@ def array_shapes(path: Path, source: str) -> dict[str, tuple[int, ...]]:
     except NotImplementedError:
         raise ScenarioError(f"{source}: MATLAB v7.3 (HDF5) file; save it with -v7") from None
     except _READ_ERRORS as exc:
-        raise ScenarioError(f"{source}: cannot read ({type(exc).__name__}: {exc})") from None
+        raise _unreadable(path, source, exc) from None
+
+
+def _unreadable(path: Path, source: str, exc: BaseException) -> ScenarioError:
+    kind = ".npz" if path.suffix.lower() == ".npz" else "MATLAB .mat"
+    return ScenarioError(f"{source}: not a readable {kind} file ({type(exc).__name__}: {exc})")
 
 
 def load_arrays(path: Path, source: str, names) -> dict[str, np.ndarray]:
@@ -76,7 +81,7 @@ def load_arrays(path: Path, source: str, names) -> dict[str, np.ndarray]:
         return {k: np.asarray(v) for k, v in scipy.io.loadmat(str(path), variable_names=names).items()
                 if not k.startswith("__")}
     except _READ_ERRORS as exc:
-        raise ScenarioError(f"{source}: cannot read ({type(exc).__name__}: {exc})") from None
+        raise _unreadable(path, source, exc) from None
 
 
 def real_array(source: str, name: str, arr: np.ndarray, what: str = "") -> np.ndarray:

@@ -108,5 +108,6 @@ def check_values(sc) -> None:
                                 f"{t.skip:g} s, got {t.duration:g} s")
     # the load kind's own time-grid checks (e.g. a cutoff above the Nyquist frequency of dt), without drawing it
     sc.load.check_grid(dt=sc.dt, duration=sc.duration)
+    sc.load.check_building(n_floors=sc.building.n_floors)  # e.g. a recorded-forces file's column count
     check_component_specs(sc)  # [[components]]: names, an FMU or a factory (their FMUs: check_environment)
     check_controller_kinds(sc, reading_files=False)  # the kinds' own checks (an FMU controller's: check_environment)

@@ -192,6 +192,11 @@ class LoadKind(Kind):
         above the Nyquist frequency, with a :class:`ScenarioError` naming the key. Called when a scenario is
         made, before anything is built or drawn; :meth:`generate` checks the same again. Default: nothing."""
 
+    def check_building(self, *, n_floors: int) -> None:
+        """Refuse a load that cannot act on a building of ``n_floors`` floors (e.g. recorded floor forces with
+        another column count), with a :class:`ScenarioError` naming the key. Called when a scenario is made,
+        beside :meth:`check_grid`. Default: nothing."""
+
     def held_samples(self, *, duration: float, dt: float) -> float:
         """Samples of the kind's record over ``duration`` s at ``dt`` s that a run holds in memory at once
         (:func:`scenarios.environment.memory_use`): all of them, ``duration / dt + 1`` (a float, as the memory

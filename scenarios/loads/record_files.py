@@ -12,7 +12,11 @@ Files (the kinds of :mod:`scenarios.loads.records` read them):
 
 CSV files: values separated by commas, semicolons, tabs or spaces; blank lines and lines starting with
 ``#`` are skipped; the first remaining line may be a header (any non-numeric field). Every row must have
-the same number of values, all finite; the time column must increase strictly. Errors name the file and
+the same number of values, all finite decimal numbers (not ``3_5``, which Python's ``float`` reads as 35);
+the time column must increase strictly. Arrays of ``.npz`` / ``.mat`` files must be real numbers (complex
+ones are refused, not cast); their shapes are read from the headers before they are loaded. Every record is
+bounded: at most :data:`MAX_RECORD_SAMPLES` samples per channel read or processed by the resampling (the
+``max_samples`` key of a recorded load raises it). Errors name the file and
 the line (CSV, AT2) or the array and index (npz, mat).
 
 Resampling to the scenario grid ``t_k = k dt`` (:func:`resample`), the record's time axis shifted by
@@ -33,24 +37,29 @@ from __future__ import annotations
 
 import math
 import re
-import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import scipy.signal
 
+from ..array_files import array_shapes, load_arrays, real_array
+from ..decimal_text import decimal
 from ..errors import ScenarioError
 from .keys import STANDARD_GRAVITY
 
 __all__ = [
     "ACCELERATION_UNITS",
     "FORCE_UNITS",
+    "MAX_RECORD_CHANNELS",
+    "MAX_RECORD_SAMPLES",
+    "check_on_grid",
     "RecordedSeries",
     "Resampled",
     "read_accelerogram",
     "read_floor_forces",
     "resample",
+    "work_samples",
 ]
 
 #: Units of accelerogram files and their factor to m/s^2.
@@ -60,6 +69,14 @@ FORCE_UNITS = {"N": 1.0, "kN": 1e3}
 _ANTI_ALIAS_ORDER = 8
 _ANTI_ALIAS_FRACTION = 0.8  # of the new Nyquist frequency
 _UNIFORM_RTOL = 1e-6  # time steps within this fraction of the median are uniform
+#: Most samples per channel of a record, read or processed by :func:`resample` (the record at its own step,
+#: with the anti-alias filter's zero padding of about 20 scenario steps per record step on each side): 2e6
+#: float64 samples are 16 MB per channel (200 Hz for 2.7 h); a larger count is a damaged file (``DT= 1e-9``
+#: would filter 2e8 samples per side for 32 s) or a record to cut or decimate first. ``max_samples`` of a
+#: recorded load raises it.
+MAX_RECORD_SAMPLES = 2_000_000
+#: Most channels (floors) of a floor-force array, checked before it is loaded (20 times the default floor bound).
+MAX_RECORD_CHANNELS = 10_000
 
 
 @dataclass(frozen=True, eq=False)
@@ -130,7 +147,13 @@ def _read_text(path: Path, source: str) -> list[str]:
 _SPLIT = re.compile(r"[,;\s]+")
 
 
-def _read_csv(path: Path, source: str, *, min_columns: int) -> tuple[np.ndarray, np.ndarray]:
+def _too_many(source: str, where: str, n, max_samples: int) -> ScenarioError:
+    return _err(source, where, f"{n} samples, expected at most {max_samples} (load.max_samples; the default "
+                               f"MAX_RECORD_SAMPLES bounds the work of reading and resampling a record)")
+
+
+def _read_csv(path: Path, source: str, *, min_columns: int,
+              max_samples: int = MAX_RECORD_SAMPLES) -> tuple[np.ndarray, np.ndarray]:
     """Time column and value columns of a CSV file, with line numbers in every error."""
     rows: list[list[float]] = []
     lines_no: list[int] = []
@@ -141,7 +164,7 @@ def _read_csv(path: Path, source: str, *, min_columns: int) -> tuple[np.ndarray,
             continue
         fields = [f for f in _SPLIT.split(line) if f]
         try:
-            vals = [float(f) for f in fields]
+            vals = [decimal(f) for f in fields]
         except ValueError:
             if rows or header_seen:
                 bad = next(f for f in fields if not _is_float(f))
@@ -158,6 +181,8 @@ def _read_csv(path: Path, source: str, *, min_columns: int) -> tuple[np.ndarray,
             if not math.isfinite(v):
                 raise _err(source, f"line {no}, column {j + 1}", f"expected a finite number, got "
                                                                  f"{fields[j]!r}")
+        if len(rows) == max_samples:
+            raise _too_many(source, f"line {no}", f"more than {max_samples}", max_samples)
         rows.append(vals)
         lines_no.append(no)
     if not rows:
@@ -169,7 +194,7 @@ def _read_csv(path: Path, source: str, *, min_columns: int) -> tuple[np.ndarray,
 
 def _is_float(s: str) -> bool:
     try:
-        float(s)
+        decimal(s)
     except ValueError:
         return False
     return True
@@ -191,7 +216,7 @@ _NPTS = re.compile(r"NPTS\s*=\s*(\d+)", re.IGNORECASE)
 _DT = re.compile(r"DT\s*=\s*([-+0-9.eE]+)", re.IGNORECASE)
 
 
-def _read_at2(path: Path, source: str) -> tuple[np.ndarray, np.ndarray]:
+def _read_at2(path: Path, source: str, max_samples: int = MAX_RECORD_SAMPLES) -> tuple[np.ndarray, np.ndarray]:
     """A PEER NGA ``.AT2`` accelerogram: (time, values in g) with line numbers in every error."""
     lines = _read_text(path, source)
     if not any(line.strip() for line in lines):
@@ -214,17 +239,19 @@ def _read_at2(path: Path, source: str) -> tuple[np.ndarray, np.ndarray]:
         else:
             raise _err(source, "line 4", f"expected 'NPTS= n, DT= dt SEC', got {head.strip()!r}")
     try:
-        npts, dt = int(npts_s), float(dt_s)
+        npts, dt = int(npts_s), decimal(dt_s)
     except ValueError:
         raise _err(source, "line 4",
                    f"expected an integer NPTS and a number DT, got {head.strip()!r}") from None
     if npts < 2 or not (math.isfinite(dt) and dt > 0):
         raise _err(source, "line 4", f"expected NPTS >= 2 and DT > 0 s, got NPTS={npts}, DT={dt!r}")
+    if npts > max_samples:
+        raise _too_many(source, "line 4: NPTS", npts, max_samples)
     values: list[float] = []
     for no, raw in enumerate(lines[4:], start=5):
         for tok in raw.split():
             try:
-                v = float(tok)
+                v = decimal(tok)
             except ValueError:
                 raise _err(source, f"line {no}",
                            f"expected numbers (acceleration in g), got {tok!r}") from None
@@ -238,7 +265,8 @@ def _read_at2(path: Path, source: str) -> tuple[np.ndarray, np.ndarray]:
     return np.arange(npts) * dt, np.array(values, dtype=float)[:, None]
 
 
-def read_accelerogram(path: str | Path, *, units: str | None = None) -> RecordedSeries:
+def read_accelerogram(path: str | Path, *, units: str | None = None,
+                      max_samples: int = MAX_RECORD_SAMPLES) -> RecordedSeries:
     """Read a ground acceleration record (CSV or PEER NGA ``.AT2``; module docstring) in m/s^2.
 
     Parameters
@@ -247,6 +275,8 @@ def read_accelerogram(path: str | Path, *, units: str | None = None) -> Recorded
         The file; ``.at2`` (any case) is read as PEER NGA, ``.csv`` / ``.txt`` as two columns.
     units : {"m/s2", "g"}, optional
         Units of the acceleration column; required for CSV; for AT2 only ``"g"`` is allowed.
+    max_samples : int
+        Most samples (:data:`MAX_RECORD_SAMPLES`), checked before they are read.
 
     Returns
     -------
@@ -265,7 +295,7 @@ def read_accelerogram(path: str | Path, *, units: str | None = None) -> Recorded
     if suffix == ".at2":
         if units is not None and units != "g":
             raise ScenarioError(f"units: a PEER NGA .AT2 file is in g, got units = {units!r} for {source}")
-        t, v = _read_at2(p, source)
+        t, v = _read_at2(p, source, max_samples)
         return RecordedSeries(time=t, values=v * STANDARD_GRAVITY, source=source)
     if suffix not in (".csv", ".txt"):
         raise ScenarioError(f"file: expected a .csv, .txt or .AT2 accelerogram, got {source}")
@@ -273,43 +303,34 @@ def read_accelerogram(path: str | Path, *, units: str | None = None) -> Recorded
         raise ScenarioError(f"units: required for the CSV accelerogram {source} (\"m/s2\" or \"g\")")
     if units not in ACCELERATION_UNITS:
         raise ScenarioError(f"units: expected \"m/s2\" or \"g\" for {source}, got {units!r}")
-    t, v = _read_csv(p, source, min_columns=2)
+    t, v = _read_csv(p, source, min_columns=2, max_samples=max_samples)
     if v.shape[1] != 1:
         raise ScenarioError(f"{source}: expected 2 columns (time, acceleration), got {v.shape[1] + 1}")
     return RecordedSeries(time=t, values=v * ACCELERATION_UNITS[units], source=source)
 
 
-def _read_arrays(p: Path, source: str, time_variable: str,
-                 force_variable: str) -> tuple[np.ndarray, np.ndarray]:
+def _read_arrays(p: Path, source: str, time_variable: str, force_variable: str,
+                 max_samples: int = MAX_RECORD_SAMPLES) -> tuple[np.ndarray, np.ndarray]:
     if not p.is_file():
         raise ScenarioError(f"{source}: no such file")
-    if p.suffix.lower() == ".npz":
-        try:
-            with np.load(p, allow_pickle=False) as z:
-                arrays = {k: z[k] for k in z.files}
-        except (OSError, ValueError, EOFError, zipfile.BadZipFile) as e:
-            raise ScenarioError(f"{source}: not a readable .npz file ({type(e).__name__}: {e})") from None
-    else:
-        import scipy.io
-
-        try:
-            arrays = scipy.io.loadmat(str(p))
-        except NotImplementedError:
-            raise ScenarioError(f"{source}: MATLAB v7.3 (HDF5) file; save it with -v7") from None
-        except (OSError, ValueError, TypeError) as e:
-            raise ScenarioError(f"{source}: not a readable MATLAB .mat file ({e})") from None
-    names = sorted(k for k in arrays if not k.startswith("__"))
+    shapes = array_shapes(p, source)  # from the headers: a small file may unpack to gigabytes
+    names = sorted(k for k in shapes if not k.startswith("__"))
     if not names:
         raise ScenarioError(f"{source}: empty file (no arrays)")
     for key, name in (("time_variable", time_variable), ("force_variable", force_variable)):
-        if name not in arrays:
+        if name not in shapes:
             raise ScenarioError(f"{source}: no array {name!r} ({key}); the file holds {', '.join(names)}")
-    try:
-        t = np.asarray(arrays[time_variable], dtype=float)
-        f = np.asarray(arrays[force_variable], dtype=float)
-    except (TypeError, ValueError):
-        raise ScenarioError(
-            f"{source}: arrays {time_variable!r} and {force_variable!r} must be numeric") from None
+    n_t = math.prod(shapes[time_variable])
+    if n_t > max_samples:
+        raise _too_many(source, f"array {time_variable!r} of shape {shapes[time_variable]}", n_t, max_samples)
+    f_shape = shapes[force_variable]
+    if len(f_shape) > 2 or (n_t not in f_shape and math.prod(f_shape) > 0) or \
+            math.prod(f_shape) > max(n_t, 1) * MAX_RECORD_CHANNELS:
+        raise ScenarioError(f"{source}: array {force_variable!r}: expected shape ({n_t}, n_floors) with at most "
+                            f"{MAX_RECORD_CHANNELS} floors, got {f_shape}")
+    arrays = load_arrays(p, source, [time_variable, force_variable])
+    t = real_array(source, time_variable, arrays[time_variable], "time_variable")
+    f = real_array(source, force_variable, arrays[force_variable], "force_variable")
     if t.ndim == 2 and 1 in t.shape:
         t = t.reshape(-1)
     if t.ndim != 1:
@@ -334,7 +355,7 @@ def _read_arrays(p: Path, source: str, time_variable: str,
 
 
 def read_floor_forces(path: str | Path, *, units: str, time_variable: str = "time",
-                      force_variable: str = "force") -> RecordedSeries:
+                      force_variable: str = "force", max_samples: int = MAX_RECORD_SAMPLES) -> RecordedSeries:
     """Read recorded floor forces (CSV, ``.npz`` or MATLAB ``.mat``; module docstring) in N.
 
     Parameters
@@ -345,6 +366,8 @@ def read_floor_forces(path: str | Path, *, units: str, time_variable: str = "tim
         Units of the forces in the file.
     time_variable, force_variable : str
         Array names in ``.npz`` / ``.mat`` files (time (n,) in s, forces (n, n_floors)).
+    max_samples : int
+        Most time samples (:data:`MAX_RECORD_SAMPLES`), checked before they are read.
 
     Returns
     -------
@@ -365,16 +388,46 @@ def read_floor_forces(path: str | Path, *, units: str, time_variable: str = "tim
         raise ScenarioError(f"units: expected \"N\" or \"kN\" for {source}, got {units!r}")
     suffix = p.suffix.lower()
     if suffix in (".csv", ".txt"):
-        t, f = _read_csv(p, source, min_columns=2)
+        t, f = _read_csv(p, source, min_columns=2, max_samples=max_samples)
     elif suffix in (".npz", ".mat"):
-        t, f = _read_arrays(p, source, time_variable, force_variable)
+        t, f = _read_arrays(p, source, time_variable, force_variable, max_samples)
     else:
         raise ScenarioError(f"file: expected a .csv, .txt, .npz or .mat file of floor forces, got {source}")
     return RecordedSeries(time=t, values=f * FORCE_UNITS[units], source=source)
 
 
 # ----------------------------------------------------------------------------------- resampling
-def resample(series: RecordedSeries, *, dt: float, n_steps: int, delay: float = 0.0) -> Resampled:
+def work_samples(series: RecordedSeries, *, dt: float, delay: float = 0.0) -> float:
+    """Samples per channel :func:`resample` processes for ``series`` at the step ``dt`` (s): the record at its
+    median step (after interpolating non-uniform stamps), plus the anti-alias filter's padding (a float: may
+    be inf for a record step of 1e-300 s)."""
+    t = np.asarray(series.time, dtype=float) + delay
+    h = float(np.median(np.diff(t)))
+    n = (float(t[-1]) - float(t[0])) / h + 1.0
+    if dt > h * (1.0 + 1e-9):
+        n += 2.0 * (8.0 / (_ANTI_ALIAS_FRACTION * 0.5 / dt * h) + 16.0)
+    return n if math.isfinite(n) else math.inf
+
+
+def check_on_grid(series: RecordedSeries, *, dt: float, n_steps: int, delay: float = 0.0,
+                  max_samples: int = MAX_RECORD_SAMPLES) -> None:
+    """What :func:`resample` refuses, checked without resampling: a record that starts before t = 0 after
+    ``delay``, or whose resampling would process more than ``max_samples`` samples per channel."""
+    t0 = float(series.time[0]) + delay
+    if t0 < -1e-9 * dt:
+        raise ScenarioError(f"{series.source}: the record starts at {t0:g} s after the delay of {delay:g} s; "
+                            "expected >= 0 (increase delay)")
+    work = work_samples(series, dt=dt, delay=delay)
+    if work > max_samples:
+        h = float(np.median(np.diff(series.time)))
+        raise ScenarioError(f"{series.source}: resampling its {series.time.size} samples at {h:g} s to the step "
+                            f"{dt:g} s processes {work:.4g} samples per channel, expected at most {max_samples} "
+                            "(load.max_samples; the record's step is far finer than the scenario's: decimate it "
+                            "first)")
+
+
+def resample(series: RecordedSeries, *, dt: float, n_steps: int, delay: float = 0.0,
+             max_samples: int = MAX_RECORD_SAMPLES) -> Resampled:
     """The record on ``t_k = k dt``, ``k = 0 .. n_steps - 1`` (method in the module docstring).
 
     Parameters
@@ -387,18 +440,17 @@ def resample(series: RecordedSeries, *, dt: float, n_steps: int, delay: float = 
         Number of samples of the grid.
     delay : float
         Shift of the record's time axis, s.
+    max_samples : int
+        Most samples per channel to process (:func:`check_on_grid`).
 
     Raises
     ------
     ScenarioError
-        If the shifted record starts before t = 0.
+        If the shifted record starts before t = 0, or its resampling would exceed ``max_samples``.
     """
+    check_on_grid(series, dt=dt, n_steps=n_steps, delay=delay, max_samples=max_samples)
     t = np.asarray(series.time, dtype=float) + delay
     v = np.asarray(series.values, dtype=float)
-    if t[0] < -1e-9 * dt:
-        raise ScenarioError(f"{series.source}: the record starts at {t[0]:g} s after the delay of {delay:g} "
-                            "s; "
-                            "expected >= 0 (increase delay)")
     steps = np.diff(t)
     h = float(np.median(steps))
     notes = []

@@ -34,8 +34,10 @@ from .keys import STANDARD_GRAVITY, checked, grid, parse_path, scale_to_peak
 from .record_files import (
     ACCELERATION_UNITS,
     FORCE_UNITS,
+    MAX_RECORD_SAMPLES,
     RecordedSeries,
     Resampled,
+    check_on_grid,
     read_accelerogram,
     read_floor_forces,
     resample,
@@ -90,6 +92,8 @@ class _Recorded(LoadKind):
     units: str | None = key(None)
     scale: float | None = key(None, positive=True, doc="factor applied to the record")
     delay: float = key(0.0, unit="s", minimum=0.0, doc="time of the record's t = 0 on the scenario clock")
+    max_samples: int = key(MAX_RECORD_SAMPLES, minimum=1, doc=f"most samples per channel read or resampled "
+                                                              f"(default {MAX_RECORD_SAMPLES})")
     series: RecordedSeries = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -102,6 +106,22 @@ class _Recorded(LoadKind):
 
     def _check(self) -> None:
         """The kind's own checks, before the file is read."""
+
+    def check_grid(self, *, dt: float, duration: float) -> None:
+        """The record on the run's grid, without resampling it: it starts at or after t = 0 once delayed, its
+        resampling stays within ``max_samples``, and some of it falls within the run (else the run has no load)."""
+        check_on_grid(self.series, dt=float(dt), n_steps=grid(duration, dt), delay=self.delay,
+                      max_samples=self.max_samples)
+        t = np.asarray(self.series.time) + self.delay
+        inside = (t <= duration) & np.any(self.series.values != 0, axis=1)
+        if not inside.any():
+            first = float(t[np.flatnonzero(np.any(self.series.values != 0, axis=1))[0]]) if np.any(
+                self.series.values) else None
+            why = ("is zero everywhere" if first is None else
+                   f"starts (its first nonzero sample) at {first:g} s, after the run's end at {duration:g} s")
+            what = "load.pga: cannot scale: " if getattr(self, "pga", None) is not None else "load.file "
+            raise ScenarioError(f"{what}{self.series.source} {why} after the delay of {self.delay:g} s; expected a "
+                                "record that loads the building during the run")
 
     def read(self) -> RecordedSeries:
         """The record of :attr:`file` (SI units)."""
@@ -162,7 +182,7 @@ class Accelerogram(_Recorded):
             checked("load", "pga", self.pga, unit="m/s^2")
 
     def read(self) -> RecordedSeries:
-        return read_accelerogram(self.file, units=self.units)
+        return read_accelerogram(self.file, units=self.units, max_samples=self.max_samples)
 
     @classmethod
     def _check_values(cls, values: dict[str, Any], section: str) -> None:
@@ -179,7 +199,7 @@ class Accelerogram(_Recorded):
         ``record_duration_s``, ``resampling``, ``truncated``, ``file``.
         """
         n = grid(duration, dt)
-        rs = resample(self.series, dt=float(dt), n_steps=n, delay=self.delay)
+        rs = resample(self.series, dt=float(dt), n_steps=n, delay=self.delay, max_samples=self.max_samples)
         acc = rs.values[:, 0].copy()
         scale = 1.0 if self.scale is None else self.scale
         if self.pga is not None:
@@ -241,9 +261,15 @@ class RecordedForces(_Recorded):
         if not isinstance(self.include_mean, bool):
             raise ScenarioError(f"load.include_mean: expected true or false, got {self.include_mean!r}")
 
+    def check_building(self, *, n_floors: int) -> None:
+        """One force column per floor of the building (checked when the scenario is made and when generated)."""
+        if self.series.n_channels != n_floors:
+            raise ScenarioError(f"load.file {self.series.source}: expected {n_floors} force columns (one per floor "
+                                f"of the building), got {self.series.n_channels}")
+
     def read(self) -> RecordedSeries:
         return read_floor_forces(self.file, units=self.units, time_variable=self.time_variable,
-                                 force_variable=self.force_variable)
+                                 force_variable=self.force_variable, max_samples=self.max_samples)
 
     @classmethod
     def _check_values(cls, values: dict[str, Any], section: str) -> None:
@@ -260,18 +286,14 @@ class RecordedForces(_Recorded):
             If the record's column count is not the building's floor count.
         """
         n = grid(duration, dt)
-        nf = building.n_floors
-        if self.series.n_channels != nf:
-            raise ScenarioError(f"load.file {self.series.source}: expected {nf} force columns (one per "
-                                "floor of "
-                                f"the building), got {self.series.n_channels}")
+        self.check_building(n_floors=building.n_floors)
         scale = 1.0 if self.scale is None else self.scale
         mean = np.mean(self.series.values, axis=0) * scale
         series = self.series
         if not self.include_mean:
             fluct = series.values - np.mean(series.values, axis=0)
             series = RecordedSeries(time=np.array(series.time), values=fluct, source=series.source)
-        rs = resample(series, dt=float(dt), n_steps=n, delay=self.delay)
+        rs = resample(series, dt=float(dt), n_steps=n, delay=self.delay, max_samples=self.max_samples)
         force = rs.values * scale
         info = {
             "rms_force_n": np.sqrt(np.mean(force**2, axis=0)).tolist(), "scale": scale,
