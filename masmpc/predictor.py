@@ -58,6 +58,29 @@ def _check_scale(name: str, s, n: int):
     return _frozen(arr)
 
 
+#: The keys of :meth:`LinearPredictor.to_dict`, the only ones :meth:`LinearPredictor.from_dict` reads.
+_DICT_KEYS = ("kind", "version", "dt", "A", "B", "noise_cov", "output_names", "input_names", "y_scale", "u_scale")
+
+
+def _dict_array(key: str, v) -> np.ndarray:
+    """A dict's nested lists of numbers as a float array, or an IdentificationError naming ``key``."""
+    if not _nested_numbers(v):
+        raise IdentificationError(f"{key}: expected nested lists of numbers, got {type(v).__name__} {str(v)[:60]}")
+    try:
+        return np.array(v, dtype=float)
+    except (ValueError, OverflowError):  # ragged lists; an integer beyond float
+        raise IdentificationError(f"{key}: expected a rectangular array of numbers, got {str(v)[:60]}") from None
+
+
+def _nested_numbers(v) -> bool:
+    """Nested lists of numbers (not bools, strings, objects or null), as JSON holds an array."""
+    if isinstance(v, list | tuple):
+        return all(_nested_numbers(x) for x in v)
+    if isinstance(v, np.ndarray):
+        return v.dtype.kind in "iuf"
+    return isinstance(v, int | float | np.integer | np.floating) and not isinstance(v, bool)
+
+
 @dataclass(frozen=True, eq=False)
 class LinearPredictor:
     """A VARX(p) one-step predictor ``y_{k+1} = sum A_i y_{k-i} + sum B_i u_{k-i} + e_{k+1}``.
@@ -442,13 +465,28 @@ class LinearPredictor:
         missing = [k for k in ("A", "B", "noise_cov", "dt") if k not in d]
         if missing:
             raise IdentificationError(f"d: missing keys {missing}")
+        unknown = sorted(str(k) for k in d if k not in _DICT_KEYS)
+        if unknown:
+            raise IdentificationError(f"{unknown[0]}: unknown key of a LinearPredictor dict (expected only "
+                                      f"{', '.join(_DICT_KEYS)}), got {', '.join(unknown)}")
+        version = d.get("version", 1)
+        if isinstance(version, bool) or version != 1:
+            raise IdentificationError(f"version: expected 1 (the format this masmpc reads and writes), got "
+                                      f"{version!r}")
+        arrays = {k: _dict_array(k, d[k]) for k in ("A", "B", "noise_cov")}
+        scales = {k: None if d.get(k) is None else _dict_array(k, d[k]) for k in ("y_scale", "u_scale")}
+        for k in ("output_names", "input_names"):
+            names = d.get(k)
+            if names is not None and not (isinstance(names, list | tuple) and all(isinstance(n, str) for n in names)):
+                raise IdentificationError(f"{k}: expected a list of names (str), got {names!r}")
+        if isinstance(d["dt"], bool) or not isinstance(d["dt"], int | float):
+            raise IdentificationError(f"dt: expected a number of seconds, got {d['dt']!r}")
         nu = len(d.get("input_names") or [])
-        B = np.asarray(d["B"], dtype=float)
-        if B.size == 0:
-            A = np.asarray(d["A"], dtype=float)
-            B = np.zeros((*A.shape[:2], nu))
-        return cls(A=d["A"], B=B, noise_cov=d["noise_cov"], dt=d["dt"], output_names=d.get("output_names"),
-                   input_names=d.get("input_names"), y_scale=d.get("y_scale"), u_scale=d.get("u_scale"))
+        B = arrays["B"]
+        if B.size == 0 and arrays["A"].ndim >= 2:
+            B = np.zeros((*arrays["A"].shape[:2], nu))
+        return cls(A=arrays["A"], B=B, noise_cov=arrays["noise_cov"], dt=d["dt"], output_names=d.get("output_names"),
+                   input_names=d.get("input_names"), **scales)
 
     def __repr__(self) -> str:
         return (f"LinearPredictor(order={self.order}, n_outputs={self.n_outputs}, n_controls={self.n_controls}, "

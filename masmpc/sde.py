@@ -420,6 +420,10 @@ class IdentifiedSDE:
 _SDE_KEYS = ("format", "version", "library", "drift_coef", "drift_std", "drift_pip", "diffusion_coef",
              "diffusion_std", "diffusion_pip", "pairs", "dt", "lag", "noise_std", "dropped_terms", "rhat_max",
              "sigma2", "timings")
+#: Highest degree a model file may give its library or a term: twice the paper's 6. Higher powers of a
+#: state scaled to unit RMS reach 1e12 at 10 sigma (x^12) and overflow to inf near 1e25 (x^24 at 10 sigma)
+#: in the drift, its Jacobian and the identifier's regression matrix.
+MAX_DEGREE = 12
 _LIBRARY_KEYS = ("families", "degree", "control_degree", "normalize", "n_states", "n_controls", "terms")
 _TERM_KEYS = ("name", "abs_pow", "sgn_pow", "u_pow")
 # allowed range of each array field: (lo, hi, NaN allowed); every other array field is any finite value
@@ -502,9 +506,11 @@ def _read_array(value, key: str, shape: tuple[int, ...]) -> np.ndarray:
     return np.array(value, dtype=float)
 
 
-def _read_int(value, key: str, minimum: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-        raise IdentificationError(f"{key}: expected an integer >= {minimum}, got {value!r}")
+def _read_int(value, key: str, minimum: int, maximum: int | None = None) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < minimum or (
+            maximum is not None and value > maximum):
+        bound = f">= {minimum}" if maximum is None else f"in [{minimum}, {maximum}]"
+        raise IdentificationError(f"{key}: expected an integer {bound}, got {value!r}")
     return value
 
 
@@ -527,8 +533,8 @@ def _read_library(d) -> Library:
         raise IdentificationError(f"library.families: expected a list of family names (str), got {fams!r}")
     if not isinstance(d["normalize"], bool):
         raise IdentificationError(f"library.normalize: expected true or false, got {d['normalize']!r}")
-    degree = _read_int(d["degree"], "library.degree", 0)
-    control_degree = _read_int(d["control_degree"], "library.control_degree", 0)
+    degree = _read_int(d["degree"], "library.degree", 0, MAX_DEGREE)
+    control_degree = _read_int(d["control_degree"], "library.control_degree", 0, MAX_DEGREE)
     m = _read_int(d["n_states"], "library.n_states", 1)
     q = _read_int(d["n_controls"], "library.n_controls", 0)
     terms = d["terms"]
@@ -550,7 +556,11 @@ def _read_library(d) -> Library:
                 kind = "0 or 1" if top else "integers >= 0"
                 raise IdentificationError(f"{where}.{key}: expected a list of {length} {kind}, got {v!r}")
             powers[key] = tuple(v)
-        read.append(Term(t["name"], **powers))
+        term = Term(t["name"], **powers)
+        if term.degree > MAX_DEGREE:
+            raise IdentificationError(f"{where}: expected a term of total degree at most {MAX_DEGREE}, got "
+                                      f"{term.degree} (abs_pow {list(term.abs_pow)}, u_pow {list(term.u_pow)})")
+        read.append(term)
     try:
         return Library(families=tuple(fams), degree=degree, control_degree=control_degree,
                        normalize=d["normalize"], n_states=m, n_controls=q, terms=tuple(read))

@@ -265,6 +265,17 @@ def _read_at2(path: Path, source: str, max_samples: int = MAX_RECORD_SAMPLES) ->
     return np.arange(npts) * dt, np.array(values, dtype=float)[:, None]
 
 
+def _in_si(source: str, values: np.ndarray, factor: float, unit: str) -> np.ndarray:
+    """``values * factor``, or a ScenarioError if a value overflows (1e308 g is not a finite m/s^2)."""
+    with np.errstate(over="ignore"):
+        out = values * factor
+    if not np.all(np.isfinite(out)):
+        idx = tuple(int(i) for i in np.argwhere(~np.isfinite(out))[0])
+        raise ScenarioError(f"{source}: value {float(values[idx])!r} {unit} at sample {idx[0] + 1} overflows in SI "
+                            "units; expected a physical record")
+    return out
+
+
 def read_accelerogram(path: str | Path, *, units: str | None = None,
                       max_samples: int = MAX_RECORD_SAMPLES) -> RecordedSeries:
     """Read a ground acceleration record (CSV or PEER NGA ``.AT2``; module docstring) in m/s^2.
@@ -296,7 +307,7 @@ def read_accelerogram(path: str | Path, *, units: str | None = None,
         if units is not None and units != "g":
             raise ScenarioError(f"units: a PEER NGA .AT2 file is in g, got units = {units!r} for {source}")
         t, v = _read_at2(p, source, max_samples)
-        return RecordedSeries(time=t, values=v * STANDARD_GRAVITY, source=source)
+        return RecordedSeries(time=t, values=_in_si(source, v, STANDARD_GRAVITY, "g"), source=source)
     if suffix not in (".csv", ".txt"):
         raise ScenarioError(f"file: expected a .csv, .txt or .AT2 accelerogram, got {source}")
     if units is None:
@@ -306,7 +317,7 @@ def read_accelerogram(path: str | Path, *, units: str | None = None,
     t, v = _read_csv(p, source, min_columns=2, max_samples=max_samples)
     if v.shape[1] != 1:
         raise ScenarioError(f"{source}: expected 2 columns (time, acceleration), got {v.shape[1] + 1}")
-    return RecordedSeries(time=t, values=v * ACCELERATION_UNITS[units], source=source)
+    return RecordedSeries(time=t, values=_in_si(source, v, ACCELERATION_UNITS[units], units), source=source)
 
 
 def _read_arrays(p: Path, source: str, time_variable: str, force_variable: str,
@@ -393,7 +404,7 @@ def read_floor_forces(path: str | Path, *, units: str, time_variable: str = "tim
         t, f = _read_arrays(p, source, time_variable, force_variable, max_samples)
     else:
         raise ScenarioError(f"file: expected a .csv, .txt, .npz or .mat file of floor forces, got {source}")
-    return RecordedSeries(time=t, values=f * FORCE_UNITS[units], source=source)
+    return RecordedSeries(time=t, values=_in_si(source, f, FORCE_UNITS[units], units), source=source)
 
 
 # ----------------------------------------------------------------------------------- resampling
@@ -482,6 +493,9 @@ def resample(series: RecordedSeries, *, dt: float, n_steps: int, delay: float = 
         out = _interp(t, v, tk)
         notes.append(f"linear interpolation from {h:g} s to {dt:g} s")
     truncated = bool(t[-1] > tk[-1] + 1e-9 * dt)
+    if not np.all(np.isfinite(out)):  # values near 1e308 overflow in the filter or the interpolation
+        raise ScenarioError(f"{series.source}: its values (largest {float(np.max(np.abs(series.values))):.4g}) "
+                            "overflow when resampled; expected a physical record")
     return Resampled(values=out, method="; ".join(notes), truncated=truncated)
 
 
