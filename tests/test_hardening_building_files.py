@@ -69,10 +69,9 @@ def test_complex_matrices_in_a_mat_file_are_refused(tmp_path):
 
 
 def test_a_small_file_of_many_floors_is_refused_before_it_is_unpacked(tmp_path):
-    n = 2500
-    k = 2.0 * np.eye(n) - np.eye(n, k=1) - np.eye(n, k=-1)
-    path = _npz(tmp_path, compressed=True, M=np.eye(n), K=k, C=0.01 * k, z=np.arange(1.0, n + 1))
-    assert path.stat().st_size < 300_000  # ~150 MB of float64 once unpacked
+    n = 2500  # zeros: refused by the shape in the header, before any value is read
+    path = _npz(tmp_path, compressed=True, M=np.zeros((n, n)), K=np.zeros((n, n)), z=np.arange(1.0, n + 1))
+    assert path.stat().st_size < 300_000  # 100 MB of float64 once unpacked
     with pytest.raises(ScenarioError, match=r"variable 'M' \(building.mass_matrix\): 2500 floors, expected at most "
                                             r"building.max_floors = 500 .*raise building.max_floors if you mean it"):
         _parse(path)
