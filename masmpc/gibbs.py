@@ -32,6 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import solve_triangular
 from scipy.special import gammaln
+from scipy.special import logit as _logit
 
 from .errors import IdentificationError
 
@@ -209,7 +210,14 @@ class _Problem:
         # derived once: the chain asks for them every sweep
         self.has_offset = bool(np.any(self.offset != 0))
         self.b = self.Gb[:, 0]
-        self.half_logw = 0.5 * self.logw
+        self.off_hw = self.offset - 0.5 * self.logw  # each term's prior offset less half its log weight
+        self.c = self.prior.a_sigma + self.n / 2
+        self.two_bs = 2.0 * self.prior.b_sigma
+        self.offset_sum = float(self.offset.sum())
+        self.offset_list = self.offset.tolist()
+        values, counts = np.unique(self.offset, return_counts=True)
+        self.offset_counts = (tuple(zip(values.tolist(), counts.tolist(), strict=True)) if values.size <= 16
+                              else self.offset)
         self.supports: dict[bytes, _Support] = {}
 
     def support(self, z) -> _Support:
@@ -237,12 +245,13 @@ class _Support:
     ``SQ = S Q`` the terms to remove, ``Qb = Q^T S b_A`` the fit).
     """
 
-    __slots__ = ("A", "h", "lam", "P", "P2", "SQ", "SQ2", "Qb", "logw_A", "invw_A")
+    __slots__ = ("A", "h", "lam", "P", "P2", "SQ", "SQ2", "Qb", "logw_A", "ow_A")
 
     def __init__(self, prob: _Problem, z):
         A = np.flatnonzero(z)
         self.A, self.h = A, A.size
         self.logw_A = float(prob.logw[A].sum())
+        self.ow_A = prob.offset[A] - 0.5 * prob.logw[A]  # each active term's prior offset less half its log weight
         if self.h:
             sw = np.exp(0.5 * prob.logw[A])
             lam, Q = np.linalg.eigh(prob.G[A[:, None], A] * np.outer(sw, sw))
@@ -255,52 +264,55 @@ class _Support:
 
 
 class _Factor:
-    """The active block at one slab variance and the log marginal likelihood of every single flip."""
+    """The active block at one slab variance and the log marginal likelihood of every single flip.
 
-    __slots__ = ("A", "sup", "D", "mu", "quad", "logdet", "lml", "lml_in", "lml_out")
+    ``gain[k]``: the log-odds of ``Z_k = 1`` against ``Z_k = 0``, the other indicators as they are, less
+    ``logit(p0)``: the log marginal likelihood with term k in less that with it out, plus its prior offset.
+    """
+
+    __slots__ = ("A", "sup", "D", "mu", "quad", "lml", "gain")
 
     def __init__(self, P: _Problem, z, v):
         sup = P.support(z)
         A, h = sup.A, sup.h
-        c = P.prior.a_sigma + P.n / 2
-        bs = P.prior.b_sigma
+        c, two_bs = P.c, P.two_bs
         logv = math.log(v)
         ridge = P.invw / v  # 1 / (v_s w_k)
+        lw = sup.logw_A  # log|W_A| for the prior covariance v_s W_A of the active block
+        # log(b_sigma + r / 2) = log(2 b_sigma + r) - log 2: the -c log 2 cancels in every difference below
         if h:
             D = 1.0 / (sup.lam + 1.0 / v)
             DQb = D * sup.Qb
             quad = float(DQb @ sup.Qb)
-            logdet = -float(np.log(D).sum()) - sup.logw_A
-            # candidates to add
-            s = np.maximum(P.diagG + ridge - D @ sup.P2, 1e-12 * ridge)
-            cc = P.b - sup.P.T @ DQb
-            quad_add = quad + cc * cc / s
-            logdet_add = logdet + np.log(s)
-            # candidates to remove: diag(M^-1) and M^-1 b_A
-            minv_diag = sup.SQ2 @ D
-            mu = sup.SQ @ DQb
-            quad_rem = quad - mu * mu / minv_diag
-            logdet_rem = logdet + np.log(minv_diag)
+            logdet = -float(np.log(D).sum()) - lw
+            # candidates to add: the Schur complement s_k of each and its fit
+            s = P.diagG + ridge - D @ sup.P2
+            np.maximum(s, 1e-12 * ridge, out=s)
+            cc = P.b - DQb @ sup.P
+            r_add = (P.yty - quad) - cc * cc / s
         else:
-            D = mu = np.zeros(0)
+            D = np.zeros(0)
             quad = logdet = 0.0
             s = P.diagG + ridge
-            quad_add = P.b * P.b / s
-            logdet_add = np.log(s)
-            quad_rem = logdet_rem = np.zeros(0)
-        # -1/2 log|v_s W_A| for the prior covariance of the active block
-        lw = sup.logw_A
-        lml = -h / 2 * logv - 0.5 * lw - 0.5 * logdet - c * math.log(bs + 0.5 * max(P.yty - quad, 0.0))
-        lml_in = (-(h + 1) / 2 * logv - 0.5 * lw - P.half_logw - 0.5 * logdet_add
-                  - c * np.log(bs + 0.5 * np.maximum(P.yty - quad_add, 0.0)))
-        lml_out = np.full(P.diagG.shape[0], lml)
+            r_add = P.yty - P.b * P.b / s
+        r = max(P.yty - quad, 0.0)
+        lml = -h / 2 * logv - 0.5 * lw - 0.5 * logdet - c * math.log(0.5 * (two_bs + r))
+        # lml with term k added less lml, plus the offset
+        np.maximum(r_add, 0.0, out=r_add)
+        r_add += two_bs
+        gain = (-0.5 * logv + c * math.log(two_bs + r)) + P.off_hw - 0.5 * np.log(s) - c * np.log(r_add)
         if h:
-            lml_in[A] = lml
-            lml_out[A] = (-(h - 1) / 2 * logv - 0.5 * (lw - P.logw[A]) - 0.5 * logdet_rem
-                          - c * np.log(bs + 0.5 * np.maximum(P.yty - quad_rem, 0.0)))
+            # candidates to remove: diag(M^-1) and M^-1 b_A; lml less lml with term a removed, plus the offset
+            minv_diag = sup.SQ2 @ D
+            mu = sup.SQ @ DQb
+            r_rem = np.maximum((P.yty - quad) + mu * mu / minv_diag, 0.0)
+            r_rem += two_bs
+            gain[A] = ((-0.5 * logv - c * math.log(two_bs + r)) + sup.ow_A + 0.5 * np.log(minv_diag)
+                       + c * np.log(r_rem))
+        else:
+            mu = D
         self.A, self.sup, self.D, self.mu = A, sup, D, mu
-        self.quad, self.logdet, self.lml = quad, logdet, lml
-        self.lml_in, self.lml_out = lml_in, lml_out
+        self.quad, self.lml, self.gain = quad, lml, gain
 
     def draw_theta(self, rng, sigma2: float) -> np.ndarray:
         """theta_A ~ N(M^-1 b_A, sigma^2 M^-1): ``mu + sigma S Q sqrt(D) xi``."""
@@ -322,7 +334,7 @@ def _greedy_support(P: _Problem, v0, p0) -> np.ndarray:
     log_odds = math.log(p0) - math.log1p(-p0)
     for _ in range(K):
         f = _factor(P, z, v0)
-        gain = np.where(z, -np.inf, f.lml_in - f.lml + log_odds + P.offset)
+        gain = np.where(z, -np.inf, f.gain + log_odds)
         k = int(np.argmax(gain))
         if not gain[k] > 0:
             break
@@ -330,25 +342,37 @@ def _greedy_support(P: _Problem, v0, p0) -> np.ndarray:
     return z
 
 
-def _log_prior_ratio(p, off_out, h, K, offset):
+def _log_prior_ratio(p, off_out, h, K, offsets):
     """log prod_k [pi_k / p]^Z_k [(1 - pi_k) / (1 - p)]^(1 - Z_k), pi_k = sigmoid(logit p + offset_k), for a
     support of ``h`` of the ``K`` terms whose excluded terms' offsets sum to ``off_out``.
 
-    ``log(1 - pi_k) = log(pi_k) - logit(pi_k)``, so one ``logaddexp`` over the terms per ``p``."""
+    ``log(1 - pi_k) = log(pi_k) - logit(pi_k)``, so one log-sigmoid per term and ``p``; ``offsets`` are the
+    distinct offsets with their counts (the degree penalty has a handful), summed in plain floats, or all the
+    offsets as an array when they are many."""
     logit = math.log(p) - math.log1p(-p)
-    log_pi = -np.logaddexp(0.0, -(logit + offset))
-    return float(log_pi.sum()) - (K - h) * logit - off_out - h * math.log(p) - (K - h) * math.log1p(-p)
+    if isinstance(offsets, np.ndarray):  # many distinct offsets: one vector operation
+        total = float(-np.logaddexp(0.0, -(logit + offsets)).sum())
+    else:
+        total = 0.0
+        for o, count in offsets:
+            t = logit + o
+            # log sigmoid(t), stable on both sides
+            total += count * (-math.log1p(math.exp(-t)) if t > 0 else t - math.log1p(math.exp(t)))
+    return total - (K - h) * logit - off_out - h * math.log(p) - (K - h) * math.log1p(-p)
 
 
-def _update_p0(rng, p0, z, h, K, P):
-    """p0 | Z. Without offsets the Beta(a_p + h, b_p + K - h) draw of the paper; with per-term prior
-    log-odds offsets that Beta is an independence Metropolis-Hastings proposal (exact, usually accepted)."""
+def _update_p0(rng, p0, A, K, P):
+    """p0 | Z (``A`` the indices of the support). Without offsets the Beta(a_p + h, b_p + K - h) draw of the
+    paper; with per-term prior log-odds offsets that Beta is an independence Metropolis-Hastings proposal (exact,
+    usually accepted)."""
+    h = A.size
     prop = rng.beta(P.prior.a_p + h, P.prior.b_p + K - h)
     prop = min(max(prop, 1e-300), 1 - 1e-16)
     if not P.has_offset:
         return prop
-    off_out = float(P.offset.sum() - P.offset[z].sum())
-    log_acc = _log_prior_ratio(prop, off_out, h, K, P.offset) - _log_prior_ratio(p0, off_out, h, K, P.offset)
+    off_out = P.offset_sum - sum(P.offset_list[k] for k in A.tolist())
+    log_acc = (_log_prior_ratio(prop, off_out, h, K, P.offset_counts)
+               - _log_prior_ratio(p0, off_out, h, K, P.offset_counts))
     return prop if math.log(rng.random()) < log_acc else p0
 
 
@@ -388,16 +412,12 @@ def _run_chain(P: _Problem, z0, n_iter, rng, v0=10.0, p00=0.1):
     c_shape = prior.a_sigma + n / 2
     for it in range(n_iter):
         f = _factor(P, z, v)
-        U = rng.random(K)
-        # P(Z_k = 1) = 1 / (1 + exp(-logit)); Z_k = 1 iff U_k < P  <=>  log(U/(1-U)) < logit
-        with np.errstate(divide="ignore"):
-            lu = np.log(U) - np.log1p(-U)
+        # P(Z_k = 1) = 1 / (1 + exp(-logit)); Z_k = 1 iff U_k < P  <=>  logit(U) < logit
+        lu = _logit(rng.random(K))
         log_odds = math.log(p0) - math.log1p(-p0)
         k0 = 0
         while k0 < K:
-            logit = log_odds + P.offset[k0:] + f.lml_in[k0:] - f.lml_out[k0:]
-            new = lu[k0:] < logit
-            diff = np.flatnonzero(new != z[k0:])
+            diff = np.flatnonzero((lu[k0:] - f.gain[k0:] < log_odds) != z[k0:])
             if diff.size == 0:
                 break
             k = k0 + int(diff[0])
@@ -407,17 +427,19 @@ def _run_chain(P: _Problem, z0, n_iter, rng, v0=10.0, p00=0.1):
         # sigma^2 | Z, v (theta integrated out)
         resid = max(yty - f.quad, 0.0)
         sigma2 = _inv_gamma(rng, c_shape, prior.b_sigma + 0.5 * resid)
-        # theta_A | sigma^2, Z, v ~ N(M^-1 b_A, sigma^2 M^-1)
-        h = f.A.size
-        theta = np.zeros(K)
+        # theta_A | sigma^2, Z, v ~ N(M^-1 b_A, sigma^2 M^-1), into the draws' row (zeros elsewhere)
+        A = f.A
+        h = A.size
+        q = 0.0
         if h:
-            theta[f.A] = f.draw_theta(rng, sigma2)
+            th = f.draw_theta(rng, sigma2)
+            theta_s[it, A] = th
+            q = float(th @ (th * P.invw[A]))
         # v_s | theta, sigma^2, Z
-        v = _inv_gamma(rng, prior.a_v + h / 2,
-                       prior.b_v + float(theta @ (theta * P.invw)) / (2 * sigma2))
+        v = _inv_gamma(rng, prior.a_v + h / 2, prior.b_v + q / (2 * sigma2))
         # p0 | Z
-        p0 = _update_p0(rng, p0, z, h, K, P)
-        theta_s[it], z_s[it], sig_s[it], v_s[it], p_s[it] = theta, z, sigma2, v, p0
+        p0 = _update_p0(rng, p0, A, K, P)
+        z_s[it], sig_s[it], v_s[it], p_s[it] = z, sigma2, v, p0
     return theta_s, z_s, sig_s, v_s, p_s
 
 

@@ -125,3 +125,35 @@ def test_prior_validation():
     with pytest.raises(IdentificationError, match=r"prior.a_sigma: expected a finite number > 0, got -1"):
         SpikeSlabPrior(a_sigma=-1)
     assert SpikeSlabPrior.paper().a_sigma == 1e4 and SpikeSlabPrior().a_sigma == 1e-4
+
+
+def test_every_flip_gain_is_the_difference_of_two_marginal_likelihoods():
+    """The sampler's per-sweep factor (an eigendecomposition cached per support, reused at every slab variance)
+    gives, for each term k, log p(y | Z with k in) - log p(y | Z with k out) + its prior offset: checked against
+    log_marginal_likelihood's own Cholesky evaluation of the two supports, at several supports, weights and
+    slab variances, the same support revisited at another variance (the cache)."""
+    from masmpc import gibbs
+
+    rng = np.random.default_rng(5)
+    n, K = 400, 12
+    L = rng.normal(size=(n, K)) * rng.uniform(0.5, 3.0, K)
+    y = L[:, :3] @ np.array([1.0, -2.0, 0.5]) + rng.normal(size=n)
+    G, b, yty = L.T @ L, L.T @ y, float(y @ y)
+    w, offset = rng.uniform(0.3, 3.0, K), rng.normal(size=K)
+    prior = SpikeSlabPrior()
+    P = gibbs._Problem(G, np.concatenate([b[:, None], G], axis=1), np.diag(G).copy(), yty, n, prior, np.log(w),
+                       1.0 / w, offset)
+    supports = [np.zeros(K, bool), np.arange(K) < 3, rng.random(K) < 0.5, np.arange(K) < 3]
+    consts = []
+    for z, v in zip(supports, (10.0, 0.7, 40.0, 3.0), strict=True):
+        f = gibbs._Factor(P, z, v)
+        for k in range(K):
+            zi, zo = z.copy(), z.copy()
+            zi[k], zo[k] = True, False
+            want = (log_marginal_likelihood(G, b, yty, n, zi, v, prior=prior, slab_weights=w)
+                    - log_marginal_likelihood(G, b, yty, n, zo, v, prior=prior, slab_weights=w) + offset[k])
+            # two evaluations of log-likelihoods of order 1e3 that differ by O(1): 1e-9 absolute is ~1e-12 relative
+            assert abs(f.gain[k] - want) < 1e-9, (k, f.gain[k], want)
+        # the factor's own lml leaves out the constant of the noise prior: the same for every support and v
+        consts.append(log_marginal_likelihood(G, b, yty, n, z, v, prior=prior, slab_weights=w) - f.lml)
+    assert np.ptp(consts) < 1e-9
