@@ -16,12 +16,15 @@ marginal likelihood of the paper (``Sigma_theta / sigma^2 = M^-1``, ``y^T D y = 
 One sweep (systematic scan over k, then sigma^2, theta, v_s, p0) is a valid blocked Gibbs step:
 ``Z_k | Z_-k, v_s, p0`` is drawn with theta and sigma^2 integrated out (the paper's Eq. for u_k), then
 ``sigma^2 | Z, v_s`` (theta integrated out), ``theta_A | sigma^2, Z, v_s``, ``v_s | theta, sigma^2`` and
-``p0 | Z``. For all K flips at once the sampler uses one Cholesky factor ``M = R R^T`` of the active block:
-adding k changes ``log|M|`` by ``log s_k`` and the quadratic form by ``c_k^2 / s_k`` (Schur complement
-``s_k = G_kk + 1/v_s - |R^-1 G_Ak|^2``, ``c_k = b_k - (R^-1 G_Ak)^T R^-1 b_A``), removing j changes them by
-``log (M^-1)_jj`` and ``-(M^-1 b_A)_j^2 / (M^-1)_jj``. The uniforms of a sweep are drawn first; the scan
-jumps to the next k whose indicator changes and refactors only then, so a sweep costs one small
-Cholesky plus one per accepted flip, and nothing in N.
+``p0 | Z``. For all K flips at once the sampler uses the eigendecomposition of the active block, computed once
+per support it visits and kept (:class:`_Support`; the slab variance changes every sweep, the support rarely):
+with ``S = diag(sqrt(w_A))`` and ``S G_AA S = Q diag(lam) Q^T``, ``M^-1 = S Q D Q^T S`` with
+``D = 1 / (lam + 1/v_s)`` and ``log|M| = sum log(lam + 1/v_s) - sum log w_A``. Adding k changes ``log|M|`` by
+``log s_k`` and the quadratic form by ``c_k^2 / s_k`` (Schur complement ``s_k = G_kk + 1/(v_s w_k) - G_kA M^-1
+G_Ak``, ``c_k = b_k - G_kA M^-1 b_A``), removing j changes them by ``log (M^-1)_jj`` and
+``-(M^-1 b_A)_j^2 / (M^-1)_jj``: at a new slab variance all of them are products with ``D``. The uniforms of a
+sweep are drawn first; the scan jumps to the next k whose indicator changes and re-evaluates only then, so a
+sweep costs a few vector operations over K plus one evaluation per accepted flip, and nothing in N.
 """
 
 from __future__ import annotations
