@@ -10,7 +10,10 @@ without argument conversion, and the FMI 2 log dispatcher.
 - FMI 2 logging: fmpy's native logger proxy keeps *one* process-wide target, so every FMU gets the same
   dispatcher as its logger and its own ``componentEnvironment`` (a number, :func:`route_fmi2_logs`); the
   dispatcher hands each message to the component that number belongs to (falling back on the instance
-  name when an FMU passes no environment). :func:`fmi2_logger_callbacks` builds the callbacks.
+  name when an FMU passes no environment). :func:`fmi2_logger_callbacks` builds the callbacks. fmpy's own
+  logging is kept: a message no component of ours claims is passed on to fmpy's printer, and when the last
+  route ends (the run's FMUs are freed) fmpy's process-wide target is set back to fmpy's printer, so that
+  ``fmpy.simulate_fmu`` after a run prints an FMU's messages as it does without us.
 """
 
 from __future__ import annotations
@@ -102,9 +105,38 @@ def route_fmi2_logs(component) -> int:
 
 
 def drop_fmi2_logs(env_id: int) -> None:
-    """End the route of ``env_id`` (nothing if there is none)."""
+    """End the route of ``env_id`` (nothing if there is none); after the last one, fmpy's logger is restored."""
     _ROUTES.pop(env_id, None)
+    for key in [k for k, ref in _ROUTES.items() if ref() is None]:
+        del _ROUTES[key]
+    if not _ROUTES and _DISPATCH2 is not None:
+        _restore_fmpy_logger()
+
+
 _DISPATCH2 = None  # the fmi2CallbackLoggerTYPE of _dispatch2, made on first use, never freed
+_FMPY_TARGET: list = []  # fmpy's printer as the proxy's target, set back by _restore_fmpy_logger (kept alive)
+
+
+def _fmpy_print(env, instance, status, category, message) -> None:
+    """fmpy's default FMI 2 logger (prints ``[STATUS] message``)."""
+    from fmpy.fmi1 import printLogMessage
+
+    printLogMessage(env, instance, status, category, message)
+
+
+def _restore_fmpy_logger() -> None:
+    """Point fmpy's native logger proxy (one target per process) back at fmpy's printer, which is where
+    ``fmpy.fmi2.defaultCallbacks`` (the callbacks of an FMU fmpy instantiates without a logger) leads."""
+    try:
+        from fmpy.fmi2 import fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
+        from fmpy.logging import addLoggerProxy
+
+        cb = fmi2CallbackFunctions()
+        cb.logger = fmi2CallbackLoggerTYPE(_fmpy_print)
+        addLoggerProxy(ctypes.byref(cb))  # the target is now the printer; cb keeps its callback alive
+        _FMPY_TARGET[:] = [cb]
+    except Exception:  # noqa: BLE001,S110 -- no proxy library: fmpy's defaults never went through it
+        pass
 
 
 def _dispatch2(env, instance, status, category, message) -> None:
@@ -116,6 +148,8 @@ def _dispatch2(env, instance, status, category, message) -> None:
         comp = live[0] if len(live) == 1 else None
     if comp is not None:
         comp._record_log(status, message)
+    else:  # not an FMU of ours (one fmpy runs itself meanwhile): fmpy's own printer, as without us
+        _fmpy_print(env, instance, status, category, message)
 
 
 def fmi2_logger_callbacks(env_id: int):

@@ -149,6 +149,20 @@ def _manifest(out: Path):
         return None
 
 
+def _started(out: Path, before) -> bool:
+    """The command wrote its own manifest into ``out`` (it started: a failure now is exit 1, not a refusal)."""
+    return _manifest(out) not in (None, before)
+
+
+def _interrupted(prog: str, exc: BaseException, what: str) -> int:
+    """Ctrl-C (exit 130) or SIGTERM (exit 143, :class:`scenarios.outputs.Terminated`): one line on stderr."""
+    from .outputs import Terminated
+
+    term = isinstance(exc, Terminated)
+    print(f"{prog}: {'terminated (SIGTERM)' if term else 'interrupted'}; {what}", file=sys.stderr)
+    return 143 if term else 130
+
+
 def _writable_folder(out: Path, *, check_file: bool = False) -> str | None:
     """Make the output folder ``out`` and try writing into it: None, or the ``--out`` error (also when ``out``
     is a file, with ``check_file``)."""
@@ -176,18 +190,19 @@ def _cmd_run_ssp(args: argparse.Namespace) -> int:
         return _fail("masmpc run", f"--out: expected a folder, got the file {out}", 2)
     if not Path(args.scenario).is_file():
         return _fail("masmpc run", f"system: expected an .ssp or .ssd file, got {args.scenario!r} (no such file)", 2)
-    problem = _writable_folder(out)
-    if problem:
-        return _fail("masmpc run", problem, 2)
+    before = _manifest(out)
     try:
         res = run_ssp(args.scenario, out, stop_time=args.duration, step=args.dt, figures=not args.no_figures,
-                      rrd=not args.no_rrd, log=print)
-    except _errors() as exc:  # refused before the run (the file, its content, a missing FMU): exit 2
+                      rrd=not args.no_rrd, log=print, overwrite=args.overwrite)
+    except _errors() as exc:  # refused before the run (the file, its content, a missing FMU, the folder): exit 2
         from fmu import TopologyError
 
         from .errors import ScenarioError
 
-        return _fail("masmpc run", exc, 2 if isinstance(exc, ScenarioError | TopologyError) else 1)
+        refused = isinstance(exc, ScenarioError | TopologyError) and not _started(out, before)
+        return _fail("masmpc run", exc, 2 if refused else 1)
+    except KeyboardInterrupt as exc:
+        return _interrupted("masmpc run", exc, f"what the run had finished is in {out} (run.json: interrupted)")
     x = res.signals["x"]
     print(f"\n{res.plant}: peak |x_{x.shape[1]}| = {np.max(np.abs(x[:, -1])):.4g} m, "
           f"RMS a_{x.shape[1]} = {np.sqrt(np.mean(res.signals['a'][:, -1] ** 2)):.4g} m/s2 over {res.time[-1]:g} s")
@@ -232,12 +247,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
         # refused before it started (the folder holds another run, is locked, ...: no manifest of its own
         # written) is bad input, exit 2; failed after it started (what it had is written, run.json says
         # failed) exit 1
-        started = _manifest(out) not in (None, before)
-        return _fail("masmpc run", exc, 1 if started else 2)
-    except KeyboardInterrupt:
-        print(f"masmpc run: interrupted; what the run had finished is in {out} (run.json: interrupted)",
-              file=sys.stderr)
-        return 130
+        return _fail("masmpc run", exc, 1 if _started(out, before) else 2)
+    except KeyboardInterrupt as exc:
+        return _interrupted("masmpc run", exc, f"what the run had finished is in {out} (run.json: interrupted)")
     print()
     print(f"criteria against the uncontrolled building (evaluated from t = {sc.skip:g} s to {sc.duration:g} s, "
           f"after a {result.warmup:g} s warm-up):")
@@ -269,10 +281,9 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     except _errors() as exc:  # the sweep checks every grid point before it runs anything; a case's own
         # failure is a row of the results, not an exception
         return _fail("masmpc sweep", exc, 2 if isinstance(exc, ScenarioError) else 1)
-    except KeyboardInterrupt:
-        print(f"masmpc sweep: interrupted; the finished cases are in {out}: run the same command again to "
-              "run only the missing ones", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:
+        return _interrupted("masmpc sweep", exc, f"the finished cases are in {out}: run the same command again "
+                            "to run only the missing ones")
     print()
     print(sweep_text(result))
     for key, path in result.files.items():
@@ -340,13 +351,16 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         table2["lstm_epochs"] = args.lstm_epochs
     selected = list(EXPERIMENTS) if names == ["all"] else names
     options = {"table2": table2} if "table2" in selected else {}
+    before = _manifest(out)
     try:
         results = reproduce(selected, seeds=args.seeds, out=out, seed=args.seed, log=print, options=options)
-    except KeyboardInterrupt:
-        print(f"{prog}: interrupted; the experiments that finished are in {out}", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:
+        return _interrupted(prog, exc, f"the experiments that finished are in {out}")
     except _errors() as exc:
-        return _fail(prog, exc, 1)
+        from .errors import ScenarioError
+
+        refused = isinstance(exc, ScenarioError) and not _started(out, before)
+        return _fail(prog, exc, 2 if refused else 1)
     print()
     for name, res in results.items():
         print(f"  {name:<9s} {res.elapsed:7.1f} s  {out / (name + '.md')}")
@@ -557,9 +571,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return args.func(args)
     except _errors() as exc:  # what a command did not map itself failed while it ran
         return _fail(f"masmpc {args.command}", exc, 1)
-    except KeyboardInterrupt:  # before a run started (reading the scenario, the checks) or in another command
-        print(f"masmpc {args.command}: interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:  # before a run started (reading the scenario, the checks) or elsewhere
+        return _interrupted(f"masmpc {args.command}", exc, "nothing was finished")
 
 
 if __name__ == "__main__":  # pragma: no cover

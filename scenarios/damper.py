@@ -54,11 +54,7 @@ at the TMD frequency, shortened to a divisor of ``simulation.dt``.
 from __future__ import annotations
 
 import dataclasses
-import hashlib
-import json
 import math
-import os
-import threading
 from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any, ClassVar
@@ -354,15 +350,9 @@ class MRDamperKind(DamperKind):
             with folder.writing("fmu/mr_damper.fmu", atomic=True) as path:
                 write(path)
             return {"mr": folder.root / "fmu" / "mr_damper.fmu"}
-        text = json.dumps(key, sort_keys=True)
-        sub = Path(cache) / f"mr_damper-{hashlib.sha256(text.encode()).hexdigest()[:16]}"
-        path, stamp = sub / "mr_damper.fmu", sub / "key.json"
-        if not (stamp.is_file() and path.is_file()):  # the plant FMUs' cache protocol (scenarios.fmu_cache)
-            write(path)
-            tmp = sub / f".key-{os.getpid()}-{threading.get_ident()}.json"
-            tmp.write_text(text)
-            os.replace(tmp, stamp)
-        return {"mr": path}
+        from .fmu_cache import cached_fmu
+
+        return {"mr": cached_fmu(Path(cache), "mr_damper", key, write)}  # the plant FMUs' protocol, digest checked
 
     def connect(self, m, ctrl: str, fmus, building) -> None:
         from fmu import FMUComponent

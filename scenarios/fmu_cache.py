@@ -7,10 +7,15 @@ plus the device FMUs of a ``[damper]`` kind (:meth:`scenarios.damper.DamperKind.
 The cache (``run_scenario(fmu_cache=...)``, used by sweeps and studies) keeps one folder per key::
 
     <cache>/<model>-<first 16 hex digits of the SHA-256 of the key>/<model>.fmu
-    <cache>/<model>-<...>/key.json      the key (fmu_cache_key), written after the FMU
+    <cache>/<model>-<...>/key.json      {"key": the key (fmu_cache_key), "fmu_sha256": the FMU's SHA-256},
+                                        written after the FMU
 
-``key.json`` is written atomically after the FMU, so both present means a complete export; concurrent
-exports of one key write the same bytes (atomic replace). ``run_scenario(write=False, fmu_cache=...)`` writes
+A cached FMU is trusted by its content, not its name (:func:`cached_fmu`): ``key.json`` records the
+SHA-256 of the FMU as exported, and every use hashes the file again; an FMU whose bytes differ (another
+TMD's FMU copied into the slot, a truncated file, a ``key.json`` of an older version without the digest)
+is exported again into its slot before it is used, never used as it is. ``key.json`` is written atomically
+after the FMU, so a matching pair means a complete export; concurrent exports of one key write the same
+bytes (atomic replace). ``run_scenario(write=False, fmu_cache=...)`` writes
 nothing into its ``out_dir`` (no manifest either); without a cache both plant FMUs are exported into the
 run's ``fmu/`` on every call.
 """
@@ -31,7 +36,7 @@ from fmu import export_plant
 from .assembly import Assembly, Building
 from .errors import ScenarioError
 
-__all__ = ["FMURequest", "PlantFMUs", "cached_plant_fmu", "export_fmus", "fmu_cache_key", "plant_fmu_names",
+__all__ = ["FMURequest", "PlantFMUs", "cached_fmu", "cached_plant_fmu", "export_fmus", "fmu_cache_key", "plant_fmu_names",
            "plant_fmus"]
 
 
@@ -64,16 +69,50 @@ def fmu_cache_key(sc, which: str) -> dict[str, Any]:
 
 def cached_plant_fmu(sc, plant, cache: Path, which: str) -> Path:
     """The plant FMU ``which`` of ``sc`` in the cache folder ``cache`` (see the module docstring), exported
-    from ``plant`` (a :class:`structures.Plant`) when it is missing. Returns its path."""
+    from ``plant`` (a :class:`structures.Plant`) when it is missing or not the one its key describes.
+    Returns its path."""
     model = plant_fmu_names(sc)[which]
-    text = json.dumps(fmu_cache_key(sc, which), sort_keys=True)
+    return cached_fmu(Path(cache), model, fmu_cache_key(sc, which),
+                      lambda path: export_plant(plant, path, fmi_version=sc.fmi_version, step=sc.dt,
+                                                model_identifier=model))
+
+
+def _sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def _trusted(path: Path, stamp: Path, key: dict) -> bool:
+    """The FMU ``path`` is the one ``stamp`` (key.json) records for ``key``, byte for byte."""
+    try:
+        rec = json.loads(stamp.read_text(encoding="utf-8"))
+        return (isinstance(rec, dict) and rec.get("key") == json.loads(json.dumps(key))
+                and isinstance(rec.get("fmu_sha256"), str) and rec["fmu_sha256"] == _sha256(path))
+    except (OSError, UnicodeDecodeError, ValueError):
+        return False
+
+
+def cached_fmu(cache: Path, model: str, key: dict, export: Callable[[Path], object]) -> Path:
+    """The FMU ``<cache>/<model>-<hash of key>/<model>.fmu`` (the protocol of the module docstring): used when
+    its ``key.json`` records ``key`` and the SHA-256 of its bytes, else written by ``export(path)`` (atomic
+    itself) and stamped with its digest. Shared by the plant FMUs and the device FMUs of a ``[damper]``."""
+    text = json.dumps(key, sort_keys=True)
     folder = Path(cache) / f"{model}-{hashlib.sha256(text.encode()).hexdigest()[:16]}"
     path, stamp = folder / f"{model}.fmu", folder / "key.json"
-    if not (stamp.is_file() and path.is_file()):
-        export_plant(plant, path, fmi_version=sc.fmi_version, step=sc.dt, model_identifier=model)
-        tmp = folder / f".key-{os.getpid()}-{threading.get_ident()}.json"
-        tmp.write_text(text)
-        os.replace(tmp, stamp)
+    for p in (folder, path, stamp):
+        if p.is_symlink():
+            raise ScenarioError(f"fmu_cache: {p} is a symbolic link (to {os.readlink(p)}); a cached FMU is trusted "
+                                "only as a file of the cache: remove the link")
+    if path.is_file() and stamp.is_file() and _trusted(path, stamp, key):
+        return path
+    folder.mkdir(parents=True, exist_ok=True)
+    export(path)
+    tmp = folder / f".key-{os.getpid()}-{threading.get_ident()}.json"
+    tmp.write_text(json.dumps({"key": key, "fmu_sha256": _sha256(path)}, sort_keys=True))
+    os.replace(tmp, stamp)
     return path
 
 

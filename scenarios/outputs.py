@@ -1,33 +1,42 @@
-"""The output folder of one scenario run: atomic files, an exclusive lock and a manifest written last.
+"""The output folder of every command that writes one: atomic files, an exclusive lock, a manifest written last.
 
-A run's folder (:class:`RunFolder`, used by :func:`scenarios.run_scenario` and ``masmpc run``)::
+``masmpc run SCENARIO``, ``masmpc run system.ssp``, ``masmpc sweep`` and ``masmpc reproduce`` all write their
+folder through :class:`RunFolder` (its ``kind``: ``"scenario"``, ``"ssp"``, ``"sweep"``, ``"reproduce"``)::
 
-    run.json        the manifest (:class:`Manifest`): scenario hash, seed, package version, start and end
-                    time (ISO 8601, UTC), status and every file of the run with its size
-    .masmpc.lock    held while the run writes (created with O_CREAT | O_EXCL; JSON with pid and host)
-    ...             the run's files (criteria.txt, results.json, sde.json, figures/*.png, fmu/*.fmu, ...)
+    run.json        the manifest (:class:`Manifest`): kind, what was run (scenario, system or sweep) and its
+                    SHA-256, seed, package version, start and end time (ISO 8601, UTC), status and every file
+                    of the command with its size
+    .masmpc.lock    held while the command writes (created with O_CREAT | O_EXCL; JSON with pid and host)
+    ...             the command's files (criteria.txt, results.json, figures/*.png, fmu/*.fmu, ...)
 
-Rules (what the most careful simulation tools do: never a half-written result that looks complete):
+Rules (what the operator of a shared server demands: nothing deleted that is not ours, nothing written or
+read outside the folder, never a half-written result that looks complete):
 
 - **Atomic files.** Every file is written to a hidden temporary name in its own folder
-  (``.<stem>.tmp-<pid><suffix>``) and renamed over its final name (``os.replace``, atomic on POSIX), so a
-  reader sees the old file or the new one, never half of one. Figures are written into a hidden temporary
-  folder and each renamed into ``figures/``.
-- **The manifest is the record of the run.** It is written when the run starts (status ``running``) and
-  rewritten before each file is renamed into place (so it always lists a superset of the run's files, even
-  after a ``kill -9``), and written last with the final status: ``complete``, ``failed: <reason>`` or
-  ``interrupted`` (Ctrl-C). A folder whose manifest says ``running`` while no lock is held was killed.
-- **One run per folder.** A folder holding another run's manifest, or result files of a run without one
-  (written before manifests existed), is refused with a :class:`~scenarios.ScenarioError` that names the
-  folder and ``--overwrite``. With ``overwrite=True`` the files that run's manifest lists (only those, and
-  only inside the folder) are removed first, then empty subfolders; never the folder itself, never files
-  of the user's. So stale files of an earlier run (a ``sde.json`` of a run with an SMPC next to the results
-  of a run without one) never survive next to new ones.
-- **An exclusive lock** while the run writes: a second run into the folder is refused, naming the pid
+  (``.masmpc-tmp-<pid>-<8 hex>-<name>``, a pattern of ours only) and renamed over its final name
+  (``os.replace``, atomic on POSIX). Figures are written into a hidden temporary folder and each renamed into
+  ``figures/``. Only names of that pattern are ever cleaned up as temporaries (under the lock).
+- **The manifest is the record of the command.** It is written when it starts (status ``running``),
+  rewritten before each file is renamed into place (so it always lists a superset of the files, even after
+  a ``kill -9``), and written last with the final status: ``complete``, ``failed: <reason>`` or
+  ``interrupted`` (Ctrl-C or SIGTERM: both raise :class:`Terminated` / ``KeyboardInterrupt`` in the main
+  thread while the folder is open, and the lock is released).
+- **Only what a manifest lists is ever deleted.** A folder holding another command's manifest is refused
+  with a :class:`~scenarios.ScenarioError` naming it and ``--overwrite``; with ``overwrite=True`` the files
+  that manifest lists (only those, only inside the folder) are removed first, then empty subfolders. A folder
+  holding files that no manifest lists (a user's files, or results written before manifests existed) is
+  refused, with or without ``overwrite``: nothing in it is removed, and the message names the files and says
+  to choose an empty folder or move them away. A command of the same kind and identity may continue a folder
+  (``resume=True``: a sweep's missing cases, further reproduced experiments).
+- **Symbolic links are never followed out of the folder** for a write or a delete: a name whose path inside
+  the folder passes through a symbolic link is refused (:func:`inside_folder`); a listed name is a
+  relative path without ``..`` (:func:`listed_file` for readers such as ``masmpc view``).
+- **An exclusive lock** while the command writes: a second one into the folder is refused, naming the pid
   holding it; a lock left by a dead process (same host) is reported with its pid and how to remove it (it is
   never removed silently: the process could be on another machine sharing the folder).
-
-A sweep's folder (``sweep.json``, :mod:`scenarios.sweeps.store`) is not a run's: a run into it is refused.
+- **Refused means untouched.** Everything that can refuse (the lock, the folder's content, the caller's
+  ``check``) runs before the first manifest is written; a refused command leaves the folder as it found it
+  (a folder it created is removed again when empty).
 """
 
 from __future__ import annotations
@@ -37,9 +46,13 @@ import dataclasses
 import hashlib
 import json
 import os
+import re
+import secrets
+import signal
 import socket
+import threading
 import tomllib
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path, PurePosixPath
@@ -48,18 +61,31 @@ from typing import Any
 from ._checks import file_digest
 from .errors import ScenarioError
 
-__all__ = ["LOCK", "MANIFEST", "Manifest", "RunFolder", "ScenarioDigest", "read_manifest", "remove_run",
-           "scenario_digest"]
+__all__ = ["KINDS", "LOCK", "MANIFEST", "Manifest", "RunFolder", "RunIdentity", "ScenarioDigest", "Terminated",
+           "inside_folder", "listed_file", "read_manifest", "remove_run", "scenario_digest", "scenario_identity",
+           "table_identity", "file_identity"]
 
 #: File name of the manifest in a run's folder.
 MANIFEST = "run.json"
 #: File name of the lock held while a run writes its folder.
 LOCK = ".masmpc.lock"
 _FORMAT = "masmpc-run/1"
-#: Files a run wrote before manifests existed (recognised so that they never mix with a new run's).
+#: The kinds of folder (the command that wrote it) and how a message names each.
+KINDS = {"scenario": "the run of scenario", "ssp": "the SSP run of system", "sweep": "the sweep of scenario",
+         "reproduce": "the reproduced experiments"}
+#: Our temporary names: ``.masmpc-tmp-<pid>-<8 hex>-<final name>`` (the final name last: its suffix stays).
+_TMP_PREFIX = ".masmpc-tmp-"
+#: Result files of runs written before manifests existed: a folder holding one is refused (never cleaned).
 _LEGACY = ("criteria.txt", "results.json", "sde.json", "predictor.json")
 _LEGACY_GLOBS = ("*.rrd", "figures/*.png", "fmu/*.fmu")
-_TMP_MARK = ".tmp-"
+_TMP_RE = re.compile(r"^\.masmpc-tmp-\d+-[0-9a-f]{8}-.")
+#: The probe file of ``masmpc run``'s writability check (scenarios.cli).
+_PROBE = ".masmpc-write-test"
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM while a :class:`RunFolder` is open: handled like Ctrl-C (the manifest says ``interrupted``,
+    the lock is released); the command line exits 143."""
 
 
 def _now() -> str:
@@ -114,6 +140,51 @@ def scenario_digest(sc) -> ScenarioDigest:
     return ScenarioDigest(sha256=hashlib.sha256(fields.encode()).hexdigest(), of="fields")
 
 
+@dataclass(frozen=True)
+class RunIdentity:
+    """What a folder's command ran, as its manifest records it.
+
+    Attributes
+    ----------
+    name : str
+        The scenario's or system's name (``"reproduce"`` for the reproduced experiments).
+    file : str or None
+        Where it was read from.
+    sha256, hashed : str
+        SHA-256 of what defines it and what was hashed (``"file"``, ``"table"``, ``"fields"``).
+    seed : int or None
+        The scenario's seed.
+    """
+
+    name: str
+    file: str | None
+    sha256: str
+    hashed: str
+    seed: int | None = None
+
+
+def scenario_identity(sc) -> RunIdentity:
+    """:class:`RunIdentity` of a scenario (:func:`scenario_digest`)."""
+    dig = scenario_digest(sc)
+    path = getattr(sc, "path", None)
+    return RunIdentity(name=str(getattr(sc, "name", "?")), file=None if path is None else str(path),
+                       sha256=dig.sha256, hashed=dig.of, seed=getattr(sc, "seed", None))
+
+
+def file_identity(path) -> RunIdentity:
+    """:class:`RunIdentity` of a file run as it is (an SSP system): its stem and the SHA-256 of its bytes."""
+    p = Path(path)
+    return RunIdentity(name=p.stem, file=str(p), sha256=hashlib.sha256(p.read_bytes()).hexdigest(), hashed="file")
+
+
+def table_identity(name: str, table, *, file=None, seed=None) -> RunIdentity:
+    """:class:`RunIdentity` of a JSON-able description (a sweep's base scenario and varied keys): the SHA-256 of
+    its sorted-key compact JSON."""
+    text = json.dumps(table, sort_keys=True, separators=(",", ":"), default=str)
+    return RunIdentity(name=str(name), file=None if file is None else str(file),
+                       sha256=hashlib.sha256(text.encode()).hexdigest(), hashed="table", seed=seed)
+
+
 # --------------------------------------------------------------------------- the manifest
 @dataclass(frozen=True)
 class Manifest:
@@ -145,6 +216,9 @@ class Manifest:
         The files the scenario read besides its own (:meth:`scenarios.Scenario.input_files`: a building or
         load file, external and controller FMUs), each with the SHA-256 of its bytes when the run started
         (``""`` for a file that could not be read). Manifests written before this field read as ``()``.
+    kind : str
+        The command that wrote the folder (:data:`KINDS`); manifests written before this field read as
+        ``"scenario"``.
     """
 
     status: str
@@ -159,6 +233,7 @@ class Manifest:
     files: tuple[tuple[str, int | None], ...]
     pid: int
     inputs: tuple[tuple[str, str], ...] = ()
+    kind: str = "scenario"
 
     @property
     def complete(self) -> bool:
@@ -182,10 +257,18 @@ class Manifest:
         try:
             files = tuple((str(f["name"]), None if f["size"] is None else int(f["size"])) for f in d["files"])
             inputs = tuple((str(f["path"]), str(f["sha256"])) for f in d.get("inputs", ()))
-            kw = {f.name: d[f.name] for f in dataclasses.fields(cls) if f.name not in ("files", "inputs")}
+            kw = {f.name: d[f.name] for f in dataclasses.fields(cls) if f.name not in ("files", "inputs", "kind")}
+            kind = d.get("kind", "scenario")
         except (KeyError, TypeError, ValueError) as exc:
             raise ScenarioError(f"{where}: expected a run manifest, got one without a valid {exc}") from None
-        return cls(files=files, inputs=inputs, **kw)
+        if kind not in KINDS:
+            raise ScenarioError(f"{where}: kind: expected one of {', '.join(KINDS)}, got {kind!r}")
+        return cls(files=files, inputs=inputs, kind=kind, **kw)
+
+    def describe(self) -> str:
+        """The manifest's command in a message: ``the run of scenario 'x' (status ..., started ..., N files)``."""
+        what = KINDS[self.kind] if self.kind == "reproduce" else f"{KINDS[self.kind]} {self.scenario!r}"
+        return f"{what} (status {self.status}, started {self.started}, {len(self.files)} files)"
 
 
 def read_manifest(folder) -> Manifest | None:
@@ -228,62 +311,117 @@ def _relative(name: str, *, what: str = "name") -> PurePosixPath:
     return p
 
 
+def inside_folder(root, name: str, *, what: str = "name", make: bool = False) -> Path:
+    """The path of ``name`` (relative, :func:`_relative`) in the folder ``root``, refused when a folder on the
+    way is a symbolic link (it could lead out of ``root``: a write or a delete there never follows it).
+
+    With ``make`` the missing folders on the way are created. The last part is not followed either: the caller
+    replaces or removes the entry itself (``os.replace`` and ``unlink`` act on a link, not its target).
+    """
+    rel = _relative(name, what=what)
+    root = Path(root)
+    here = root
+    for part in rel.parts[:-1]:
+        here = here / part
+        if here.is_symlink():
+            raise ScenarioError(f"{what}: {name!r} is reached through the symbolic link {here} -> "
+                                f"{os.readlink(here)}; masmpc never follows a link out of the output folder "
+                                f"{root}: replace the link by a folder or choose another output folder")
+        if make and not here.exists():
+            here.mkdir()
+    return root / rel
+
+
+def listed_file(root, name: str, *, what: str) -> Path:
+    """A file a manifest names, for reading: :func:`inside_folder`, and the file itself (if a symbolic link)
+    must resolve inside ``root``; otherwise a :class:`ScenarioError` naming ``what`` and the name."""
+    p = inside_folder(root, name, what=what)
+    if p.is_symlink():
+        real, top = p.resolve(), Path(root).resolve()
+        if real != top and top not in real.parents:
+            raise ScenarioError(f"{what}: {name!r} is a symbolic link out of the folder {root} (to {real}); "
+                                "masmpc reads only files inside the folder")
+    return p
+
+
+def _shown(names: list[str]) -> str:
+    return ", ".join(names[:4]) + (f", ... ({len(names)} files)" if len(names) > 4 else "")
+
+
 def _tmp_name(final: Path) -> Path:
-    return final.with_name(f".{final.stem}{_TMP_MARK}{os.getpid()}{final.suffix}")
+    return final.with_name(f"{_TMP_PREFIX}{os.getpid()}-{secrets.token_hex(4)}-{final.name}")
 
 
-def _is_tmp(p: Path) -> bool:
-    return p.name.startswith(".") and _TMP_MARK in p.name
+def _is_tmp(name: str) -> bool:
+    return _TMP_RE.match(name) is not None
 
 
-def _legacy_files(folder: Path) -> list[str]:
-    names = [n for n in _LEGACY if (folder / n).is_file()]
-    for pattern in _LEGACY_GLOBS:
-        names += sorted(p.relative_to(folder).as_posix() for p in folder.glob(pattern) if p.is_file())
-    return names
+def _walk(root: Path) -> Iterator[tuple[Path, list[str], list[str]]]:
+    """``os.walk`` of ``root`` that never enters a symbolic link (links are listed among the files)."""
+    for here, dirs, files in os.walk(root, followlinks=False):
+        here = Path(here)
+        links = [d for d in dirs if (here / d).is_symlink()]
+        dirs[:] = [d for d in dirs if d not in links]
+        yield here, dirs, files + links
 
 
-def _tmp_leftovers(folder: Path) -> list[Path]:
+def _unknown_files(root: Path) -> list[str]:
+    """Files (and links) in ``root`` that are not ours: everything but our temporaries, the lock and the
+    probe (empty folders do not count)."""
     found = []
-    for sub in (folder, folder / "figures", folder / "fmu"):
-        if sub.is_dir():
-            found += [p for p in sub.iterdir() if _is_tmp(p)]
+    for here, dirs, files in _walk(root):
+        dirs[:] = sorted(d for d in dirs if not _is_tmp(d))
+        found += [(here / f).relative_to(root).as_posix() for f in sorted(files)
+                  if not _is_tmp(f) and not (here == root and f in (LOCK, _PROBE))]
     return found
 
 
+def _remove_tmp(root: Path) -> list[str]:
+    """Remove our temporaries in ``root`` (files, and the folders of :meth:`RunFolder.writing_folder` with
+    their files); nothing else, no link followed."""
+    removed = []
+    for here, dirs, files in _walk(root):
+        for f in files:
+            if _is_tmp(f):
+                (here / f).unlink()
+                removed.append((here / f).relative_to(root).as_posix())
+        for d in [d for d in dirs if _is_tmp(d)]:
+            dirs.remove(d)
+            tmp = here / d
+            for q in tmp.iterdir():
+                if q.is_file() or q.is_symlink():
+                    q.unlink()
+            with contextlib.suppress(OSError):  # a subfolder in it: not ours, kept
+                tmp.rmdir()
+            removed.append(tmp.relative_to(root).as_posix())
+    return removed
+
+
 def remove_run(folder) -> list[str]:
-    """Remove the files of the run in ``folder``: those its manifest lists (or, without a manifest, the
-    result files a run writes), temporary files of interrupted writes, the manifest, then the run's
-    subfolders if they are empty. Returns the removed names. Never removes anything else, never a folder
-    that is not empty, nothing outside ``folder`` (a listed name that is not inside it is an error)."""
+    """Remove the files the manifest of ``folder`` lists, our temporary files, the manifest, then the listed
+    files' subfolders if they are empty. Returns the removed names.
+
+    Never removes anything else (a folder without a manifest loses only temporaries), never a folder that is
+    not empty, nothing outside ``folder``: every listed name is checked first (a name that is not a relative
+    path inside the folder, or that passes through a symbolic link, is an error and nothing is removed).
+    """
     root = Path(folder)
     man = read_manifest(root)
-    if man is None:
-        names = _legacy_files(root)
-    else:
-        names = [_relative(n, what=f"{root / MANIFEST}: files").as_posix() for n, _ in man.files]
+    where = f"{root / MANIFEST}: files"
+    paths = [] if man is None else [(n, inside_folder(root, n, what=where)) for n, _ in man.files]
     removed = []
-    for n in names:
-        p = root / n
+    for n, p in paths:
         if p.is_file() or p.is_symlink():
             p.unlink()
-            removed.append(n)
-    for p in _tmp_leftovers(root):
-        if p.is_dir():  # a figures folder being written: our own files only, one level
-            for q in p.iterdir():
-                if q.is_file():
-                    q.unlink()
-            with contextlib.suppress(OSError):
-                p.rmdir()
-        else:
-            p.unlink()
-        removed.append(p.relative_to(root).as_posix())
-    if (root / MANIFEST).is_file():
+            removed.append(PurePosixPath(n).as_posix())
+    removed += _remove_tmp(root)
+    if man is not None:
         (root / MANIFEST).unlink()
         removed.append(MANIFEST)
-    subs = {PurePosixPath(n).parent for n in names} | {PurePosixPath("figures"), PurePosixPath("fmu")}
+    subs = {PurePosixPath(n).parent for n, _ in paths}
+    subs |= {q for s in subs for q in s.parents}
     for sub in sorted(subs, key=lambda s: -len(s.parts)):
-        if sub.parts:
+        if sub.parts and not (root / sub).is_symlink():
             with contextlib.suppress(OSError):  # not empty or absent: kept
                 (root / sub).rmdir()
     return removed
@@ -331,54 +469,122 @@ def _held_message(folder: Path, lock: Path) -> str:
             "for it to finish or choose another output folder")
 
 
-# --------------------------------------------------------------------------- the folder of one run
+# --------------------------------------------------------------------------- signals
+def _on_sigterm(signum, frame) -> None:  # noqa: ARG001 -- signal handler signature
+    raise Terminated(f"signal {signal.Signals(signum).name}")
+
+
+def _hold_signals() -> tuple[Any] | None:
+    """Make SIGTERM raise :class:`Terminated` (the main thread only: handlers cannot be set elsewhere);
+    returns ``(previous handler,)`` to restore, or None."""
+    if threading.current_thread() is not threading.main_thread():
+        return None
+    return (signal.signal(signal.SIGTERM, _on_sigterm),)
+
+
+# --------------------------------------------------------------------------- the folder of one command
 class RunFolder:
-    """The output folder of one run, a context manager (see the module docstring).
+    """The output folder of one command, a context manager (see the module docstring).
 
     ``with RunFolder(out, scenario=sc) as folder:`` creates the folder, takes the lock, refuses (or with
-    ``overwrite`` clears) a folder holding another run, and writes the manifest ``running``; on leaving it
-    writes the manifest last with the status (``complete``, ``failed: <reason>`` for an exception or after
-    :meth:`fail`, ``interrupted`` for a KeyboardInterrupt) and releases the lock. Exceptions propagate.
+    ``overwrite`` clears) a folder holding another command's files, runs ``check``, and writes the manifest
+    ``running``; on leaving it writes the manifest last with the status (``complete``, ``failed: <reason>``
+    for an exception or after :meth:`fail`, ``interrupted`` for a KeyboardInterrupt or SIGTERM) and releases
+    the lock. Exceptions propagate.
 
     Parameters
     ----------
     path : path-like
         The folder (created with its parents).
-    scenario : Scenario
-        The run's scenario (its name, seed and :func:`scenario_digest` go into the manifest).
+    scenario : Scenario, optional
+        A scenario run's scenario (its name, seed and :func:`scenario_digest` go into the manifest, and its
+        :meth:`~scenarios.Scenario.input_files` with their digests).
+    kind : str
+        The command (:data:`KINDS`), default ``"scenario"``.
+    identity : RunIdentity, optional
+        What the command runs (default :func:`scenario_identity` of ``scenario``).
     overwrite : bool
-        Remove the files of the run found in the folder (:func:`remove_run`) instead of refusing.
+        Remove the files another command's manifest lists (:func:`remove_run`) instead of refusing.
+    resume : bool
+        Continue a folder of the same kind and identity (its listed files stay and stay listed) instead of
+        refusing it.
+    check : callable, optional
+        ``check(root, resumed)`` run under the lock before anything is written (``resumed``: the manifest
+        continued, or None); a :class:`ScenarioError` it raises refuses the command and leaves the folder as
+        it was.
     """
 
-    def __init__(self, path, *, scenario, overwrite: bool = False):
-        if not isinstance(overwrite, bool):
-            raise ScenarioError(f"overwrite: expected True or False, got {overwrite!r}")
+    def __init__(self, path, *, scenario=None, kind: str = "scenario", identity: RunIdentity | None = None,
+                 overwrite: bool = False, resume: bool = False,
+                 check: Callable[[Path, Manifest | None], None] | None = None):
+        for opt, v in (("overwrite", overwrite), ("resume", resume)):
+            if not isinstance(v, bool):
+                raise ScenarioError(f"{opt}: expected True or False, got {v!r}")
+        if kind not in KINDS:
+            raise ScenarioError(f"kind: expected one of {', '.join(KINDS)}, got {kind!r}")
+        if identity is None and scenario is None:
+            raise ScenarioError("RunFolder: expected a scenario or an identity, got neither")
         self.root = Path(path)
+        self.kind = kind
         self._scenario = scenario
+        self._identity = identity
         self._overwrite = overwrite
+        self._resume = resume
+        self._check = check
         self._files: dict[str, int | None] = {}
         self._failure: str | None = None
         self._lock: Path | None = None
         self._started = ""
         self._inputs: tuple[tuple[str, str], ...] = ()
+        self._old_handler: tuple[Any] | None = None
         self.manifest: Manifest | None = None
+        self.resumed: Manifest | None = None
+
+    @property
+    def identity(self) -> RunIdentity:
+        """What the command runs (:class:`RunIdentity`)."""
+        if self._identity is None:
+            self._identity = scenario_identity(self._scenario)
+        return self._identity
 
     # -- entering and leaving
     def __enter__(self) -> RunFolder:
         root = self.root
         if root.exists() and not root.is_dir():
             raise ScenarioError(f"out: expected a folder, got the file {root}")
+        created = not root.exists()
         try:
             root.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
             raise ScenarioError(f"out: cannot create the folder {root} ({exc.strerror or exc})") from None
-        self._lock = _acquire(root)
+        try:
+            self._lock = _acquire(root)
+        except BaseException:
+            if created:
+                with contextlib.suppress(OSError):
+                    root.rmdir()
+            raise
         try:
             self._claim()
+            if self._check is not None:
+                self._check(root, self.resumed)
+        except BaseException:
+            self._release()
+            if created:
+                with contextlib.suppress(OSError):  # refused: a folder we made goes again
+                    root.rmdir()
+            raise
+        try:
+            if self.resumed is None and self._overwrite:
+                remove_run(root)
+            else:
+                _remove_tmp(root)  # our temporaries of an interrupted write, under the lock
             self._started = _now()
-            self._inputs = _input_digests(self._scenario)
+            self._inputs = _input_digests(self._scenario) if self._scenario is not None else ()
+            self._old_handler = _hold_signals()
             self._write_manifest("running", ended=None)
         except BaseException:
+            self._leave_signals()
             self._release()
             raise
         return self
@@ -396,33 +602,52 @@ class RunFolder:
                 status = "complete"
             for name in list(self._files):  # sizes of what exists; a file never renamed into place is dropped
                 p = self.root / name
-                if p.is_file():
+                if p.is_file() and not p.is_symlink():
                     self._files[name] = p.stat().st_size
                 else:
                     del self._files[name]
             self._write_manifest(status, ended=_now())
         finally:
+            self._leave_signals()
             self._release()
 
+    def _leave_signals(self) -> None:
+        old, self._old_handler = self._old_handler, None
+        if old is not None:  # a handler set outside Python reads as None: the default then
+            signal.signal(signal.SIGTERM, signal.SIG_DFL if old[0] is None else old[0])
+
     def _claim(self) -> None:
+        """Refuse a folder that is not ours to write (nothing changed); note a folder to continue."""
         root = self.root
-        if (root / "sweep.json").is_file():
-            raise ScenarioError(f"out: {root} holds a sweep (sweep.json), not a run; choose another output folder")
         man = read_manifest(root)
-        legacy = _legacy_files(root) if man is None else []
-        if man is None and not legacy:
-            remove_run(root)  # at most temporary files of an interrupted write: nothing of a run is left
+        if man is None:
+            unknown = _unknown_files(root)
+            legacy = [n for n in unknown if n in _LEGACY or any(PurePosixPath(n).match(g) for g in _LEGACY_GLOBS)]
+            if legacy:
+                raise ScenarioError(f"out: {root} holds files of an earlier run without a manifest ({_shown(legacy)}); "
+                                    f"masmpc removes only files a {MANIFEST} lists, so it never removes these: move "
+                                    "them away or choose another output folder")
+            if unknown and self._overwrite:
+                raise ScenarioError(f"out: {root} holds files that no {MANIFEST} lists ({_shown(unknown)}); "
+                                    "--overwrite (overwrite=True) removes only files a run's manifest lists, so "
+                                    "nothing there is touched: choose an empty or new output folder, or move those "
+                                    "files away")
             return
-        if not self._overwrite:
-            if man is not None:
-                what = (f"the run of scenario {man.scenario!r} (status {man.status}, started {man.started}, "
-                        f"{len(man.files)} files)")
-            else:
-                shown = ", ".join(legacy[:4]) + (", ..." if len(legacy) > 4 else "")
-                what = f"files of an earlier run without a manifest ({shown})"
-            raise ScenarioError(f"out: {root} holds {what}; choose another output folder or add --overwrite "
-                                "(overwrite=True) to remove that run's files first")
-        remove_run(root)
+        same = man.kind == self.kind and man.scenario_sha256 == self.identity.sha256
+        if same and self._resume:
+            self.resumed = man
+            for name, size in man.files:
+                inside_folder(root, name, what=f"{root / MANIFEST}: files")  # a tampered manifest is refused
+                self._files[PurePosixPath(name).as_posix()] = size
+            return
+        if self._overwrite:
+            for name, _ in man.files:  # checked now, so that a refusal leaves every file in place
+                inside_folder(root, name, what=f"{root / MANIFEST}: files")
+            return
+        other = ", not this one (another scenario or other settings)" if man.kind == self.kind and self._resume else ""
+        raise ScenarioError(f"out: {root} holds {man.describe()}{other}"
+                            + "; choose another output folder or add --overwrite (overwrite=True) to remove that "
+                            "run's files first")
 
     def _release(self) -> None:
         lock, self._lock = self._lock, None
@@ -433,14 +658,12 @@ class RunFolder:
                 lock.unlink()
 
     def _write_manifest(self, status: str, *, ended: str | None) -> None:
-        sc = self._scenario
-        dig = scenario_digest(sc)
-        path = getattr(sc, "path", None)
-        self.manifest = Manifest(status=status, scenario=str(getattr(sc, "name", "?")),
-                                 scenario_file=None if path is None else str(path), scenario_sha256=dig.sha256,
-                                 scenario_hashed=dig.of, seed=getattr(sc, "seed", None),
+        ident = self.identity
+        self.manifest = Manifest(status=status, scenario=ident.name, scenario_file=ident.file,
+                                 scenario_sha256=ident.sha256, scenario_hashed=ident.hashed, seed=ident.seed,
                                  package_version=_package_version(), started=self._started, ended=ended,
-                                 files=tuple(sorted(self._files.items())), pid=os.getpid(), inputs=self._inputs)
+                                 files=tuple(sorted(self._files.items())), pid=os.getpid(), inputs=self._inputs,
+                                 kind=self.kind)
         final = self.root / MANIFEST
         tmp = _tmp_name(final)
         tmp.write_text(json.dumps(self.manifest.to_dict(), indent=1), encoding="utf-8")
@@ -449,24 +672,43 @@ class RunFolder:
     # -- while running
     @property
     def files(self) -> dict[str, Path]:
-        """The run's files so far, by name relative to the folder."""
+        """The command's files so far, by name relative to the folder."""
         return {n: self.root / n for n in self._files}
 
     def fail(self, reason: str) -> None:
         """Mark the run ``failed: <reason>`` (the files already written stay listed)."""
         self._failure = _one_line(reason) or "unknown reason"
 
-    def _expect(self, name: str) -> Path:
+    def path(self, name: str) -> Path:
+        """The path of ``name`` inside the folder, its folders created (never through a symbolic link); for a
+        folder others write into, such as a sweep's FMU cache; itself no symbolic link either). The name is not
+        listed in the manifest."""
+        p = inside_folder(self.root, name, make=True)
+        if p.is_symlink():
+            raise ScenarioError(f"name: {name!r} in {self.root} is a symbolic link (to {os.readlink(p)}); masmpc never "
+                                "follows a link out of the output folder: replace it by a folder or choose another "
+                                "output folder")
+        return p
+
+    def _expect(self, name: str, *, written: bool = False) -> Path:
         """List ``name`` in the manifest (before the file exists) and return its final path."""
         rel = _relative(name).as_posix()
         if rel == MANIFEST:
             raise ScenarioError(f"name: {MANIFEST!r} is the manifest, not a result file")
-        final = self.root / rel
-        final.parent.mkdir(parents=True, exist_ok=True)
+        final = inside_folder(self.root, rel, make=True)
         if rel not in self._files:
+            if (final.exists() or final.is_symlink()) and not written:
+                raise ScenarioError(f"name: {rel!r} exists in {self.root} and no {MANIFEST} lists it; masmpc never "
+                                    "replaces a file it did not write: move it away or choose another output folder")
             self._files[rel] = None
             self._write_manifest("running", ended=None)
         return final
+
+    def record(self, name: str, *, written: bool = False) -> Path:
+        """List ``name`` and return its path, for a file the caller writes itself (appended to, or by a writer
+        that is atomic on its own); an existing file the manifest does not list is refused, unless
+        ``written`` (the caller has just written it into the folder itself)."""
+        return self._expect(name, written=written)
 
     @contextlib.contextmanager
     def writing(self, name: str, *, atomic: bool = False) -> Iterator[Path]:
@@ -498,18 +740,18 @@ class RunFolder:
     def writing_folder(self, name: str) -> Iterator[Path]:
         """Write several files into the subfolder ``name``: yields a hidden temporary folder beside it; when
         the block ends each file written there is renamed into ``name`` (each rename atomic)."""
-        final = self.root / _relative(name).as_posix()
+        rel = _relative(name).as_posix()
+        final = inside_folder(self.root, rel, make=True)
         tmp = _tmp_name(final)
-        tmp.mkdir(parents=True, exist_ok=True)
+        tmp.mkdir()
         try:
             yield tmp
             for p in sorted(tmp.iterdir()):
-                if p.is_file():
-                    target = self._expect(f"{_relative(name).as_posix()}/{p.name}")
-                    os.replace(p, target)
+                if p.is_file() and not p.is_symlink():
+                    os.replace(p, self._expect(f"{rel}/{p.name}"))
         finally:
             for p in tmp.iterdir():
-                if p.is_file():
+                if p.is_file() or p.is_symlink():
                     p.unlink()
             with contextlib.suppress(OSError):
                 tmp.rmdir()

@@ -294,7 +294,7 @@ def _notes(path: Path) -> list[str]:
 
 def run_ssp(path, out_dir=None, *, stop_time: float | None = None, step: float | None = None,
             figures: bool = True, rrd: bool = True, rrd_every: float = 0.05,
-            log: Callable[[str], None] | None = None) -> SSPRunResult:
+            log: Callable[[str], None] | None = None, overwrite: bool = False) -> SSPRunResult:
     """Run an SSP system under :class:`fmu.Master` and write its floor responses.
 
     Parameters
@@ -303,6 +303,8 @@ def run_ssp(path, out_dir=None, *, stop_time: float | None = None, step: float |
         ``.ssp`` archive or ``.ssd`` file.
     out_dir : path-like, optional
         Folder for ``responses.npz``, ``summary.json``, ``figures/`` and ``<name>.rrd``; None: write nothing.
+        A :class:`scenarios.outputs.RunFolder` of kind ``"ssp"``, taken before the run starts (lock, manifest,
+        atomic files; another command's folder is refused).
     stop_time : float, optional
         End time, s (default the file's ``ssd:DefaultExperiment stopTime``).
     step : float, optional
@@ -313,11 +315,13 @@ def run_ssp(path, out_dir=None, *, stop_time: float | None = None, step: float |
         Sample interval of the recording, s.
     log : callable, optional
         Receives progress lines.
+    overwrite : bool
+        The folder holds another command's files: remove those its manifest lists first instead of refusing.
 
     Raises
     ------
     ScenarioError
-        Not an SSP file, no stop time, no plant-like component.
+        Not an SSP file, no stop time, no plant-like component; an output folder that is not ours to write.
     fmu.TopologyError
         Unsupported SSP content (named by element), a missing FMU, unknown variables, no macro step.
     fmu.CosimError
@@ -345,25 +349,34 @@ def run_ssp(path, out_dir=None, *, stop_time: float | None = None, step: float |
         log(f"  note: {n}")
     log(f"system {path.name}: {len(master.components)} components ({', '.join(master.components)}), plant "
         f"'{plant}' with {n_floors} floors, {stop_time:g} s at {master.step:g} s")
+    if out_dir is None:
+        return _run_master(master, path, plant, record, extra, stop_time, notes)
+    from .outputs import RunFolder, file_identity
+
+    with RunFolder(out_dir, kind="ssp", identity=file_identity(path), overwrite=overwrite) as folder:
+        result = _run_master(master, path, plant, record, extra, stop_time, notes)
+        return _write_ssp_run(result, folder, figures=figures, rrd=rrd, rrd_every=rrd_every, log=log)
+
+
+def _run_master(master, path: Path, plant: str, record: list[str], extra: list[str], stop_time: float,
+                notes: list[str]) -> SSPRunResult:
     rec = master.run(stop_time=stop_time, record=record, every=master.step, on_error="return")
     if rec.error is not None:  # a component failed while running (not bad input): its CosimError
         raise rec.error
     signals = {"x": rec[f"{plant}.x"], "a": rec[f"{plant}.a"], **{k: rec[f"{plant}.{k}"] for k in extra}}
-    result = SSPRunResult(path=path, plant=plant, time=np.asarray(rec.time), signals=signals, notes=tuple(notes))
-    if out_dir is None:
-        return result
-    return _write_ssp_run(result, Path(out_dir), figures=figures, rrd=rrd, rrd_every=rrd_every, log=log)
+    return SSPRunResult(path=path, plant=plant, time=np.asarray(rec.time), signals=signals, notes=tuple(notes))
 
 
-def _write_ssp_run(res: SSPRunResult, out: Path, *, figures: bool, rrd: bool, rrd_every: float,
+def _write_ssp_run(res: SSPRunResult, folder, *, figures: bool, rrd: bool, rrd_every: float,
                    log) -> SSPRunResult:
     from .report import write_figures
     from .rrd import write_rrd
     from .run_record import RunRecord
 
-    out.mkdir(parents=True, exist_ok=True)
+    out = folder.root
     files: dict[str, Path] = {}
-    np.savez(out / "responses.npz", time=res.time, **res.signals)
+    with folder.writing("responses.npz") as tmp:
+        np.savez(tmp, time=res.time, **res.signals)
     files["responses"] = out / "responses.npz"
     x, a = res.signals["x"], res.signals["a"]
     summary = {"system": str(res.path), "plant": res.plant, "n_floors": x.shape[1], "duration_s": float(res.time[-1]),
@@ -373,11 +386,11 @@ def _write_ssp_run(res: SSPRunResult, out: Path, *, figures: bool, rrd: bool, rr
                "rms_acceleration_m_s2": np.sqrt(np.mean(a ** 2, axis=0)).tolist(), "notes": list(res.notes)}
     if "stroke" in res.signals:
         summary["peak_stroke_m"] = float(np.max(np.abs(res.signals["stroke"])))
-    files["summary"] = out / "summary.json"
-    files["summary"].write_text(json.dumps(summary, indent=1))
+    files["summary"] = folder.write_text("summary.json", json.dumps(summary, indent=1))
     notes = list(res.notes)
     if figures or rrd:
         label = "".join(c if c.isalnum() or c in "_.-" else "_" for c in res.path.stem) or "system"
+        label = label.lstrip(".") or "system"  # a file name inside the folder: not hidden
 
         def record(k: int):
             return [RunRecord(label=label, time=res.time[::k], displacement=x[::k], acceleration=a[::k],
@@ -386,12 +399,16 @@ def _write_ssp_run(res: SSPRunResult, out: Path, *, figures: bool, rrd: bool, rr
                               n_floors=x.shape[1])]
         try:
             if figures:
-                for p in write_figures(out / "figures", record(1)):
-                    files[f"figure {p.stem}"] = p
+                with folder.writing_folder("figures") as tmp_dir:
+                    written = write_figures(tmp_dir, record(1))
+                for p in written:
+                    files[f"figure {p.stem}"] = out / "figures" / p.name
             if rrd:
                 dt = float(res.time[1] - res.time[0]) if res.time.size > 1 else rrd_every
                 k = max(1, int(round(rrd_every / dt)))
-                files["rrd"] = write_rrd(out / f"{label}.rrd", record(k), recording_id=label)
+                with folder.writing(f"{label}.rrd") as tmp:
+                    write_rrd(tmp, record(k), recording_id=label)
+                files["rrd"] = out / f"{label}.rrd"
         except ScenarioError as exc:  # e.g. outputs the report cannot read as floors
             why = f"figures and recording skipped: {exc}"
             notes.append(why)

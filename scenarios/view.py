@@ -74,16 +74,20 @@ def find_recording(out_dir) -> Path:
         ``out_dir`` is not a folder, holds no recording (e.g. a run with ``--no-rrd``), or several without a
         manifest naming one.
     """
-    from .outputs import read_manifest
+    from .outputs import listed_file, read_manifest
 
     folder = Path(out_dir)
     if not folder.is_dir():
         raise ScenarioError(f"OUT_DIR: expected the output folder of a run (masmpc run ... --out OUT_DIR), got "
                             f"{str(folder)!r}, which is {'a file' if folder.exists() else 'not there'}")
     manifest = read_manifest(folder)
-    listed = [] if manifest is None else [folder / name for name, _size in manifest.files
+    # a name the manifest lists is read inside the folder or refused (no '..', no link out of it), and so is
+    # a recording found without one
+    where = f"{folder / 'run.json'}: files"
+    listed = [] if manifest is None else [listed_file(folder, name, what=where) for name, _size in manifest.files
                                           if str(name).endswith(".rrd")]
-    found = [p for p in listed if p.is_file()] or sorted(folder.glob("*.rrd"))
+    found = [p for p in listed if p.is_file()] or [listed_file(folder, p.name, what=f"OUT_DIR {str(folder)!r}")
+                                                   for p in sorted(folder.glob("*.rrd")) if not p.name.startswith(".")]
     if not found:
         raise ScenarioError(f"OUT_DIR {str(folder)!r}: no rerun recording (*.rrd) in the folder: the run was made "
                             "with --no-rrd, did not finish, or the folder is not a run's output")

@@ -29,7 +29,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from ...errors import ScenarioError
-from .table import ExperimentResult, Row, format_markdown, write_result
+from .table import ExperimentResult, Row, format_csv, format_markdown, write_result
 
 __all__ = ["EXPERIMENTS", "ExperimentResult", "Row", "format_markdown", "reproduce", "write_result"]
 
@@ -65,6 +65,13 @@ EXPERIMENTS: dict[str, Callable[..., ExperimentResult]] = {
 }
 
 
+def _record(folder, path) -> None:
+    """List the file ``path`` an experiment wrote into ``folder`` (a figure of its own; one outside is not ours)."""
+    p = Path(path)
+    if p.parent.resolve() == folder.root.resolve() and p.is_file() and not p.is_symlink():
+        folder.record(p.name, written=True)
+
+
 def reproduce(names: Sequence[str], *, seeds: int = 5, out, seed: int = 2026, log=None,
               options: dict[str, dict] | None = None) -> dict[str, ExperimentResult]:
     """Run experiments, time each and write its table and figures into ``out``.
@@ -98,20 +105,26 @@ def reproduce(names: Sequence[str], *, seeds: int = 5, out, seed: int = 2026, lo
     bad = [k for k in options if k not in EXPERIMENTS]
     if bad:
         raise ScenarioError(f"options: expected experiment names among {', '.join(EXPERIMENTS)}, got {bad!r}")
-    out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise ScenarioError(f"out: expected a folder, got the file {out}")
-    out.mkdir(parents=True, exist_ok=True)
+    from ...outputs import RunFolder, RunIdentity
+
     say = log if callable(log) else (lambda _msg: None)
     results = {}
-    for name in names:
-        say(f"{name}: running with {seeds} seed(s)")
-        t0 = time.perf_counter()
-        res = EXPERIMENTS[name](seeds=seeds, out=out, seed=seed, log=log, **options.get(name, {}))
-        elapsed = time.perf_counter() - t0
-        if not math.isfinite(res.elapsed):
-            res = replace(res, elapsed=elapsed)
-        files = write_result(res, out)
-        say(f"{name}: done in {elapsed:.1f} s -> {files['md']}")
-        results[name] = res
+    # one folder object for every command that writes one (scenarios.outputs): lock, manifest, SIGTERM; the
+    # experiments may be run into one folder one after another (resume), each replacing only its own files
+    ident = RunIdentity(name="reproduce", file=None, sha256="", hashed="fields")
+    with RunFolder(out, kind="reproduce", identity=ident, resume=True) as folder:
+        out = folder.root
+        for name in names:
+            say(f"{name}: running with {seeds} seed(s)")
+            t0 = time.perf_counter()
+            res = EXPERIMENTS[name](seeds=seeds, out=out, seed=seed, log=log, **options.get(name, {}))
+            elapsed = time.perf_counter() - t0
+            if not math.isfinite(res.elapsed):
+                res = replace(res, elapsed=elapsed)
+            for fig in res.figures:  # written atomically by the experiment (figures.save_figure)
+                _record(folder, fig)
+            files = {"csv": folder.write_text(f"{name}.csv", format_csv(res)),
+                     "md": folder.write_text(f"{name}.md", format_markdown(res))}
+            say(f"{name}: done in {elapsed:.1f} s -> {files['md']}")
+            results[name] = res
     return results

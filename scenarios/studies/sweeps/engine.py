@@ -32,6 +32,7 @@ the same arguments.
 
 from __future__ import annotations
 
+import contextlib
 import importlib.util
 import json
 import logging
@@ -48,11 +49,12 @@ import numpy as np
 import pyarrow as pa
 
 from ...errors import ScenarioError
+from ...outputs import RunFolder, table_identity
 from ...scenario import Scenario, check_environment, read
 from .cases import CaseSpec, case_id, case_seed, run_case
 from .grid import Grid, make_grid
 from .stats import PAIRED_COLUMNS, SUMMARY_COLUMNS, paired_differences, summarize
-from .store import SweepStore, schema, write_csv_atomic
+from .store import SweepStore, check_resume, schema, write_csv_atomic
 
 __all__ = ["SweepResult", "sweep"]
 
@@ -368,25 +370,91 @@ def sweep(scenario, vary: Mapping[str, Any] | Sequence[str] | None = None, *, se
         raise ScenarioError(f"overwrite: expected True or False, got {overwrite!r}")
     key_types = {k: grid.value_type(k) for k in grid.keys}
 
+    if scheduler is not None:
+        _check_scheduler(scheduler)
+    manifest = {"scenario": sc.table, "path": None if sc.path is None else str(sc.path),
+                "keys": list(grid.keys), "values": {k: list(v) for k, v in zip(grid.keys, grid.values, strict=True)},
+                "seeds": n if explicit is None else list(explicit)}
     tmp = None
-    if out is not None:
-        out = Path(out)
-        manifest = {"scenario": sc.table, "path": None if sc.path is None else str(sc.path),
-                    "keys": list(grid.keys), "values": {k: list(v) for k, v in zip(grid.keys, grid.values,
-                                                                                   strict=True)},
-                    "seeds": n if explicit is None else list(explicit)}
-        store = SweepStore(out, manifest, key_types, overwrite=overwrite)
-        finished = store.finished()
-    else:
-        store, finished = None, {}
     if fmu_dir is not None:
         cache = str(Path(fmu_dir).resolve())  # absolute: the workers' working folder may differ
     elif out is not None:
-        cache = str((out / "fmu").resolve())
+        out = Path(out)
+        cache = str(out.resolve() / "fmu")  # out/fmu itself is checked to be no link once the folder is ours
     else:
         tmp = tempfile.TemporaryDirectory(prefix="masmpc-sweep-")
         cache = str(Path(tmp.name) / "fmu")
-    cases, point_sc = _cases(sc, grid, n, explicit, cache)
+    try:
+        cases, point_sc = _cases(sc, grid, n, explicit, cache)  # every point's checks: before any folder
+        remote = _connect(scheduler) if scheduler is not None else None  # unreachable: refused, nothing written
+    except BaseException:
+        if tmp is not None:
+            tmp.cleanup()
+        raise
+    with contextlib.ExitStack() as stack:
+        if remote is not None:
+            stack.callback(remote.close, timeout=10)
+        if tmp is not None:
+            stack.callback(tmp.cleanup)
+        folder = None
+        if out is not None:
+            sch = schema(key_types)
+            ident = table_identity(sc.name, {"scenario": sc.table, "keys": list(grid.keys)}, file=sc.path,
+                                   seed=sc.seed)
+            folder = stack.enter_context(RunFolder(
+                out, kind="sweep", identity=ident, overwrite=overwrite, resume=not overwrite,
+                check=lambda root, resumed: check_resume(root, resumed, manifest, sch)))
+            if fmu_dir is None:
+                folder.path("fmu")  # refused when it is a symbolic link (the workers would write through it)
+        return _sweep_in(folder, sc=sc, grid=grid, n=n, cases=cases, point_sc=point_sc, cache=cache,
+                         manifest=manifest, key_types=key_types, client=remote if remote is not None else client,
+                         workers=workers, shared=fmu_dir is not None, retry_failed=retry_failed,
+                         reference=reference, figures=figures, level=level, progress=progress, log=log,
+                         t_start=t_start)
+
+
+def _check_scheduler(address) -> None:
+    """A Dask scheduler address (``tcp://host:port``, ``tls://``, ``ws://``, ``wss://``), or a
+    :class:`ScenarioError` naming it."""
+    from distributed.comm.addressing import get_address_host_port, parse_address
+
+    expected = "expected a Dask scheduler address such as tcp://host:8786"
+    if not isinstance(address, str) or not address.strip():
+        raise ScenarioError(f"scheduler: {expected}, got {address!r}")
+    try:
+        scheme, _ = parse_address(address)
+        _host, port = get_address_host_port(address)
+    except (ValueError, TypeError) as exc:
+        raise ScenarioError(f"scheduler: {expected}, got {address!r} ({exc})") from None
+    if scheme not in ("tcp", "tls", "ws", "wss") or not 1 <= int(port) <= 65535:
+        raise ScenarioError(f"scheduler: {expected} (scheme tcp, tls, ws or wss; port 1..65535), got {address!r}")
+
+
+#: Seconds to reach a remote scheduler before the sweep is refused.
+CONNECT_TIMEOUT = 20.0
+
+
+def _connect(address: str):
+    """A client of the Dask scheduler at ``address`` (checked), or a :class:`ScenarioError` when it cannot be
+    reached within :data:`CONNECT_TIMEOUT`."""
+    from distributed import Client
+
+    try:
+        return Client(address, timeout=CONNECT_TIMEOUT)
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise ScenarioError(f"scheduler: cannot reach the Dask scheduler {address!r} within {CONNECT_TIMEOUT:g} s "
+                            f"({type(exc).__name__}: {' '.join(str(exc).split())[:200]}); is it running?") from None
+
+
+def _sweep_in(folder, *, sc, grid, n, cases, point_sc, cache, manifest, key_types, client, workers, shared,
+              retry_failed, reference, figures, level, progress, log, t_start) -> SweepResult:
+    """The sweep once its folder (or None) is ours: skip the finished cases, run the others, write the tables."""
+    out = None if folder is None else folder.root
+    if folder is not None:
+        store = SweepStore(folder, manifest, key_types)
+        finished = store.finished()
+    else:
+        store, finished = None, {}
     wanted = {c.case for c in cases}
     todo = [c for c in cases if c.case not in finished or (retry_failed and _failed(finished[c.case]))]
     n_resumed = len(cases) - len(todo)
@@ -418,14 +486,12 @@ def sweep(scenario, vary: Mapping[str, Any] | Sequence[str] | None = None, *, se
     dash = None
     try:
         if todo:
-            lost, dash = _execute(todo, point_sc, client=client, workers=workers, scheduler=scheduler,
-                                  cache=cache, shared=fmu_dir is not None, record=record, bar=bar, log=log)
+            lost, dash = _execute(todo, point_sc, client=client, workers=workers, scheduler=None,
+                                  cache=cache, shared=shared, record=record, bar=bar, log=log)
     finally:
         bar.close()
         if store is not None:
             store.rewrite_csv(_ordered(cases, rows_by_case, extra=rows_by_case))
-        if tmp is not None:
-            tmp.cleanup()
 
     rows = _ordered(cases, rows_by_case)
     sch = schema(key_types)
@@ -435,18 +501,20 @@ def sweep(scenario, vary: Mapping[str, Any] | Sequence[str] | None = None, *, se
     summary = _stats_table(summary_rows, grid.keys, key_types, SUMMARY_COLUMNS)
     paired = _stats_table(paired_rows, grid.keys, key_types, PAIRED_COLUMNS)
     files: dict[str, Path] = {}
-    if out is not None:
+    if folder is not None:
         files["results"] = store.parts
         files["results_csv"] = store.csv
-        files["summary"] = write_csv_atomic(out / "summary.csv", summary_rows, summary.schema.names)
-        files["paired"] = write_csv_atomic(out / "paired.csv", paired_rows, paired.schema.names)
+        files["summary"] = write_csv_atomic(folder, "summary.csv", summary_rows, summary.schema.names)
+        files["paired"] = write_csv_atomic(folder, "paired.csv", paired_rows, paired.schema.names)
         files["manifest"] = out / "sweep.json"
         if figures and summary_rows:
             from .figures import write_sweep_figures
 
-            for path in write_sweep_figures(out / "figures", summary_rows, paired_rows, grid,
-                                            reference=reference, level=level):
-                files[f"figure {path.stem}"] = path
+            with folder.writing_folder("figures") as tmp_dir:
+                written = write_sweep_figures(tmp_dir, summary_rows, paired_rows, grid, reference=reference,
+                                              level=level)
+            for path in written:
+                files[f"figure {path.stem}"] = out / "figures" / path.name
     failed = tuple(c.case for c in cases if c.case in rows_by_case and _failed(rows_by_case[c.case]))
     return SweepResult(scenario=sc, grid=grid, n_seeds=n, table=table, summary=summary, paired=paired,
                        n_cases=len(cases), n_run=len(todo) - len(lost), n_resumed=n_resumed, failed=failed,

@@ -1,7 +1,9 @@
 """The results folder of a sweep, written as cases finish, so that an interrupted sweep can resume.
 
-Layout of ``DIR``::
+The folder is a :class:`scenarios.outputs.RunFolder` of kind ``"sweep"`` (lock, manifest ``run.json``
+listing every file below, atomic writes, SIGINT / SIGTERM marking it ``interrupted``). Layout of ``DIR``::
 
+    run.json                the manifest (scenarios.outputs): the sweep's identity, status, its files
     sweep.json              the base scenario (its TOML table), the varied keys and values, the seeds
     results.parquet/        a pyarrow (Parquet) dataset, one file per finished case:
         case-<id>.parquet   its rows; written to a hidden temporary name, then renamed (atomic)
@@ -9,37 +11,38 @@ Layout of ``DIR``::
                             when the sweep ends or resumes
     summary.csv, paired.csv statistics of the current grid (:mod:`scenarios.studies.sweeps.stats`)
     figures/                J1 and J3 against each varied key (:mod:`scenarios.studies.sweeps.figures`)
-    fmu/                    the plant FMUs (``run_scenario(fmu_cache=...)``)
+    fmu/                    the plant FMUs (``run_scenario(fmu_cache=...)``; a cache keyed and checked by
+                            content, written by the workers, not listed in the manifest and never removed)
 
 ``pyarrow.parquet.read_table("DIR/results.parquet")`` reads every finished case (files starting with ``.``
-are skipped by pyarrow). A case file is the record that the case finished: resuming runs the grid's
-cases that have none, ``retry_failed`` also those with an error. A rerun of a case replaces its file.
+are skipped by pyarrow). A case file the manifest lists is the record that the case finished: resuming runs
+the grid's cases that have none, ``retry_failed`` also those with an error. A rerun of a case replaces its
+file. Resuming checks ``sweep.json`` and every listed case file first (:func:`check_resume`): garbage is
+refused in one line naming the file, before anything is written.
 
-The folder belongs to one base scenario and one set of varied keys (``sweep.json``); more seeds or more
-values of the same keys extend it (the results files then hold every case run in the folder, the summary
-and figures the current grid).
+The folder belongs to one base scenario and one set of varied keys (``sweep.json``, and the identity in
+``run.json``); more seeds or more values of the same keys extend it (the results files then hold every case
+run in the folder, the summary and figures the current grid).
 """
 
 from __future__ import annotations
 
-import contextlib
 import csv
 import io
 import json
-import os
-import threading
 from pathlib import Path
 
 import pyarrow as pa
 import pyarrow.parquet as pq
 
 from ...errors import ScenarioError
-from ...outputs import MANIFEST, remove_run
+from ...outputs import RunFolder, listed_file
 from .cases import FIXED_COLUMNS
 
-__all__ = ["SweepStore", "schema", "write_csv_atomic"]
+__all__ = ["SweepStore", "check_resume", "schema", "write_csv_atomic"]
 
 _ARROW = {"int": pa.int64(), "float": pa.float64(), "str": pa.string(), "bool": pa.bool_()}
+_CASE_DIR = "results.parquet"
 
 
 def schema(key_types: dict[str, str]) -> pa.Schema:
@@ -54,27 +57,51 @@ def _canon(table) -> str:
     return json.dumps(table, sort_keys=True, default=str)
 
 
-def _tmp(path: Path) -> Path:
-    return path.with_name(f".{path.name}.{os.getpid()}-{threading.get_ident()}.tmp")
+def _case_names(files) -> list[str]:
+    """The listed case files among the manifest's names ``files``."""
+    return sorted(n for n in files if n.startswith(f"{_CASE_DIR}/case-") and n.endswith(".parquet"))
 
 
-def _remove_sweep(out: Path) -> None:
-    """Remove the files a sweep wrote into ``out`` (its cases, CSV files, figures and sweep.json; not the FMU
-    cache ``fmu/``, which is keyed by content and stays valid), then its subfolders if empty."""
-    parts, figs = out / "results.parquet", out / "figures"
-    doomed = [out / n for n in ("results.csv", "summary.csv", "paired.csv")]
-    if parts.is_dir():
-        doomed += [p for p in parts.iterdir() if p.name.startswith(("case-", ".case-"))]
-    if figs.is_dir():
-        doomed += list(figs.glob("J1_J3_vs_*.png"))
-    doomed += [p for p in out.iterdir() if p.name.startswith(".") and p.name.endswith(".tmp")]
-    for p in doomed:
-        if p.is_file():
-            p.unlink()
-    (out / "sweep.json").unlink()
-    for d in (parts, figs):
-        with contextlib.suppress(OSError):  # absent or holding other files: kept
-            d.rmdir()
+def _read_case(root: Path, name: str, sch: pa.Schema) -> list[dict]:
+    """The rows of the listed case file ``name``, or a :class:`ScenarioError` naming it."""
+    path = listed_file(root, name, what=f"{root / 'run.json'}: files")
+    try:
+        table = pq.read_table(path)
+    except (OSError, ValueError, pa.ArrowException) as exc:
+        raise ScenarioError(f"{path}: expected a finished case's Parquet file, got an unreadable one "
+                            f"({' '.join(str(exc).split())[:200]}); remove it (its case is then run again) or "
+                            "add --overwrite to start the sweep afresh") from None
+    if table.schema.names != sch.names:
+        raise ScenarioError(f"{path}: expected a case's rows with the columns {sch.names}, got {table.schema.names}; "
+                            "remove it (its case is then run again) or add --overwrite to start the sweep afresh")
+    return table.to_pylist()
+
+
+def check_resume(root: Path, resumed, manifest: dict, sch: pa.Schema) -> None:
+    """Check a sweep folder before it is continued (the ``check`` of its :class:`RunFolder`): ``sweep.json``
+    readable and of this sweep, every listed case file readable with the rows' columns. Nothing for a new
+    folder (``resumed`` None)."""
+    if resumed is None:
+        return
+    path = listed_file(root, "sweep.json", what="sweep.json")
+    try:
+        old = json.loads(path.read_text(encoding="utf-8"))
+        if not isinstance(old, dict):
+            raise ValueError(f"a JSON {type(old).__name__}, not an object")
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        raise ScenarioError(f"{path}: expected the sweep's record (a JSON object with its scenario and keys), got "
+                            f"an unreadable file ({' '.join(str(exc).split())[:200]}); add --overwrite to start "
+                            "the sweep afresh") from None
+    if _canon(old.get("scenario")) != _canon(manifest["scenario"]):
+        raise ScenarioError(f"out: {root} holds a sweep of another scenario (its sweep.json differs from this "
+                            "scenario's table); choose another folder or add --overwrite (overwrite=True) to "
+                            "remove that sweep's results first")
+    if list(old.get("keys", [])) != list(manifest["keys"]):
+        raise ScenarioError(f"out: {root} holds a sweep over the keys {old.get('keys')}, this one varies "
+                            f"{manifest['keys']}; choose another folder or add --overwrite (overwrite=True) to "
+                            "remove that sweep's results first")
+    for name in _case_names(n for n, _ in resumed.files):
+        _read_case(root, name, sch)
 
 
 def _cell(v) -> str:
@@ -95,83 +122,51 @@ def _csv_text(rows, columns, *, header: bool) -> str:
     return buf.getvalue()
 
 
-def write_csv_atomic(path: Path, rows, columns) -> Path:
-    """Write ``rows`` (dicts) as CSV with ``columns`` to a temporary file, then rename it to ``path``."""
-    tmp = _tmp(path)
-    tmp.write_text(_csv_text(rows, columns, header=True))
-    os.replace(tmp, path)
-    return path
+def write_csv_atomic(folder: RunFolder, name: str, rows, columns) -> Path:
+    """Write ``rows`` (dicts) as CSV with ``columns`` to the file ``name`` of ``folder``, atomically."""
+    return folder.write_text(name, _csv_text(rows, columns, header=True))
 
 
 class SweepStore:
-    """The results folder of one sweep (see the module docstring).
+    """The results of one sweep in its folder (see the module docstring).
 
     Parameters
     ----------
-    out : path-like
-        The folder (created).
+    folder : RunFolder
+        The sweep's folder, entered (kind ``"sweep"``; ``check`` :func:`check_resume`).
     manifest : dict
-        ``{"scenario": table, "keys": [...], "values": {...}, "seeds": ...}`` of this call.
+        ``{"scenario": table, "keys": [...], "values": {...}, "seeds": ...}`` of this call (``sweep.json``).
     key_types : dict of str to str
         Column type per grid key.
-    overwrite : bool
-        Remove the results of the sweep (or run) found in ``out`` first, instead of resuming it (or refusing
-        a sweep of another scenario or other keys, or a run's folder).
     """
 
-    def __init__(self, out, manifest: dict, key_types: dict[str, str], *, overwrite: bool = False):
-        self.out = Path(out)
-        if self.out.exists() and not self.out.is_dir():
-            raise ScenarioError(f"out: expected a folder, got the file {self.out}")
-        self.parts = self.out / "results.parquet"
+    def __init__(self, folder: RunFolder, manifest: dict, key_types: dict[str, str]):
+        self.folder = folder
+        self.out = folder.root
+        self.parts = folder.path(_CASE_DIR)
+        self.parts.mkdir(exist_ok=True)
         self.csv = self.out / "results.csv"
         self.schema = schema(key_types)
         self.columns = self.schema.names
-        path = self.out / "sweep.json"
-        if (self.out / MANIFEST).is_file():  # a run's folder (scenarios.outputs)
-            if not overwrite:
-                raise ScenarioError(f"out: {self.out} holds a run (its {MANIFEST}), not a sweep; choose another "
-                                    "folder or add --overwrite (overwrite=True) to remove that run's files first")
-            remove_run(self.out)
-        if path.is_file() and overwrite:
-            _remove_sweep(self.out)
-        if path.is_file():
-            old = json.loads(path.read_text())
-            if _canon(old.get("scenario")) != _canon(manifest["scenario"]):
-                raise ScenarioError(f"out: {self.out} holds a sweep of another scenario (its sweep.json differs "
-                                    f"from this scenario's table); choose another folder or add --overwrite "
-                                    "(overwrite=True) to remove that sweep's results first")
-            if list(old.get("keys", [])) != list(manifest["keys"]):
-                raise ScenarioError(f"out: {self.out} holds a sweep over the keys {old.get('keys')}, this one "
-                                    f"varies {manifest['keys']}; choose another folder or add --overwrite "
-                                    "(overwrite=True) to remove that sweep's results first")
-        self.parts.mkdir(parents=True, exist_ok=True)
-        tmp = _tmp(path)
-        tmp.write_text(json.dumps(manifest, indent=1, sort_keys=True))
-        os.replace(tmp, path)
-
-    def _file(self, case: str) -> Path:
-        return self.parts / f"case-{case}.parquet"
+        folder.write_text("sweep.json", json.dumps(manifest, indent=1, sort_keys=True))
 
     def finished(self) -> dict[str, list[dict]]:
-        """Rows of every case with a file, by case id."""
+        """Rows of every case with a listed file, by case id."""
         out = {}
-        for f in sorted(self.parts.glob("case-*.parquet")):
-            rows = pq.read_table(f).to_pylist()
-            out[f.stem[len("case-"):]] = rows
+        for name in _case_names(self.folder.files):
+            out[name[len(f"{_CASE_DIR}/case-"):-len(".parquet")]] = _read_case(self.out, name, self.schema)
         return out
 
     def add(self, case: str, rows: list[dict]) -> None:
         """Record a finished case: its Parquet file (atomic), then its rows appended to results.csv."""
         table = pa.Table.from_pylist(rows, schema=self.schema)
-        path = self._file(case)
-        tmp = _tmp(path)
-        pq.write_table(table, tmp)
-        os.replace(tmp, path)
-        header = not self.csv.is_file() or self.csv.stat().st_size == 0
-        with open(self.csv, "a", newline="") as fh:  # one write per case
+        with self.folder.writing(f"{_CASE_DIR}/case-{case}.parquet") as tmp:
+            pq.write_table(table, tmp)
+        csv_path = self.folder.record("results.csv")
+        header = not csv_path.is_file() or csv_path.stat().st_size == 0
+        with open(csv_path, "a", newline="") as fh:  # one write per case
             fh.write(_csv_text(rows, self.columns, header=header))
 
     def rewrite_csv(self, rows: list[dict]) -> Path:
         """results.csv from ``rows`` (every finished case, in grid order), atomically."""
-        return write_csv_atomic(self.csv, rows, self.columns)
+        return write_csv_atomic(self.folder, "results.csv", rows, self.columns)
