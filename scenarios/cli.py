@@ -190,6 +190,9 @@ def _cmd_run_ssp(args: argparse.Namespace) -> int:
         return _fail("masmpc run", f"--out: expected a folder, got the file {out}", 2)
     if not Path(args.scenario).is_file():
         return _fail("masmpc run", f"system: expected an .ssp or .ssd file, got {args.scenario!r} (no such file)", 2)
+    problem = _writable_folder(out)
+    if problem:
+        return _fail("masmpc run", problem, 2)
     before = _manifest(out)
     try:
         res = run_ssp(args.scenario, out, stop_time=args.duration, step=args.dt, figures=not args.no_figures,

@@ -622,7 +622,8 @@ class RunFolder:
         man = read_manifest(root)
         if man is None:
             unknown = _unknown_files(root)
-            legacy = [n for n in unknown if n in _LEGACY or any(PurePosixPath(n).match(g) for g in _LEGACY_GLOBS)]
+            legacy = [n for n in unknown if not PurePosixPath(n).name.startswith(".")
+                      and (n in _LEGACY or any(PurePosixPath(n).match(g) for g in _LEGACY_GLOBS))]
             if legacy:
                 raise ScenarioError(f"out: {root} holds files of an earlier run without a manifest ({_shown(legacy)}); "
                                     f"masmpc removes only files a {MANIFEST} lists, so it never removes these: move "

@@ -78,8 +78,9 @@ def file_names(folder: Path) -> set[str]:
 
 
 def tmp_names(folder: Path) -> list[str]:
-    """The temporary files of the atomic writes left below ``folder``."""
-    return [n for n in file_names(folder) if ".tmp-" in n]
+    """The temporary files of the atomic writes left below ``folder`` (``.masmpc-tmp-...``; the experiments'
+    figures' ``.<stem>.tmp-<pid>``)."""
+    return [n for n in file_names(folder) if ".tmp-" in n or ".masmpc-tmp-" in n]
 
 
 def write_scenario(tmp_path: Path, text: str, name: str = "s.toml") -> Path:

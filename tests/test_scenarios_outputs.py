@@ -129,16 +129,17 @@ def test_second_run_refuses_then_overwrite_removes_only_the_old_runs_files(tmp_p
     assert read_manifest(out).files == (("results.json", 10),)
 
 
-def test_a_folder_of_a_run_without_manifest_is_refused_and_cleared(tmp_path, sc):
+def test_a_folder_of_a_run_without_manifest_is_refused_and_never_cleared(tmp_path, sc):
     out = tmp_path / "old"
     (out / "fmu").mkdir(parents=True)
-    for name in ("criteria.txt", "sde.json", "t.rrd", "fmu/b76_tmd.fmu", "data.csv"):
+    names = ("criteria.txt", "sde.json", "t.rrd", "fmu/b76_tmd.fmu", "data.csv")
+    for name in names:
         (out / name).write_text("x")
-    with pytest.raises(ScenarioError, match=r"files of an earlier run without a manifest \(criteria.txt"):
-        RunFolder(out, scenario=sc).__enter__()
-    with RunFolder(out, scenario=sc, overwrite=True):
-        pass
-    assert file_names(out) == {"data.csv", MANIFEST}  # a file no run writes is not ours to remove
+    for overwrite in (False, True):  # no manifest lists them: not ours to remove, even with --overwrite
+        with pytest.raises(ScenarioError, match=r"files of an earlier run without a manifest \(criteria.txt.*"
+                                                r"move them away"):
+            RunFolder(out, scenario=sc, overwrite=overwrite).__enter__()
+    assert file_names(out) == {*names, "fmu"} and not (out / LOCK).exists()
 
 
 def test_overwrite_never_removes_outside_the_folder(tmp_path, sc):
@@ -161,32 +162,43 @@ def test_file_names_must_stay_in_the_folder(tmp_path, sc, name):
         f.write_text(name, "x")
 
 
-def test_a_sweep_folder_is_not_a_run_folder(tmp_path, sc):
-    from scenarios.sweeps.store import SweepStore
+def _sweep(path, sc, *, overwrite=False, name="t"):
+    from scenarios.sweeps.store import SweepStore, sweep_folder
 
+    manifest = {"scenario": {**sc.table, "name": name}, "keys": ["seed"]}
+    folder = sweep_folder(path, manifest, {"seed": "int"}, name=name, overwrite=overwrite)
+    return folder, lambda: SweepStore(folder, manifest, {"seed": "int"})
+
+
+def test_a_sweep_folder_is_not_a_run_folder(tmp_path, sc):
     sweep_dir, run_dir = tmp_path / "sweep", tmp_path / "run"
-    manifest = {"scenario": sc.table, "keys": ["seed"]}
-    SweepStore(sweep_dir, manifest, {"seed": "int"})
-    with pytest.raises(ScenarioError, match="holds a sweep"):
+    folder, store = _sweep(sweep_dir, sc)
+    with folder:
+        store()
+    with pytest.raises(ScenarioError, match=r"holds the sweep of scenario 't'.*--overwrite"):
         RunFolder(sweep_dir, scenario=sc).__enter__()
     with RunFolder(run_dir, scenario=sc) as f:
         f.write_text("results.json", "{}")
-    with pytest.raises(ScenarioError, match=r"holds a run \(its run.json\).*--overwrite"):
-        SweepStore(run_dir, manifest, {"seed": "int"})
-    SweepStore(run_dir, manifest, {"seed": "int"}, overwrite=True)
+    folder, store = _sweep(run_dir, sc)
+    with pytest.raises(ScenarioError, match=r"holds the run of scenario 't'.*--overwrite"):
+        folder.__enter__()
+    folder, store = _sweep(run_dir, sc, overwrite=True)
+    with folder:
+        store()
     assert not (run_dir / "results.json").exists() and (run_dir / "sweep.json").is_file()
+    assert read_manifest(run_dir).kind == "sweep"
 
 
 def test_sweep_overwrite_starts_afresh(tmp_path, sc):
-    from scenarios.sweeps.store import SweepStore
-
-    SweepStore(tmp_path, {"scenario": sc.table, "keys": ["seed"]}, {"seed": "int"}).add(
-        "c1", [{"case": "c1", "seed": 1}])
-    other = {"scenario": {**sc.table, "name": "u"}, "keys": ["seed"]}
+    folder, store = _sweep(tmp_path, sc)
+    with folder:
+        store().add("c1", [{"case": "c1", "seed": 1}])
+    folder, store = _sweep(tmp_path, sc, name="u")
     with pytest.raises(ScenarioError, match="another scenario.*--overwrite"):
-        SweepStore(tmp_path, other, {"seed": "int"})
-    store = SweepStore(tmp_path, other, {"seed": "int"}, overwrite=True)
-    assert store.finished() == {} and not (tmp_path / "results.csv").exists()
+        folder.__enter__()
+    folder, store = _sweep(tmp_path, sc, name="u", overwrite=True)
+    with folder:
+        assert store().finished() == {} and not (tmp_path / "results.csv").exists()
     assert json.loads((tmp_path / "sweep.json").read_text())["scenario"]["name"] == "u"
 
 

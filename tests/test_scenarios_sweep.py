@@ -148,30 +148,41 @@ def test_paired_difference_is_the_paired_t_interval():
     assert pas["ci_high"] - pas["ci_low"] > 2 * (j1["ci_high"] - j1["ci_low"])
 
 
+def _store(path, table, keys, types):
+    from scenarios.sweeps.store import sweep_folder
+
+    manifest = {"scenario": table, "keys": keys}
+    folder = sweep_folder(path, manifest, types, name="tiny")
+    return folder, lambda: SweepStore(folder, manifest, types)
+
+
 def test_store_refuses_a_folder_of_another_sweep(tiny, tmp_path):
     table = scn.load(tiny).table
-    SweepStore(tmp_path, {"scenario": table, "keys": ["load.mean_speed"]}, {"load.mean_speed": "int"})
-    with pytest.raises(ScenarioError, match="holds a sweep over the keys"):
-        SweepStore(tmp_path, {"scenario": table, "keys": ["seed"]}, {"seed": "int"})
-    other = {**table, "seed": 8}
-    with pytest.raises(ScenarioError, match="holds a sweep of another scenario"):
-        SweepStore(tmp_path, {"scenario": other, "keys": ["load.mean_speed"]}, {"load.mean_speed": "int"})
+    folder, store = _store(tmp_path, table, ["load.mean_speed"], {"load.mean_speed": "int"})
+    with folder:
+        store()
+    for t, keys in ((table, ["seed"]), ({**table, "seed": 8}, ["load.mean_speed"])):
+        folder, _ = _store(tmp_path, t, keys, {k: "int" for k in keys})
+        with pytest.raises(ScenarioError, match="holds the sweep of scenario 'tiny'.*another scenario or other "
+                                                "settings.*--overwrite"):
+            folder.__enter__()
 
 
 def test_store_records_cases_atomically(tiny, tmp_path):
-    store = SweepStore(tmp_path, {"scenario": scn.load(tiny).table, "keys": ["load.mean_speed"]},
-                       {"load.mean_speed": "int"})
-    row = {"case": "abc", "load.mean_speed": 10, "seed_index": 0, "run_seed": 1, "controller": "passive",
-           "J1": 0.5, "error": None}
-    store.add("abc", [row])
-    (store.parts / ".case-def.parquet.123.tmp").write_bytes(b"PAR1 cut by a kill")  # an unfinished write
-    with open(store.csv, "a") as fh:
-        fh.write("def,20,0,2,pass")  # a line cut by a kill
-    assert list(store.finished()) == ["abc"]
-    assert pq.read_table(store.parts).to_pylist()[0]["J1"] == 0.5  # pyarrow skips the hidden file
-    store.rewrite_csv(store.finished()["abc"])
-    lines = store.csv.read_text().splitlines()
-    assert len(lines) == 2 and lines[1].startswith("abc,10,0,1,passive,,0.5,")
+    folder, store = _store(tmp_path, scn.load(tiny).table, ["load.mean_speed"], {"load.mean_speed": "int"})
+    with folder:
+        store = store()
+        row = {"case": "abc", "load.mean_speed": 10, "seed_index": 0, "run_seed": 1, "controller": "passive",
+               "J1": 0.5, "error": None}
+        store.add("abc", [row])
+        (store.parts / ".case-def.parquet.123.tmp").write_bytes(b"PAR1 cut by a kill")  # an unfinished write
+        with open(store.csv, "a") as fh:
+            fh.write("def,20,0,2,pass")  # a line cut by a kill
+        assert list(store.finished()) == ["abc"]
+        assert pq.read_table(store.parts).to_pylist()[0]["J1"] == 0.5  # pyarrow skips the hidden file
+        store.rewrite_csv(store.finished()["abc"])
+        lines = store.csv.read_text().splitlines()
+        assert len(lines) == 2 and lines[1].startswith("abc,10,0,1,passive,,0.5,")
 
 
 def test_figures_are_figure_objects_with_bands(tiny):

@@ -49,12 +49,11 @@ import numpy as np
 import pyarrow as pa
 
 from ...errors import ScenarioError
-from ...outputs import RunFolder, table_identity
 from ...scenario import Scenario, check_environment, read
 from .cases import CaseSpec, case_id, case_seed, run_case
 from .grid import Grid, make_grid
 from .stats import PAIRED_COLUMNS, SUMMARY_COLUMNS, paired_differences, summarize
-from .store import SweepStore, check_resume, schema, write_csv_atomic
+from .store import SweepStore, schema, sweep_folder, write_csv_atomic
 
 __all__ = ["SweepResult", "sweep"]
 
@@ -398,12 +397,7 @@ def sweep(scenario, vary: Mapping[str, Any] | Sequence[str] | None = None, *, se
             stack.callback(tmp.cleanup)
         folder = None
         if out is not None:
-            sch = schema(key_types)
-            ident = table_identity(sc.name, {"scenario": sc.table, "keys": list(grid.keys)}, file=sc.path,
-                                   seed=sc.seed)
-            folder = stack.enter_context(RunFolder(
-                out, kind="sweep", identity=ident, overwrite=overwrite, resume=not overwrite,
-                check=lambda root, resumed: check_resume(root, resumed, manifest, sch)))
+            folder = stack.enter_context(sweep_folder(out, manifest, key_types, name=sc.name, overwrite=overwrite))
             if fmu_dir is None:
                 folder.path("fmu")  # refused when it is a symbolic link (the workers would write through it)
         return _sweep_in(folder, sc=sc, grid=grid, n=n, cases=cases, point_sc=point_sc, cache=cache,

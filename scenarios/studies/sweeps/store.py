@@ -36,10 +36,10 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from ...errors import ScenarioError
-from ...outputs import RunFolder, listed_file
+from ...outputs import RunFolder, listed_file, table_identity
 from .cases import FIXED_COLUMNS
 
-__all__ = ["SweepStore", "check_resume", "schema", "write_csv_atomic"]
+__all__ = ["SweepStore", "check_resume", "schema", "sweep_folder", "write_csv_atomic"]
 
 _ARROW = {"int": pa.int64(), "float": pa.float64(), "str": pa.string(), "bool": pa.bool_()}
 _CASE_DIR = "results.parquet"
@@ -120,6 +120,16 @@ def _csv_text(rows, columns, *, header: bool) -> str:
     for r in rows:
         w.writerow([_cell(r.get(c)) for c in columns])
     return buf.getvalue()
+
+
+def sweep_folder(out, manifest: dict, key_types: dict[str, str], *, name: str, overwrite: bool = False) -> RunFolder:
+    """The :class:`RunFolder` of a sweep (kind ``"sweep"``): identified by its base scenario and varied keys
+    (more seeds or values continue it), resumed unless ``overwrite``, checked by :func:`check_resume`."""
+    ident = table_identity(name, {"scenario": manifest["scenario"], "keys": list(manifest["keys"])},
+                           file=manifest.get("path"))
+    sch = schema(key_types)
+    return RunFolder(out, kind="sweep", identity=ident, overwrite=overwrite, resume=not overwrite,
+                     check=lambda root, resumed: check_resume(root, resumed, manifest, sch))
 
 
 def write_csv_atomic(folder: RunFolder, name: str, rows, columns) -> Path:
