@@ -15,7 +15,7 @@ from scenario_testlib import PASSIVE_4S, file_names
 from scenarios import ScenarioError
 from scenarios import scenario as scn
 from scenarios.cli import main
-from scenarios.outputs import LOCK, MANIFEST, RunFolder, Terminated, read_manifest, remove_run
+from scenarios.outputs import LOCK, MANIFEST, RunFolder, read_manifest, remove_run
 from scenarios.view import find_recording
 
 
@@ -142,6 +142,8 @@ def _in_main_thread():
 
 @pytest.mark.skipif(not _in_main_thread(), reason="a signal handler is set in the main thread only")
 def test_sigterm_marks_the_manifest_interrupted_and_releases_the_lock(tmp_path, sc):
+    from scenarios.outputs import Terminated
+
     before = signal.getsignal(signal.SIGTERM)
     out = tmp_path / "F"
     with pytest.raises(Terminated), RunFolder(out, scenario=sc) as f:

@@ -1,0 +1,90 @@
+"""SIGTERM to a real ``masmpc run`` process (issue 22): like Ctrl-C, the manifest says ``interrupted``, the
+lock is released, the exit code is 143, one line on stderr; for a scenario run and for an SSP system run."""
+
+import json
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+from scenario_testlib import PASSIVE_4S, tmp_names
+
+from scenarios.outputs import LOCK, read_manifest
+
+
+def _start(cmd, cwd):
+    # a test run in the background inherits SIGINT ignored; SIGTERM is what this test sends
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=cwd,
+                            preexec_fn=lambda: signal.signal(signal.SIGTERM, signal.SIG_DFL))
+
+
+def _terminate(proc, ready):
+    """Wait until ``ready(line)`` for a line of its stdout, send SIGTERM, return (exit code, stderr)."""
+    try:
+        for line in proc.stdout:
+            if ready(line):
+                break
+        proc.send_signal(signal.SIGTERM)
+        rc = proc.wait(timeout=120)  # a guard against a hang only
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    return rc, proc.stderr.read()
+
+
+def test_sigterm_stops_a_scenario_run_marks_it_interrupted_and_exits_143(tmp_path):
+    sc_file = tmp_path / "s.toml"
+    sc_file.write_text(PASSIVE_4S)
+    out = tmp_path / "out"
+    proc = _start([sys.executable, "-u", "-m", "scenarios.cli", "run", str(sc_file), "--out", str(out),
+                   "--duration", "600", "--no-figures", "--no-rrd"], tmp_path)
+    rc, err = _terminate(proc, lambda line: "uncontrolled:" in line)  # the passive run (600 s) has started
+    assert rc == 143, err
+    assert err.count("\n") == 1 and "terminated (SIGTERM)" in err and "Traceback" not in err
+    man = read_manifest(out)
+    assert man.status == "interrupted" and not (out / LOCK).exists() and tmp_names(out) == []
+    assert json.loads((out / "results.json").read_text())["incomplete"].startswith("interrupted")
+
+
+@pytest.fixture
+def tower_ssd(tmp_path):
+    import shutil
+    from pathlib import Path
+
+    import structures as st
+    from fmu import export_plant
+    from fmu.table_player import export_table_player
+
+    data = Path(__file__).resolve().parent.parent / "data"
+    for name in ("ssp_tower_quake.ssd", "ssp_tower_damper.ssv"):
+        shutil.copy(data / name, tmp_path / name)
+    model = st.shear_building([1e5] * 3, [2e8] * 3, damping=st.ModalDamping([0.02] * 3))
+    model = st.attach_tmd(model, st.SemiActiveTMD(3e3, 3e3 * (2 * np.pi) ** 2, 1e4, c_min=0.0, c_max=2e5))
+    export_plant(model.plant(), tmp_path / "tower.fmu", step=0.01, model_identifier="tower")
+    t = np.arange(0.0, 4.05, 0.01)
+    export_table_player(tmp_path / "quake.fmu", names=["a_g"], table=(0.5 * np.sin(t))[:, None], dt=0.01,
+                        units={"a_g": "m/s2"})
+    return tmp_path / "ssp_tower_quake.ssd"
+
+
+def test_sigterm_stops_an_ssp_run_marks_it_interrupted_and_exits_143(tower_ssd, tmp_path):
+    out = tmp_path / "out"
+    proc = _start([sys.executable, "-u", "-m", "scenarios.cli", "run", str(tower_ssd), "--dt", "0.01",
+                   "--duration", "100000", "--out", str(out), "--no-figures", "--no-rrd"], tmp_path)
+    def running(line):
+        # the system is read (that line), then the folder is taken before the master runs: wait for its
+        # manifest, so that the signal reaches the run (a guard of 60 s against a hang, not a timing claim)
+        if not line.startswith("system ssp_tower_quake.ssd"):
+            return False
+        deadline = time.monotonic() + 60
+        while not (out / "run.json").is_file() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        return True
+
+    rc, err = _terminate(proc, running)
+    assert rc == 143, err
+    assert "terminated (SIGTERM)" in err and "Traceback" not in err
+    man = read_manifest(out)
+    assert man.kind == "ssp" and man.status == "interrupted" and not (out / LOCK).exists()
