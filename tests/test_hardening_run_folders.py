@@ -271,3 +271,14 @@ def test_overwrite_and_resume_refuse_a_listed_name_outside_the_folder(tmp_path, 
         RunFolder(out, scenario=sc, resume=True).__enter__()  # the same run continued
     assert victim.read_text() == "keep" and (out / "results.json").is_file()
     assert (out / MANIFEST).read_bytes() == before and not (out / LOCK).exists()
+
+
+def test_reproduce_refuses_a_folder_with_unlisted_files_of_its_names_before_running(tmp_path):
+    from scenarios.reproduce import reproduce
+
+    out = tmp_path / "repro"
+    out.mkdir()
+    (out / "noise_response.png").write_bytes(b"the user's figure")
+    with pytest.raises(ScenarioError, match=r"holds noise_response.png, which no run.json lists"):
+        reproduce(["noise"], seeds=1, out=out)
+    assert (out / "noise_response.png").read_bytes() == b"the user's figure" and not (out / MANIFEST).exists()

@@ -65,6 +65,21 @@ EXPERIMENTS: dict[str, Callable[..., ExperimentResult]] = {
 }
 
 
+def _check_names(root: Path, resumed, names) -> None:
+    """Refuse (before anything runs) a folder holding files of the experiments' names (``<name>.csv``,
+    ``<name>.md``, ``<name>_*.png``) that its manifest does not list: the experiments write their figures
+    themselves, and must not replace a file that is not ours."""
+    listed = set() if resumed is None else {n for n, _ in resumed.files}
+    theirs = sorted(p.name for p in root.iterdir() for name in names
+                    if (p.name in (f"{name}.csv", f"{name}.md") or (p.name.startswith(f"{name}_")
+                                                                     and p.name.endswith(".png")))
+                    and p.name not in listed)
+    if theirs:
+        raise ScenarioError(f"out: {root} holds {', '.join(theirs[:4])}{', ...' if len(theirs) > 4 else ''}, which "
+                            "no run.json lists; the experiments would replace them: move them away or choose "
+                            "another output folder")
+
+
 def _record(folder, path) -> None:
     """List the file ``path`` an experiment wrote into ``folder`` (a figure of its own; one outside is not ours)."""
     p = Path(path)
@@ -112,7 +127,8 @@ def reproduce(names: Sequence[str], *, seeds: int = 5, out, seed: int = 2026, lo
     # one folder object for every command that writes one (scenarios.outputs): lock, manifest, SIGTERM; the
     # experiments may be run into one folder one after another (resume), each replacing only its own files
     ident = RunIdentity(name="reproduce", file=None, sha256="", hashed="fields")
-    with RunFolder(out, kind="reproduce", identity=ident, resume=True) as folder:
+    with RunFolder(out, kind="reproduce", identity=ident, resume=True,
+                   check=lambda root, resumed: _check_names(root, resumed, names)) as folder:
         out = folder.root
         for name in names:
             say(f"{name}: running with {seeds} seed(s)")
