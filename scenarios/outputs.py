@@ -83,6 +83,12 @@ _TMP_RE = re.compile(r"^\.masmpc-tmp-\d+-[0-9a-f]{8}-.")
 _PROBE = ".masmpc-write-test"
 
 
+#: The manifest's scalar fields and their JSON types (``seed``, ``scenario_file`` and ``ended`` may be null).
+_FIELD_TYPES = {"status": (str,), "scenario": (str,), "scenario_file": (str, type(None)), "scenario_sha256": (str,),
+                "scenario_hashed": (str,), "seed": (int, type(None)), "package_version": (str,), "started": (str,),
+                "ended": (str, type(None)), "pid": (int,)}
+
+
 class Terminated(KeyboardInterrupt):
     """SIGTERM while a :class:`RunFolder` is open: handled like Ctrl-C (the manifest says ``interrupted``,
     the lock is released); the command line exits 143."""
@@ -259,10 +265,17 @@ class Manifest:
             inputs = tuple((str(f["path"]), str(f["sha256"])) for f in d.get("inputs", ()))
             kw = {f.name: d[f.name] for f in dataclasses.fields(cls) if f.name not in ("files", "inputs", "kind")}
             kind = d.get("kind", "scenario")
-        except (KeyError, TypeError, ValueError) as exc:
+        except (KeyError, TypeError, ValueError, AttributeError) as exc:
             raise ScenarioError(f"{where}: expected a run manifest, got one without a valid {exc}") from None
-        if kind not in KINDS:
+        for key, types in _FIELD_TYPES.items():
+            if not isinstance(kw[key], types) or isinstance(kw[key], bool):
+                raise ScenarioError(f"{where}: {key}: expected {' or '.join(t.__name__ for t in types)}, got "
+                                    f"{kw[key]!r}")
+        if not isinstance(kind, str) or kind not in KINDS:
             raise ScenarioError(f"{where}: kind: expected one of {', '.join(KINDS)}, got {kind!r}")
+        for name, _size in files:  # every listed name a file inside the folder, never the manifest itself
+            if _relative(name, what=f"{where}: files").as_posix() == MANIFEST:
+                raise ScenarioError(f"{where}: files: expected the run's files, got the manifest {MANIFEST!r}")
         return cls(files=files, inputs=inputs, kind=kind, **kw)
 
     def describe(self) -> str:

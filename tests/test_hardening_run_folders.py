@@ -144,15 +144,27 @@ def _in_main_thread():
 def test_sigterm_marks_the_manifest_interrupted_and_releases_the_lock(tmp_path, sc):
     from scenarios.outputs import Terminated
 
-    before = signal.getsignal(signal.SIGTERM)
-    out = tmp_path / "F"
-    with pytest.raises(Terminated), RunFolder(out, scenario=sc) as f:
-        f.write_text("criteria.txt", "partial")
-        os.kill(os.getpid(), signal.SIGTERM)  # a real signal to this process
-        signal.pause()  # never reached: the handler raises as soon as the signal arrives
-    man = read_manifest(out)
-    assert man.status == "interrupted" and man.files == (("criteria.txt", 7),) and not (out / LOCK).exists()
-    assert signal.getsignal(signal.SIGTERM) is before  # the previous handler is back
+    class NotHandled(Exception):
+        pass
+
+    def outside(signum, frame):  # this test's own handler: what SIGTERM does outside the folder
+        raise NotHandled
+
+    previous = signal.signal(signal.SIGTERM, outside)
+    try:
+        out = tmp_path / "F"
+        with pytest.raises(Terminated), RunFolder(out, scenario=sc) as f:
+            f.write_text("criteria.txt", "partial")
+            os.kill(os.getpid(), signal.SIGTERM)  # a real signal to this process; its handler runs at once
+            raise AssertionError("SIGTERM did not interrupt the block")
+        man = read_manifest(out)
+        assert man.status == "interrupted" and man.files == (("criteria.txt", 7),) and not (out / LOCK).exists()
+        assert signal.getsignal(signal.SIGTERM) is outside  # the previous handler is back
+        with pytest.raises(NotHandled):
+            os.kill(os.getpid(), signal.SIGTERM)
+            raise AssertionError("SIGTERM did not reach the previous handler")
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 # --------------------------------------------------------------------------- SSP runs through the folder

@@ -20,7 +20,7 @@ def tiny(tmp_path):
     return path
 
 
-@pytest.mark.parametrize("address", ["nope", "http://host:8786", "tcp://", "tcp://host:99999", "inproc://x"])
+@pytest.mark.parametrize("address", ["nope", "http://host:8786", "tcp://", "tcp://host:99999", "inproc://", ""])
 def test_a_scheduler_that_is_not_an_address_is_refused_and_leaves_nothing(tiny, tmp_path, capsys, address):
     out = tmp_path / "F"
     assert main(["sweep", str(tiny), "--scheduler", address, "--out", str(out), "--no-progress"]) == 2

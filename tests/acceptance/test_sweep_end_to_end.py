@@ -16,8 +16,10 @@ import pyarrow.parquet as pq
 import pytest
 from sweep_testlib import GRID, GRID_ARGS, TINY, stable_rows
 
+from scenarios import ScenarioError
 from scenarios.cli import main
 from scenarios.controllers import CONTROLLER_KINDS, Built, ControllerKind, PassiveDamping
+from scenarios.outputs import LOCK
 from scenarios.sweeps.cases import METRICS, case_seed
 
 
@@ -105,6 +107,11 @@ def test_interrupted_sweep_resumes_with_only_the_missing_cases(tiny, full, clien
         proc.wait(timeout=60)
     done = len(list(parts.glob("case-*.parquet")))
     assert 2 <= done < 8, f"{done} cases finished before the kill"
+    # kill -9 leaves the sweep's lock: reported with its pid, never broken silently (issue 22); removed as the
+    # message says, the same call resumes
+    with pytest.raises(ScenarioError, match=rf"stale lock of the run of pid \d+.*remove .*{LOCK}"):
+        sweep(tiny, GRID, seeds=2, client=client2, out=out, fmu_dir=full.out / "fmu")
+    (out / LOCK).unlink()
     again = sweep(tiny, GRID, seeds=2, client=client2, out=out, fmu_dir=full.out / "fmu")
     assert again.n_resumed == done and again.n_run == 8 - done and again.ok
     assert stable_rows(again.rows()) == stable_rows(full.rows())

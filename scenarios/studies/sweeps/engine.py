@@ -408,20 +408,23 @@ def sweep(scenario, vary: Mapping[str, Any] | Sequence[str] | None = None, *, se
 
 
 def _check_scheduler(address) -> None:
-    """A Dask scheduler address (``tcp://host:port``, ``tls://``, ``ws://``, ``wss://``), or a
-    :class:`ScenarioError` naming it."""
+    """A Dask scheduler address (``tcp://host:port``, ``tls://``, ``ws://``, ``wss://``, ``ucx://``, or an
+    ``inproc://`` address of this process), or a :class:`ScenarioError` naming it."""
     from distributed.comm.addressing import get_address_host_port, parse_address
 
     expected = "expected a Dask scheduler address such as tcp://host:8786"
     if not isinstance(address, str) or not address.strip():
         raise ScenarioError(f"scheduler: {expected}, got {address!r}")
     try:
-        scheme, _ = parse_address(address)
+        scheme, rest = parse_address(address)
+        if scheme == "inproc" and rest:
+            return
         _host, port = get_address_host_port(address)
     except (ValueError, TypeError) as exc:
         raise ScenarioError(f"scheduler: {expected}, got {address!r} ({exc})") from None
-    if scheme not in ("tcp", "tls", "ws", "wss") or not 1 <= int(port) <= 65535:
-        raise ScenarioError(f"scheduler: {expected} (scheme tcp, tls, ws or wss; port 1..65535), got {address!r}")
+    if scheme not in ("tcp", "tls", "ws", "wss", "ucx") or not 1 <= int(port) <= 65535:
+        raise ScenarioError(f"scheduler: {expected} (scheme tcp, tls, ws, wss or ucx; port 1..65535), got "
+                            f"{address!r}")
 
 
 #: Seconds to reach a remote scheduler before the sweep is refused.

@@ -88,6 +88,8 @@ def check_resume(root: Path, resumed, manifest: dict, sch: pa.Schema) -> None:
         old = json.loads(path.read_text(encoding="utf-8"))
         if not isinstance(old, dict):
             raise ValueError(f"a JSON {type(old).__name__}, not an object")
+        if not isinstance(old.get("keys", []), list):
+            raise ValueError(f"keys: expected a list of the varied keys, got {old.get('keys')!r}")
     except (OSError, UnicodeDecodeError, ValueError) as exc:
         raise ScenarioError(f"{path}: expected the sweep's record (a JSON object with its scenario and keys), got "
                             f"an unreadable file ({' '.join(str(exc).split())[:200]}); add --overwrite to start "
