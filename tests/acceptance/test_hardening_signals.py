@@ -1,5 +1,6 @@
 """SIGTERM to a real ``masmpc run`` process (issue 22): like Ctrl-C, the manifest says ``interrupted``, the
-lock is released, the exit code is 143, one line on stderr; for a scenario run and for an SSP system run."""
+lock is released, the exit code is 143, one line on stderr; for a scenario run and for an SSP system run. And a
+sweep whose scheduler cannot be reached is refused before its folder exists."""
 
 import json
 import signal
@@ -88,3 +89,23 @@ def test_sigterm_stops_an_ssp_run_marks_it_interrupted_and_exits_143(tower_ssd, 
     assert "terminated (SIGTERM)" in err and "Traceback" not in err
     man = read_manifest(out)
     assert man.kind == "ssp" and man.status == "interrupted" and not (out / LOCK).exists()
+
+
+def test_an_unreachable_scheduler_is_refused_before_anything_is_written(tmp_path, monkeypatch, capsys):
+    import socket
+
+    from scenarios.cli import main
+    from scenarios.studies.sweeps import engine
+
+    with socket.socket() as s:  # a port nobody listens on (bound, then closed)
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    monkeypatch.setattr(engine, "CONNECT_TIMEOUT", 2.0)  # the wait for the connection, shortened for the test
+    sc_file = tmp_path / "s.toml"
+    sc_file.write_text(PASSIVE_4S)
+    out = tmp_path / "F"
+    assert main(["sweep", str(sc_file), "--scheduler", f"tcp://127.0.0.1:{port}", "--out", str(out),
+                 "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "scheduler: cannot reach the Dask scheduler" in err
+    assert not out.exists()

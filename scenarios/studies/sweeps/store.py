@@ -67,14 +67,16 @@ def _read_case(root: Path, name: str, sch: pa.Schema) -> list[dict]:
     path = listed_file(root, name, what=f"{root / 'run.json'}: files")
     try:
         table = pq.read_table(path)
+        names = table.schema.names
+        rows = table.to_pylist() if names == sch.names else None  # decoding the strings may fail too
     except (OSError, ValueError, pa.ArrowException) as exc:
         raise ScenarioError(f"{path}: expected a finished case's Parquet file, got an unreadable one "
                             f"({' '.join(str(exc).split())[:200]}); remove it (its case is then run again) or "
                             "add --overwrite to start the sweep afresh") from None
-    if table.schema.names != sch.names:
-        raise ScenarioError(f"{path}: expected a case's rows with the columns {sch.names}, got {table.schema.names}; "
+    if rows is None:
+        raise ScenarioError(f"{path}: expected a case's rows with the columns {sch.names}, got {names}; "
                             "remove it (its case is then run again) or add --overwrite to start the sweep afresh")
-    return table.to_pylist()
+    return rows
 
 
 def check_resume(root: Path, resumed, manifest: dict, sch: pa.Schema) -> None:
