@@ -15,7 +15,8 @@ SHA-256 of the FMU as exported, and every use hashes the file again; an FMU whos
 TMD's FMU copied into the slot, a truncated file, a ``key.json`` of an older version without the digest)
 is exported again into its slot before it is used, never used as it is. ``key.json`` is written atomically
 after the FMU, so a matching pair means a complete export; concurrent exports of one key write the same
-bytes (atomic replace). ``run_scenario(write=False, fmu_cache=...)`` writes
+content (atomic replace; the zip's time stamps differ, so a stamp and an FMU of two racing exports may
+disagree: the next use then exports once more, it never uses a wrong FMU). ``run_scenario(write=False, fmu_cache=...)`` writes
 nothing into its ``out_dir`` (no manifest either); without a cache both plant FMUs are exported into the
 run's ``fmu/`` on every call.
 """
