@@ -1,289 +1,123 @@
-"""The output folder of one scenario run: atomic files, an exclusive lock and a manifest written last.
+"""The output folder of every command that writes one: atomic files, an exclusive lock, a manifest written last.
 
-A run's folder (:class:`RunFolder`, used by :func:`scenarios.run_scenario` and ``masmpc run``)::
+``masmpc run SCENARIO``, ``masmpc run system.ssp``, ``masmpc sweep`` and ``masmpc reproduce`` all write their
+folder through :class:`RunFolder` (its ``kind``: ``"scenario"``, ``"ssp"``, ``"sweep"``, ``"reproduce"``)::
 
-    run.json        the manifest (:class:`Manifest`): scenario hash, seed, package version, start and end
-                    time (ISO 8601, UTC), status and every file of the run with its size
-    .masmpc.lock    held while the run writes (created with O_CREAT | O_EXCL; JSON with pid and host)
-    ...             the run's files (criteria.txt, results.json, sde.json, figures/*.png, fmu/*.fmu, ...)
+    run.json        the manifest (:class:`Manifest`): kind, what was run (scenario, system or sweep) and its
+                    SHA-256, seed, package version, start and end time (ISO 8601, UTC), status and every file
+                    of the command with its size
+    .masmpc.lock    held while the command writes (created with O_CREAT | O_EXCL; JSON with pid and host)
+    ...             the command's files (criteria.txt, results.json, figures/*.png, fmu/*.fmu, ...)
 
-Rules (what the most careful simulation tools do: never a half-written result that looks complete):
+Rules (what the operator of a shared server demands: nothing deleted that is not ours, nothing written or
+read outside the folder, never a half-written result that looks complete):
 
 - **Atomic files.** Every file is written to a hidden temporary name in its own folder
-  (``.<stem>.tmp-<pid><suffix>``) and renamed over its final name (``os.replace``, atomic on POSIX), so a
-  reader sees the old file or the new one, never half of one. Figures are written into a hidden temporary
-  folder and each renamed into ``figures/``.
-- **The manifest is the record of the run.** It is written when the run starts (status ``running``) and
-  rewritten before each file is renamed into place (so it always lists a superset of the run's files, even
-  after a ``kill -9``), and written last with the final status: ``complete``, ``failed: <reason>`` or
-  ``interrupted`` (Ctrl-C). A folder whose manifest says ``running`` while no lock is held was killed.
-- **One run per folder.** A folder holding another run's manifest, or result files of a run without one
-  (written before manifests existed), is refused with a :class:`~scenarios.ScenarioError` that names the
-  folder and ``--overwrite``. With ``overwrite=True`` the files that run's manifest lists (only those, and
-  only inside the folder) are removed first, then empty subfolders; never the folder itself, never files
-  of the user's. So stale files of an earlier run (a ``sde.json`` of a run with an SMPC next to the results
-  of a run without one) never survive next to new ones.
-- **An exclusive lock** while the run writes: a second run into the folder is refused, naming the pid
+  (``.masmpc-tmp-<pid>-<8 hex>-<name>``, a pattern of ours only) and renamed over its final name
+  (``os.replace``, atomic on POSIX). Figures are written into a hidden temporary folder and each renamed into
+  ``figures/``. Only names of that pattern are ever cleaned up as temporaries (under the lock).
+- **The manifest is the record of the command.** It is written when it starts (status ``running``),
+  rewritten before each file is renamed into place (so it always lists a superset of the files, even after
+  a ``kill -9``), and written last with the final status: ``complete``, ``failed: <reason>`` or
+  ``interrupted`` (Ctrl-C or SIGTERM: both raise :class:`Terminated` / ``KeyboardInterrupt`` in the main
+  thread while the folder is open, and the lock is released).
+- **Only what a manifest lists is ever deleted.** A folder holding another command's manifest is refused
+  with a :class:`~scenarios.ScenarioError` naming it and ``--overwrite``; with ``overwrite=True`` the files
+  that manifest lists (only those, only inside the folder) are removed first, then empty subfolders. A folder
+  holding files that no manifest lists (a user's files, or results written before manifests existed) is
+  refused, with or without ``overwrite``: nothing in it is removed, and the message names the files and says
+  to choose an empty folder or move them away. A command of the same kind and identity may continue a folder
+  (``resume=True``: a sweep's missing cases, further reproduced experiments).
+- **Symbolic links are never followed out of the folder** for a write or a delete: a name whose path inside
+  the folder passes through a symbolic link is refused (:func:`inside_folder`); a listed name is a
+  relative path without ``..`` (:func:`listed_file` for readers such as ``masmpc view``).
+- **An exclusive lock** while the command writes: a second one into the folder is refused, naming the pid
   holding it; a lock left by a dead process (same host) is reported with its pid and how to remove it (it is
   never removed silently: the process could be on another machine sharing the folder).
-
-A sweep's folder (``sweep.json``, :mod:`scenarios.sweeps.store`) is not a run's: a run into it is refused.
+- **Refused means untouched.** Everything that can refuse (the lock, the folder's content, the caller's
+  ``check``) runs before the first manifest is written; a refused command leaves the folder as it found it
+  (a folder it created is removed again when empty).
 """
 
 from __future__ import annotations
 
 import contextlib
-import dataclasses
-import hashlib
 import json
 import os
+import signal
 import socket
-import tomllib
-from collections.abc import Iterator
-from dataclasses import dataclass
-from datetime import UTC, datetime
+import threading
+from collections.abc import Callable, Iterator
 from pathlib import Path, PurePosixPath
 from typing import Any
 
-from ._checks import file_digest
 from .errors import ScenarioError
+from .folder_names import (
+    LOCK,
+    inside_folder,
+    listed_file,
+    relative_name,
+    remove_tmp,
+    shown_names,
+    tmp_name,
+    unknown_files,
+)
+from .manifest import (
+    KINDS,
+    MANIFEST,
+    Manifest,
+    RunIdentity,
+    ScenarioDigest,
+    file_identity,
+    input_digests,
+    now,
+    one_line,
+    package_version,
+    read_manifest,
+    scenario_digest,
+    scenario_identity,
+    table_identity,
+)
 
-__all__ = ["LOCK", "MANIFEST", "Manifest", "RunFolder", "ScenarioDigest", "read_manifest", "remove_run",
-           "scenario_digest"]
+__all__ = ["KINDS", "LOCK", "MANIFEST", "Manifest", "RunFolder", "RunIdentity", "ScenarioDigest", "Terminated",
+           "file_identity", "inside_folder", "listed_file", "read_manifest", "remove_run", "scenario_digest",
+           "scenario_identity", "table_identity"]
 
-#: File name of the manifest in a run's folder.
-MANIFEST = "run.json"
-#: File name of the lock held while a run writes its folder.
-LOCK = ".masmpc.lock"
-_FORMAT = "masmpc-run/1"
-#: Files a run wrote before manifests existed (recognised so that they never mix with a new run's).
+#: Result files of runs written before manifests existed: a folder holding one is refused (never cleaned).
 _LEGACY = ("criteria.txt", "results.json", "sde.json", "predictor.json")
 _LEGACY_GLOBS = ("*.rrd", "figures/*.png", "fmu/*.fmu")
-_TMP_MARK = ".tmp-"
 
 
-def _now() -> str:
-    return datetime.now(UTC).isoformat(timespec="seconds")
-
-
-def _package_version() -> str:
-    from importlib.metadata import PackageNotFoundError, version
-
-    try:
-        return version("masmpc")
-    except PackageNotFoundError:  # pragma: no cover -- a source tree without installation
-        return "unknown"
-
-
-def _one_line(text: str) -> str:
-    return " ".join(str(text).split())
-
-
-# --------------------------------------------------------------------------- the scenario's identity
-@dataclass(frozen=True)
-class ScenarioDigest:
-    """The SHA-256 of what defines a run's scenario.
-
-    Attributes
-    ----------
-    sha256 : str
-        Hex digest.
-    of : {"file", "table", "fields"}
-        What was hashed: the scenario file's bytes (the scenario is exactly its file), its canonical table
-        (built in code, or a file with overrides such as ``--duration``: sorted-key compact JSON of the TOML
-        table), or the repr of its fields (built in Python without a table).
-    """
-
-    sha256: str
-    of: str
-
-
-def scenario_digest(sc) -> ScenarioDigest:
-    """:class:`ScenarioDigest` of the scenario ``sc`` (a :class:`scenarios.Scenario`)."""
-    table = getattr(sc, "table", None)
-    path = getattr(sc, "path", None)
-    if path is not None and table is not None:
-        with contextlib.suppress(OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
-            raw = Path(path).read_bytes()
-            if tomllib.loads(raw.decode("utf-8")) == table:
-                return ScenarioDigest(sha256=hashlib.sha256(raw).hexdigest(), of="file")
-    if table is not None:
-        text = json.dumps(table, sort_keys=True, separators=(",", ":"), default=str)
-        return ScenarioDigest(sha256=hashlib.sha256(text.encode()).hexdigest(), of="table")
-    fields = repr(dataclasses.replace(sc, path=None)) if dataclasses.is_dataclass(sc) else repr(sc)
-    return ScenarioDigest(sha256=hashlib.sha256(fields.encode()).hexdigest(), of="fields")
-
-
-# --------------------------------------------------------------------------- the manifest
-@dataclass(frozen=True)
-class Manifest:
-    """The manifest ``run.json`` of a run's folder.
-
-    Attributes
-    ----------
-    status : str
-        ``"running"`` (written at the start and while files are written), ``"complete"``,
-        ``"failed: <reason>"`` or ``"interrupted"``.
-    scenario : str
-        The scenario's name.
-    scenario_file : str or None
-        Where the scenario was read from.
-    scenario_sha256, scenario_hashed : str
-        :class:`ScenarioDigest` of the scenario (``scenario_hashed``: ``"file"``, ``"table"`` or ``"fields"``).
-    seed : int or None
-        The scenario's seed.
-    package_version : str
-        Version of the ``masmpc`` package that wrote the run.
-    started, ended : str
-        ISO 8601 UTC times of the start and of the end (``ended`` is None while running).
-    files : tuple of (str, int or None)
-        Every file of the run: its path relative to the folder (``/``-separated) and its size in bytes
-        (None for a file listed before it was renamed into place).
-    pid : int
-        The process that wrote the run.
-    inputs : tuple of (str, str)
-        The files the scenario read besides its own (:meth:`scenarios.Scenario.input_files`: a building or
-        load file, external and controller FMUs), each with the SHA-256 of its bytes when the run started
-        (``""`` for a file that could not be read). Manifests written before this field read as ``()``.
-    """
-
-    status: str
-    scenario: str
-    scenario_file: str | None
-    scenario_sha256: str
-    scenario_hashed: str
-    seed: int | None
-    package_version: str
-    started: str
-    ended: str | None
-    files: tuple[tuple[str, int | None], ...]
-    pid: int
-    inputs: tuple[tuple[str, str], ...] = ()
-
-    @property
-    def complete(self) -> bool:
-        """The run finished and every file it lists was written."""
-        return self.status == "complete"
-
-    def to_dict(self) -> dict[str, Any]:
-        """The JSON object of ``run.json``."""
-        d = dataclasses.asdict(self)
-        d["files"] = [{"name": n, "size": s} for n, s in self.files]
-        d["inputs"] = [{"path": p, "sha256": h} for p, h in self.inputs]
-        return {"format": _FORMAT, **d}
-
-    @classmethod
-    def from_dict(cls, d: dict, *, where: str = "manifest") -> Manifest:
-        """A manifest from the JSON object of ``run.json`` (a :class:`ScenarioError` naming ``where`` and
-        the key when it is not one)."""
-        if not isinstance(d, dict) or d.get("format") != _FORMAT:
-            got = d.get("format") if isinstance(d, dict) else type(d).__name__
-            raise ScenarioError(f"{where}: expected a run manifest with format {_FORMAT!r}, got {got!r}")
-        try:
-            files = tuple((str(f["name"]), None if f["size"] is None else int(f["size"])) for f in d["files"])
-            inputs = tuple((str(f["path"]), str(f["sha256"])) for f in d.get("inputs", ()))
-            kw = {f.name: d[f.name] for f in dataclasses.fields(cls) if f.name not in ("files", "inputs")}
-        except (KeyError, TypeError, ValueError) as exc:
-            raise ScenarioError(f"{where}: expected a run manifest, got one without a valid {exc}") from None
-        return cls(files=files, inputs=inputs, **kw)
-
-
-def read_manifest(folder) -> Manifest | None:
-    """The manifest of the run in ``folder``, or None if it has none."""
-    path = Path(folder) / MANIFEST
-    if not path.is_file():
-        return None
-    try:
-        d = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise ScenarioError(f"{path}: expected a run manifest (JSON), got an unreadable file ({exc}); "
-                            "remove it if the folder holds no run") from None
-    return Manifest.from_dict(d, where=str(path))
-
-
-def _input_digests(sc) -> tuple[tuple[str, str], ...]:
-    """(path, SHA-256) of every file the scenario reads besides its own (``""``: unreadable)."""
-    files = getattr(sc, "input_files", None)
-    out = []
-    for path in (files() if callable(files) else ()):
-        try:
-            digest = file_digest(path)
-        except OSError:
-            digest = ""
-        out.append((str(path), digest))
-    return tuple(out)
-
-
-# --------------------------------------------------------------------------- names inside the folder
-def _relative(name: str, *, what: str = "name") -> PurePosixPath:
-    """``name`` as a relative path inside a folder: no absolute path, no ``..``, no empty or hidden part."""
-    if not isinstance(name, str) or not name:
-        raise ScenarioError(f"{what}: expected a file name inside the output folder, got {name!r}")
-    p = PurePosixPath(name)
-    bad = (p.is_absolute() or "\\" in name or "\x00" in name
-           or any(part in ("", ".", "..") or part.startswith(".") for part in p.parts))
-    if bad:
-        raise ScenarioError(f"{what}: expected a relative file name inside the output folder (no absolute path, "
-                            f"no '..', no hidden part), got {name!r}")
-    return p
-
-
-def _tmp_name(final: Path) -> Path:
-    return final.with_name(f".{final.stem}{_TMP_MARK}{os.getpid()}{final.suffix}")
-
-
-def _is_tmp(p: Path) -> bool:
-    return p.name.startswith(".") and _TMP_MARK in p.name
-
-
-def _legacy_files(folder: Path) -> list[str]:
-    names = [n for n in _LEGACY if (folder / n).is_file()]
-    for pattern in _LEGACY_GLOBS:
-        names += sorted(p.relative_to(folder).as_posix() for p in folder.glob(pattern) if p.is_file())
-    return names
-
-
-def _tmp_leftovers(folder: Path) -> list[Path]:
-    found = []
-    for sub in (folder, folder / "figures", folder / "fmu"):
-        if sub.is_dir():
-            found += [p for p in sub.iterdir() if _is_tmp(p)]
-    return found
+class Terminated(KeyboardInterrupt):
+    """SIGTERM while a :class:`RunFolder` is open: handled like Ctrl-C (the manifest says ``interrupted``,
+    the lock is released); the command line exits 143."""
 
 
 def remove_run(folder) -> list[str]:
-    """Remove the files of the run in ``folder``: those its manifest lists (or, without a manifest, the
-    result files a run writes), temporary files of interrupted writes, the manifest, then the run's
-    subfolders if they are empty. Returns the removed names. Never removes anything else, never a folder
-    that is not empty, nothing outside ``folder`` (a listed name that is not inside it is an error)."""
+    """Remove the files the manifest of ``folder`` lists, our temporary files, the manifest, then the listed
+    files' subfolders if they are empty. Returns the removed names.
+
+    Never removes anything else (a folder without a manifest loses only temporaries), never a folder that is
+    not empty, nothing outside ``folder``: every listed name is checked first (a name that is not a relative
+    path inside the folder, or that passes through a symbolic link, is an error and nothing is removed).
+    """
     root = Path(folder)
     man = read_manifest(root)
-    if man is None:
-        names = _legacy_files(root)
-    else:
-        names = [_relative(n, what=f"{root / MANIFEST}: files").as_posix() for n, _ in man.files]
+    where = f"{root / MANIFEST}: files"
+    paths = [] if man is None else [(n, inside_folder(root, n, what=where)) for n, _ in man.files]
     removed = []
-    for n in names:
-        p = root / n
+    for n, p in paths:
         if p.is_file() or p.is_symlink():
             p.unlink()
-            removed.append(n)
-    for p in _tmp_leftovers(root):
-        if p.is_dir():  # a figures folder being written: our own files only, one level
-            for q in p.iterdir():
-                if q.is_file():
-                    q.unlink()
-            with contextlib.suppress(OSError):
-                p.rmdir()
-        else:
-            p.unlink()
-        removed.append(p.relative_to(root).as_posix())
-    if (root / MANIFEST).is_file():
+            removed.append(PurePosixPath(n).as_posix())
+    removed += remove_tmp(root)
+    if man is not None:
         (root / MANIFEST).unlink()
         removed.append(MANIFEST)
-    subs = {PurePosixPath(n).parent for n in names} | {PurePosixPath("figures"), PurePosixPath("fmu")}
+    subs = {PurePosixPath(n).parent for n, _ in paths}
+    subs |= {q for s in subs for q in s.parents}
     for sub in sorted(subs, key=lambda s: -len(s.parts)):
-        if sub.parts:
+        if sub.parts and not (root / sub).is_symlink():
             with contextlib.suppress(OSError):  # not empty or absent: kept
                 (root / sub).rmdir()
     return removed
@@ -302,7 +136,7 @@ def _pid_alive(pid: int) -> bool:
 
 def _acquire(folder: Path) -> Path:
     lock = folder / LOCK
-    info = {"pid": os.getpid(), "host": socket.gethostname(), "started": _now()}
+    info = {"pid": os.getpid(), "host": socket.gethostname(), "started": now()}
     try:
         fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
     except FileExistsError:
@@ -331,54 +165,122 @@ def _held_message(folder: Path, lock: Path) -> str:
             "for it to finish or choose another output folder")
 
 
-# --------------------------------------------------------------------------- the folder of one run
+# --------------------------------------------------------------------------- signals
+def _on_sigterm(signum, frame) -> None:  # noqa: ARG001 -- signal handler signature
+    raise Terminated(f"signal {signal.Signals(signum).name}")
+
+
+def _hold_signals() -> tuple[Any] | None:
+    """Make SIGTERM raise :class:`Terminated` (the main thread only: handlers cannot be set elsewhere);
+    returns ``(previous handler,)`` to restore, or None."""
+    if threading.current_thread() is not threading.main_thread():
+        return None
+    return (signal.signal(signal.SIGTERM, _on_sigterm),)
+
+
+# --------------------------------------------------------------------------- the folder of one command
 class RunFolder:
-    """The output folder of one run, a context manager (see the module docstring).
+    """The output folder of one command, a context manager (see the module docstring).
 
     ``with RunFolder(out, scenario=sc) as folder:`` creates the folder, takes the lock, refuses (or with
-    ``overwrite`` clears) a folder holding another run, and writes the manifest ``running``; on leaving it
-    writes the manifest last with the status (``complete``, ``failed: <reason>`` for an exception or after
-    :meth:`fail`, ``interrupted`` for a KeyboardInterrupt) and releases the lock. Exceptions propagate.
+    ``overwrite`` clears) a folder holding another command's files, runs ``check``, and writes the manifest
+    ``running``; on leaving it writes the manifest last with the status (``complete``, ``failed: <reason>``
+    for an exception or after :meth:`fail`, ``interrupted`` for a KeyboardInterrupt or SIGTERM) and releases
+    the lock. Exceptions propagate.
 
     Parameters
     ----------
     path : path-like
         The folder (created with its parents).
-    scenario : Scenario
-        The run's scenario (its name, seed and :func:`scenario_digest` go into the manifest).
+    scenario : Scenario, optional
+        A scenario run's scenario (its name, seed and :func:`scenario_digest` go into the manifest, and its
+        :meth:`~scenarios.Scenario.input_files` with their digests).
+    kind : str
+        The command (:data:`KINDS`), default ``"scenario"``.
+    identity : RunIdentity, optional
+        What the command runs (default :func:`scenario_identity` of ``scenario``).
     overwrite : bool
-        Remove the files of the run found in the folder (:func:`remove_run`) instead of refusing.
+        Remove the files another command's manifest lists (:func:`remove_run`) instead of refusing.
+    resume : bool
+        Continue a folder of the same kind and identity (its listed files stay and stay listed) instead of
+        refusing it.
+    check : callable, optional
+        ``check(root, resumed)`` run under the lock before anything is written (``resumed``: the manifest
+        continued, or None); a :class:`ScenarioError` it raises refuses the command and leaves the folder as
+        it was.
     """
 
-    def __init__(self, path, *, scenario, overwrite: bool = False):
-        if not isinstance(overwrite, bool):
-            raise ScenarioError(f"overwrite: expected True or False, got {overwrite!r}")
+    def __init__(self, path, *, scenario=None, kind: str = "scenario", identity: RunIdentity | None = None,
+                 overwrite: bool = False, resume: bool = False,
+                 check: Callable[[Path, Manifest | None], None] | None = None):
+        for opt, v in (("overwrite", overwrite), ("resume", resume)):
+            if not isinstance(v, bool):
+                raise ScenarioError(f"{opt}: expected True or False, got {v!r}")
+        if kind not in KINDS:
+            raise ScenarioError(f"kind: expected one of {', '.join(KINDS)}, got {kind!r}")
+        if identity is None and scenario is None:
+            raise ScenarioError("RunFolder: expected a scenario or an identity, got neither")
         self.root = Path(path)
+        self.kind = kind
         self._scenario = scenario
+        self._identity = identity
         self._overwrite = overwrite
+        self._resume = resume
+        self._check = check
         self._files: dict[str, int | None] = {}
         self._failure: str | None = None
         self._lock: Path | None = None
         self._started = ""
         self._inputs: tuple[tuple[str, str], ...] = ()
+        self._old_handler: tuple[Any] | None = None
         self.manifest: Manifest | None = None
+        self.resumed: Manifest | None = None
+
+    @property
+    def identity(self) -> RunIdentity:
+        """What the command runs (:class:`RunIdentity`)."""
+        if self._identity is None:
+            self._identity = scenario_identity(self._scenario)
+        return self._identity
 
     # -- entering and leaving
     def __enter__(self) -> RunFolder:
         root = self.root
         if root.exists() and not root.is_dir():
             raise ScenarioError(f"out: expected a folder, got the file {root}")
+        created = not root.exists()
         try:
             root.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
             raise ScenarioError(f"out: cannot create the folder {root} ({exc.strerror or exc})") from None
-        self._lock = _acquire(root)
+        try:
+            self._lock = _acquire(root)
+        except BaseException:
+            if created:
+                with contextlib.suppress(OSError):
+                    root.rmdir()
+            raise
         try:
             self._claim()
-            self._started = _now()
-            self._inputs = _input_digests(self._scenario)
+            if self._check is not None:
+                self._check(root, self.resumed)
+        except BaseException:
+            self._release()
+            if created:
+                with contextlib.suppress(OSError):  # refused: a folder we made goes again
+                    root.rmdir()
+            raise
+        try:
+            if self.resumed is None and self._overwrite:
+                remove_run(root)
+            else:
+                remove_tmp(root)  # our temporaries of an interrupted write, under the lock
+            self._started = now()
+            self._inputs = input_digests(self._scenario) if self._scenario is not None else ()
+            self._old_handler = _hold_signals()
             self._write_manifest("running", ended=None)
         except BaseException:
+            self._leave_signals()
             self._release()
             raise
         return self
@@ -389,40 +291,60 @@ class RunFolder:
                 status = "interrupted"
             elif exc is not None:
                 why = str(exc) if isinstance(exc, ScenarioError) else f"{exc_type.__name__}: {exc}"
-                status = f"failed: {_one_line(why)}"
+                status = f"failed: {one_line(why)}"
             elif self._failure is not None:
                 status = f"failed: {self._failure}"
             else:
                 status = "complete"
             for name in list(self._files):  # sizes of what exists; a file never renamed into place is dropped
                 p = self.root / name
-                if p.is_file():
+                if p.is_file() and not p.is_symlink():
                     self._files[name] = p.stat().st_size
                 else:
                     del self._files[name]
-            self._write_manifest(status, ended=_now())
+            self._write_manifest(status, ended=now())
         finally:
+            self._leave_signals()
             self._release()
 
+    def _leave_signals(self) -> None:
+        old, self._old_handler = self._old_handler, None
+        if old is not None:  # a handler set outside Python reads as None: the default then
+            signal.signal(signal.SIGTERM, signal.SIG_DFL if old[0] is None else old[0])
+
     def _claim(self) -> None:
+        """Refuse a folder that is not ours to write (nothing changed); note a folder to continue."""
         root = self.root
-        if (root / "sweep.json").is_file():
-            raise ScenarioError(f"out: {root} holds a sweep (sweep.json), not a run; choose another output folder")
         man = read_manifest(root)
-        legacy = _legacy_files(root) if man is None else []
-        if man is None and not legacy:
-            remove_run(root)  # at most temporary files of an interrupted write: nothing of a run is left
+        if man is None:
+            unknown = unknown_files(root)
+            legacy = [n for n in unknown if not PurePosixPath(n).name.startswith(".")
+                      and (n in _LEGACY or any(PurePosixPath(n).match(g) for g in _LEGACY_GLOBS))]
+            if legacy:
+                raise ScenarioError(f"out: {root} holds files of an earlier run without a manifest ({shown_names(legacy)}); "
+                                    f"masmpc removes only files a {MANIFEST} lists, so it never removes these: move "
+                                    "them away or choose another output folder")
+            if unknown and self._overwrite:
+                raise ScenarioError(f"out: {root} holds files that no {MANIFEST} lists ({shown_names(unknown)}); "
+                                    "--overwrite (overwrite=True) removes only files a run's manifest lists, so "
+                                    "nothing there is touched: choose an empty or new output folder, or move those "
+                                    "files away")
             return
-        if not self._overwrite:
-            if man is not None:
-                what = (f"the run of scenario {man.scenario!r} (status {man.status}, started {man.started}, "
-                        f"{len(man.files)} files)")
-            else:
-                shown = ", ".join(legacy[:4]) + (", ..." if len(legacy) > 4 else "")
-                what = f"files of an earlier run without a manifest ({shown})"
-            raise ScenarioError(f"out: {root} holds {what}; choose another output folder or add --overwrite "
-                                "(overwrite=True) to remove that run's files first")
-        remove_run(root)
+        same = man.kind == self.kind and man.scenario_sha256 == self.identity.sha256
+        if same and self._resume:
+            self.resumed = man
+            for name, size in man.files:
+                inside_folder(root, name, what=f"{root / MANIFEST}: files")  # a tampered manifest is refused
+                self._files[PurePosixPath(name).as_posix()] = size
+            return
+        if self._overwrite:
+            for name, _ in man.files:  # checked now, so that a refusal leaves every file in place
+                inside_folder(root, name, what=f"{root / MANIFEST}: files")
+            return
+        other = ", not this one (another scenario or other settings)" if man.kind == self.kind and self._resume else ""
+        raise ScenarioError(f"out: {root} holds {man.describe()}{other}"
+                            + "; choose another output folder or add --overwrite (overwrite=True) to remove that "
+                            "run's files first")
 
     def _release(self) -> None:
         lock, self._lock = self._lock, None
@@ -433,40 +355,57 @@ class RunFolder:
                 lock.unlink()
 
     def _write_manifest(self, status: str, *, ended: str | None) -> None:
-        sc = self._scenario
-        dig = scenario_digest(sc)
-        path = getattr(sc, "path", None)
-        self.manifest = Manifest(status=status, scenario=str(getattr(sc, "name", "?")),
-                                 scenario_file=None if path is None else str(path), scenario_sha256=dig.sha256,
-                                 scenario_hashed=dig.of, seed=getattr(sc, "seed", None),
-                                 package_version=_package_version(), started=self._started, ended=ended,
-                                 files=tuple(sorted(self._files.items())), pid=os.getpid(), inputs=self._inputs)
+        ident = self.identity
+        self.manifest = Manifest(status=status, scenario=ident.name, scenario_file=ident.file,
+                                 scenario_sha256=ident.sha256, scenario_hashed=ident.hashed, seed=ident.seed,
+                                 package_version=package_version(), started=self._started, ended=ended,
+                                 files=tuple(sorted(self._files.items())), pid=os.getpid(), inputs=self._inputs,
+                                 kind=self.kind)
         final = self.root / MANIFEST
-        tmp = _tmp_name(final)
+        tmp = tmp_name(final)
         tmp.write_text(json.dumps(self.manifest.to_dict(), indent=1), encoding="utf-8")
         os.replace(tmp, final)
 
     # -- while running
     @property
     def files(self) -> dict[str, Path]:
-        """The run's files so far, by name relative to the folder."""
+        """The command's files so far, by name relative to the folder."""
         return {n: self.root / n for n in self._files}
 
     def fail(self, reason: str) -> None:
         """Mark the run ``failed: <reason>`` (the files already written stay listed)."""
-        self._failure = _one_line(reason) or "unknown reason"
+        self._failure = one_line(reason) or "unknown reason"
 
-    def _expect(self, name: str) -> Path:
+    def path(self, name: str) -> Path:
+        """The path of ``name`` inside the folder, its folders created (never through a symbolic link); for a
+        folder others write into, such as a sweep's FMU cache; itself no symbolic link either). The name is not
+        listed in the manifest."""
+        p = inside_folder(self.root, name, make=True)
+        if p.is_symlink():
+            raise ScenarioError(f"name: {name!r} in {self.root} is a symbolic link (to {os.readlink(p)}); masmpc never "
+                                "follows a link out of the output folder: replace it by a folder or choose another "
+                                "output folder")
+        return p
+
+    def _expect(self, name: str, *, written: bool = False) -> Path:
         """List ``name`` in the manifest (before the file exists) and return its final path."""
-        rel = _relative(name).as_posix()
+        rel = relative_name(name).as_posix()
         if rel == MANIFEST:
             raise ScenarioError(f"name: {MANIFEST!r} is the manifest, not a result file")
-        final = self.root / rel
-        final.parent.mkdir(parents=True, exist_ok=True)
+        final = inside_folder(self.root, rel, make=True)
         if rel not in self._files:
+            if (final.exists() or final.is_symlink()) and not written:
+                raise ScenarioError(f"name: {rel!r} exists in {self.root} and no {MANIFEST} lists it; masmpc never "
+                                    "replaces a file it did not write: move it away or choose another output folder")
             self._files[rel] = None
             self._write_manifest("running", ended=None)
         return final
+
+    def record(self, name: str, *, written: bool = False) -> Path:
+        """List ``name`` and return its path, for a file the caller writes itself (appended to, or by a writer
+        that is atomic on its own); an existing file the manifest does not list is refused, unless
+        ``written`` (the caller has just written it into the folder itself)."""
+        return self._expect(name, written=written)
 
     @contextlib.contextmanager
     def writing(self, name: str, *, atomic: bool = False) -> Iterator[Path]:
@@ -480,7 +419,7 @@ class RunFolder:
         if atomic:
             yield final
             return
-        tmp = _tmp_name(final)
+        tmp = tmp_name(final)
         try:
             yield tmp
             os.replace(tmp, final)
@@ -498,18 +437,18 @@ class RunFolder:
     def writing_folder(self, name: str) -> Iterator[Path]:
         """Write several files into the subfolder ``name``: yields a hidden temporary folder beside it; when
         the block ends each file written there is renamed into ``name`` (each rename atomic)."""
-        final = self.root / _relative(name).as_posix()
-        tmp = _tmp_name(final)
-        tmp.mkdir(parents=True, exist_ok=True)
+        rel = relative_name(name).as_posix()
+        final = inside_folder(self.root, rel, make=True)
+        tmp = tmp_name(final)
+        tmp.mkdir()
         try:
             yield tmp
             for p in sorted(tmp.iterdir()):
-                if p.is_file():
-                    target = self._expect(f"{_relative(name).as_posix()}/{p.name}")
-                    os.replace(p, target)
+                if p.is_file() and not p.is_symlink():
+                    os.replace(p, self._expect(f"{rel}/{p.name}"))
         finally:
             for p in tmp.iterdir():
-                if p.is_file():
+                if p.is_file() or p.is_symlink():
                     p.unlink()
             with contextlib.suppress(OSError):
                 tmp.rmdir()
