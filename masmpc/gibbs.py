@@ -37,6 +37,7 @@ from scipy.linalg import solve_triangular
 from scipy.special import gammaln
 from scipy.special import logit as _logit
 
+from ._spike_slab_factor import Factor, Problem
 from .errors import IdentificationError
 
 __all__ = [
@@ -195,138 +196,9 @@ def log_marginal_likelihood(G, b, yty, n, support, v_s, *, prior: SpikeSlabPrior
             - (prior.a_sigma + n / 2) * math.log(prior.b_sigma + 0.5 * resid))
 
 
-@dataclass
-class _Problem:
-    """Sufficient statistics of one regression and its prior, with the per-term slab weights w_k."""
-
-    G: np.ndarray
-    Gb: np.ndarray
-    diagG: np.ndarray
-    yty: float
-    n: int
-    prior: SpikeSlabPrior
-    logw: np.ndarray
-    invw: np.ndarray
-    offset: np.ndarray
-
-    def __post_init__(self) -> None:
-        # derived once: the chain asks for them every sweep
-        self.has_offset = bool(np.any(self.offset != 0))
-        self.b = self.Gb[:, 0]
-        self.off_hw = self.offset - 0.5 * self.logw  # each term's prior offset less half its log weight
-        self.c = self.prior.a_sigma + self.n / 2
-        self.two_bs = 2.0 * self.prior.b_sigma
-        self.offset_sum = float(self.offset.sum())
-        self.offset_list = self.offset.tolist()
-        values, counts = np.unique(self.offset, return_counts=True)
-        self.offset_counts = (tuple(zip(values.tolist(), counts.tolist(), strict=True)) if values.size <= 16
-                              else self.offset)
-        self.supports: dict[bytes, _Support] = {}
-
-    def support(self, z) -> _Support:
-        """The slab-variance-free part of support ``z``'s factor, computed once per support visited."""
-        key = z.tobytes()
-        sup = self.supports.get(key)
-        if sup is None:
-            if len(self.supports) >= _MAX_SUPPORTS:  # a chain that wanders: keep the memory bounded
-                self.supports.clear()
-            sup = self.supports[key] = _Support(self, z)
-        return sup
 
 
-#: Supports whose eigendecomposition a chain keeps (a few k x K arrays each); a chain revisits few of them.
-_MAX_SUPPORTS = 4096
-
-
-class _Support:
-    """Eigendecomposition of the active block of one support, for every slab variance.
-
-    With ``S = diag(sqrt(w_A))`` and ``S G_AA S = Q diag(lam) Q^T``, the block of the slab variance ``v``,
-    ``M = G_AA + diag(1 / (v w_A)) = S^-1 (S G_AA S + I / v) S^-1``, has ``M^-1 = S Q D Q^T S`` with
-    ``D = 1 / (lam + 1 / v)`` and ``log det M = sum log(lam + 1 / v) - sum log w_A``: every quantity of
-    :class:`_Factor` is then a few products with ``D`` (``P = Q^T S G_A:`` gives the terms to add,
-    ``SQ = S Q`` the terms to remove, ``Qb = Q^T S b_A`` the fit).
-    """
-
-    __slots__ = ("A", "h", "lam", "P", "P2", "SQ", "SQ2", "Qb", "logw_A", "ow_A")
-
-    def __init__(self, prob: _Problem, z):
-        A = np.flatnonzero(z)
-        self.A, self.h = A, A.size
-        self.logw_A = float(prob.logw[A].sum())
-        self.ow_A = prob.offset[A] - 0.5 * prob.logw[A]  # each active term's prior offset less half its log weight
-        if self.h:
-            sw = np.exp(0.5 * prob.logw[A])
-            lam, Q = np.linalg.eigh(prob.G[A[:, None], A] * np.outer(sw, sw))
-            self.lam = lam
-            self.SQ = sw[:, None] * Q
-            self.SQ2 = self.SQ * self.SQ
-            self.P = self.SQ.T @ prob.G[A]
-            self.P2 = self.P * self.P
-            self.Qb = self.SQ.T @ prob.b[A]
-
-
-class _Factor:
-    """The active block at one slab variance and the log marginal likelihood of every single flip.
-
-    ``gain[k]``: the log-odds of ``Z_k = 1`` against ``Z_k = 0``, the other indicators as they are, less
-    ``logit(p0)``: the log marginal likelihood with term k in less that with it out, plus its prior offset.
-    """
-
-    __slots__ = ("A", "sup", "D", "mu", "quad", "lml", "gain")
-
-    def __init__(self, P: _Problem, z, v):
-        sup = P.support(z)
-        A, h = sup.A, sup.h
-        c, two_bs = P.c, P.two_bs
-        logv = math.log(v)
-        ridge = P.invw / v  # 1 / (v_s w_k)
-        lw = sup.logw_A  # log|W_A| for the prior covariance v_s W_A of the active block
-        # log(b_sigma + r / 2) = log(2 b_sigma + r) - log 2: the -c log 2 cancels in every difference below
-        if h:
-            D = 1.0 / (sup.lam + 1.0 / v)
-            DQb = D * sup.Qb
-            quad = float(DQb @ sup.Qb)
-            logdet = -float(np.log(D).sum()) - lw
-            # candidates to add: the Schur complement s_k of each and its fit
-            s = P.diagG + ridge - D @ sup.P2
-            np.maximum(s, 1e-12 * ridge, out=s)
-            cc = P.b - DQb @ sup.P
-            r_add = (P.yty - quad) - cc * cc / s
-        else:
-            D = np.zeros(0)
-            quad = logdet = 0.0
-            s = P.diagG + ridge
-            r_add = P.yty - P.b * P.b / s
-        r = max(P.yty - quad, 0.0)
-        lml = -h / 2 * logv - 0.5 * lw - 0.5 * logdet - c * math.log(0.5 * (two_bs + r))
-        # lml with term k added less lml, plus the offset
-        np.maximum(r_add, 0.0, out=r_add)
-        r_add += two_bs
-        gain = (-0.5 * logv + c * math.log(two_bs + r)) + P.off_hw - 0.5 * np.log(s) - c * np.log(r_add)
-        if h:
-            # candidates to remove: diag(M^-1) and M^-1 b_A; lml less lml with term a removed, plus the offset
-            minv_diag = sup.SQ2 @ D
-            mu = sup.SQ @ DQb
-            r_rem = np.maximum((P.yty - quad) + mu * mu / minv_diag, 0.0)
-            r_rem += two_bs
-            gain[A] = ((-0.5 * logv - c * math.log(two_bs + r)) + sup.ow_A + 0.5 * np.log(minv_diag)
-                       + c * np.log(r_rem))
-        else:
-            mu = D
-        self.A, self.sup, self.D, self.mu = A, sup, D, mu
-        self.quad, self.lml, self.gain = quad, lml, gain
-
-    def draw_theta(self, rng, sigma2: float) -> np.ndarray:
-        """theta_A ~ N(M^-1 b_A, sigma^2 M^-1): ``mu + sigma S Q sqrt(D) xi``."""
-        xi = rng.standard_normal(self.A.size)
-        return self.mu + math.sqrt(sigma2) * (self.sup.SQ @ (np.sqrt(self.D) * xi))
-
-
-_factor = _Factor
-
-
-def _greedy_support(P: _Problem, v0, p0) -> np.ndarray:
+def _greedy_support(P: Problem, v0, p0) -> np.ndarray:
     """Forward selection from the empty model, adding the term that most raises the log posterior.
 
     The paper starts from Z = 0 and activates components that minimise the least-squares error; plain MSE
@@ -336,7 +208,7 @@ def _greedy_support(P: _Problem, v0, p0) -> np.ndarray:
     z = np.zeros(K, dtype=bool)
     log_odds = math.log(p0) - math.log1p(-p0)
     for _ in range(K):
-        f = _factor(P, z, v0)
+        f = Factor(P, z, v0)
         gain = np.where(z, -np.inf, f.gain + log_odds)
         k = int(np.argmax(gain))
         if not gain[k] > 0:
@@ -393,7 +265,7 @@ def greedy_support(G, b, yty, n, *, prior: SpikeSlabPrior | None = None, slab_we
     w = _check_weights(slab_weights, K)
     offset = np.zeros(K) if log_prior_odds is None else np.asarray(log_prior_odds, dtype=float)
     G = 0.5 * (G + G.T)
-    P = _Problem(G, np.concatenate([b[:, None], G], axis=1), np.diag(G).copy(), yty, n, prior, np.log(w),
+    P = Problem(G, np.concatenate([b[:, None], G], axis=1), np.diag(G).copy(), yty, n, prior, np.log(w),
                  1.0 / w, offset)
     return _greedy_support(P, slab_variance, p0)
 
@@ -402,7 +274,7 @@ def _inv_gamma(rng, shape, scale):
     return scale / rng.gamma(shape)
 
 
-def _run_chain(P: _Problem, z0, n_iter, rng, v0=10.0, p00=0.1):
+def _run_chain(P: Problem, z0, n_iter, rng, v0=10.0, p00=0.1):
     K = P.diagG.shape[0]
     prior, n, yty = P.prior, P.n, P.yty
     z = z0.copy()
@@ -414,7 +286,7 @@ def _run_chain(P: _Problem, z0, n_iter, rng, v0=10.0, p00=0.1):
     p_s = np.empty(n_iter)
     c_shape = prior.a_sigma + n / 2
     for it in range(n_iter):
-        f = _factor(P, z, v)
+        f = Factor(P, z, v)
         # P(Z_k = 1) = 1 / (1 + exp(-logit)); Z_k = 1 iff U_k < P  <=>  logit(U) < logit
         lu = _logit(rng.random(K))
         log_odds = math.log(p0) - math.log1p(-p0)
@@ -425,7 +297,7 @@ def _run_chain(P: _Problem, z0, n_iter, rng, v0=10.0, p00=0.1):
                 break
             k = k0 + int(diff[0])
             z[k] = not z[k]
-            f = _factor(P, z, v)
+            f = Factor(P, z, v)
             k0 = k + 1
         # sigma^2 | Z, v (theta integrated out)
         resid = max(yty - f.quad, 0.0)
@@ -582,7 +454,7 @@ def spike_slab(G, b, yty, n, *, prior: SpikeSlabPrior | None = None, n_iter: int
         offset = np.asarray(log_prior_odds, dtype=float)
         if offset.shape != (K,) or not np.all(np.isfinite(offset)):
             raise IdentificationError(f"log_prior_odds: expected {K} finite values, got shape {offset.shape}")
-    P = _Problem(G, Gb, diagG, yty, n, prior, np.log(w), 1.0 / w, offset)
+    P = Problem(G, Gb, diagG, yty, n, prior, np.log(w), 1.0 / w, offset)
     if init_support is None:
         z0 = _greedy_support(P, 10.0, 0.1)
     else:

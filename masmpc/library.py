@@ -20,6 +20,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from ._products import BLOCK, ProductPlan, power_table
 from .errors import IdentificationError
 
 __all__ = ["CONTROL_FAMILIES", "FAMILIES", "PAPER_FAMILIES", "Library", "Term"]
@@ -131,84 +132,6 @@ def _generate_terms(families, m: int, q: int, degree: int, control_degree: int) 
     for t in terms:
         seen.setdefault((t.abs_pow, t.sgn_pow, t.u_pow), t)
     return tuple(seen.values())
-
-
-#: Rows per block of the product-tree evaluation (:meth:`Library.evaluate` of this many points or more): the
-#: block's factor tables and partial products stay in the cache; below it, one pass of (n, K) factors per variable.
-_BLOCK = 4096
-
-
-@dataclass(frozen=True)
-class _ProductPlan:
-    """The terms as a tree of products of per-variable atoms, shared prefixes computed once.
-
-    Each variable ``v`` has the atoms its terms use (``atoms[v]``: ``(power, sign)`` pairs for a state, the
-    powers for a control; atom 0 is the constant 1). Term ``k`` is the product over ``v`` of atom ``keys[k, v]``,
-    evaluated as prefix products in the variables' order: ``steps`` are ``(dst, src, var, atom)``, slot ``dst`` =
-    slot ``src`` (``-1``: the constant 1) times atom ``atom`` of variable ``var``, one multiply per distinct
-    prefix (degree 6 in 3 states: 119 multiplies for 84 terms, against 3 x 84 gathers and multiplies of the
-    factor route). ``term_slot[k]`` is term k's slot (``-1``: the constant term).
-    """
-
-    atoms: tuple[tuple, ...]
-    hermite: tuple[bool, ...]
-    steps: tuple[tuple[int, int, int, int], ...]
-    term_slot: tuple[int, ...]
-    n_slots: int
-
-    @classmethod
-    def of(cls, e, o, c, *, hermite: tuple[bool, ...]) -> _ProductPlan:
-        K, m = e.shape
-        q = c.shape[1]
-        cols, atoms = [], []
-        for i in range(m):
-            # a Hermite state's sign exponent is (e + o) mod 2: H_e(y) sgn(y)^((e + o) mod 2) (evaluate_unbiased)
-            sg = (e[:, i] + o[:, i]) % 2 if hermite[i] else o[:, i]
-            pairs = list(zip(e[:, i].tolist(), sg.tolist(), strict=True))
-            cols.append(pairs)
-            atoms.append(tuple(sorted(set(pairs) - {(0, 0)})))
-        for k in range(q):
-            cols.append(c[:, k].tolist())
-            atoms.append(tuple(sorted(set(c[:, k].tolist()) - {0})))
-        index = [{a: j + 1 for j, a in enumerate(av)} for av in atoms]
-        steps, memo, term_slot = [], {(): -1}, []
-        for t in range(K):
-            prefix = ()
-            for v in range(m + q):
-                a = index[v].get(cols[v][t], 0)
-                new = prefix + (a,)
-                if new not in memo:
-                    if a == 0:
-                        memo[new] = memo[prefix]
-                    else:
-                        memo[new] = len(steps)
-                        steps.append((len(steps), memo[prefix], v, a))
-                prefix = new
-            term_slot.append(memo[prefix])
-        return cls(atoms=tuple(atoms), hermite=tuple(hermite) + (False,) * q, steps=tuple(steps),
-                   term_slot=tuple(term_slot), n_slots=len(steps))
-
-    def atom_table(self, v: int, values: np.ndarray, s2: float | None) -> list:
-        """The atoms of variable ``v`` at ``values`` (b,): a list, entry 0 None (the constant 1)."""
-        av = self.atoms[v]
-        if not av:
-            return [None]
-        control = isinstance(av[0], int)
-        pmax = max(av) if control else max(p for p, _ in av)
-        tab = np.empty((pmax + 1, values.shape[0]))  # rows: contiguous powers
-        tab[0] = 1.0
-        if self.hermite[v]:
-            tab[1] = values
-            for p in range(1, pmax):
-                tab[p + 1] = values * tab[p] - p * s2 * tab[p - 1]
-        else:
-            base = values if control else np.abs(values)
-            for p in range(1, pmax + 1):
-                tab[p] = tab[p - 1] * base
-        if control:
-            return [None] + [tab[p] for p in av]
-        sign = np.sign(values) if any(sg for _, sg in av) else None
-        return [None] + [tab[p] * sign if sg else tab[p] for p, sg in av]
 
 
 @dataclass(frozen=True)
@@ -397,21 +320,13 @@ class Library:
             u = None
         return x, u
 
-    @staticmethod
-    def _power_table(v: np.ndarray, pmax: int) -> np.ndarray:
-        """Powers v^0..v^pmax of a 1-D array, shape (n, pmax + 1)."""
-        out = np.empty((v.shape[0], pmax + 1))
-        out[:, 0] = 1.0
-        for p in range(1, pmax + 1):
-            out[:, p] = out[:, p - 1] * v
-        return out
 
     def _factors(self, xf, uf, e, o, c):
         """Per-variable factors, each of shape (n, K): state factors first, then control factors."""
         facs = []
         for i in range(self.n_states):
             xi = xf[:, i]
-            tab = self._power_table(np.abs(xi), int(e[:, i].max(initial=0)))
+            tab = power_table(np.abs(xi), int(e[:, i].max(initial=0)))
             f = tab[:, e[:, i]]
             odd = o[:, i] == 1
             if odd.any():
@@ -420,16 +335,16 @@ class Library:
         for k in range(self.n_controls):
             if c[:, k].max(initial=0) == 0:
                 continue
-            tab = self._power_table(uf[:, k], int(c[:, k].max()))
+            tab = power_table(uf[:, k], int(c[:, k].max()))
             facs.append(tab[:, c[:, k]])
         return facs
 
-    def _plan(self, hermite: tuple[bool, ...]) -> _ProductPlan:
-        """The product tree of the terms (computed once per ``hermite`` mask; see :class:`_ProductPlan`)."""
+    def _plan(self, hermite: tuple[bool, ...]) -> ProductPlan:
+        """The product tree of the terms (computed once per ``hermite`` mask; see :class:`masmpc._products.ProductPlan`)."""
         cache = self.__dict__.setdefault("_plan_cache", {})  # frozen dataclass: derived, immutable caches
         plan = cache.get(hermite)
         if plan is None:
-            plan = cache[hermite] = _ProductPlan.of(*self._arrays(), hermite=hermite)
+            plan = cache[hermite] = ProductPlan.of(*self._arrays(), hermite=hermite)
         return plan
 
     def _product_rows(self, xf, uf, s2=None) -> np.ndarray:
@@ -445,11 +360,11 @@ class Library:
         n, K = xf.shape[0], len(self.terms)
         out = np.empty((n, K))
         # slot rows, and a last row of ones for the constant term (term_slot -1)
-        buf = np.empty((plan.n_slots + 1, min(n, _BLOCK)))
+        buf = np.empty((plan.n_slots + 1, min(n, BLOCK)))
         buf[-1] = 1.0
         take = np.asarray(plan.term_slot)
-        for r0 in range(0, n, _BLOCK):
-            r1 = min(r0 + _BLOCK, n)
+        for r0 in range(0, n, BLOCK):
+            r1 = min(r0 + BLOCK, n)
             rows = buf[:, :r1 - r0]
             atoms = [plan.atom_table(v, xf[r0:r1, v], None if s2 is None else float(s2[v]))
                      for v in range(m)]
@@ -479,7 +394,7 @@ class Library:
         lead = x.shape[:-1]
         xf = x.reshape(-1, self.n_states)
         uf = None if u is None else u.reshape(-1, self.n_controls)
-        if xf.shape[0] >= _BLOCK:
+        if xf.shape[0] >= BLOCK:
             return self._product_rows(xf, uf).reshape(lead + (len(self.terms),))
         e, o, c = self._arrays()
         out = np.ones((xf.shape[0], len(self.terms)))
@@ -522,7 +437,7 @@ class Library:
         lead = x.shape[:-1]
         xf = x.reshape(-1, m)
         uf = None if u is None else u.reshape(-1, self.n_controls)
-        if xf.shape[0] >= _BLOCK:
+        if xf.shape[0] >= BLOCK:
             return self._product_rows(xf, uf, s2).reshape(lead + (len(self.terms),))
         e, o, c = self._arrays()
         facs = self._factors(xf, uf, e, o, c)
@@ -604,7 +519,7 @@ class Library:
             xi = xf[:, i]
             a = np.abs(xi)
             s = np.sign(xi)
-            tab = self._power_table(a, int(e[:, i].max(initial=0)))
+            tab = power_table(a, int(e[:, i].max(initial=0)))
             f = tab[:, e[:, i]]
             f[:, o[:, i] == 1] *= s[:, None]
             # d/dx |x|^e sgn^o = e |x|^(e-1) sgn^((o+1) mod 2)
@@ -615,7 +530,7 @@ class Library:
             dfac.append(d)
         for k in range(q):
             uk = uf[:, k]
-            tab = self._power_table(uk, int(c[:, k].max(initial=0)))
+            tab = power_table(uk, int(c[:, k].max(initial=0)))
             fac.append(tab[:, c[:, k]])
             cm1 = np.maximum(c[:, k] - 1, 0)
             dfac.append(tab[:, cm1] * c[:, k])

@@ -132,7 +132,7 @@ def test_every_flip_gain_is_the_difference_of_two_marginal_likelihoods():
     gives, for each term k, log p(y | Z with k in) - log p(y | Z with k out) + its prior offset: checked against
     log_marginal_likelihood's own Cholesky evaluation of the two supports, at several supports, weights and
     slab variances, the same support revisited at another variance (the cache)."""
-    from masmpc import gibbs
+    from masmpc import _spike_slab_factor as gibbs
 
     rng = np.random.default_rng(5)
     n, K = 400, 12
@@ -141,12 +141,12 @@ def test_every_flip_gain_is_the_difference_of_two_marginal_likelihoods():
     G, b, yty = L.T @ L, L.T @ y, float(y @ y)
     w, offset = rng.uniform(0.3, 3.0, K), rng.normal(size=K)
     prior = SpikeSlabPrior()
-    P = gibbs._Problem(G, np.concatenate([b[:, None], G], axis=1), np.diag(G).copy(), yty, n, prior, np.log(w),
+    P = gibbs.Problem(G, np.concatenate([b[:, None], G], axis=1), np.diag(G).copy(), yty, n, prior, np.log(w),
                        1.0 / w, offset)
     supports = [np.zeros(K, bool), np.arange(K) < 3, rng.random(K) < 0.5, np.arange(K) < 3]
     consts = []
     for z, v in zip(supports, (10.0, 0.7, 40.0, 3.0), strict=True):
-        f = gibbs._Factor(P, z, v)
+        f = gibbs.Factor(P, z, v)
         for k in range(K):
             zi, zo = z.copy(), z.copy()
             zi[k], zo[k] = True, False
