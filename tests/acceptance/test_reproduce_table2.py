@@ -21,7 +21,8 @@ def test_reproduce_table2_one_seed(tmp_path, capsys):
     assert main(argv) == 0
     capsys.readouterr()
     names = sorted(p.name for p in out.iterdir())
-    assert names == ["table2.csv", "table2.md", "table2_lorenz.png", "table2_lotka_volterra.png"]
+    # the run folder's manifest beside the experiment's table and figures
+    assert names == ["run.json", "table2.csv", "table2.md", "table2_lorenz.png", "table2_lotka_volterra.png"]
     with open(out / "table2.csv", newline="") as fh:
         rows = {r["quantity"]: r for r in csv.DictReader(fh)}
     label = {"lotka_volterra": "Lotka-Volterra", "lorenz": "Lorenz"}
