@@ -251,3 +251,26 @@ def build_test_fmu(name: str, directory: pathlib.Path, *, fmi_version: str = "2.
     path = pathlib.Path(directory) / f"{name}_fmi{fmi_version[0]}.fmu"
     return build_fmu(path, model_identifier=name, model_description=model_description(spec, fmi_version),
                      sources=sources, fmi_version=fmi_version, cflags=("-O2", "-Wall", "-Werror"))
+
+
+def tower_ssp_system(root: pathlib.Path) -> pathlib.Path:
+    """``tests/data/ssp_tower_quake.ssd`` (and its parameter set) in ``root`` beside the FMUs it names: a
+    three-floor tower with a semi-active TMD and a ground-motion player (about 1 s to export). Returns the SSD."""
+    import shutil
+
+    import numpy as np
+
+    import structures as st
+    from fmu import export_plant
+    from fmu.table_player import export_table_player
+
+    data = pathlib.Path(__file__).resolve().parent / "data"
+    for name in ("ssp_tower_quake.ssd", "ssp_tower_damper.ssv"):
+        shutil.copy(data / name, root / name)
+    model = st.shear_building([1e5] * 3, [2e8] * 3, damping=st.ModalDamping([0.02] * 3))
+    model = st.attach_tmd(model, st.SemiActiveTMD(3e3, 3e3 * (2 * np.pi) ** 2, 1e4, c_min=0.0, c_max=2e5))
+    export_plant(model.plant(), root / "tower.fmu", step=0.01, model_identifier="tower")
+    t = np.arange(0.0, 4.05, 0.01)
+    export_table_player(root / "quake.fmu", names=["a_g"], table=(0.5 * np.sin(t))[:, None], dt=0.01,
+                        units={"a_g": "m/s2"})
+    return root / "ssp_tower_quake.ssd"

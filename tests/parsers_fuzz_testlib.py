@@ -82,3 +82,17 @@ def mutated(base: bytes, seed: int, i: int) -> bytes:
 def one_line(message: str) -> bool:
     """Whether an error message is one non-empty line (the house rule for what reaches the command line)."""
     return bool(message.strip()) and "\n" not in message.strip()
+
+
+def read_or_refuse(read, errors, case, shown: str):
+    """``read()``'s value, or None when it raised one of ``errors`` (the package's own) with a message; any other
+    exception fails the test, naming ``case`` (its ``(seed, index)``) and showing ``shown`` (the mutated input)."""
+    import pytest
+
+    try:
+        return read()
+    except errors as exc:
+        assert str(exc).strip(), f"case {case}: an empty message"
+        return None
+    except Exception as exc:  # noqa: BLE001 -- the failure the fuzz tests look for
+        pytest.fail(f"case {case}: {type(exc).__name__}: {exc}\n--- mutated input ---\n{shown}")

@@ -12,6 +12,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from cli_testlib import one_error_line
 from scenario_testlib import MINIMAL, PAPER, write_scenario
 
 import structures
@@ -20,16 +21,6 @@ from scenarios import scenario as scn
 from scenarios.cli import main
 from scenarios.errors import ScenarioError
 from scenarios.outputs import read_manifest
-
-
-def _one_line(capsys, *needles: str) -> str:
-    err = capsys.readouterr().err
-    lines = err.strip().splitlines()
-    assert len(lines) == 1, err  # one line, no traceback, no usage block
-    assert lines[0].startswith("masmpc") and ": error: " in lines[0], err
-    for n in needles:
-        assert n in lines[0], err
-    return lines[0]
 
 
 # --------------------------------------------------------------------------- overrides, exit 2
@@ -51,7 +42,7 @@ def _one_line(capsys, *needles: str) -> str:
 def test_bad_overrides_exit_2_before_anything_is_built(tmp_path, capsys, nothing_built, args, needle):
     out = tmp_path / "out"
     assert main(["run", str(write_scenario(tmp_path, MINIMAL)), "--out", str(out), *args]) == 2
-    _one_line(capsys, needle)
+    one_error_line(capsys, needle)
     assert not out.exists()  # refused before the output folder was made
 
 
@@ -59,7 +50,7 @@ def test_auto_warmup_needs_a_step_dividing_one_second(tmp_path, capsys, nothing_
     # the automatic warm-up is a whole number of seconds: 299 s at 0.03 s would not be a whole number of steps
     path = write_scenario(tmp_path, MINIMAL.replace("warmup = 0.0", 'warmup = "auto"').replace("20.0", "30.0"))
     assert main(["run", str(path), "--out", str(tmp_path / "out"), "--dt", "0.03"]) == 2
-    _one_line(capsys, "simulation.dt: expected a step that divides 1 s with simulation.warmup = 'auto'")
+    one_error_line(capsys, "simulation.dt: expected a step that divides 1 s with simulation.warmup = 'auto'")
 
 
 @pytest.mark.parametrize("edit, needle", [
@@ -75,7 +66,7 @@ def test_auto_warmup_needs_a_step_dividing_one_second(tmp_path, capsys, nothing_
 def test_training_keys_below_the_step_exit_2(tmp_path, capsys, nothing_built, edit, needle):
     path = write_scenario(tmp_path, PAPER.replace(*edit))
     assert main(["run", str(path), "--out", str(tmp_path / "out")]) == 2
-    _one_line(capsys, needle)
+    one_error_line(capsys, needle)
     # code users get the same error from the scenario itself
     with pytest.raises(ScenarioError, match=needle.split(":")[0]):
         scn.load(path)
@@ -89,27 +80,27 @@ def test_a_run_that_cannot_fit_in_memory_is_refused_with_the_estimate_and_the_li
     text = Path(scn.read("benchmark76-acrosswind").path).read_text()
     path = write_scenario(tmp_path, text.replace("[simulation]\n", "[simulation]\nmax_steps = 2_000_000_000\n", 1))
     assert main(["run", str(path), "--out", str(tmp_path / "out"), "--duration", "1e7"]) == 2
-    line = _one_line(capsys, "simulation.duration: the run would keep", "TiB of recorded arrays",
+    line = one_error_line(capsys, "simulation.duration: the run would keep", "TiB of recorded arrays",
                      "6 runs of 1,000,030,001 steps at dt = 0.01 s", "of memory available")
     assert "expected at most the" in line
 
 
 # --------------------------------------------------------------------------- files and folders
-def test_non_utf8_scenario_exits_2_in_one_line(tmp_path, capsys, nothing_built):
+def test_non_utf8_scenario_exits_2_inone_error_line(tmp_path, capsys, nothing_built):
     path = tmp_path / "bad.toml"
     path.write_bytes(MINIMAL.encode().replace(b'"t"', b'"\xff\xfe"'))
     assert main(["run", str(path), "--out", str(tmp_path / "out")]) == 2
-    _one_line(capsys, "expected UTF-8 text, got an undecodable byte at offset")
+    one_error_line(capsys, "expected UTF-8 text, got an undecodable byte at offset")
 
 
 def test_missing_scenario_file_exits_2(tmp_path, capsys, nothing_built):
     assert main(["run", str(tmp_path / "nope.toml")]) == 2
-    _one_line(capsys, "expected a shipped name", "nope.toml")
+    one_error_line(capsys, "expected a shipped name", "nope.toml")
 
 
 def test_a_folder_as_scenario_exits_2(tmp_path, capsys, nothing_built):
     assert main(["run", str(tmp_path)]) == 2
-    _one_line(capsys, "expected a shipped name")
+    one_error_line(capsys, "expected a shipped name")
 
 
 @pytest.mark.skipif(os.name != "posix" or os.geteuid() == 0, reason="root reads files without read permission")
@@ -118,7 +109,7 @@ def test_unreadable_scenario_file_exits_2(tmp_path, capsys, nothing_built):
     path.chmod(0o000)
     try:
         assert main(["run", str(path), "--out", str(tmp_path / "out")]) == 2
-        _one_line(capsys, f"scenario {path}: cannot read (Permission denied)")
+        one_error_line(capsys, f"scenario {path}: cannot read (Permission denied)")
     finally:
         path.chmod(0o600)
 
@@ -127,14 +118,14 @@ def test_out_on_a_file_exits_2(tmp_path, capsys, nothing_built):
     f = tmp_path / "file"
     f.write_text("mine")
     assert main(["run", str(write_scenario(tmp_path, MINIMAL)), "--out", str(f)]) == 2
-    _one_line(capsys, "--out: expected a folder, got the file")
+    one_error_line(capsys, "--out: expected a folder, got the file")
     assert f.read_text() == "mine"
 
 
 def test_out_where_nothing_can_be_written_exits_2(tmp_path, capsys, nothing_built):
     # /proc refuses new folders even to root (whom a read-only mode does not stop)
     assert main(["run", str(write_scenario(tmp_path, MINIMAL)), "--out", "/proc/masmpc-out"]) == 2
-    _one_line(capsys, "--out: cannot write to /proc/masmpc-out")
+    one_error_line(capsys, "--out: cannot write to /proc/masmpc-out")
 
 
 @pytest.mark.skipif(os.name != "posix" or os.geteuid() == 0, reason="root writes into read-only folders")
@@ -144,16 +135,16 @@ def test_out_on_a_read_only_folder_exits_2(tmp_path, capsys, nothing_built):
     ro.chmod(0o500)
     try:
         assert main(["run", str(write_scenario(tmp_path, MINIMAL)), "--out", str(ro)]) == 2
-        _one_line(capsys, f"--out: cannot write to {ro}")
+        one_error_line(capsys, f"--out: cannot write to {ro}")
     finally:
         ro.chmod(0o700)
 
 
 def test_model_with_too_many_modes_exits_2(capsys):
     assert main(["model", "benchmark76", "--modes", "1000"]) == 2
-    _one_line(capsys, "--modes: expected at most 77 (the model's DOFs), got 1000")
+    one_error_line(capsys, "--modes: expected at most 77 (the model's DOFs), got 1000")
     assert main(["model", "benchmark76", "--modes", "0"]) == 2
-    _one_line(capsys, "--modes must be at least 1, got 0")
+    one_error_line(capsys, "--modes must be at least 1, got 0")
 
 
 # --------------------------------------------------------------------------- after the start: exit 1
@@ -167,15 +158,15 @@ def test_a_run_that_fails_after_it_started_exits_1_and_a_refused_one_2(tmp_path,
     monkeypatch.setattr(assembly, "build_building", broken)
     path, out = write_scenario(tmp_path, MINIMAL), tmp_path / "out"
     assert main(["run", str(path), "--out", str(out)]) == 1
-    _one_line(capsys, "masmpc run: error: StructureError: building: the matrices are singular")
+    one_error_line(capsys, "masmpc run: error: StructureError: building: the matrices are singular")
     assert read_manifest(out).status.startswith("failed: StructureError")
     # a second run into the folder is refused before it starts (bad input): 2, and the first run's record stays
     assert main(["run", str(path), "--out", str(out)]) == 2
-    _one_line(capsys, "holds the run of scenario 't'", "--overwrite")
+    one_error_line(capsys, "holds the run of scenario 't'", "--overwrite")
     assert read_manifest(out).status.startswith("failed: StructureError")
 
 
-def test_package_errors_and_oserrors_from_any_command_are_one_line(capsys, monkeypatch):
+def test_package_errors_and_oserrors_from_any_command_areone_error_line(capsys, monkeypatch):
     from scenarios import cli
 
     def lost():
@@ -183,14 +174,14 @@ def test_package_errors_and_oserrors_from_any_command_are_one_line(capsys, monke
 
     monkeypatch.setitem(cli.MODELS, "benchmark76", lost)
     assert main(["model", "benchmark76"]) == 1
-    _one_line(capsys, "masmpc model: error: /data/B76_inp.mat: Input/output error")
+    one_error_line(capsys, "masmpc model: error: /data/B76_inp.mat: Input/output error")
 
 
 def test_argument_errors_are_one_line_without_usage(capsys):
     assert main(["run"]) == 2
-    _one_line(capsys, "masmpc run: error: the following arguments are required: scenario", "masmpc run -h")
+    one_error_line(capsys, "masmpc run: error: the following arguments are required: scenario", "masmpc run -h")
     assert main(["nonsense"]) == 2
-    _one_line(capsys, "argument command: invalid choice: 'nonsense'")
+    one_error_line(capsys, "argument command: invalid choice: 'nonsense'")
 
 
 # --------------------------------------------------------------------------- code users

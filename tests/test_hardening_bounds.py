@@ -6,6 +6,7 @@ before the output folder is made; the grid is refused from its counts, before a 
 """
 
 import pytest
+from cli_testlib import one_error_line
 from scenario_testlib import MINIMAL, PAPER, write_scenario
 from sweep_testlib import TINY
 
@@ -15,15 +16,6 @@ from scenarios.errors import ScenarioError
 from scenarios.scenario import parse
 from scenarios.studies.sweeps import engine
 from scenarios.studies.sweeps.grid import MAX_CASES, check_case_count, make_grid, parse_values
-
-
-def _one_line(capsys, *needles: str) -> str:
-    err = capsys.readouterr().err
-    lines = err.strip().splitlines()
-    assert len(lines) == 1, err  # one line, no traceback
-    for n in needles:
-        assert n in lines[0], err
-    return lines[0]
 
 
 @pytest.fixture
@@ -53,14 +45,14 @@ def no_point_tried(monkeypatch):
 def test_an_unbounded_sweep_exits_2_before_any_work(tmp_path, capsys, nothing_built, no_point_tried, args, needle):
     out = tmp_path / "out"
     assert main(["sweep", str(write_scenario(tmp_path, TINY)), "--out", str(out), "--no-progress", *args]) == 2
-    line = _one_line(capsys, needle)
+    line = one_error_line(capsys, needle)
     assert "--max-cases" in line  # the message says how to raise the limit
     assert not out.exists()  # refused before the results folder was made
 
 
 def test_max_cases_must_be_a_positive_count(tmp_path, capsys, nothing_built):
     assert main(["sweep", str(write_scenario(tmp_path, TINY)), "--max-cases", "0"]) == 2
-    _one_line(capsys, "--max-cases must be at least 1, got 0")
+    one_error_line(capsys, "--max-cases must be at least 1, got 0")
 
 
 def test_the_case_limit_is_exact_and_can_be_raised(tmp_path):
@@ -93,7 +85,7 @@ def test_a_run_of_too_many_master_steps_exits_2_before_anything_is_built(tmp_pat
                                                                          needle):
     out = tmp_path / "out"
     assert main(["run", str(write_scenario(tmp_path, MINIMAL)), "--out", str(out), *args]) == 2
-    _one_line(capsys, needle, "raise simulation.max_steps")
+    one_error_line(capsys, needle, "raise simulation.max_steps")
     assert not out.exists()
 
 
@@ -135,7 +127,7 @@ def test_an_smpc_of_too_many_rollout_steps_per_solve_exits_2(tmp_path, capsys, n
     # each of the thousands of solves of a run rolls horizon x n_paths steps: the typo made a run of days
     out = tmp_path / "out"
     assert main(["run", str(write_scenario(tmp_path, text)), "--out", str(out)]) == 2
-    _one_line(capsys, needle)
+    one_error_line(capsys, needle)
     assert not out.exists()
     # the bound is inclusive: 5000 x 20 = 100,000 rollout steps per solve is accepted
     assert parse(MINIMAL.replace('kind = "passive"', 'kind = "smpc"\nhorizon = 5000')).controllers[0].horizon == 5000

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import scipy.io
-from parsers_fuzz_testlib import mutated
+from parsers_fuzz_testlib import mutated, read_or_refuse
 
 from scenarios.buildings import FloorTable, Matrices, parse_building
 from scenarios.errors import ScenarioError
@@ -147,15 +147,11 @@ def _fuzz_arrays(tmp_path, seed: int, n: int) -> dict[str, int]:
             np.savez(path, **arrays)
         if i % 5 == 4:  # and some byte damage on top
             path.write_bytes(mutated(path.read_bytes(), seed, i)[: 10**6])
-        try:
-            kind = _parse(path)
-        except ScenarioError as exc:
-            assert str(exc).strip(), f"case ({seed}, {i}): an empty message"
+        kind = read_or_refuse(lambda path=path: _parse(path), ScenarioError, (seed, i),
+                              f"arrays: { {k: (np.asarray(v).shape, np.asarray(v).dtype) for k, v in arrays.items()} }")
+        if kind is None:
             counts["error"] += 1
             continue
-        except Exception as exc:  # noqa: BLE001 -- the failure this test looks for
-            pytest.fail(f"case ({seed}, {i}): {type(exc).__name__}: {exc}\narrays: "
-                        f"{ {k: (np.asarray(v).shape, np.asarray(v).dtype) for k, v in arrays.items()} }")
         assert kind.n_floors >= 1 and np.all(np.linalg.eigvalsh(kind.data["M"]) > 0)
         counts["building"] += 1
     return counts
@@ -168,15 +164,11 @@ def _fuzz_tables(tmp_path, seed: int, n: int) -> dict[str, int]:
         data = mutated(base, seed, i)
         path = tmp_path / "t.csv"
         path.write_bytes(data)
-        try:
-            kind = parse_building({"kind": "floor_table", "file": str(path), "damping_ratios": [0.02]})
-        except ScenarioError as exc:
-            assert str(exc).strip(), f"case ({seed}, {i}): an empty message"
+        kind = read_or_refuse(lambda path=path: parse_building({"kind": "floor_table", "file": str(path), "damping_ratios": [0.02]}),
+                              ScenarioError, (seed, i), data.decode("utf-8", "replace"))
+        if kind is None:
             counts["error"] += 1
             continue
-        except Exception as exc:  # noqa: BLE001 -- the failure this test looks for
-            pytest.fail(f"case ({seed}, {i}): {type(exc).__name__}: {exc}\n--- mutated table ---\n"
-                        f"{data.decode('utf-8', 'replace')}")
         assert isinstance(kind, FloorTable) and np.all(np.diff(kind.floor_elevations) > 0)
         counts["building"] += 1
     return counts

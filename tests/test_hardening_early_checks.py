@@ -9,6 +9,7 @@ above the building's and a ``--fmu-dir`` that is a file failed the run or every 
 from pathlib import Path
 
 import pytest
+from cli_testlib import one_error_line
 from scenario_testlib import MINIMAL, write_scenario
 from sweep_testlib import TINY
 
@@ -44,13 +45,6 @@ kind = "passive"
 """
 
 
-def _one_line(capsys, *needles: str) -> str:
-    err = capsys.readouterr().err
-    lines = err.strip().splitlines()
-    assert len(lines) == 1, err  # one line, no traceback
-    for n in needles:
-        assert n in lines[0], err
-    return lines[0]
 
 
 def _heavy_tower(tmp_path: Path, mass: str) -> str:
@@ -76,7 +70,7 @@ def test_a_value_that_failed_the_run_late_exits_2_before_anything_is_built(tmp_p
                                                                            needle):
     out = tmp_path / "out"
     assert main(["run", str(write_scenario(tmp_path, text)), "--out", str(out)]) == 2
-    line = _one_line(capsys, needle)
+    line = one_error_line(capsys, needle)
     assert "1e+300" in line or "1e+299" in line or "got 100" in line  # the value received
     assert not out.exists()
     with pytest.raises(ScenarioError, match=needle.split(":")[0].replace("(", r"\(").replace(")", r"\)")):
@@ -86,7 +80,7 @@ def test_a_value_that_failed_the_run_late_exits_2_before_anything_is_built(tmp_p
 def test_a_floor_mass_of_1e300_exits_2_naming_the_file_and_floor(tmp_path, capsys, nothing_built):
     out = tmp_path / "out"
     assert main(["run", str(write_scenario(tmp_path, _heavy_tower(tmp_path, "1e300"))), "--out", str(out)]) == 2
-    _one_line(capsys, "tower.csv: floor_mass of floor 1: expected a floor mass in (0, 1e+08] kg", "got 1e+300")
+    one_error_line(capsys, "tower.csv: floor_mass of floor 1: expected a floor mass in (0, 1e+08] kg", "got 1e+300")
     assert not out.exists()
 
 
@@ -110,5 +104,5 @@ def test_an_fmu_dir_that_is_a_file_exits_2_before_any_work(tmp_path, capsys, not
     out = tmp_path / "out"
     assert main(["sweep", str(write_scenario(tmp_path, TINY)), "--out", str(out), "--fmu-dir", str(a_file),
                  "--no-progress"]) == 2
-    _one_line(capsys, f"fmu_dir (--fmu-dir): expected a folder for the plant FMUs, got the file {a_file}")
+    one_error_line(capsys, f"fmu_dir (--fmu-dir): expected a folder for the plant FMUs, got the file {a_file}")
     assert not out.exists()

@@ -8,7 +8,7 @@ import json
 import numpy as np
 import pytest
 from masmpc_testlib import oscillator_sde
-from parsers_fuzz_testlib import mutated
+from parsers_fuzz_testlib import mutated, read_or_refuse
 
 from masmpc import IdentificationError, IdentifiedSDE
 from masmpc.predictor import LinearPredictor
@@ -54,16 +54,10 @@ def _fuzz(base: bytes, read, seed: int, n: int) -> dict[str, int]:
     counts = {"model": 0, "error": 0}
     for i in range(n):
         data = mutated(base, seed, i)
-        try:
-            model = read(data)
-        except IdentificationError as exc:
-            assert str(exc).strip(), f"case ({seed}, {i}): an empty message"
+        model = read_or_refuse(lambda data=data: read(data), IdentificationError, (seed, i), data.decode("utf-8", "replace"))
+        if model is None:
             counts["error"] += 1
             continue
-        except Exception as exc:  # noqa: BLE001 -- the failure this test looks for
-            pytest.fail(f"case ({seed}, {i}): {type(exc).__name__}: {exc}\n--- mutated file ---\n"
-                        f"{data.decode('utf-8', 'replace')}")
-        assert model is not None
         counts["model"] += 1
     return counts
 

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from parsers_fuzz_testlib import mutated
+from parsers_fuzz_testlib import mutated, read_or_refuse
 
 from scenarios import scenario as scn
 from scenarios.cli import main
@@ -120,17 +120,15 @@ def _fuzz(tmp_path, base: bytes, name: str, read, seed: int, n: int) -> dict[str
     for i in range(n):
         data = mutated(base, seed, i)
         path.write_bytes(data)
-        try:
+        def record():
             load = parse_load({**read, "file": str(path)})
             load.check_grid(dt=0.01, duration=1.0)
-            rec = load.generate(load_geometry(), duration=1.0, dt=0.01, rng=None)
-        except ScenarioError as exc:
-            assert str(exc).strip(), f"case ({seed}, {i}): an empty message"
+            return load.generate(load_geometry(), duration=1.0, dt=0.01, rng=None)
+
+        rec = read_or_refuse(record, ScenarioError, (seed, i), data.decode("utf-8", "replace"))
+        if rec is None:
             counts["error"] += 1
             continue
-        except Exception as exc:  # noqa: BLE001 -- the failure this test looks for
-            pytest.fail(f"case ({seed}, {i}): {type(exc).__name__}: {exc}\n--- mutated file ---\n"
-                        f"{data.decode('utf-8', 'replace')}")
         values = rec.ground_acceleration if rec.ground_acceleration is not None else rec.force
         assert np.all(np.isfinite(values)), f"case ({seed}, {i})"  # no silent NaN on the grid
         counts["record"] += 1

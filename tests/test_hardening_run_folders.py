@@ -8,8 +8,8 @@ import os
 import signal
 import threading
 
-import numpy as np
 import pytest
+from fmu_testlib import tower_ssp_system
 from scenario_testlib import PASSIVE_4S, file_names
 
 from scenarios import ScenarioError
@@ -171,24 +171,7 @@ def test_sigterm_marks_the_manifest_interrupted_and_releases_the_lock(tmp_path, 
 @pytest.fixture(scope="module")
 def tower_ssd(tmp_path_factory):
     """tests/data/ssp_tower_quake.ssd beside a three-floor tower with a TMD and a ground motion (about 1 s)."""
-    import shutil
-    from pathlib import Path
-
-    import structures as st
-    from fmu import export_plant
-    from fmu.table_player import export_table_player
-
-    root = tmp_path_factory.mktemp("tower")
-    data = Path(__file__).parent / "data"
-    for name in ("ssp_tower_quake.ssd", "ssp_tower_damper.ssv"):
-        shutil.copy(data / name, root / name)
-    model = st.shear_building([1e5] * 3, [2e8] * 3, damping=st.ModalDamping([0.02] * 3))
-    model = st.attach_tmd(model, st.SemiActiveTMD(3e3, 3e3 * (2 * np.pi) ** 2, 1e4, c_min=0.0, c_max=2e5))
-    export_plant(model.plant(), root / "tower.fmu", step=0.01, model_identifier="tower")
-    t = np.arange(0.0, 4.05, 0.01)
-    export_table_player(root / "quake.fmu", names=["a_g"], table=(0.5 * np.sin(t))[:, None], dt=0.01,
-                        units={"a_g": "m/s2"})
-    return root / "ssp_tower_quake.ssd"
+    return tower_ssp_system(tmp_path_factory.mktemp("tower"))
 
 
 def _ssp(ssd, out, *extra):

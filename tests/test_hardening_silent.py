@@ -9,6 +9,7 @@ import math
 
 import numpy as np
 import pytest
+from cli_testlib import one_error_line
 from scenario_testlib import MINIMAL, write_scenario
 from sweep_testlib import TINY
 
@@ -22,22 +23,13 @@ from scenarios.errors import ScenarioError
 from scenarios.scenario import parse
 
 
-def _one_line(capsys, *needles: str) -> str:
-    err = capsys.readouterr().err
-    lines = err.strip().splitlines()
-    assert len(lines) == 1, err  # one line, no traceback
-    for n in needles:
-        assert n in lines[0], err
-    return lines[0]
-
-
 # --------------------------------------------------------------------------- --reference
 def test_a_reference_that_names_no_run_exits_2_naming_the_labels(tmp_path, capsys, nothing_built):
     # it gave an empty paired.csv (exit 0) after every case had run
     out = tmp_path / "out"
     assert main(["sweep", str(write_scenario(tmp_path, TINY)), "--out", str(out), "--reference", "nope",
                  "--no-progress"]) == 2
-    _one_line(capsys, "reference: expected a run label of the scenario (uncontrolled, passive, groundhook), got "
+    one_error_line(capsys, "reference: expected a run label of the scenario (uncontrolled, passive, groundhook), got "
                       "'nope' (--reference)")
     assert not out.exists()
 
@@ -114,7 +106,7 @@ def test_a_description_with_control_characters_exits_2(tmp_path, capsys, nothing
     path = write_scenario(tmp_path, f'description = "{text}"\n' + MINIMAL)
     out = tmp_path / "out"
     assert main(["run", str(path), "--out", str(out)]) == 2
-    _one_line(capsys, "description: expected one line of printable text", f"got the control character {code}")
+    one_error_line(capsys, "description: expected one line of printable text", f"got the control character {code}")
     assert not out.exists()
 
 

@@ -7,7 +7,7 @@ import shutil
 import zipfile
 
 import pytest
-from parsers_fuzz_testlib import mutated
+from parsers_fuzz_testlib import mutated, read_or_refuse
 
 from fmu import CosimError, FMUComponent, Master, TopologyError
 from fmu import ssp as fmu_ssp
@@ -131,15 +131,11 @@ def _fuzz(system, seed: int, n: int) -> dict[str, int]:
     for i in range(n):
         data = mutated(base, seed, i)
         path.write_bytes(data)
-        try:
-            master = read_ssp(path)
-        except CosimError as exc:  # TopologyError for the content; CosimError for a value an FMU refuses
-            assert str(exc).strip(), f"case ({seed}, {i}): an empty message"
+        # TopologyError for the content; CosimError for a value an FMU refuses
+        master = read_or_refuse(lambda: read_ssp(path), CosimError, (seed, i), data.decode("utf-8", "replace"))
+        if master is None:
             counts["error"] += 1
             continue
-        except Exception as exc:  # noqa: BLE001 -- the failure this test looks for
-            pytest.fail(f"case ({seed}, {i}): {type(exc).__name__}: {exc}\n--- mutated file ---\n"
-                        f"{data.decode('utf-8', 'replace')}")
         assert isinstance(master, Master) and master.step > 0
         counts["master"] += 1
     return counts

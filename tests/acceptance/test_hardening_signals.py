@@ -8,8 +8,8 @@ import subprocess
 import sys
 import time
 
-import numpy as np
 import pytest
+from fmu_testlib import tower_ssp_system
 from scenario_testlib import PASSIVE_4S, tmp_names
 
 from scenarios.outputs import LOCK, read_manifest
@@ -51,23 +51,7 @@ def test_sigterm_stops_a_scenario_run_marks_it_interrupted_and_exits_143(tmp_pat
 
 @pytest.fixture
 def tower_ssd(tmp_path):
-    import shutil
-    from pathlib import Path
-
-    import structures as st
-    from fmu import export_plant
-    from fmu.table_player import export_table_player
-
-    data = Path(__file__).resolve().parent.parent / "data"
-    for name in ("ssp_tower_quake.ssd", "ssp_tower_damper.ssv"):
-        shutil.copy(data / name, tmp_path / name)
-    model = st.shear_building([1e5] * 3, [2e8] * 3, damping=st.ModalDamping([0.02] * 3))
-    model = st.attach_tmd(model, st.SemiActiveTMD(3e3, 3e3 * (2 * np.pi) ** 2, 1e4, c_min=0.0, c_max=2e5))
-    export_plant(model.plant(), tmp_path / "tower.fmu", step=0.01, model_identifier="tower")
-    t = np.arange(0.0, 4.05, 0.01)
-    export_table_player(tmp_path / "quake.fmu", names=["a_g"], table=(0.5 * np.sin(t))[:, None], dt=0.01,
-                        units={"a_g": "m/s2"})
-    return tmp_path / "ssp_tower_quake.ssd"
+    return tower_ssp_system(tmp_path)
 
 
 def test_sigterm_stops_an_ssp_run_marks_it_interrupted_and_exits_143(tower_ssd, tmp_path):
