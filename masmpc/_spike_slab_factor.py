@@ -10,12 +10,9 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import Any
 
 import numpy as np
-
-if TYPE_CHECKING:  # the prior's class lives with the sampler, which imports this module
-    from .gibbs import SpikeSlabPrior
 
 __all__ = ["Factor", "Problem", "Support"]
 
@@ -29,7 +26,7 @@ class Problem:
     diagG: np.ndarray
     yty: float
     n: int
-    prior: SpikeSlabPrior
+    prior: Any  # a masmpc.gibbs.SpikeSlabPrior (its module imports this one)
     logw: np.ndarray
     invw: np.ndarray
     offset: np.ndarray
