@@ -2,7 +2,7 @@
 
 Every term is a product of one atom per variable (``|x_i|^e sgn(x_i)^o`` or a Hermite polynomial of a noisy
 state, ``u_k^c``); terms that share a prefix of atoms share its product. :meth:`masmpc.Library.evaluate` and
-``evaluate_unbiased`` use it for ``BLOCK`` points or more, in blocks of that many rows.
+``evaluate_unbiased`` use it for ``MIN_ROWS`` points or more, in blocks of ``BLOCK`` rows.
 """
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["BLOCK", "ProductPlan", "power_table"]
+__all__ = ["BLOCK", "MIN_ROWS", "ProductPlan", "power_table"]
 
 
 def power_table(v: np.ndarray, pmax: int) -> np.ndarray:
@@ -23,9 +23,11 @@ def power_table(v: np.ndarray, pmax: int) -> np.ndarray:
     return out
 
 
-#: Rows per block of the product-tree evaluation (:meth:`Library.evaluate` of this many points or more): the
-#: block's factor tables and partial products stay in the cache; below it, one pass of (n, K) factors per variable.
+#: Rows per block of the product-tree evaluation: the block's atom tables and partial products stay in the cache.
 BLOCK = 4096
+#: Points from which :meth:`masmpc.Library.evaluate` takes the tree (measured: at 128 points the tree and the one
+#: pass of (n, K) factors per variable cost the same, 51-127 us; at 1 point the factors take half the tree's time).
+MIN_ROWS = 128
 
 
 @dataclass(frozen=True)
@@ -33,7 +35,7 @@ class ProductPlan:
     """The terms as a tree of products of per-variable atoms, shared prefixes computed once.
 
     Each variable ``v`` has the atoms its terms use (``atoms[v]``: ``(power, sign)`` pairs for a state, the
-    powers for a control; atom 0 is the constant 1). Term ``k`` is the product over ``v`` of atom ``keys[k, v]``,
+    powers for a control; atom index 0 is the constant 1). Term ``k`` is the product over ``v`` of one atom of each,
     evaluated as prefix products in the variables' order: ``steps`` are ``(dst, src, var, atom)``, slot ``dst`` =
     slot ``src`` (``-1``: the constant 1) times atom ``atom`` of variable ``var``, one multiply per distinct
     prefix (degree 6 in 3 states: 119 multiplies for 84 terms, against 3 x 84 gathers and multiplies of the

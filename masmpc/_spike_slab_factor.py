@@ -19,22 +19,22 @@ __all__ = ["Factor", "Problem", "Support"]
 
 @dataclass
 class Problem:
-    """Sufficient statistics of one regression and its prior, with the per-term slab weights w_k."""
+    """Sufficient statistics of one regression (``G`` symmetric, (K, K); ``b`` (K,); ``yty``; ``n`` rows) and its
+    prior, with the per-term slab weights ``w`` (K,) and prior log-odds offsets (K,)."""
 
     G: np.ndarray
-    Gb: np.ndarray
-    diagG: np.ndarray
+    b: np.ndarray
     yty: float
     n: int
     prior: Any  # a masmpc.gibbs.SpikeSlabPrior (its module imports this one)
-    logw: np.ndarray
-    invw: np.ndarray
+    w: np.ndarray
     offset: np.ndarray
 
     def __post_init__(self) -> None:
         # derived once: the chain asks for them every sweep
+        self.diagG = np.diag(self.G).copy()
+        self.logw, self.invw = np.log(self.w), 1.0 / self.w
         self.has_offset = bool(np.any(self.offset != 0))
-        self.b = self.Gb[:, 0]
         self.off_hw = self.offset - 0.5 * self.logw  # each term's prior offset less half its log weight
         self.c = self.prior.a_sigma + self.n / 2
         self.two_bs = 2.0 * self.prior.b_sigma

@@ -17,7 +17,7 @@ One sweep (systematic scan over k, then sigma^2, theta, v_s, p0) is a valid bloc
 ``Z_k | Z_-k, v_s, p0`` is drawn with theta and sigma^2 integrated out (the paper's Eq. for u_k), then
 ``sigma^2 | Z, v_s`` (theta integrated out), ``theta_A | sigma^2, Z, v_s``, ``v_s | theta, sigma^2`` and
 ``p0 | Z``. For all K flips at once the sampler uses the eigendecomposition of the active block, computed once
-per support it visits and kept (:class:`_Support`; the slab variance changes every sweep, the support rarely):
+per support it visits and kept (:class:`masmpc._spike_slab_factor.Support`; the slab variance changes every sweep, the support rarely):
 with ``S = diag(sqrt(w_A))`` and ``S G_AA S = Q diag(lam) Q^T``, ``M^-1 = S Q D Q^T S`` with
 ``D = 1 / (lam + 1/v_s)`` and ``log|M| = sum log(lam + 1/v_s) - sum log w_A``. Adding k changes ``log|M|`` by
 ``log s_k`` and the quadratic form by ``c_k^2 / s_k`` (Schur complement ``s_k = G_kk + 1/(v_s w_k) - G_kA M^-1
@@ -259,15 +259,23 @@ def greedy_support(G, b, yty, n, *, prior: SpikeSlabPrior | None = None, slab_we
     -------
     ndarray of bool, shape (K,)
     """
+    P = _problem(G, b, yty, n, prior=prior, slab_weights=slab_weights, log_prior_odds=log_prior_odds)
+    return _greedy_support(P, slab_variance, p0)
+
+
+def _problem(G, b, yty, n, *, prior, slab_weights, log_prior_odds) -> Problem:
+    """The checked statistics, weights and offsets of one regression (``G`` symmetrised)."""
     prior = SpikeSlabPrior() if prior is None else prior
     G, b, yty, n = _check_stats(G, b, yty, n)
     K = G.shape[0]
     w = _check_weights(slab_weights, K)
-    offset = np.zeros(K) if log_prior_odds is None else np.asarray(log_prior_odds, dtype=float)
-    G = 0.5 * (G + G.T)
-    P = Problem(G, np.concatenate([b[:, None], G], axis=1), np.diag(G).copy(), yty, n, prior, np.log(w),
-                 1.0 / w, offset)
-    return _greedy_support(P, slab_variance, p0)
+    if log_prior_odds is None:
+        offset = np.zeros(K)
+    else:
+        offset = np.asarray(log_prior_odds, dtype=float)
+        if offset.shape != (K,) or not np.all(np.isfinite(offset)):
+            raise IdentificationError(f"log_prior_odds: expected {K} finite values, got shape {offset.shape}")
+    return Problem(0.5 * (G + G.T), b, yty, n, prior, w, offset)
 
 
 def _inv_gamma(rng, shape, scale):
@@ -435,26 +443,15 @@ def spike_slab(G, b, yty, n, *, prior: SpikeSlabPrior | None = None, n_iter: int
     -------
     SpikeSlabResult
     """
-    prior = SpikeSlabPrior() if prior is None else prior
-    G, b, yty, n = _check_stats(G, b, yty, n)
-    K = G.shape[0]
     for name, val, lo in (("n_iter", n_iter, 2), ("burn_in", burn_in, 0), ("n_chains", n_chains, 1)):
         if not (isinstance(val, int | np.integer) and val >= lo):
             raise IdentificationError(f"{name}: expected an integer >= {lo}, got {val!r}")
     if n_iter - burn_in < 4:
         raise IdentificationError(f"burn_in: expected at most n_iter - 4 = {n_iter - 4}, got {burn_in}")
     rng = np.random.default_rng(rng)
-    G = 0.5 * (G + G.T)
-    diagG = np.diag(G).copy()
-    Gb = np.concatenate([b[:, None], G], axis=1)
-    w = _check_weights(slab_weights, K)
-    if log_prior_odds is None:
-        offset = np.zeros(K)
-    else:
-        offset = np.asarray(log_prior_odds, dtype=float)
-        if offset.shape != (K,) or not np.all(np.isfinite(offset)):
-            raise IdentificationError(f"log_prior_odds: expected {K} finite values, got shape {offset.shape}")
-    P = Problem(G, Gb, diagG, yty, n, prior, np.log(w), 1.0 / w, offset)
+    P = _problem(G, b, yty, n, prior=prior, slab_weights=slab_weights, log_prior_odds=log_prior_odds)
+    G, b, yty, n, prior, w = P.G, P.b, P.yty, P.n, P.prior, P.w
+    K = G.shape[0]
     if init_support is None:
         z0 = _greedy_support(P, 10.0, 0.1)
     else:

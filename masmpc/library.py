@@ -20,7 +20,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from ._products import BLOCK, ProductPlan, power_table
+from ._products import BLOCK, MIN_ROWS, ProductPlan, power_table
 from .errors import IdentificationError
 
 __all__ = ["CONTROL_FAMILIES", "FAMILIES", "PAPER_FAMILIES", "Library", "Term"]
@@ -320,7 +320,6 @@ class Library:
             u = None
         return x, u
 
-
     def _factors(self, xf, uf, e, o, c):
         """Per-variable factors, each of shape (n, K): state factors first, then control factors."""
         facs = []
@@ -394,7 +393,7 @@ class Library:
         lead = x.shape[:-1]
         xf = x.reshape(-1, self.n_states)
         uf = None if u is None else u.reshape(-1, self.n_controls)
-        if xf.shape[0] >= BLOCK:
+        if xf.shape[0] >= MIN_ROWS:
             return self._product_rows(xf, uf).reshape(lead + (len(self.terms),))
         e, o, c = self._arrays()
         out = np.ones((xf.shape[0], len(self.terms)))
@@ -437,7 +436,7 @@ class Library:
         lead = x.shape[:-1]
         xf = x.reshape(-1, m)
         uf = None if u is None else u.reshape(-1, self.n_controls)
-        if xf.shape[0] >= BLOCK:
+        if xf.shape[0] >= MIN_ROWS:
             return self._product_rows(xf, uf, s2).reshape(lead + (len(self.terms),))
         e, o, c = self._arrays()
         facs = self._factors(xf, uf, e, o, c)

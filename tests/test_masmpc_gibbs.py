@@ -141,8 +141,7 @@ def test_every_flip_gain_is_the_difference_of_two_marginal_likelihoods():
     G, b, yty = L.T @ L, L.T @ y, float(y @ y)
     w, offset = rng.uniform(0.3, 3.0, K), rng.normal(size=K)
     prior = SpikeSlabPrior()
-    P = gibbs.Problem(G, np.concatenate([b[:, None], G], axis=1), np.diag(G).copy(), yty, n, prior, np.log(w),
-                       1.0 / w, offset)
+    P = gibbs.Problem(G, b, yty, n, prior, w, offset)
     supports = [np.zeros(K, bool), np.arange(K) < 3, rng.random(K) < 0.5, np.arange(K) < 3]
     consts = []
     for z, v in zip(supports, (10.0, 0.7, 40.0, 3.0), strict=True):

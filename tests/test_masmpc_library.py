@@ -96,8 +96,8 @@ def test_library_errors(kwargs, call, match):
     (("constant", "polynomial", "sign", "abs", "state_abs", "control", "state_control"), 3, 2, 2),
 ])
 def test_product_tree_evaluation_matches_term_by_term(families, degree, m, q):
-    """Inputs of 4096 rows or more go through the product tree (in blocks, the last one partial); each term
-    recomputed on its own as prod |x_i|^e_i sgn(x_i)^o_i prod u_k^c_k must agree with it, and the factor route
+    """Inputs of 128 rows or more go through the product tree (in blocks of 4096, the last one partial here); each
+    term recomputed on its own as prod |x_i|^e_i sgn(x_i)^o_i prod u_k^c_k must agree with it, and the factor route
     of smaller inputs with its rows."""
     lib = (Library.paper(degree=degree) if families is None else Library(families=families, degree=degree,
                                                                           control_degree=2)).bind(m, q)
@@ -113,9 +113,9 @@ def test_product_tree_evaluation_matches_term_by_term(families, degree, m, q):
         ref[:, k] = col * (np.prod(u ** np.array(t.u_pow), axis=1) if q else 1.0)
     # the same factors multiplied in another order: a few ulps of products of at most 7 factors
     np.testing.assert_allclose(got, ref, rtol=1e-13, atol=1e-300)
-    small = lib.evaluate(x[:1000], None if u is None else u[:1000])  # below the block: the factor route
-    np.testing.assert_allclose(small, got[:1000], rtol=1e-13, atol=1e-300)
+    small = lib.evaluate(x[:100], None if u is None else u[:100])  # below 128 rows: the factor route
+    np.testing.assert_allclose(small, got[:100], rtol=1e-13, atol=1e-300)
     s2 = np.linspace(0.0, 0.2, m)  # the first state exact: its own powers, the others Hermite polynomials
     big = lib.evaluate_unbiased(x, u, s2)
-    small = lib.evaluate_unbiased(x[:1000], None if u is None else u[:1000], s2)
-    np.testing.assert_allclose(small, big[:1000], rtol=1e-12, atol=1e-12)  # Hermite recursions: a few ulps more
+    small = lib.evaluate_unbiased(x[:100], None if u is None else u[:100], s2)
+    np.testing.assert_allclose(small, big[:100], rtol=1e-12, atol=1e-12)  # Hermite recursions: a few ulps more
