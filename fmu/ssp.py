@@ -43,6 +43,7 @@ import zlib
 from collections.abc import Mapping, Sequence
 from typing import Any
 
+from .decimal_text import decimal
 from .errors import TopologyError
 from .fmu_component import FMUComponent
 from .master import Master
@@ -76,9 +77,10 @@ _BOOLEANS = {"true": True, "1": True, "false": False, "0": False}  # xs:boolean,
 
 
 def _double(text: str) -> float:
-    """``text`` read as an xs:double (NaN if it is not one: Python's ``float`` also reads ``"3_5"`` as 35)."""
+    """``text`` read as an xs:double (NaN if it is not one: :func:`fmu.decimal_text.decimal`, not Python's ``float``,
+    which also reads ``"3_5"`` as 35 and Unicode digits)."""
     try:
-        return float(text) if "_" not in text else math.nan
+        return decimal(text)
     except ValueError:
         return math.nan
 

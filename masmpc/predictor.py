@@ -27,7 +27,7 @@ from functools import cached_property
 
 import numpy as np
 
-from .errors import IdentificationError
+from .errors import IdentificationError, check_keys
 
 __all__ = ["LinearPredictor"]
 
@@ -60,6 +60,7 @@ def _check_scale(name: str, s, n: int):
 
 #: The keys of :meth:`LinearPredictor.to_dict`, the only ones :meth:`LinearPredictor.from_dict` reads.
 _DICT_KEYS = ("kind", "version", "dt", "A", "B", "noise_cov", "output_names", "input_names", "y_scale", "u_scale")
+_REQUIRED_KEYS = ("kind", "dt", "A", "B", "noise_cov")
 
 
 def _dict_array(key: str, v) -> np.ndarray:
@@ -462,13 +463,7 @@ class LinearPredictor:
         if not isinstance(d, dict) or d.get("kind") != "LinearPredictor":
             raise IdentificationError(f"d: expected a dict with kind 'LinearPredictor', got "
                                       f"{type(d).__name__} {d.get('kind') if isinstance(d, dict) else ''!r}")
-        missing = [k for k in ("A", "B", "noise_cov", "dt") if k not in d]
-        if missing:
-            raise IdentificationError(f"d: missing keys {missing}")
-        unknown = sorted(str(k) for k in d if k not in _DICT_KEYS)
-        if unknown:
-            raise IdentificationError(f"{unknown[0]}: unknown key of a LinearPredictor dict (expected only "
-                                      f"{', '.join(_DICT_KEYS)}), got {', '.join(unknown)}")
+        check_keys(d, _REQUIRED_KEYS, "", optional=tuple(k for k in _DICT_KEYS if k not in _REQUIRED_KEYS))
         version = d.get("version", 1)
         if isinstance(version, bool) or version != 1:
             raise IdentificationError(f"version: expected 1 (the format this masmpc reads and writes), got "

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import IdentificationError
+from .errors import IdentificationError, check_keys
 from .library import Library, Term
 
 __all__ = ["IdentifiedSDE"]
@@ -343,7 +343,7 @@ class IdentifiedSDE:
                                       f"{type(d).__name__}")
         if d.get("format") != "masmpc.IdentifiedSDE":
             raise IdentificationError(f"format: expected 'masmpc.IdentifiedSDE', got {d.get('format')!r}")
-        _check_keys(d, _SDE_KEYS, "")
+        check_keys(d, _SDE_KEYS, "")
         if isinstance(d["version"], bool) or d["version"] != 1:
             raise IdentificationError(f"version: expected 1, got {d['version']!r}")
         library = _read_library(d["library"])
@@ -476,17 +476,6 @@ def _check_pairs(pairs, m: int) -> tuple[tuple[int, int], ...]:
     return out
 
 
-def _check_keys(d: dict, keys: tuple[str, ...], where: str) -> None:
-    missing = [k for k in keys if k not in d]
-    unknown = sorted(str(k) for k in d if k not in keys)
-    if missing:
-        raise IdentificationError(f"{where}{missing[0]}: missing key (expected all of {', '.join(keys)}; "
-                                  f"missing {', '.join(where + k for k in missing)})")
-    if unknown:
-        raise IdentificationError(f"{where}{unknown[0]}: expected only the keys {', '.join(keys)}, got unknown "
-                                  f"{', '.join(where + k for k in unknown)}")
-
-
 def _read_array(value, key: str, shape: tuple[int, ...]) -> np.ndarray:
     """Nested JSON lists of numbers (not bools, not null) of exactly ``shape``, as a float array."""
 
@@ -527,7 +516,7 @@ def _read_library(d) -> Library:
     """The ``library`` object of sde.json, every key and term checked before :class:`Library` sees it."""
     if not isinstance(d, dict):
         raise IdentificationError(f"library: expected an object (Library.to_dict), got {d!r}")
-    _check_keys(d, _LIBRARY_KEYS, "library.")
+    check_keys(d, _LIBRARY_KEYS, "library.")
     fams = d["families"]
     if not (isinstance(fams, list) and all(isinstance(f, str) for f in fams)):
         raise IdentificationError(f"library.families: expected a list of family names (str), got {fams!r}")
@@ -545,7 +534,7 @@ def _read_library(d) -> Library:
         where = f"library.terms[{n}]"
         if not isinstance(t, dict):
             raise IdentificationError(f"{where}: expected an object (Term.to_dict), got {t!r}")
-        _check_keys(t, _TERM_KEYS, where + ".")
+        check_keys(t, _TERM_KEYS, where + ".")
         if not isinstance(t["name"], str):
             raise IdentificationError(f"{where}.name: expected a str, got {t['name']!r}")
         powers = {}

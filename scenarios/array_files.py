@@ -57,7 +57,9 @@ def array_shapes(path: Path, source: str) -> dict[str, tuple[int, ...]]:
         import scipy.io
 
         return {name: tuple(int(n) for n in shape) for name, shape, _ in scipy.io.whosmat(str(path))}
-    except NotImplementedError:
+    except NotImplementedError as exc:  # scipy on a v7.3 file; zipfile on a compression method it lacks
+        if path.suffix.lower() == ".npz":
+            raise _unreadable(path, source, exc) from None
         raise ScenarioError(f"{source}: MATLAB v7.3 (HDF5) file; save it with -v7") from None
     except _READ_ERRORS as exc:
         raise _unreadable(path, source, exc) from None

@@ -183,4 +183,36 @@ def test_fuzzed_matrices_files_give_a_building_or_a_scenario_error(tmp_path):
 
 def test_fuzzed_floor_tables_give_a_building_or_a_scenario_error(tmp_path):
     counts = _fuzz_tables(tmp_path, seed=22, n=120)
-    assert counts["building"] >= 10 and counts["error"] >= 40, counts  # both outcomes (measured at this seed)
+    assert counts["building"] >= 4 and counts["error"] >= 40, counts  # both outcomes (8-25 tables over seeds 0-19: half the least)
+
+
+def test_storey_heights_that_overflow_the_elevation_are_refused(tmp_path):
+    """Every storey 1e308 m: each height is a finite number, their sum is not (inf - inf is NaN, which a check
+    of the elevations' differences alone let through)."""
+    text = TOWER20.splitlines()
+    for i, line in enumerate(text):
+        if line[:1].isdigit():
+            fields = line.split(",")
+            fields[1] = "1e308"
+            text[i] = ",".join(fields)
+    path = tmp_path / "t.csv"
+    path.write_text("\n".join(text) + "\n")
+    with pytest.raises(ScenarioError, match=r"the storey heights add up to inf m, beyond a float"):
+        parse_building({"kind": "floor_table", "file": str(path), "damping_ratios": [0.02]})
+
+
+def test_an_npz_of_an_unsupported_compression_is_named_as_an_npz(tmp_path):
+    """zipfile raises NotImplementedError for a compression method it lacks (deflate64, method 9): the message
+    says the .npz is unreadable, not that it is a MATLAB v7.3 file."""
+    import struct
+
+    path = _npz(tmp_path, M=M3, K=K3, C=C3, z=np.array(Z3))
+    data = bytearray(path.read_bytes())
+    for sig, offset in ((b"PK\x03\x04", 8), (b"PK\x01\x02", 10)):  # local headers and central directory entries
+        at = data.find(sig)
+        while at >= 0:
+            struct.pack_into("<H", data, at + offset, 9)
+            at = data.find(sig, at + 4)
+    path.write_bytes(bytes(data))
+    with pytest.raises(ScenarioError, match=r"not a readable \.npz file \(NotImplementedError"):
+        _parse(path)

@@ -20,7 +20,7 @@ SDE = oscillator_sde(noise_std=np.array([0.0, 1e-3]))
 
 
 @pytest.mark.parametrize(("edit", "match"), [
-    ({"gain": 2.0}, r"gain: unknown key of a LinearPredictor dict \(expected only kind, version, dt"),
+    ({"gain": 2.0}, r"gain: expected only the keys kind, dt, A, B, noise_cov, version, .*got unknown gain"),
     ({"version": 99}, r"version: expected 1 \(the format this masmpc reads and writes\), got 99"),
     ({"version": True}, r"version: expected 1 .*got True"),
     ({"A": "lots"}, r"A: expected nested lists of numbers, got str lots"),
@@ -79,9 +79,9 @@ def _read_sde(tmp_path):
 
 def test_fuzzed_predictor_dicts_give_a_predictor_or_an_identification_error():
     counts = _fuzz(json.dumps(PREDICTOR.to_dict(), indent=1).encode(), _read_predictor, seed=22, n=150)
-    assert counts["model"] >= 10 and counts["error"] >= 50, counts  # both outcomes (measured at this seed)
+    assert counts["model"] >= 4 and counts["error"] >= 50, counts  # both outcomes (8-21 models over seeds 0-19: half the least)
 
 
 def test_fuzzed_sde_files_give_a_model_or_an_identification_error(tmp_path):
     counts = _fuzz(json.dumps(SDE.to_dict(), indent=1).encode(), _read_sde(tmp_path), seed=22, n=150)
-    assert counts["model"] >= 5 and counts["error"] >= 50, counts  # both outcomes (measured at this seed)
+    assert counts["model"] >= 2 and counts["error"] >= 50, counts  # both outcomes (4-12 models over seeds 0-19: half the least)

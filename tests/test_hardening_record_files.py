@@ -153,3 +153,21 @@ def test_fuzzed_records_give_a_record_or_a_scenario_error(tmp_path, fmt):
     base, name, read = FORMATS[fmt]
     counts = _fuzz(tmp_path, base, name, read, seed=22, n=100)
     assert counts["record"] >= 5 and counts["error"] >= 30, counts  # both outcomes (measured at this seed)
+
+
+@pytest.mark.parametrize("npts", ["\u0661\u0660", "1_0"])  # Arabic-Indic "10"; Python's digit separator
+def test_an_at2_npts_that_only_python_reads_is_refused(tmp_path, npts):
+    """NPTS is ASCII digits: ``int`` (and ``\\d`` in a str pattern) also read Unicode digits and "1_0" as 10."""
+    head = next(line for line in AT2.splitlines() if "NPTS" in line)
+    old = head[head.index("NPTS"):].split(",")[0]  # "NPTS=   10" as the file writes it
+    (tmp_path / "a.AT2").write_text(AT2.replace(old, f"NPTS= {npts}"))
+    with pytest.raises(ScenarioError, match=r"a\.AT2: line 4: expected"):
+        read_accelerogram(tmp_path / "a.AT2")
+
+
+def test_forces_beyond_any_load_are_refused_where_they_are_read(tmp_path):
+    """1e200 kN is a finite float, but its square (the record's RMS, the resampling filter's sums) is not: refused
+    when read, naming the value and its sample, below 1e300 as well as at an overflow."""
+    np.savez(tmp_path / "f.npz", time=np.arange(4) * 0.1, force=np.array([[1.0], [1e200], [1.0], [1.0]]))
+    with pytest.raises(ScenarioError, match=r"f\.npz: value 1e\+200 kN at sample 2 is beyond 1e\+100 in SI units"):
+        read_floor_forces(tmp_path / "f.npz", units="kN")

@@ -44,6 +44,7 @@ def _edit(path, old: str, new: str):
     ('<ssv:Real value="2.5"', '<ssv:Real value="2,5"', r"system\.ssd: component 'c': parameter 'scale': "
                                                         r"<ssv:Real value='2,5'>: expected a finite number"),
     ('<ssv:Real value="2.5"', '<ssv:Real value="2_5"', r"parameter 'scale': <ssv:Real value='2_5'>"),
+    ('<ssv:Real value="2.5"', '<ssv:Real value="\u0661\u0662"', r"parameter 'scale': <ssv:Real value='\u0661\u0662'>"),
     ('<ssv:Real value="2.5" />', "<ssv:Real />", r"parameter 'scale': <ssv:Real> has no value attribute"),
     ('<ssv:Boolean value="true" />', "<ssv:Boolean />", r"parameter 'enabled': <ssv:Boolean> has no value"),
     ('<ssv:Boolean value="true"', '<ssv:Boolean value="yes"', r"<ssv:Boolean value='yes'>: expected true, false"),
@@ -146,3 +147,4 @@ def test_fuzzed_ssd_files_give_a_master_or_a_cosim_error(system):
     # both outcomes must occur, else the mutator is too weak or too strong (at this seed about 1 in 10 still
     # reads: a mutated indentation, name or value the FMUs accept)
     assert counts["master"] >= 8 and counts["error"] >= 100, counts
+

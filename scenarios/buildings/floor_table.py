@@ -42,8 +42,9 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from fmu.decimal_text import decimal
+
 from .._checks import file_digest
-from ..decimal_text import decimal
 from ..errors import ScenarioError
 from ..registry import key
 from .base import (
@@ -161,7 +162,10 @@ def read_floor_table(path: Path, *, where: str = "building.file", max_floors: in
             raise ScenarioError(f"{name}: column 'floor', line {lines[r + 1][0]}: expected floor {r + 1} (rows are "
                                 f"floors 1..{len(body)}, bottom first), got {body[r][quantities['floor'][0]]!r}")
     z = np.cumsum(out["storey_height"])
-    lost = np.flatnonzero(np.diff(z) <= 0)
+    if not np.isfinite(z[-1]):
+        raise ScenarioError(f"{name}: the storey heights add up to {z[-1]} m, beyond a float: expected heights of a "
+                            "building")
+    lost = np.flatnonzero(~(np.diff(z) > 0))
     if lost.size:  # e.g. 5e-324 m: a height the elevation cannot hold (the floors would coincide)
         r = int(lost[0]) + 1
         h = quantities["storey_height"]

@@ -66,10 +66,8 @@ SYMMETRY_RTOL = 1e-10
 SEMIDEFINITE_RTOL = 1e-10
 
 
-def _matrix(name: str, arr: np.ndarray, var: str, key: str, n: int | None) -> np.ndarray:
-    if arr.ndim != 2 or arr.shape[0] != arr.shape[1] or (n is not None and arr.shape[0] != n):
-        want = "a square matrix" if n is None else f"shape ({n}, {n}) like the mass matrix"
-        raise ScenarioError(f"{name}: variable {var!r} ({key}): expected {want}, got shape {arr.shape}")
+def _matrix(name: str, arr: np.ndarray, var: str, key: str) -> np.ndarray:
+    """A matrix of the file (its shape already checked from the file's headers), real, finite and symmetric."""
     a = real_array(name, var, arr, key)
     if not np.all(np.isfinite(a)):
         i, j = np.argwhere(~np.isfinite(a))[0]
@@ -85,20 +83,17 @@ def _matrix(name: str, arr: np.ndarray, var: str, key: str, n: int | None) -> np
     return a  # symmetrised by structures.StructuralModel (as the benchmark's published matrices)
 
 
-def _semidefinite(name: str, c: np.ndarray, var: str) -> None:
-    """A damping matrix dissipates: no eigenvalue below -:data:`SEMIDEFINITE_RTOL` times the largest."""
-    lam = np.linalg.eigvalsh(0.5 * (c + c.T))
-    if lam[0] < -SEMIDEFINITE_RTOL * max(abs(lam[-1]), abs(lam[0])):
-        raise ScenarioError(f"{name}: variable {var!r} (building.damping_matrix) is not positive semidefinite: "
-                            f"smallest eigenvalue {lam[0]:.6g} N s/m (largest {lam[-1]:.6g}); a negative one feeds "
-                            "energy into the building")
-
-
-def _positive_definite(name: str, a: np.ndarray, var: str, key: str, unit: str) -> None:
+def _definite(name: str, a: np.ndarray, var: str, key: str, unit: str, *, strict: bool) -> None:
+    """Positive definite (``strict``: a fixed-base building's M and K have no eigenvalue <= 0) or positive
+    semidefinite (a damping matrix dissipates: none below -:data:`SEMIDEFINITE_RTOL` times the largest)."""
     lam = np.linalg.eigvalsh(0.5 * (a + a.T))
-    if not lam[0] > 1e-12 * max(abs(lam[-1]), np.finfo(float).tiny):
+    if strict and not lam[0] > 1e-12 * max(abs(lam[-1]), np.finfo(float).tiny):
         raise ScenarioError(f"{name}: variable {var!r} ({key}) is not positive definite: smallest eigenvalue "
                             f"{lam[0]:.6g} {unit} (largest {lam[-1]:.6g}); a fixed-base building has none <= 0")
+    if not strict and lam[0] < -SEMIDEFINITE_RTOL * max(abs(lam[-1]), abs(lam[0])):
+        raise ScenarioError(f"{name}: variable {var!r} ({key}) is not positive semidefinite: smallest eigenvalue "
+                            f"{lam[0]:.6g} {unit} (largest {lam[-1]:.6g}); a negative one feeds energy into the "
+                            "building")
 
 
 def read_matrices(path: Path, *, units: str, mass_matrix: str = "M", stiffness_matrix: str = "K",
@@ -151,14 +146,14 @@ def read_matrices(path: Path, *, units: str, mass_matrix: str = "M", stiffness_m
                             f"per floor, m), got shape {shapes[elevations]}")
     wanted = [mass_matrix, stiffness_matrix] + [v for v in (damping_matrix, elevations) if v is not None]
     data = load_arrays(Path(path), name, wanted)
-    M = _matrix(name, data[mass_matrix], mass_matrix, "building.mass_matrix", n) * fm
-    K = _matrix(name, data[stiffness_matrix], stiffness_matrix, "building.stiffness_matrix", n) * fk
-    _positive_definite(name, M, mass_matrix, "building.mass_matrix", "kg")
-    _positive_definite(name, K, stiffness_matrix, "building.stiffness_matrix", "N/m")
+    M = _matrix(name, data[mass_matrix], mass_matrix, "building.mass_matrix") * fm
+    K = _matrix(name, data[stiffness_matrix], stiffness_matrix, "building.stiffness_matrix") * fk
+    _definite(name, M, mass_matrix, "building.mass_matrix", "kg", strict=True)
+    _definite(name, K, stiffness_matrix, "building.stiffness_matrix", "N/m", strict=True)
     out = {"M": M, "K": K}
     if damping_matrix is not None and damping_matrix in data:
-        out["C"] = _matrix(name, data[damping_matrix], damping_matrix, "building.damping_matrix", n) * fc
-        _semidefinite(name, out["C"], damping_matrix)
+        out["C"] = _matrix(name, data[damping_matrix], damping_matrix, "building.damping_matrix") * fc
+        _definite(name, out["C"], damping_matrix, "building.damping_matrix", "N s/m", strict=False)
     if elevations is not None and elevations in data:
         out["elevations"] = real_array(name, elevations, data[elevations], "building.elevations").reshape(-1)
     return out

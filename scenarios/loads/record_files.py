@@ -43,8 +43,9 @@ from pathlib import Path
 import numpy as np
 import scipy.signal
 
+from fmu.decimal_text import decimal
+
 from ..array_files import array_shapes, load_arrays, real_array
-from ..decimal_text import decimal
 from ..errors import ScenarioError
 from .keys import STANDARD_GRAVITY
 
@@ -212,7 +213,7 @@ def _check_time(t: np.ndarray, source: str, where) -> None:
                    "(time must increase strictly)")
 
 
-_NPTS = re.compile(r"NPTS\s*=\s*(\d+)", re.IGNORECASE)
+_NPTS = re.compile(r"NPTS\s*=\s*([0-9]+)", re.IGNORECASE)  # ASCII digits: no "3_5", no Unicode
 _DT = re.compile(r"DT\s*=\s*([-+0-9.eE]+)", re.IGNORECASE)
 
 
@@ -239,6 +240,8 @@ def _read_at2(path: Path, source: str, max_samples: int = MAX_RECORD_SAMPLES) ->
         else:
             raise _err(source, "line 4", f"expected 'NPTS= n, DT= dt SEC', got {head.strip()!r}")
     try:
+        if not re.fullmatch(r"[0-9]+", npts_s):  # int() also reads "3_5" and Unicode digits
+            raise ValueError(npts_s)
         npts, dt = int(npts_s), decimal(dt_s)
     except ValueError:
         raise _err(source, "line 4",
@@ -265,14 +268,20 @@ def _read_at2(path: Path, source: str, max_samples: int = MAX_RECORD_SAMPLES) ->
     return np.arange(npts) * dt, np.array(values, dtype=float)[:, None]
 
 
+#: Largest magnitude of a record's value in SI units (m/s^2, N): far above any load, and small enough that the
+#: squares and sums over a record (its RMS, the resampling's filter) stay finite.
+_MAX_SI = 1e100
+
+
 def _in_si(source: str, values: np.ndarray, factor: float, unit: str) -> np.ndarray:
-    """``values * factor``, or a ScenarioError if a value overflows (1e308 g is not a finite m/s^2)."""
-    with np.errstate(over="ignore"):
+    """``values * factor``, or a ScenarioError if a value overflows or exceeds :data:`_MAX_SI` in SI units."""
+    with np.errstate(over="ignore", invalid="ignore"):
         out = values * factor
-    if not np.all(np.isfinite(out)):
-        idx = tuple(int(i) for i in np.argwhere(~np.isfinite(out))[0])
-        raise ScenarioError(f"{source}: value {float(values[idx])!r} {unit} at sample {idx[0] + 1} overflows in SI "
-                            "units; expected a physical record")
+        bad = ~(np.abs(out) <= _MAX_SI)
+    if bad.any():
+        idx = tuple(int(i) for i in np.argwhere(bad)[0])
+        raise ScenarioError(f"{source}: value {float(values[idx])!r} {unit} at sample {idx[0] + 1} is beyond "
+                            f"{_MAX_SI:g} in SI units; expected a physical record")
     return out
 
 
@@ -415,12 +424,19 @@ def work_samples(series: RecordedSeries, *, dt: float, delay: float = 0.0) -> fl
     t = np.asarray(series.time, dtype=float) + delay
     h = float(np.median(np.diff(t)))
     n = (float(t[-1]) - float(t[0])) / h + 1.0
-    if dt > h * (1.0 + 1e-9):
-        n += 2.0 * (8.0 / (_ANTI_ALIAS_FRACTION * 0.5 / dt * h) + 16.0)
+    n += 2.0 * _filter_pad(h, dt)
     return n if math.isfinite(n) else math.inf
 
 
-def check_on_grid(series: RecordedSeries, *, dt: float, n_steps: int, delay: float = 0.0,
+def _filter_pad(h: float, dt: float) -> float:
+    """Zero samples padded on each side of a record of step ``h`` (s) before its anti-alias filter for the step
+    ``dt`` (s): about 8 periods of the corner, the filter's memory; 0 when no filter is needed (``dt <= h``)."""
+    if not dt > h * (1.0 + 1e-9):
+        return 0.0
+    return 8.0 / (_ANTI_ALIAS_FRACTION * 0.5 / dt * h) + 16.0
+
+
+def check_on_grid(series: RecordedSeries, *, dt: float, delay: float = 0.0,
                   max_samples: int = MAX_RECORD_SAMPLES) -> None:
     """What :func:`resample` refuses, checked without resampling: a record that starts before t = 0 after
     ``delay``, or whose resampling would process more than ``max_samples`` samples per channel."""
@@ -459,7 +475,7 @@ def resample(series: RecordedSeries, *, dt: float, n_steps: int, delay: float = 
     ScenarioError
         If the shifted record starts before t = 0, or its resampling would exceed ``max_samples``.
     """
-    check_on_grid(series, dt=dt, n_steps=n_steps, delay=delay, max_samples=max_samples)
+    check_on_grid(series, dt=dt, delay=delay, max_samples=max_samples)
     t = np.asarray(series.time, dtype=float) + delay
     v = np.asarray(series.values, dtype=float)
     steps = np.diff(t)
@@ -474,7 +490,7 @@ def resample(series: RecordedSeries, *, dt: float, n_steps: int, delay: float = 
     if dt > h * (1.0 + 1e-9):
         fc = _ANTI_ALIAS_FRACTION * 0.5 / dt
         sos = scipy.signal.butter(_ANTI_ALIAS_ORDER, fc, fs=1.0 / h, output="sos")
-        pad = int(math.ceil(8.0 / (fc * h))) + 16  # ~8 periods of the corner: the filter's memory
+        pad = int(math.ceil(_filter_pad(h, dt)))
         v = np.concatenate([np.zeros((pad, v.shape[1])), v, np.zeros((pad, v.shape[1]))])
         v = scipy.signal.sosfiltfilt(sos, v, axis=0, padtype=None)
         t = t[0] + h * np.arange(-pad, t.size + pad)

@@ -110,13 +110,11 @@ class _Recorded(LoadKind):
     def check_grid(self, *, dt: float, duration: float) -> None:
         """The record on the run's grid, without resampling it: it starts at or after t = 0 once delayed, its
         resampling stays within ``max_samples``, and some of it falls within the run (else the run has no load)."""
-        check_on_grid(self.series, dt=float(dt), n_steps=grid(duration, dt), delay=self.delay,
-                      max_samples=self.max_samples)
+        check_on_grid(self.series, dt=float(dt), delay=self.delay, max_samples=self.max_samples)
         t = np.asarray(self.series.time) + self.delay
-        inside = (t <= duration) & np.any(self.series.values != 0, axis=1)
-        if not inside.any():
-            first = float(t[np.flatnonzero(np.any(self.series.values != 0, axis=1))[0]]) if np.any(
-                self.series.values) else None
+        nonzero = np.flatnonzero(np.any(self.series.values != 0, axis=1))
+        if nonzero.size == 0 or t[nonzero[0]] > duration:
+            first = None if nonzero.size == 0 else float(t[nonzero[0]])
             why = ("is zero everywhere" if first is None else
                    f"starts (its first nonzero sample) at {first:g} s, after the run's end at {duration:g} s")
             what = "load.pga: cannot scale: " if getattr(self, "pga", None) is not None else "load.file "

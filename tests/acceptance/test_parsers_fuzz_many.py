@@ -19,7 +19,7 @@ def test_ssd_files_1000_cases(system):  # noqa: F811 -- the fixture
     assert counts["master"] >= 40 and counts["error"] >= 700, counts  # both outcomes (measured at this seed)
 
 
-def test_matrices_files_400_cases_and_floor_tables_800(tmp_path):
+def test_matrices_files_400_cases_and_floor_tables_500(tmp_path):
     arrays = _fuzz_arrays(tmp_path, seed=2026, n=400)
     tables = _fuzz_tables(tmp_path, seed=2026, n=500)
     assert arrays["building"] >= 40 and arrays["error"] >= 200, arrays

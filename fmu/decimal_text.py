@@ -1,4 +1,5 @@
-"""Numbers in text files (CSV floor tables and records, AT2 accelerograms) read as decimal numbers only.
+"""Numbers in text files (SSV values and SSD attributes, CSV floor tables and records, AT2 accelerograms) read
+as decimal numbers only.
 
 Python's ``float`` also reads ``"3_5"`` as 35 (the digit separators of Python source), ``" 1e3 "`` with
 spaces inside a field and a few other spellings no spreadsheet writes; :func:`decimal` reads what a data file
