@@ -28,7 +28,7 @@ from .controllers import RandomDampingProbe
 from .errors import ScenarioError
 from .run_master import draw_load, scenario_master
 
-__all__ = ["DampingBounds", "commission"]
+__all__ = ["DampingBounds", "ProbeRun", "commission", "probe_run"]
 
 
 @dataclass(frozen=True)
@@ -49,6 +49,63 @@ class DampingBounds:
     c_min: float
     c_max: float
     measured: bool = False
+
+
+@dataclass(frozen=True, eq=False)
+class ProbeRun:
+    """A master set up for a run of the plant under a random damping probe (:func:`probe_run`).
+
+    Attributes
+    ----------
+    master : fmu.Master or scenarios.components.ScenarioMaster
+        The plant, the run's load and the probe ``probe`` driving the damper (``probe.c_cmd``).
+    load : scenarios.loads.Load
+        The load drawn for the run (its warm-up and ``seconds``).
+    quiet : dict
+        The keywords of ``master.run`` that leave the external components' outputs unrecorded.
+    """
+
+    master: object
+    load: object
+    quiet: dict
+
+
+def probe_run(sc, assembly, fmus, *, load_kind, seconds: float, load_seed, probe_seed, c_min: float, c_max: float,
+              bounds_only: bool = False) -> ProbeRun:
+    """The master of a run under a random damping probe after the warm-up (the commissioning run's and the
+    training run's): its own draw of ``load_kind``, the probe's holds of ``training.probe_hold`` in
+    ``[c_min, c_max]`` (only the two bounds with ``bounds_only``) from the switch-on at the end of the warm-up, the
+    tuned damping before it, connected to the plant through the scenario's damper.
+
+    Parameters
+    ----------
+    sc : scenarios.Scenario
+    assembly : scenarios.assembly.Assembly
+    fmus : dict
+        The plant (and device) FMUs.
+    load_kind : scenarios.loads.LoadKind
+    seconds : float
+        Length of the run after the warm-up, s.
+    load_seed, probe_seed : numpy.random.SeedSequence
+        The load draw's and the probe's streams.
+    c_min, c_max : float
+        The probe's range, N s/m.
+    bounds_only : bool, optional
+
+    Returns
+    -------
+    ProbeRun
+    """
+    b = assembly.building
+    load = draw_load(sc, b, assembly.warmup + seconds, load_seed, kind=load_kind)
+    m = scenario_master(sc, fmus["tmd"], load)
+    probe = RandomDampingProbe("probe", c_min=c_min, c_max=c_max, hold=sc.training.probe_hold,
+                               seed=np.random.default_rng(probe_seed), bounds_only=bounds_only)
+    probe.switch_on(assembly.warmup, b.plant.c_nominal)
+    m.add(probe)
+    sc.damper.connect(m, "probe", fmus, b)  # probe.c_cmd -> plant.c_cmd (or the MR damper's law)
+    quiet = {"record_outputs": False} if isinstance(m, components.ScenarioMaster) else {}  # no component outputs
+    return ProbeRun(master=m, load=load, quiet=quiet)
 
 
 def commission(sc, assembly, fmus, *, load_kind, seconds: float, seed: np.random.SeedSequence,
@@ -80,23 +137,17 @@ def commission(sc, assembly, fmus, *, load_kind, seconds: float, seed: np.random
     ScenarioError
         The device has no measured force, or the run did not command both bounds while the stroke moved.
     """
-    b, plant = assembly.building, assembly.building.plant
+    plant = assembly.building.plant
     force = sc.damper.measured_force
     if force is None:
         raise ScenarioError(f"training.commissioning: the damper kind {sc.damper.name!r} has no measured force to "
                             f"commission (it applies the damping commanded)")
     load_seed, probe_seed = seed.spawn(2)
-    load = draw_load(sc, b, assembly.warmup + seconds, load_seed, kind=load_kind)
-    m = scenario_master(sc, fmus["tmd"], load)
     lo, hi = float(plant.c_min), float(plant.c_max)
-    probe = RandomDampingProbe("probe", c_min=lo, c_max=hi, hold=sc.training.probe_hold,
-                               seed=np.random.default_rng(probe_seed), bounds_only=True)
-    probe.switch_on(assembly.warmup, plant.c_nominal)
-    m.add(probe)
-    sc.damper.connect(m, "probe", fmus, b)
-    quiet = {"record_outputs": False} if isinstance(m, components.ScenarioMaster) else {}
-    rec = m.run(stop_time=assembly.warmup + seconds, record=["probe.c_cmd", force, "plant.stroke_velocity"],
-                every=sc.dt, **quiet)
+    run = probe_run(sc, assembly, fmus, load_kind=load_kind, seconds=seconds, load_seed=load_seed,
+                    probe_seed=probe_seed, c_min=lo, c_max=hi, bounds_only=True)
+    rec = run.master.run(stop_time=assembly.warmup + seconds, record=["probe.c_cmd", force, "plant.stroke_velocity"],
+                         every=sc.dt, **run.quiet)
     k0 = assembly.k0
     c = np.asarray(rec["probe.c_cmd"])[k0:].reshape(-1)
     F = np.asarray(rec[force])[k0:].reshape(-1)

@@ -25,7 +25,8 @@ from .components import check_components, output_count
 from .errors import ScenarioError
 from .training_spec import LOAD_SAMPLE_SECONDS
 
-__all__ = ["AUTO_WARMUP_BOUND", "MemoryUse", "check_environment", "check_input_files", "check_memory", "memory_use"]
+__all__ = ["AUTO_WARMUP_BOUND", "MemoryUse", "PlannedRun", "check_environment", "check_input_files", "check_memory",
+           "memory_use", "planned_runs"]
 
 #: Bound of the automatic warm-up of a load that is not a ground motion, s (the benchmark's is 299 s).
 AUTO_WARMUP_BOUND = 300.0
@@ -61,6 +62,45 @@ def check_input_files(sc) -> None:
         except OSError as exc:
             raise ScenarioError(f"{path}: expected a readable input file of the scenario, got "
                                 f"{exc.strerror or exc}{where}") from None
+
+
+@dataclass(frozen=True)
+class PlannedRun:
+    """One run the master steps for a scenario, as planned before anything is built.
+
+    Attributes
+    ----------
+    key : str
+        The key of its length (``simulation.duration``, ``training.duration``, ``training.commissioning``).
+    warmup : float
+        Its warm-up, s (an automatic one counted as :data:`AUTO_WARMUP_BOUND`; 0 for a ground motion).
+    seconds : float
+        Its length after the warm-up, s.
+    steps : float
+        Its master steps, ``(warmup + seconds) / dt`` (a float: no huge integer from a tiny step).
+    """
+
+    key: str
+    warmup: float
+    seconds: float
+    steps: float
+
+
+def planned_runs(sc) -> dict[str, PlannedRun]:
+    """The runs the master steps for ``sc``, by the key of their length: the evaluated runs
+    (``simulation.duration``, one per controller and the uncontrolled one), the training run when a controller
+    needs a model (``training.duration``) and the commissioning run before it when one is asked for
+    (``training.commissioning``, :mod:`scenarios.commissioning`), each after the same warm-up.
+    :func:`scenarios.scenario_checks.check_steps` bounds their steps, :func:`memory_use` counts their rows."""
+    auto = 0.0 if sc.load.seismic else AUTO_WARMUP_BOUND
+    warmup = auto if sc.warmup is None else float(sc.warmup)
+    lengths = [("simulation.duration", sc.duration)]
+    if sc.model_needs:
+        lengths.append(("training.duration", sc.training.duration))
+        if sc.training.commissioning > 0:  # only for an identified controller and a device with a load cell
+            lengths.append(("training.commissioning", sc.training.commissioning))
+    return {key: PlannedRun(key=key, warmup=warmup, seconds=float(seconds), steps=(warmup + seconds) / sc.dt)
+            for key, seconds in lengths}
 
 
 @dataclass(frozen=True)
@@ -100,9 +140,9 @@ def memory_use(sc) -> MemoryUse:
     record at the master's step only for the SDE's training (the predictor's record is streamed into statistics
     of a bounded size, :mod:`scenarios.training_record`).
     """
-    auto = 0.0 if sc.load.seismic else AUTO_WARMUP_BOUND
-    warmup = auto if sc.warmup is None else float(sc.warmup)
-    steps = (warmup + sc.duration) / sc.dt + 1  # float: no huge integers from a tiny step
+    runs = planned_runs(sc)
+    warmup = runs["simulation.duration"].warmup
+    steps = runs["simulation.duration"].steps + 1  # rows: the initial one and one per master step
     n = sc.building.n_floors
     signals = recording.recording(sc.damper.record)
     # the load: its columns times the samples its record holds at once (all, unless the kind streams it)
@@ -114,8 +154,8 @@ def memory_use(sc) -> MemoryUse:
     if sc.components:  # the external components' outputs, recorded in every evaluated run
         cols += (1 + len(sc.controllers)) * output_count(sc)
     train, train_values = 0.0, 0.0
-    if sc.model_needs:
-        train = (warmup + sc.training.duration) / sc.dt + 1
+    if "training.duration" in runs:
+        train = runs["training.duration"].steps + 1
         # the record at the master's step only for the SDE's training (the predictor's is streamed into
         # statistics of a bounded size); the training load held at once, and the clipped LQG's load sample
         rec_cols = (recording.channels(signals.training, n_floors=n, n_sensors=len(sc.sensor_names))

@@ -13,8 +13,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numpy as np
-
 from .errors import ScenarioError
 
 __all__ = ["PhysicalRange", "RANGES", "check_physical_ranges", "check_range"]
@@ -77,16 +75,19 @@ def _mean_speeds(load):
 
 
 def check_physical_ranges(sc) -> None:
-    """The scenario's wind speeds, PGA, TMD mass and floor masses within :data:`RANGES`.
+    """The scenario's wind speeds (the load's and the training run's), PGA and TMD mass within :data:`RANGES`.
 
     Raises
     ------
     ScenarioError
-        Naming the key (``load.mean_speed``, ``tmd.mass``, the floor table's file, column and floor), the value
-        and the range.
+        Naming the key (``load.mean_speed``, ``training.mean_speed``, ``tmd.mass``), the value and the range.
+        A floor table's masses are checked against ``RANGES["floor_mass"]`` where the table is read, cell by
+        cell (:mod:`scenarios.buildings.floor_table`).
     """
     for v in _mean_speeds(sc.load):
         check_range("load.mean_speed", v, "mean_speed")
+    if sc.training.mean_speed is not None:  # the training run's wind (scenarios.training_stage.training_load_kind)
+        check_range("training.mean_speed", sc.training.mean_speed, "mean_speed")
     given = (sc.table or {}).get("load", {})
     if isinstance(given, dict) and isinstance(given.get("pga_g"), int | float):  # as the file gave it, in g
         check_range("load.pga_g", given["pga_g"], "pga_g")
@@ -94,10 +95,3 @@ def check_physical_ranges(sc) -> None:
         check_range("load.pga (or pga_g x 9.80665)", sc.load.pga, "pga")
     if sc.tmd.mass is not None:
         check_range("tmd.mass", sc.tmd.mass, "tmd_mass")
-    table = getattr(sc.building, "table", None)  # a floor table's columns, SI units
-    if isinstance(table, dict) and "floor_mass" in table:
-        masses = np.asarray(table["floor_mass"], dtype=float)
-        over = np.flatnonzero(masses > RANGES["floor_mass"].high)
-        if over.size:
-            i = int(over[0])
-            check_range(f"building.file {sc.building.file}: floor_mass of floor {i + 1}", masses[i], "floor_mass")

@@ -14,7 +14,7 @@ from masmpc import IdentifiedSDE
 
 from .component_specs import check_component_specs, check_controller_kinds
 from .damper import check_damper
-from .environment import AUTO_WARMUP_BOUND
+from .environment import planned_runs
 from .errors import ScenarioError
 from .physical_ranges import check_physical_ranges
 from .predictor_model import PredictorModel
@@ -144,21 +144,17 @@ def check_values(sc) -> None:
 
 
 def check_steps(sc) -> None:
-    """The master steps of each run (warm-up and duration; an automatic warm-up counted as 300 s) and of the
-    training run are at most ``simulation.max_steps``, or a ScenarioError naming the key, the count and the
-    limit. Pure, before the memory estimate (which depends on the host): a machine with the memory for a
-    run of a billion steps would still take days on it."""
+    """The master steps of each run (:func:`scenarios.environment.planned_runs`: the evaluated runs, the training
+    run and the commissioning run, each with its warm-up; an automatic warm-up counted as 300 s) are at most
+    ``simulation.max_steps``, or a ScenarioError naming the key, the count and the limit. Pure, before the memory
+    estimate (which depends on the host): a machine with the memory for a run of a billion steps would still take
+    days on it."""
     limit = sc.max_steps
     if isinstance(limit, bool) or not isinstance(limit, int) or limit < 1:
         raise ScenarioError(f"simulation.max_steps: expected an integer >= 1, got {limit!r}")
-    warmup = (0.0 if sc.load.seismic else AUTO_WARMUP_BOUND) if sc.warmup is None else float(sc.warmup)
-    runs = [("simulation.duration", sc.duration)]
-    if sc.model_needs:
-        runs.append(("training.duration", sc.training.duration))
-    for key, duration in runs:
-        steps = (warmup + duration) / sc.dt  # float: no huge integer from a tiny step
-        if steps > limit:
-            raise ScenarioError(f"{key}: the run would take {steps:,.0f} master steps ((warm-up {warmup:g} s + "
-                                f"{duration:g} s) / simulation.dt = {sc.dt:g} s); expected at most "
-                                f"simulation.max_steps = {limit:,} (raise simulation.max_steps if you mean a run "
+    for run in planned_runs(sc).values():
+        if run.steps > limit:
+            raise ScenarioError(f"{run.key}: the run would take {run.steps:,.0f} master steps ((warm-up "
+                                f"{run.warmup:g} s + {run.seconds:g} s) / simulation.dt = {sc.dt:g} s); expected at "
+                                f"most simulation.max_steps = {limit:,} (raise simulation.max_steps if you mean a run "
                                 f"this long)")

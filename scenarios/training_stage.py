@@ -21,12 +21,11 @@ import numpy as np
 
 from masmpc import IdentifiedSDE
 
-from . import components, recording
-from .commissioning import DampingBounds, commission
-from .controllers import RandomDampingProbe
+from . import recording
+from .commissioning import DampingBounds, commission, probe_run
 from .model_needs import MODEL_NAMES, LoadSample
 from .predictor_identification import predictor_model
-from .run_master import Loaded, add_sensors, draw_load, run_seeds, scenario_master
+from .run_master import Loaded, add_sensors, run_seeds
 from .training import PredictorModel, candidate_orders, train_sde
 from .training_record import TrainingRecorder
 from .training_spec import LOAD_SAMPLE_SECONDS, with_mean_speed
@@ -102,16 +101,13 @@ def train_models(loaded: Loaded, *, log: Callable[[str], None] = lambda _msg: No
         return Trained(loaded=loaded)
     tr, seeds, plant = sc.training, run_seeds(sc.seed), b.plant
     bounds = DampingBounds(c_nominal=float(plant.c_nominal), c_min=float(plant.c_min), c_max=float(plant.c_max))
-    if PredictorModel in needs and tr.commissioning > 0 and sc.damper.measured_force is not None:
+    if tr.commissioning > 0:  # check_training_load: only for the predictor, through a device with a load cell
         bounds = commission(sc, a, fmus, load_kind=training_load_kind(sc), seconds=tr.commissioning,
                             seed=seeds.commissioning, log=log)
-    load = draw_load(sc, b, a.warmup + tr.duration, seeds.training_load, kind=training_load_kind(sc))
-    m = scenario_master(sc, fmus["tmd"], load)
     lo, hi = training_levels(tr, bounds)
-    probe = RandomDampingProbe("probe", c_min=lo, c_max=hi, hold=tr.probe_hold, seed=np.random.default_rng(seeds.probe))
-    probe.switch_on(a.warmup, plant.c_nominal)
-    m.add(probe)
-    sc.damper.connect(m, "probe", fmus, b)  # probe.c_cmd -> plant.c_cmd (or the MR damper's law)
+    run = probe_run(sc, a, fmus, load_kind=training_load_kind(sc), seconds=tr.duration, load_seed=seeds.training_load,
+                    probe_seed=seeds.probe, c_min=lo, c_max=hi)
+    m, load = run.master, run.load
     add_sensors(sc, m, seeds.sensors)
     recorder = None
     if PredictorModel in needs:  # the predictor's samples and statistics, streamed (scenarios.training_record)
@@ -127,10 +123,9 @@ def train_models(loaded: Loaded, *, log: Callable[[str], None] = lambda _msg: No
             m.connect("plant.damping", "recorder.c")
         else:  # a device that does not apply the damping commanded: its measured force is the known input
             m.connect(force, "recorder.F")
-    quiet = {"record_outputs": False} if isinstance(m, components.ScenarioMaster) else {}  # no component outputs
     # the whole record at the master's step only for the SDE (paper_smpc); the predictor's is streamed
     signals = list(recording.TRAINING_RECORD) if IdentifiedSDE in needs else []
-    rec = m.run(stop_time=a.warmup + tr.duration, record=signals, every=sc.dt, **quiet)
+    rec = m.run(stop_time=a.warmup + tr.duration, record=signals, every=sc.dt, **run.quiet)
     what = ("a random damping probe" if tr.source == "probe" else
             f"the passive TMD in service with a dither of +-{tr.dither:g} of the damping half-range")
     log(f"  training: {tr.duration:g} s under {what} (after {a.warmup:g} s warm-up)")

@@ -222,12 +222,20 @@ def test_the_steady_state_filter_is_filterpys_kalman_filter_run_to_convergence(a
     # itself converges to 1e-12 relative; a wrong R, Q or a missing feedthrough changes P by percents)
     np.testing.assert_allclose(kf.P_prior, d.P, atol=1e-7 * np.abs(d.P).max())
     np.testing.assert_allclose(kf.K, d.L, atol=1e-7 * np.abs(d.L).max())
-    # the measurement update with the feedthrough is filterpy's on the readings less D u: the design's prediction
-    # of the readings C x + D u (what ClippedLQGDamping subtracts) against filterpy's residual of z - D u
-    rng = np.random.default_rng(3)
-    x = rng.standard_normal(n) * np.sqrt(np.diag(d.P))
-    u, z = 1e5 * rng.standard_normal(), rng.standard_normal(m) * np.sqrt(np.diag(d.R))
+    # the component's measurement update with the feedthrough is filterpy's on the readings less D u: two instants
+    # before the switch-on (the plant held at c_max since the first), the second's a-posteriori estimate against
+    # filterpy's update from the component's prior x with the residual z - D u, u = -(c_max - c_nominal) h'x
+    ys = _signals(d, 2, np.random.default_rng(3))
+    comp = ClippedLQGDamping("ctrl", d)
+    priors = []
+    _drive(comp, lambda k, _c: ys[k], 2, t_on=1.0, c_before=d.c_max, after=lambda k, _c: priors.append(comp._x.copy()))
+    x = priors[0]
+    u = -(d.c_max - d.c_nominal) * float(d.h @ x)
     kf.predict(u=np.zeros(1))  # back to the prior covariance (the gain of the update is the steady one)
-    kf.x = x.copy()  # the prior state estimate
-    kf.update(z - np.array(d.D) * u)
-    np.testing.assert_allclose(kf.x, x + d.L @ (z - d.C @ x - d.D * u), rtol=1e-9, atol=1e-12)
+    kf.x = x.copy()
+    kf.update(ys[1] - np.array(d.D) * u)
+    step = kf.x - x
+    # filterpy's gain equals the design's to 1e-7 (asserted above): the estimates agree to that part of the
+    # correction; the feedthrough's part L D u is far above it (without it the update would fail this bound)
+    assert np.abs(d.L @ (np.array(d.D) * u)).max() > 1e-3 * np.abs(step).max()
+    np.testing.assert_allclose(comp.estimates[1], kf.x, rtol=0, atol=1e-6 * np.abs(step).max())

@@ -9,6 +9,7 @@ import pytest
 from cli_testlib import one_error_line
 from scenario_testlib import MINIMAL, PAPER, write_scenario
 from sweep_testlib import TINY
+from tower20_scenario import DAMPER, MR_TOWER, parse_tower
 
 from scenarios import scenario as scn
 from scenarios.cli import main
@@ -68,6 +69,11 @@ def test_the_case_limit_is_exact_and_can_be_raised(tmp_path):
     assert len(parse_values("v", f"1:{MAX_CASES}:1")) == MAX_CASES
     with pytest.raises(ScenarioError, match=f"has {MAX_CASES + 1:,} values"):
         parse_values("v", f"0:{MAX_CASES}:1")
+    # a stop between two steps: 0, 1, 2, 3 are 4 values, within a limit of 4 (it was refused as "has 4 values;
+    # expected at most 4", the fractional count 4.5 compared with the limit)
+    assert parse_values("v", "0:3.5:1", max_cases=4) == (0.0, 1.0, 2.0, 3.0)
+    with pytest.raises(ScenarioError, match="has 4 values; expected at most 3"):
+        parse_values("v", "0:3.5:1", max_cases=3)
     assert check_case_count([100, 100], 1) == MAX_CASES
     for bad in (0, -1, 1.5, True, None):
         with pytest.raises(ScenarioError, match="max_cases"):
@@ -105,6 +111,20 @@ def test_the_training_run_is_bounded_too_and_the_limit_is_a_key():
     for bad, what in (("0", "expected a finite number >= 1"), ("1.5", "expected an integer")):
         with pytest.raises(ScenarioError, match=f"simulation.max_steps: {what}"):
             parse(MINIMAL.replace("warmup = 0.0", f"warmup = 0.0\nmax_steps = {bad}"))
+
+
+def test_the_commissioning_run_is_bounded_too():
+    # lq through the MR damper commissions the device before its training: 1e9 s of it at 0.02 s is 5e10 steps
+    lq = '[[controllers]]\nkind = "passive"\n[[controllers]]\nkind = "lq"\n'
+    text = (MR_TOWER.replace("[training]\nduration = 60.0\n", "[training]\nduration = 600.0\ncommissioning = 1e9\n")
+            + DAMPER + "identified = true\n" + lq)
+    with pytest.raises(ScenarioError, match=r"training.commissioning: the run would take 50,000,000,000 master steps "
+                                            r"\(\(warm-up 0 s \+ 1e\+09 s\) / simulation.dt = 0.02 s\)"):
+        parse_tower(text)
+    # the bound counts its warm-up too and is inclusive: (0 + 200,000 s) / 0.02 s = 1e7 steps is accepted
+    assert parse_tower(text.replace("commissioning = 1e9", "commissioning = 2e5")).training.commissioning == 2e5
+    with pytest.raises(ScenarioError, match="training.commissioning: the run would take 10,000,050 master steps"):
+        parse_tower(text.replace("commissioning = 1e9", "commissioning = 200001.0"))
 
 
 def test_shipped_scenarios_are_within_the_default_step_bound():

@@ -63,6 +63,9 @@ def _heavy_tower(tmp_path: Path, mass: str) -> str:
                                               "(0, 100] m/s^2"),
     (SEISMIC.format(amplitude="pga_g = 1e299"), "load.pga_g: expected a peak ground acceleration in (0, 10] g"),
     (MINIMAL + "[tmd]\nmass = 1e300\n", "tmd.mass: expected a TMD mass in (0, 1e+08] kg"),
+    # the training run's wind (clipped_lqg trains on a load sample): it overflowed in the wind field, exit 1
+    (MINIMAL.replace('kind = "passive"', 'kind = "clipped_lqg"') + "[training]\nmean_speed = 1e300\n",
+     "training.mean_speed: expected a mean wind speed in (0, 150] m/s (faster than any wind measured"),
     (MINIMAL.replace("kind = \"passive\"", "kind = \"clipped_lqg\"\nmodes = 100"),
      "controllers.clipped_lqg.modes: expected at most the building's 76 modes (one per floor), got 100"),
 ])
@@ -77,10 +80,19 @@ def test_a_value_that_failed_the_run_late_exits_2_before_anything_is_built(tmp_p
         parse(text)  # code users get the same error from the scenario itself
 
 
-def test_a_floor_mass_of_1e300_exits_2_naming_the_file_and_floor(tmp_path, capsys, nothing_built):
+@pytest.mark.parametrize("column, mass, needle", [
+    ("floor_mass_kg", "1e300", "(floor 1): expected a floor mass in (0, 1e+08] kg"),
+    # a column in tonnes: the bound in its unit and the number the file gives (not 1e+300 kg)
+    ("floor_mass_t", "1e297", "(floor 1): expected a floor mass in (0, 100000] t"),
+])
+def test_an_absurd_floor_mass_exits_2_naming_the_file_column_and_floor(tmp_path, capsys, nothing_built, column,
+                                                                        mass, needle):
+    text = _heavy_tower(tmp_path, mass)
+    csv_file = tmp_path / "tower.csv"
+    csv_file.write_text(csv_file.read_text().replace("floor_mass_kg", column))
     out = tmp_path / "out"
-    assert main(["run", str(write_scenario(tmp_path, _heavy_tower(tmp_path, "1e300"))), "--out", str(out)]) == 2
-    one_error_line(capsys, "tower.csv: floor_mass of floor 1: expected a floor mass in (0, 1e+08] kg", "got 1e+300")
+    assert main(["run", str(write_scenario(tmp_path, text)), "--out", str(out)]) == 2
+    one_error_line(capsys, f"tower.csv: column {column!r}, line", needle, f"got {mass!r}")
     assert not out.exists()
 
 
@@ -96,6 +108,8 @@ def test_values_up_to_each_bound_are_accepted(tmp_path):
         parse(SEISMIC.format(amplitude="pga_g = 10.01"))
     assert parse(MINIMAL + "[tmd]\nmass = 1e8\n").tmd.mass == 1e8
     assert parse(_heavy_tower(tmp_path, "1e8"), path=tmp_path / "s.toml").building.table["floor_mass"][0] == 1e8
+    assert parse(MINIMAL.replace('kind = "passive"', 'kind = "clipped_lqg"') + "[training]\nmean_speed = 150.0\n"
+                 ).training.mean_speed == 150.0
     assert parse(MINIMAL.replace("kind = \"passive\"", "kind = \"clipped_lqg\"\nmodes = 76")).controllers[0].modes == 76
 
 

@@ -6,14 +6,16 @@ the rest of the run and reports it in its faults, as after a failed sensor (``sc
 """
 
 import math
+import warnings
 
 import numpy as np
 import pytest
 from cli_testlib import one_error_line
+from controllers_testlib import Playback
 from scenario_testlib import MINIMAL, write_scenario
 from sweep_testlib import TINY
 
-from fmu import Master, Port, PythonComponent
+from fmu import Master
 from masmpc.errors import ControlError
 from masmpc.lq import lq_gain
 from masmpc.predictor import LinearPredictor
@@ -57,16 +59,10 @@ def test_the_lq_command_refuses_a_non_finite_state(entry, value):
 NAMES = ("x_76", "v_76", "x_tmd", "v_tmd")
 
 
-class _Readings(PythonComponent):
-    """The four sensor signals: small and alive, then from step 20 on 1e200 (finite, but the law's K z overflows)."""
-
-    def initialize(self, t):
-        self.do_step(t - 0.05, 0.05)
-
-    def do_step(self, t, h):
-        k = int(round((t + h) / 0.05))
-        for i, n in enumerate(NAMES):
-            self.y[n] = (1e200 if k >= 20 else 0.01) * math.cos(k + i)
+# the four sensor signals at the master's 0.05 s steps: small and alive, then from step 20 on 1e200 (finite, but the
+# law's K z overflows)
+_K = np.arange(41)[:, None]
+READINGS = np.where(_K >= 20, 1e200, 0.01) * np.cos(_K + np.arange(len(NAMES)))
 
 
 def test_a_law_whose_command_overflows_goes_passive_and_reports_it():
@@ -79,11 +75,13 @@ def test_a_law_whose_command_overflows_goes_passive_and_reports_it():
     ctrl.switch_on(0.0, 1e5)
     ctrl.guard(flat_steps=1000)  # as in a run: the readings are finite, the guard has nothing to say
     m = Master(step=0.05)
-    m.add(_Readings("src", outputs=tuple(Port(n) for n in NAMES)))
+    m.add(Playback("src", NAMES, READINGS, dt=0.05))
     m.add(ctrl)
     for n in NAMES:
         m.connect(f"src.{n}", f"ctrl.{n}")
-    c = np.asarray(m.run(2.0, record=["ctrl.c_cmd"])["ctrl.c_cmd"])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)  # numpy's overflow warning of K z is silenced: handled
+        c = np.asarray(m.run(2.0, record=["ctrl.c_cmd"])["ctrl.c_cmd"])
     assert c.shape == (41,) and np.all(np.isfinite(c))  # the run went to its end, every command finite
     assert np.all((c[:20] >= 0.0) & (c[:20] <= 2e5))  # its own law before (clipped to the bounds)
     assert np.all(c[20:] == 1e5)  # the passive damping from the first overflow on, for the rest of the run

@@ -151,37 +151,11 @@ def test_commissioning_measures_the_range_the_mr_damper_realises_at_its_bounds(t
     # voltage falls short of 3 x tuned (the damper is sized to twice the tuned force at its design stroke)
     assert p.c_min < got.c_min < p.c_nominal < got.c_max < p.c_max
     assert "commissioning: 60 s of random holds at the damping bounds: the device realised" in lines[0]
-    # the same seed, the same range; the ideal dashpot has nothing to commission
+    # the same seed, the same range; the ideal dashpot has nothing to commission (lq trained and deployed in the
+    # commissioned range: tests/acceptance/test_mr_lq_in_commissioned_range.py)
     again = commission(sc, a, fmus, load_kind=training_load_kind(sc), seconds=60.0, seed=np.random.SeedSequence(1))
     assert again == got
     ideal = parse_tower(MR_TOWER + CONTROLLERS.split("[[controllers]]\nkind = \"mr_voltage\"")[0])
     with pytest.raises(ScenarioError, match=r"training.commissioning: the damper kind 'ideal' has no measured force"):
         commission(ideal, a, fmus, load_kind=training_load_kind(ideal), seconds=60.0, seed=np.random.SeedSequence(1))
 
-
-def test_lq_through_the_mr_damper_trains_designs_and_commands_in_the_commissioned_range(tmp_path):
-    from scenarios.assembly import assemble
-    from scenarios.commissioning import commission
-    from scenarios.fmu_cache import FMURequest, export_fmus
-    from scenarios.run_master import run_seeds
-    from scenarios.training_stage import training_load_kind
-
-    training = ('[training]\nduration = 120.0\nsource = "service"\ndither = 0.3\ncommissioning = 60.0\n'
-                'min_order = 2\nmax_order = 4\n')
-    text = MR_TOWER.replace("[training]\nduration = 60.0\n", training) + DAMPER + "identified = true\n" + \
-        '[[controllers]]\nkind = "passive"\n[[controllers]]\nkind = "lq"\n'
-    sc = parse_tower(text)
-    lines = []
-    res = scn.run_scenario(sc, None, write=False, fmu_cache=tmp_path, log=lines.append)
-    pm = res.models["predictor"]
-    # the model's range is the commissioning run's, drawn from the run's own commissioning stream
-    a = assemble(sc)
-    fmus = export_fmus(FMURequest(a, cache=tmp_path)).fmus
-    band = commission(sc, a, fmus, load_kind=training_load_kind(sc), seconds=60.0, seed=run_seeds(sc.seed).commissioning)
-    assert (pm.c_min, pm.c_max) == (band.c_min, band.c_max) != (a.building.plant.c_min, a.building.plant.c_max)
-    assert any("commissioning: 60 s of random holds" in line for line in lines)
-    # the deployed command (a design, or the tuned damping when the gate refuses) stays in that range, which the
-    # report states either way
-    assert res.info["lq"]["damping_range"] == [band.c_min, band.c_max]
-    c = np.asarray(res.runs["lq"].damping)
-    assert np.all((c >= band.c_min) & (c <= band.c_max))

@@ -46,6 +46,7 @@ from fmu.decimal_text import decimal
 
 from .._checks import file_digest
 from ..errors import ScenarioError
+from ..physical_ranges import RANGES
 from ..registry import key
 from .base import (
     MAX_FLOORS,
@@ -78,6 +79,9 @@ _SPELLINGS = "storey_height_m, floor_mass_kg | floor_mass_t, and EI_Nm2 | EI_kNm
              "mass_per_length_kg_per_m | mass_per_length_t_per_m) or storey_stiffness_N_per_m | " \
              "storey_stiffness_kN_per_m (shear building); optional floor"
 
+
+
+FLOOR_MASS = RANGES["floor_mass"]  # kg
 
 def read_floor_table(path: Path, *, where: str = "building.file", max_floors: int = MAX_FLOORS) -> dict[str, np.ndarray]:
     """The columns of a floor table in SI units (see the module docstring), each shape (n_floors,).
@@ -151,6 +155,10 @@ def read_floor_table(path: Path, *, where: str = "building.file", max_floors: in
                 bound = ">= 0" if q == "mass_per_length" else "> 0"
                 raise ScenarioError(f"{name}: column {h!r}, line {line} (floor {r + 1}): expected a finite number "
                                     f"{bound}, got {row[j]!r}")
+            if q == "floor_mass" and v * factor > FLOOR_MASS.high:  # a typo, not a floor (physical_ranges)
+                unit = "kg" if factor == 1.0 else "t"
+                raise ScenarioError(f"{name}: column {h!r}, line {line} (floor {r + 1}): expected {FLOOR_MASS.what} "
+                                    f"in (0, {FLOOR_MASS.high / factor:g}] {unit} ({FLOOR_MASS.why}), got {row[j]!r}")
             vals[r] = v * factor
         out[q] = vals
     if "floor" in out:

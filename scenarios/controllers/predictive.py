@@ -286,7 +286,9 @@ def clipped_law(K, w, c_nominal: float, *, keep=None):
 
     def law(z, y):
         try:
-            u_star = -math.fsum(K * z)  # correctly rounded: the controller FMU computes the same double
+            with np.errstate(over="ignore", invalid="ignore"):  # no warning: fsum refuses the inf terms, just below
+                terms = K * z
+            u_star = -math.fsum(terms)  # correctly rounded: the controller FMU computes the same double
         except (ValueError, OverflowError):  # inf - inf or an intermediate overflow: no command (the controller
             return math.nan  # then goes passive, DampingController)
         sv = float(w @ y) if k is None else float(w[k] @ np.asarray(y)[k])

@@ -116,11 +116,11 @@ def _range(where: str, text: str, limit: int = MAX_CASES) -> list[int | float]:
     n = (stop - start) / step
     if n < -1e-9:
         raise ScenarioError(f"{where}: the range {text!r} is empty (STEP {step:g} goes away from STOP {stop:g})")
-    if n + 1 > limit:  # counted before any value is made: 1:1e9:1 is refused at once
-        raise ScenarioError(f"{where}: the range {text!r} has {math.floor(n + 1e-9) + 1:,.0f} values; expected at "
-                            f"most {limit:,} (the sweep's case limit; raise it with --max-cases, "
-                            f"sweep(max_cases=...))")
-    count = int(math.floor(n + 1e-9)) + 1
+    # counted before any value is made (1:1e9:1 is refused at once); the stop counts when a step lands on it
+    count = math.floor(n + 1e-9) + 1 if math.isfinite(n) else math.inf  # inf: STOP - START beyond a float
+    if count > limit:
+        raise ScenarioError(f"{where}: the range {text!r} has {count:,.0f} values; expected at most {limit:,} (the "
+                            f"sweep's case limit; raise it with --max-cases, sweep(max_cases=...))")
     if all(isinstance(x, int) for x in nums):
         return [start + i * step for i in range(count)]
     return [float(f"{start + i * step:.12g}") for i in range(count)]
