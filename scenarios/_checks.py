@@ -13,7 +13,17 @@ import numpy as np
 from .errors import ScenarioError
 
 __all__ = ["MAX_ROLLOUT_STEPS", "check_rollouts", "float_array", "check_finite", "readonly", "positive", "non_negative", "available_memory",
-           "format_bytes", "did_you_mean", "file_digest"]
+           "format_bytes", "did_you_mean", "file_digest", "sha256_file"]
+
+
+def sha256_file(path) -> str:
+    """SHA-256 (hex) of a file's bytes, read in blocks of 1 MiB; read again on every call (see
+    :func:`file_digest` for the cached one)."""
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
 
 
 def file_digest(path) -> str:
@@ -26,7 +36,7 @@ def file_digest(path) -> str:
 
 @functools.lru_cache(maxsize=256)
 def _digest(path: str, _mtime_ns: int, _size: int) -> str:
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    return sha256_file(path)
 
 
 #: The most rollout steps (horizon x paths) of one SMPC solve: over 300 times the defaults' (15 x 20, 10 x 20).

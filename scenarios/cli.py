@@ -166,11 +166,13 @@ def _interrupted(prog: str, exc: BaseException, what: str) -> int:
 def _writable_folder(out: Path, *, check_file: bool = False) -> str | None:
     """Make the output folder ``out`` and try writing into it: None, or the ``--out`` error (also when ``out``
     is a file, with ``check_file``)."""
+    from .folder_names import PROBE
+
     if check_file and out.exists() and not out.is_dir():
         return f"--out: expected a folder, got the file {out}"
     try:
         out.mkdir(parents=True, exist_ok=True)
-        probe = out / ".masmpc-write-test"
+        probe = out / PROBE
         probe.write_text("")
         probe.unlink()
     except OSError as exc:
@@ -270,21 +272,25 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     from .scenario import read
     from .sweeps import sweep
 
-    out = args.out or "the results folder"
     try:
         sc = read(args.scenario)  # the sweep checks the environment of its points (check_environment)
         if args.duration is not None:
             sc = sc.with_keys({"simulation.duration": args.duration,
                                "simulation.skip": min(sc.skip, 0.5 * args.duration)})
-        out = args.out or f"masmpc-sweep-{sc.name}"
+    except _errors() as exc:
+        return _fail("masmpc sweep", exc, 2 if isinstance(exc, ScenarioError) else 1)
+    out = Path(args.out or f"masmpc-sweep-{sc.name}")
+    before = _manifest(out)
+    try:
         result = sweep(sc, args.vary or None, seeds=args.seeds, out=out, workers=args.workers,
                        scheduler=args.scheduler, retry_failed=args.retry_failed, reference=args.reference,
                        fmu_dir=args.fmu_dir, figures=not args.no_figures, progress=not args.no_progress,
                        log=print, overwrite=args.overwrite,
                        **({} if args.max_cases is None else {"max_cases": args.max_cases}))
-    except _errors() as exc:  # the sweep checks every grid point before it runs anything; a case's own
-        # failure is a row of the results, not an exception
-        return _fail("masmpc sweep", exc, 2 if isinstance(exc, ScenarioError) else 1)
+    except _errors() as exc:  # the sweep checks every grid point and its folder before it runs anything (a
+        # refusal: exit 2); an error after it started is exit 1 (a case's own failure is a row, not an exception)
+        refused = isinstance(exc, ScenarioError) and not _started(out, before)
+        return _fail("masmpc sweep", exc, 2 if refused else 1)
     except KeyboardInterrupt as exc:
         return _interrupted("masmpc sweep", exc, f"the finished cases are in {out}: run the same command again "
                             "to run only the missing ones")

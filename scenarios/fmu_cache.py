@@ -34,6 +34,7 @@ from typing import Any
 
 from fmu import export_plant
 
+from ._checks import sha256_file
 from .assembly import Assembly, Building
 from .errors import ScenarioError
 
@@ -78,20 +79,12 @@ def cached_plant_fmu(sc, plant, cache: Path, which: str) -> Path:
                                                 model_identifier=model))
 
 
-def _sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
-
-
 def _trusted(path: Path, stamp: Path, key: dict) -> bool:
     """The FMU ``path`` is the one ``stamp`` (key.json) records for ``key``, byte for byte."""
     try:
         rec = json.loads(stamp.read_text(encoding="utf-8"))
         return (isinstance(rec, dict) and rec.get("key") == json.loads(json.dumps(key))
-                and isinstance(rec.get("fmu_sha256"), str) and rec["fmu_sha256"] == _sha256(path))
+                and isinstance(rec.get("fmu_sha256"), str) and rec["fmu_sha256"] == sha256_file(path))
     except (OSError, UnicodeDecodeError, ValueError):
         return False
 
@@ -112,7 +105,7 @@ def cached_fmu(cache: Path, model: str, key: dict, export: Callable[[Path], obje
     folder.mkdir(parents=True, exist_ok=True)
     export(path)
     tmp = folder / f".key-{os.getpid()}-{threading.get_ident()}.json"
-    tmp.write_text(json.dumps({"key": key, "fmu_sha256": _sha256(path)}, sort_keys=True))
+    tmp.write_text(json.dumps({"key": key, "fmu_sha256": sha256_file(path)}, sort_keys=True))
     os.replace(tmp, stamp)
     return path
 

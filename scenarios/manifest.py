@@ -20,7 +20,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
-from ._checks import file_digest
+from ._checks import file_digest, sha256_file
 from .errors import ScenarioError
 from .folder_names import relative_name
 
@@ -128,7 +128,7 @@ def scenario_identity(sc) -> RunIdentity:
 def file_identity(path) -> RunIdentity:
     """:class:`RunIdentity` of a file run as it is (an SSP system): its stem and the SHA-256 of its bytes."""
     p = Path(path)
-    return RunIdentity(name=p.stem, file=str(p), sha256=hashlib.sha256(p.read_bytes()).hexdigest(), hashed="file")
+    return RunIdentity(name=p.stem, file=str(p), sha256=sha256_file(p), hashed="file")
 
 
 def table_identity(name: str, table, *, file=None, seed=None) -> RunIdentity:
@@ -196,7 +196,7 @@ class Manifest:
 
     def to_dict(self) -> dict[str, Any]:
         """The JSON object of ``run.json``."""
-        d = dataclasses.asdict(self)
+        d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}  # flat: asdict copies every pair
         d["files"] = [{"name": n, "size": s} for n, s in self.files]
         d["inputs"] = [{"path": p, "sha256": h} for p, h in self.inputs]
         return {"format": _FORMAT, **d}

@@ -24,10 +24,16 @@ read outside the folder, never a half-written result that looks complete):
 - **Only what a manifest lists is ever deleted.** A folder holding another command's manifest is refused
   with a :class:`~scenarios.ScenarioError` naming it and ``--overwrite``; with ``overwrite=True`` the files
   that manifest lists (only those, only inside the folder) are removed first, then empty subfolders. A folder
-  holding files that no manifest lists (a user's files, or results written before manifests existed) is
-  refused, with or without ``overwrite``: nothing in it is removed, and the message names the files and says
-  to choose an empty folder or move them away. A command of the same kind and identity may continue a folder
-  (``resume=True``: a sweep's missing cases, further reproduced experiments).
+  without a manifest is written into as it is, unless it holds results written before manifests existed
+  (refused, with or without ``overwrite``) or ``overwrite`` is given: ``overwrite`` removes only what a
+  manifest lists, so a folder of files no manifest lists (a user's files) is then refused, nothing in it
+  removed, the message naming the files and saying to choose an empty folder or move them away. A command of
+  the same kind and identity may continue a folder (``resume=True``: a sweep's missing cases, further
+  reproduced experiments).
+- **A file in the way is refused before the work.** Every command names the files it writes (``outputs``:
+  names or patterns such as ``figures/*.png``, :data:`OUTPUTS` by kind); an existing file matching one that
+  no manifest lists (or only the manifest ``overwrite`` replaces) refuses the command when the folder is
+  claimed, not when the result is written after the work.
 - **Symbolic links are never followed out of the folder** for a write or a delete: a name whose path inside
   the folder passes through a symbolic link is refused (:func:`inside_folder`); a listed name is a
   relative path without ``..`` (:func:`listed_file` for readers such as ``masmpc view``).
@@ -37,17 +43,21 @@ read outside the folder, never a half-written result that looks complete):
 - **Refused means untouched.** Everything that can refuse (the lock, the folder's content, the caller's
   ``check``) runs before the first manifest is written; a refused command leaves the folder as it found it
   (a folder it created is removed again when empty).
+- **Cost per file.** Listing a new name rewrites the manifest (compact JSON); a command that knows its names
+  ahead (a sweep's cases) lists them in one write (:meth:`RunFolder.expect`), so each file then costs no
+  manifest write.
 """
 
 from __future__ import annotations
 
 import contextlib
+import fnmatch
 import json
 import os
 import signal
 import socket
 import threading
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from pathlib import Path, PurePosixPath
 from typing import Any
 
@@ -79,13 +89,56 @@ from .manifest import (
     table_identity,
 )
 
-__all__ = ["KINDS", "LOCK", "MANIFEST", "Manifest", "RunFolder", "RunIdentity", "ScenarioDigest", "Terminated",
+__all__ = ["KINDS", "LOCK", "MANIFEST", "OUTPUTS", "Manifest", "RunFolder", "RunIdentity", "ScenarioDigest", "Terminated",
            "file_identity", "inside_folder", "listed_file", "read_manifest", "remove_run", "scenario_digest",
            "scenario_identity", "table_identity"]
 
 #: Result files of runs written before manifests existed: a folder holding one is refused (never cleaned).
 _LEGACY = ("criteria.txt", "results.json", "sde.json", "predictor.json")
 _LEGACY_GLOBS = ("*.rrd", "figures/*.png", "fmu/*.fmu")
+#: The files each kind of command writes (names, or patterns with wildcards in the last part only), checked when
+#: the folder is claimed (a ``reproduce`` gives its experiments' names itself).
+OUTPUTS: dict[str, tuple[str, ...]] = {
+    "scenario": (*_LEGACY, *_LEGACY_GLOBS, "ssp/*.ssp"),
+    "ssp": ("responses.npz", "summary.json", "figures/*.png", "*.rrd"),
+    "sweep": ("sweep.json", "results.csv", "summary.csv", "paired.csv", "results.parquet/case-*.parquet",
+              "figures/*.png"),
+    "reproduce": (),
+}
+
+
+def _check_outputs(outputs) -> tuple[str, ...]:
+    """``outputs`` as a tuple of relative names or patterns (wildcards in the last part only), or a
+    :class:`ScenarioError` naming the first bad one."""
+    if isinstance(outputs, str) or not isinstance(outputs, Sequence):
+        raise ScenarioError(f"outputs: expected a sequence of file names or patterns, got {outputs!r}")
+    for pat in outputs:
+        rel = relative_name(pat, what="outputs")
+        if any(c in part for part in rel.parts[:-1] for c in "*?["):
+            raise ScenarioError(f"outputs: expected wildcards in the last part of a name only, got {pat!r}")
+    return tuple(outputs)
+
+
+def _matching(root: Path, patterns: Iterable[str]) -> list[str]:
+    """The entries of ``root`` (files and links, not hidden) whose relative names match one of ``patterns``
+    (each part as :func:`fnmatch.fnmatchcase`), sorted; a folder on the way that is a symbolic link is not
+    entered."""
+    by_dir: dict[PurePosixPath, list[str]] = {}
+    for pat in patterns:
+        p = PurePosixPath(pat)
+        by_dir.setdefault(p.parent, []).append(p.name)
+    found = []
+    for sub, names in by_dir.items():
+        if any((root / q).is_symlink() for q in (sub, *sub.parents) if q.parts):
+            continue
+        try:
+            entries = list(os.scandir(root / sub))
+        except (FileNotFoundError, NotADirectoryError):
+            continue
+        found += [(sub / e.name).as_posix() for e in entries
+                  if not e.name.startswith(".") and not e.is_dir(follow_symlinks=False)
+                  and any(fnmatch.fnmatchcase(e.name, n) for n in names)]
+    return sorted(found)
 
 
 class Terminated(KeyboardInterrupt):
@@ -208,11 +261,17 @@ class RunFolder:
         ``check(root, resumed)`` run under the lock before anything is written (``resumed``: the manifest
         continued, or None); a :class:`ScenarioError` it raises refuses the command and leaves the folder as
         it was.
+    outputs : sequence of str, optional
+        The files the command writes: names relative to the folder, or patterns with ``*``, ``?`` or ``[...]``
+        in the last part (``figures/*.png``); default :data:`OUTPUTS` of ``kind``. An existing file matching
+        one that the folder's manifest does not list (with ``overwrite``: that the replaced manifest does not
+        list) refuses the command before anything is written.
     """
 
     def __init__(self, path, *, scenario=None, kind: str = "scenario", identity: RunIdentity | None = None,
                  overwrite: bool = False, resume: bool = False,
-                 check: Callable[[Path, Manifest | None], None] | None = None):
+                 check: Callable[[Path, Manifest | None], None] | None = None,
+                 outputs: Sequence[str] | None = None):
         for opt, v in (("overwrite", overwrite), ("resume", resume)):
             if not isinstance(v, bool):
                 raise ScenarioError(f"{opt}: expected True or False, got {v!r}")
@@ -227,6 +286,8 @@ class RunFolder:
         self._overwrite = overwrite
         self._resume = resume
         self._check = check
+        self._outputs = OUTPUTS[kind] if outputs is None else _check_outputs(outputs)
+        self._version = ""
         self._files: dict[str, int | None] = {}
         self._failure: str | None = None
         self._lock: Path | None = None
@@ -276,6 +337,7 @@ class RunFolder:
             else:
                 remove_tmp(root)  # our temporaries of an interrupted write, under the lock
             self._started = now()
+            self._version = package_version()  # once: the manifest is rewritten as files are listed
             self._inputs = input_digests(self._scenario) if self._scenario is not None else ()
             self._old_handler = _hold_signals()
             self._write_manifest("running", ended=None)
@@ -329,6 +391,7 @@ class RunFolder:
                                     "--overwrite (overwrite=True) removes only files a run's manifest lists, so "
                                     "nothing there is touched: choose an empty or new output folder, or move those "
                                     "files away")
+            self._refuse_in_the_way(set())
             return
         same = man.kind == self.kind and man.scenario_sha256 == self.identity.sha256
         if same and self._resume:
@@ -336,15 +399,25 @@ class RunFolder:
             for name, size in man.files:
                 inside_folder(root, name, what=f"{root / MANIFEST}: files")  # a tampered manifest is refused
                 self._files[PurePosixPath(name).as_posix()] = size
+            self._refuse_in_the_way(set(self._files))
             return
         if self._overwrite:
             for name, _ in man.files:  # checked now, so that a refusal leaves every file in place
                 inside_folder(root, name, what=f"{root / MANIFEST}: files")
+            self._refuse_in_the_way({PurePosixPath(n).as_posix() for n, _ in man.files})  # those are removed
             return
         other = ", not this one (another scenario or other settings)" if man.kind == self.kind and self._resume else ""
         raise ScenarioError(f"out: {root} holds {man.describe()}{other}"
                             + "; choose another output folder or add --overwrite (overwrite=True) to remove that "
                             "run's files first")
+
+    def _refuse_in_the_way(self, listed: set[str]) -> None:
+        """Refuse the folder when a file the command writes (``outputs``) exists and ``listed`` lacks it."""
+        theirs = [n for n in _matching(self.root, self._outputs) if n not in listed]
+        if theirs:
+            raise ScenarioError(f"out: {self.root} holds {shown_names(theirs)}, which no {MANIFEST} lists and "
+                                "which this command writes; masmpc never replaces a file it did not write: move "
+                                "them away or choose another output folder")
 
     def _release(self) -> None:
         lock, self._lock = self._lock, None
@@ -358,12 +431,12 @@ class RunFolder:
         ident = self.identity
         self.manifest = Manifest(status=status, scenario=ident.name, scenario_file=ident.file,
                                  scenario_sha256=ident.sha256, scenario_hashed=ident.hashed, seed=ident.seed,
-                                 package_version=package_version(), started=self._started, ended=ended,
+                                 package_version=self._version, started=self._started, ended=ended,
                                  files=tuple(sorted(self._files.items())), pid=os.getpid(), inputs=self._inputs,
                                  kind=self.kind)
         final = self.root / MANIFEST
         tmp = tmp_name(final)
-        tmp.write_text(json.dumps(self.manifest.to_dict(), indent=1), encoding="utf-8")
+        tmp.write_text(json.dumps(self.manifest.to_dict(), separators=(",", ":")), encoding="utf-8")
         os.replace(tmp, final)
 
     # -- while running
@@ -387,19 +460,46 @@ class RunFolder:
                                 "output folder")
         return p
 
-    def _expect(self, name: str, *, written: bool = False) -> Path:
-        """List ``name`` in the manifest (before the file exists) and return its final path."""
+    def _listable(self, name: str, *, written: bool) -> tuple[str, Path]:
+        """``name`` as the manifest lists it and its final path (its folders created); an existing file the
+        manifest does not list is refused unless ``written`` (the caller wrote it into the folder itself)."""
         rel = relative_name(name).as_posix()
         if rel == MANIFEST:
             raise ScenarioError(f"name: {MANIFEST!r} is the manifest, not a result file")
         final = inside_folder(self.root, rel, make=True)
-        if rel not in self._files:
-            if (final.exists() or final.is_symlink()) and not written:
-                raise ScenarioError(f"name: {rel!r} exists in {self.root} and no {MANIFEST} lists it; masmpc never "
-                                    "replaces a file it did not write: move it away or choose another output folder")
-            self._files[rel] = None
+        if rel not in self._files and (final.exists() or final.is_symlink()) and not written:
+            raise ScenarioError(f"name: {rel!r} exists in {self.root} and no {MANIFEST} lists it; masmpc never "
+                                "replaces a file it did not write: move it away or choose another output folder")
+        return rel, final
+
+    def _list(self, names: list[str]) -> None:
+        """List the names the manifest lacks, in one manifest write (before any of them is renamed into place)."""
+        new = [n for n in dict.fromkeys(names) if n not in self._files]
+        if new:
+            self._files.update(dict.fromkeys(new))
             self._write_manifest("running", ended=None)
+
+    def _expect(self, name: str, *, written: bool = False) -> Path:
+        """List ``name`` in the manifest (before the file exists) and return its final path."""
+        rel, final = self._listable(name, written=written)
+        self._list([rel])
         return final
+
+    def expect(self, names: Iterable[str]) -> None:
+        """List the files ``names`` the command is about to write, in one manifest write (a file never written
+        is dropped from the manifest at the end); each is then written (:meth:`writing`) without a manifest
+        write of its own. An existing file of these names that the manifest does not list is refused."""
+        self._list([self._listable(n, written=False)[0] for n in names])
+
+    def record_written(self, pattern: str) -> list[str]:
+        """List every file matching ``pattern`` (as ``outputs``) that the caller has written into the folder
+        itself and the manifest does not list yet (regular files only, no link); returns their names. For a
+        writer outside the folder's control (an experiment's figures), in a ``finally``: what it wrote before it
+        was interrupted is listed too, so that a rerun accepts it."""
+        new = [n for n in _matching(self.root, _check_outputs([pattern])) if n not in self._files
+               and (self.root / n).is_file() and not (self.root / n).is_symlink()]
+        self._list([self._listable(n, written=True)[0] for n in new])
+        return new
 
     def record(self, name: str, *, written: bool = False) -> Path:
         """List ``name`` and return its path, for a file the caller writes itself (appended to, or by a writer

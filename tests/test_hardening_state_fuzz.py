@@ -153,5 +153,6 @@ def test_fuzzed_manifests_give_a_manifest_or_a_scenario_error(tmp_path, sc):
 
 def test_fuzzed_sweep_state_resumes_or_is_refused(tmp_path, sc):
     counts = fuzz_sweep_state(tmp_path, sc, seed=22, n=15)
-    # over 450 cases about 1 in 14 mutated folders still resumes (a flipped byte in a JSON string, say)
-    assert counts["resumed"] + counts["error"] == 15 and counts["error"] >= 8, counts
+    # over 450 cases about 1 in 14 mutated folders still resumes (a flipped byte in a JSON string, say); every
+    # other outcome already failed inside fuzz_sweep_state, so only the refusals are left to count
+    assert counts["error"] >= 8, counts

@@ -12,7 +12,10 @@ seeds and argument checks) are :mod:`~scenarios.studies.reproduce.common`; the r
 
 :func:`reproduce` runs a selection, times each and writes its table (``<out>/<name>.csv``,
 ``<out>/<name>.md``: our mean ± std over the seeds beside the paper's value and the definition of each
-figure) beside its figures (``<out>/<name>_*.png``)::
+figure) beside its figures and other files (``<out>/<name>_*``: ``noise_errors.png``, ``satmd_seeds.csv``, ...).
+An existing ``<name>.csv``, ``<name>.md`` or ``<name>_*`` that the folder's manifest does not list refuses the
+command before anything runs; every ``<name>_*`` an experiment wrote is listed when it ends, also when it
+fails or is interrupted (so a rerun into the folder accepts it)::
 
     from scenarios.studies.reproduce import reproduce
     results = reproduce(["table2"], seeds=1, out="repro", log=print)
@@ -26,7 +29,6 @@ import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import replace
-from pathlib import Path
 
 from ...errors import ScenarioError
 from .table import ExperimentResult, Row, format_csv, format_markdown, write_result
@@ -63,28 +65,6 @@ EXPERIMENTS: dict[str, Callable[..., ExperimentResult]] = {
     "deadtime": _experiment("deadtime"),
     "satmd": run_satmd,
 }
-
-
-def _check_names(root: Path, resumed, names) -> None:
-    """Refuse (before anything runs) a folder holding files of the experiments' names (``<name>.csv``,
-    ``<name>.md``, ``<name>_*.png``) that its manifest does not list: the experiments write their figures
-    themselves, and must not replace a file that is not ours."""
-    listed = set() if resumed is None else {n for n, _ in resumed.files}
-    theirs = sorted(p.name for p in root.iterdir() for name in names
-                    if (p.name in (f"{name}.csv", f"{name}.md") or (p.name.startswith(f"{name}_")
-                                                                     and p.name.endswith(".png")))
-                    and p.name not in listed)
-    if theirs:
-        raise ScenarioError(f"out: {root} holds {', '.join(theirs[:4])}{', ...' if len(theirs) > 4 else ''}, which "
-                            "no run.json lists; the experiments would replace them: move them away or choose "
-                            "another output folder")
-
-
-def _record(folder, path) -> None:
-    """List the file ``path`` an experiment wrote into ``folder`` (a figure of its own; one outside is not ours)."""
-    p = Path(path)
-    if p.parent.resolve() == folder.root.resolve() and p.is_file() and not p.is_symlink():
-        folder.record(p.name, written=True)
 
 
 def reproduce(names: Sequence[str], *, seeds: int = 5, out, seed: int = 2026, log=None,
@@ -127,18 +107,19 @@ def reproduce(names: Sequence[str], *, seeds: int = 5, out, seed: int = 2026, lo
     # one folder object for every command that writes one (scenarios.outputs): lock, manifest, SIGTERM; the
     # experiments may be run into one folder one after another (resume), each replacing only its own files
     ident = RunIdentity(name="reproduce", file=None, sha256="", hashed="fields")
-    with RunFolder(out, kind="reproduce", identity=ident, resume=True,
-                   check=lambda root, resumed: _check_names(root, resumed, names)) as folder:
+    outputs = [f for name in names for f in (f"{name}.csv", f"{name}.md", f"{name}_*")]
+    with RunFolder(out, kind="reproduce", identity=ident, resume=True, outputs=outputs) as folder:
         out = folder.root
         for name in names:
             say(f"{name}: running with {seeds} seed(s)")
             t0 = time.perf_counter()
-            res = EXPERIMENTS[name](seeds=seeds, out=out, seed=seed, log=log, **options.get(name, {}))
+            try:
+                res = EXPERIMENTS[name](seeds=seeds, out=out, seed=seed, log=log, **options.get(name, {}))
+            finally:  # its figures and tables, written by the experiment itself (atomically), also when it stopped
+                folder.record_written(f"{name}_*")
             elapsed = time.perf_counter() - t0
             if not math.isfinite(res.elapsed):
                 res = replace(res, elapsed=elapsed)
-            for fig in res.figures:  # written atomically by the experiment (figures.save_figure)
-                _record(folder, fig)
             files = {"csv": folder.write_text(f"{name}.csv", format_csv(res)),
                      "md": folder.write_text(f"{name}.md", format_markdown(res))}
             say(f"{name}: done in {elapsed:.1f} s -> {files['md']}")

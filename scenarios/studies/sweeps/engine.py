@@ -205,15 +205,15 @@ def _run_case_after(spec: CaseSpec, _ready=None) -> list[dict]:
 
 
 # --------------------------------------------------------------------------- engine
-def _open_client(client, workers, scheduler, n_todo: int):
-    """(client, cluster to close or None, whether to close the client, whether the cluster is local)."""
+def _open_client(client, workers, n_todo: int):
+    """(client, cluster to close or None, whether to close the client, whether the cluster is local): ``client``
+    (the caller's, or the one of a remote scheduler :func:`sweep` connected, left open here), else a
+    LocalCluster of ``workers`` processes started for the call."""
     from distributed import Client, LocalCluster
 
     if client is not None:
         local = isinstance(getattr(client, "cluster", None), LocalCluster)
         return client, None, False, local
-    if scheduler is not None:
-        return Client(scheduler), None, True, False
     n = workers or max(1, min(os.cpu_count() or 1, n_todo))
     # ":0": a free port (other clusters on this machine may hold 8787); a dashboard needs bokeh
     cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
@@ -230,12 +230,12 @@ def _dashboard(client) -> str | None:
         return None
 
 
-def _execute(todo: list[CaseSpec], point_sc, *, client, workers, scheduler, cache: str, shared: bool,
+def _execute(todo: list[CaseSpec], point_sc, *, client, workers, cache: str, shared: bool,
              record: Callable[[CaseSpec, list[dict]], None], bar, log) -> tuple[list[str], str | None]:
     """Run ``todo`` on the cluster; ``record`` each finished case. Returns (lost case ids, dashboard)."""
     from distributed import as_completed
 
-    cl, cluster, close, local = _open_client(client, workers, scheduler, len(todo))
+    cl, cluster, close, local = _open_client(client, workers, len(todo))
     dash = _dashboard(cl)
     lost: list[str] = []
     futures = {}
@@ -493,8 +493,10 @@ def _sweep_in(folder, *, sc, grid, n, cases, point_sc, cache, manifest, key_type
     dash = None
     try:
         if todo:
-            lost, dash = _execute(todo, point_sc, client=client, workers=workers, scheduler=None,
-                                  cache=cache, shared=shared, record=record, bar=bar, log=log)
+            if store is not None:
+                store.expect(c.case for c in todo)  # one manifest write for every case file to come
+            lost, dash = _execute(todo, point_sc, client=client, workers=workers, cache=cache, shared=shared,
+                                  record=record, bar=bar, log=log)
     finally:
         bar.close()
         if store is not None:

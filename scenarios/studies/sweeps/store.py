@@ -15,10 +15,12 @@ listing every file below, atomic writes, SIGINT / SIGTERM marking it ``interrupt
                             content, written by the workers, not listed in the manifest and never removed)
 
 ``pyarrow.parquet.read_table("DIR/results.parquet")`` reads every finished case (files starting with ``.``
-are skipped by pyarrow). A case file the manifest lists is the record that the case finished: resuming runs
-the grid's cases that have none, ``retry_failed`` also those with an error. A rerun of a case replaces its
-file. Resuming checks ``sweep.json`` and every listed case file first (:func:`check_resume`): garbage is
-refused in one line naming the file, before anything is written.
+are skipped by pyarrow). A case file the manifest lists and that exists is the record that the case finished
+(the cases to run are listed in one manifest write before they start, :meth:`SweepStore.expect`; each file is
+renamed into place when its case finishes): resuming runs the grid's cases that have none, ``retry_failed``
+also those with an error. A rerun of a case replaces its file. Resuming checks ``sweep.json`` and reads every
+finished case file first, once (:func:`check_resume`): garbage is refused in one line naming the file, before
+anything is written.
 
 The folder belongs to one base scenario and one set of varied keys (``sweep.json``, and the identity in
 ``run.json``); more seeds or more values of the same keys extend it (the results files then hold every case
@@ -53,13 +55,15 @@ def schema(key_types: dict[str, str]) -> pa.Schema:
     return pa.schema(fields)
 
 
-def _canon(table) -> str:
-    return json.dumps(table, sort_keys=True, default=str)
+def _case_names(root: Path, files) -> list[str]:
+    """The listed case files among the manifest's names ``files`` that exist in ``root`` (a listed file that
+    does not: a case listed before it ran, not finished)."""
+    return sorted(n for n in files if n.startswith(f"{_CASE_DIR}/case-") and n.endswith(".parquet")
+                  and ((root / n).exists() or (root / n).is_symlink()))
 
 
-def _case_names(files) -> list[str]:
-    """The listed case files among the manifest's names ``files``."""
-    return sorted(n for n in files if n.startswith(f"{_CASE_DIR}/case-") and n.endswith(".parquet"))
+def _case_id(name: str) -> str:
+    return name[len(f"{_CASE_DIR}/case-"):-len(".parquet")]
 
 
 def _read_case(root: Path, name: str, sch: pa.Schema) -> list[dict]:
@@ -79,12 +83,13 @@ def _read_case(root: Path, name: str, sch: pa.Schema) -> list[dict]:
     return rows
 
 
-def check_resume(root: Path, resumed, manifest: dict, sch: pa.Schema) -> None:
+def check_resume(root: Path, resumed, sch: pa.Schema) -> dict[str, list[dict]]:
     """Check a sweep folder before it is continued (the ``check`` of its :class:`RunFolder`): ``sweep.json``
-    readable and of this sweep, every listed case file readable with the rows' columns. Nothing for a new
-    folder (``resumed`` None)."""
+    readable, every finished case file readable with the rows' columns. Returns the rows of each finished case
+    by case id (``{}`` for a new folder, ``resumed`` None). That ``sweep.json`` is of this sweep needs no check:
+    the folder is continued only when its identity (the scenario and the varied keys) is this sweep's."""
     if resumed is None:
-        return
+        return {}
     path = listed_file(root, "sweep.json", what="sweep.json")
     try:
         old = json.loads(path.read_text(encoding="utf-8"))
@@ -96,16 +101,7 @@ def check_resume(root: Path, resumed, manifest: dict, sch: pa.Schema) -> None:
         raise ScenarioError(f"{path}: expected the sweep's record (a JSON object with its scenario and keys), got "
                             f"an unreadable file ({' '.join(str(exc).split())[:200]}); add --overwrite to start "
                             "the sweep afresh") from None
-    if _canon(old.get("scenario")) != _canon(manifest["scenario"]):
-        raise ScenarioError(f"out: {root} holds a sweep of another scenario (its sweep.json differs from this "
-                            "scenario's table); choose another folder or add --overwrite (overwrite=True) to "
-                            "remove that sweep's results first")
-    if list(old.get("keys", [])) != list(manifest["keys"]):
-        raise ScenarioError(f"out: {root} holds a sweep over the keys {old.get('keys')}, this one varies "
-                            f"{manifest['keys']}; choose another folder or add --overwrite (overwrite=True) to "
-                            "remove that sweep's results first")
-    for name in _case_names(n for n, _ in resumed.files):
-        _read_case(root, name, sch)
+    return {_case_id(n): _read_case(root, n, sch) for n in _case_names(root, (n for n, _ in resumed.files))}
 
 
 def _cell(v) -> str:
@@ -126,14 +122,26 @@ def _csv_text(rows, columns, *, header: bool) -> str:
     return buf.getvalue()
 
 
-def sweep_folder(out, manifest: dict, key_types: dict[str, str], *, name: str, overwrite: bool = False) -> RunFolder:
+class SweepFolder(RunFolder):
+    """The :class:`RunFolder` of a sweep (:func:`sweep_folder`); ``finished``: the rows of the cases found
+    finished when it was entered, read once by :func:`check_resume`."""
+
+    def __init__(self, out, *, identity, overwrite: bool, sch: pa.Schema):
+        super().__init__(out, kind="sweep", identity=identity, overwrite=overwrite, resume=not overwrite,
+                         check=self._check_resume)
+        self._schema = sch
+        self.finished: dict[str, list[dict]] = {}
+
+    def _check_resume(self, root: Path, resumed) -> None:
+        self.finished = check_resume(root, resumed, self._schema)
+
+
+def sweep_folder(out, manifest: dict, key_types: dict[str, str], *, name: str, overwrite: bool = False) -> SweepFolder:
     """The :class:`RunFolder` of a sweep (kind ``"sweep"``): identified by its base scenario and varied keys
     (more seeds or values continue it), resumed unless ``overwrite``, checked by :func:`check_resume`."""
     ident = table_identity(name, {"scenario": manifest["scenario"], "keys": list(manifest["keys"])},
                            file=manifest.get("path"))
-    sch = schema(key_types)
-    return RunFolder(out, kind="sweep", identity=ident, overwrite=overwrite, resume=not overwrite,
-                     check=lambda root, resumed: check_resume(root, resumed, manifest, sch))
+    return SweepFolder(out, identity=ident, overwrite=overwrite, sch=schema(key_types))
 
 
 def write_csv_atomic(folder: RunFolder, name: str, rows, columns) -> Path:
@@ -146,8 +154,8 @@ class SweepStore:
 
     Parameters
     ----------
-    folder : RunFolder
-        The sweep's folder, entered (kind ``"sweep"``; ``check`` :func:`check_resume`).
+    folder : SweepFolder
+        The sweep's folder (:func:`sweep_folder`), entered.
     manifest : dict
         ``{"scenario": table, "keys": [...], "values": {...}, "seeds": ...}`` of this call (``sweep.json``).
     key_types : dict of str to str
@@ -165,11 +173,16 @@ class SweepStore:
         folder.write_text("sweep.json", json.dumps(manifest, indent=1, sort_keys=True))
 
     def finished(self) -> dict[str, list[dict]]:
-        """Rows of every case with a listed file, by case id."""
-        out = {}
-        for name in _case_names(self.folder.files):
-            out[name[len(f"{_CASE_DIR}/case-"):-len(".parquet")]] = _read_case(self.out, name, self.schema)
-        return out
+        """Rows of every case with a listed file that exists, by case id (those found when the folder was
+        entered as :func:`check_resume` read them, the others read now)."""
+        known = self.folder.finished
+        return {_case_id(n): known[_case_id(n)] if _case_id(n) in known else _read_case(self.out, n, self.schema)
+                for n in _case_names(self.out, self.folder.files)}
+
+    def expect(self, cases) -> None:
+        """List the files of the cases about to run, in one manifest write (:meth:`RunFolder.expect`): a finished
+        case then costs no manifest write."""
+        self.folder.expect(f"{_CASE_DIR}/case-{c}.parquet" for c in cases)
 
     def add(self, case: str, rows: list[dict]) -> None:
         """Record a finished case: its Parquet file (atomic), then its rows appended to results.csv."""
