@@ -1,9 +1,10 @@
 """Rows of the drift and diffusion regressions of :func:`masmpc.identify_sde` and their statistics.
 
 The Kramers-Moyal rows for clean data (one-step Ito, or trapezoid-averaged windows), the noise-aware
-"corrected" rows for data with measurement noise (causal state prediction and errors-in-variables
-corrected sufficient statistics), the lag choice, the likelihood calibration of overlapping windows, the
-positive-definite projection of a corrected Gram matrix and the removal of duplicate library columns.
+"noisy" rows for data with measurement noise (window averages of the library over the interior samples of
+each increment, with errors-in-variables corrected sufficient statistics), the lag choice, the likelihood
+calibration of overlapping windows, the positive-definite floor of a corrected Gram matrix, the one-step
+residual increments of a drift and the removal of duplicate library columns.
 Internal to :mod:`masmpc` (the module is private; :mod:`masmpc.identify` uses the names in ``__all__``).
 """
 
@@ -17,14 +18,12 @@ import numpy as np
 from .gibbs import greedy_support
 from .library import Library
 
-__all__ = ["RegressionRows", "choose_lag", "duplicate_columns", "hac_inflation", "project_gram",
-           "row_inflation"]
+__all__ = ["RegressionRows", "choose_lag", "duplicate_columns", "hac_inflation", "pilot_drift", "project_gram",
+           "residual_increments", "row_inflation"]
 
 _ROWS_PER_CHUNK_TIMES_K = 4_000_000  # about 32 MB of library per chunk
-#: Samples of the causal state prediction of the noise-aware ("corrected") rows, per step of lag. Wider
-#: windows lower the regressor noise (s^2 sum w^2 ~ 9 s^2 / W) but raise the extrapolation error (how the
-#: value was chosen: docs/decisions.md, masmpc).
-_SMOOTHER_WIDTH = 3.75
+#: The longest lag is this fraction of a path (so a path holds at least ten disjoint windows).
+_MAX_LAG_FRACTION = 10
 
 
 def choose_lag(x: np.ndarray, noise_std: np.ndarray) -> int:
@@ -32,13 +31,13 @@ def choose_lag(x: np.ndarray, noise_std: np.ndarray) -> int:
 
     L0 is the number of steps over which the drift moves a state by the measurement noise ``s_i / sqrt(2)``
     (the largest over the states, clipped to [2, n_steps / 20]; the drift displacement per step is
-    estimated from increments over n_steps / 20 steps, whose noise part is small). The corrected rows
-    remove the regressor noise, so longer lags pay (target noise ``2 s^2 / T^2``) as long as the process
-    noise accrued between the predicting samples and the window centre, about ``Gamma_ii L dt``, an
-    errors-in-variables part the Hermite correction does not remove, stays below the measurement noise.
-    The lag is ``4 L0`` if ``s_i^2 / (2 Gamma_ii dt) >= 4 L0`` for every state with an upper bound of
-    ``Gamma_ii dt`` (:func:`_process_var_upper`), else L0; at most ``n_steps / (2 (1 + _SMOOTHER_WIDTH))``
-    so that half of every path remains for rows (the factor 4: docs/decisions.md, masmpc).
+    estimated from increments over n_steps / 20 steps, whose noise part is small). The noisy rows remove
+    the regressor noise, so longer lags pay (target noise ``2 s^2 / T^2``) while the process noise over a
+    window, ``Gamma_ii L dt``, stays below the measurement noise (it enters the window average of the
+    library and is removed only to first order, by the ``grad(phi) Gamma / 2`` correction). The lag is
+    ``4 L0`` if ``s_i^2 / (2 Gamma_ii dt) >= 4 L0`` for every state with an upper bound of ``Gamma_ii dt``
+    (:func:`_process_var_upper`), else L0; at most ``n_steps / _MAX_LAG_FRACTION`` (the factor 4:
+    docs/decisions.md, masmpc).
     """
     n_steps = x.shape[1] - 1
     M = max(n_steps // 20, 2)
@@ -47,7 +46,7 @@ def choose_lag(x: np.ndarray, noise_std: np.ndarray) -> int:
     lag = int(min(max(int(round(float(np.max(ratio)))), 2), M))
     if np.all(noise_std ** 2 >= 2 * 4 * lag * _process_var_upper(x)):
         lag *= 4
-    return int(max(1, min(lag, n_steps // int(math.ceil(2 * (1 + _SMOOTHER_WIDTH))))))
+    return int(max(2, min(lag, n_steps // _MAX_LAG_FRACTION)))
 
 
 def _process_var_upper(x: np.ndarray, lag: int = 10) -> np.ndarray:
@@ -92,13 +91,13 @@ def row_inflation(noise, noise_std, lag: int, dt: float, weak: bool, pairs):
     return rho_f, np.asarray(rho_g)
 
 
-def hac_inflation(rows, x, drift_stats, keep, scale, weights, offsets, prior, lag, T):
+def hac_inflation(rows, x, drift_stats, pilot, keep, scale, lag):
     """Calibrate the likelihood of windowed (overlapping, noisy) drift rows, per equation.
 
     The Gaussian likelihood treats rows as independent, but windowed residuals are correlated: the
     process noise over L overlapping rows (too confident by up to L), the measurement noise
     ``(e_{k+L} - e_k)`` telescopes along a path (too cautious for slowly varying terms). For a pilot
-    support (greedy forward selection) the least-squares coefficients get a heteroscedasticity and
+    support (greedy forward selection, :func:`pilot_drift`) the least-squares coefficients get a heteroscedasticity and
     autocorrelation consistent (Newey-West, Bartlett weights over 2L rows) covariance along each path; the
     ratio rho of its variances to the independent-rows ones (geometric mean over the pilot terms, clipped
     to [1/50, L]) divides the sufficient statistics, so the posterior spread matches the sandwich one
@@ -108,23 +107,15 @@ def hac_inflation(rows, x, drift_stats, keep, scale, weights, offsets, prior, la
     m = len(drift_stats)
     n_paths = x.shape[0]
     supports, thetas, ginv = [], [], []
-    for st in drift_stats:
-        G, b, yty, n = st.target(0)
-        z = greedy_support(G, b, yty, n, prior=prior, slab_weights=weights, log_prior_odds=offsets)
-        S = np.flatnonzero(z)
+    for st, (S, theta) in zip(drift_stats, pilot, strict=True):
         supports.append(S)
-        if S.size:
-            Gs = G[np.ix_(S, S)]
-            thetas.append(np.linalg.solve(Gs, b[S]))
-            ginv.append(np.linalg.inv(Gs))
-        else:
-            thetas.append(np.zeros(0))
-            ginv.append(np.zeros((0, 0)))
+        thetas.append(theta)
+        ginv.append(np.linalg.inv(st.target(0)[0][np.ix_(S, S)]) if S.size else np.zeros((0, 0)))
     union = np.unique(np.concatenate([s for s in supports] + [np.zeros(0, dtype=int)])).astype(int)
     if union.size == 0:
         return np.ones(m)
     sub = RegressionRows(rows.library.select(keep[union]), rows.x, rows.u, rows.dt, rows.lag, rows.mode,
-                         rows.measurement_var)
+                         rows.noise_var)
     pos = {int(k): j for j, k in enumerate(union)}
     bw = 2 * lag
     hac = [np.zeros((s.size, s.size)) for s in supports]
@@ -167,75 +158,74 @@ class RegressionRows:
     * ``"ito"``: the library at ``x_k`` (the paper's one-step Kramers-Moyal form for L = 1);
     * ``"weak"``: the library averaged over the window with the trapezoidal rule (see
       :mod:`masmpc.kramers_moyal`; needs the 1/2 grad(phi) Gamma correction);
-    * ``"corrected"`` (noisy data): errors-in-variables corrected statistics at a causally predicted state.
-      The state at the window centre ``k + L/2`` is predicted by a least-squares quadratic in time fitted to
-      the ``W = _SMOOTHER_WIDTH * L`` samples ``x~_{k-W} .. x~_{k-1}`` before the window, ``x^ = sum_j w_j
-      x~_{k-j}``. It uses no sample of the increment, so its noise is independent of the target noise
-      ``e_{k+L} - e_k`` and (Ito) of the process noise of the window. Its own measurement noise, Gaussian
-      with variance ``s^2 sum_j w_j^2``, is removed by evaluating every term with scaled Hermite
-      polynomials (:meth:`Library.evaluate_unbiased`) and the Gram matrix from the products of pairs of
-      terms evaluated the same way (``phi_j phi_k`` is itself a term), which gives unbiased sufficient
-      statistics ``sum phi phi^T`` and ``sum phi y`` at any regressor-noise level: the corrected score /
-      corrected least squares of measurement-error models (Fuller, Measurement Error Models, 1987, ch. 3;
-      Stefanski, Biometrika 76 (1989) 583; Nakamura, Biometrika 77 (1990) 127). Plain evaluation at
-      noisy states instead attenuates exactly the small cross-path differences that tell candidate
-      supports apart when all paths start from one state. The corrected Gram matrix is made positive
-      definite by :func:`project_gram`. The control is averaged over the window (it is exact). Costs: an
-      O((W dt)^3) extrapolation error and rows starting at k = W.
+    * ``"noisy"`` (data with measurement noise, L >= 2): the library averaged over the interior samples
+      ``x~_{k+1} .. x~_{k+L-1}`` of the window. The average of ``f`` over them equals the increment's mean
+      drift to second order in ``dt`` (as the trapezoid does), and it uses neither end sample, so its
+      measurement noise is independent of the target noise ``e_{k+L} - e_k`` (a weak form in the spirit of
+      weak SINDy, Messenger & Bortz, J. Comput. Phys. 443 (2021) 110525). Its own noise is removed by
+      evaluating every term with scaled Hermite polynomials (:meth:`Library.evaluate_unbiased`), and the
+      Gram matrix is corrected at the samples two terms share, from the products of pairs of terms
+      evaluated the same way (``phi_j phi_k`` is itself a term): unbiased sufficient statistics ``sum phi
+      phi^T`` and ``sum phi y`` at any regressor-noise level, the corrected score / corrected least squares
+      of measurement-error models (Fuller, Measurement Error Models, 1987, ch. 3; Stefanski, Biometrika 76
+      (1989) 583; Nakamura, Biometrika 77 (1990) 127). Like the trapezoid, the average contains states
+      after ``t_k``, correlated with the process noise of the increment: ``identify_sde`` subtracts the
+      ``1/2 grad(phi) Gamma`` it causes. Pure control terms are the exact window means (u is known);
+      mixed terms take at sample j the mean of ``u_{j-1}`` and ``u_j``.
     """
 
     def __init__(self, library: Library, x, u, dt, lag, mode: str, noise_var=None):
         self.library, self.x, self.u, self.dt, self.lag, self.mode = library, x, u, dt, lag, mode
-        self.weak = mode == "weak"
+        self.weak = mode in ("weak", "noisy")
         n = x.shape[1] - 1
         self.products = None
-        self.first = 0
-        self.measurement_var = noise_var
-        if mode == "corrected":
-            self.first = _smoother_width(lag)
-            self.offsets, self.weights = _causal_smoother(lag, self.first)
-            self.noise_var = np.asarray(noise_var, dtype=float) * float(self.weights @ self.weights)
+        self.noise_var = None if noise_var is None else np.asarray(noise_var, dtype=float)
+        if mode == "noisy":
+            if lag < 2:
+                raise ValueError(f"lag: the noisy rows need lag >= 2, got {lag}")
             self.products = library.products()
-        self.n_rows = n - lag + 1 - self.first
+        self.n_rows = n - lag + 1
         self.t_library = 0.0
-        self.path_sums = None
 
-    def _predicted_inputs(self, sl):
-        """Causally predicted states at the window centres and window-mean controls of the rows."""
-        x = self.x[sl]
-        L, nr, k0 = self.lag, self.n_rows, self.first
-        xh = np.zeros((x.shape[0], nr, x.shape[2]))
-        for o_, w_ in zip(self.offsets, self.weights, strict=True):
-            xh += w_ * x[:, k0 + o_:k0 + o_ + nr]
-        uc = None
-        if self.u is not None:
-            k = np.arange(k0, k0 + nr)
-            cu = np.concatenate([np.zeros_like(self.u[sl][:, :1]), np.cumsum(self.u[sl], axis=1)], axis=1)
-            uc = (cu[:, k + L] - cu[:, k]) / L
-        return xh, uc
+    def _node_controls(self, sl):
+        """The control at the interior samples 1 .. n - 1: the mean of the steps on either side."""
+        return None if self.u is None else 0.5 * (self.u[sl][:, :-1] + self.u[sl][:, 1:])
+
+    def _window_counts(self) -> np.ndarray:
+        """How many rows have sample j (1 .. n - 1) inside their window, shape (n - 1,)."""
+        n, L = self.x.shape[1] - 1, self.lag
+        j = np.arange(1, n)
+        return (np.minimum(j - 1, n - L) - np.maximum(j - L + 1, 0) + 1).clip(min=0).astype(float)
 
     def gram(self, sl, rows: np.ndarray | None = None) -> np.ndarray:
         """Sum over the rows of the chunk of ``phi phi^T``, shape (K, K).
 
         ``rows``: the chunk's :meth:`library_rows` when the caller has them (not evaluated again). In
-        ``"corrected"`` mode the unbiased estimate from the product terms; their per-path sums are kept
-        in ``path_sums`` (n_chunk, n_products) for :func:`project_gram`.
+        ``"noisy"`` mode the product of two window averages holds ``w^2 sum_j H_a(x~_j) H_b(x~_j)`` from the
+        samples they share, whose expectation exceeds ``phi_a phi_b`` there by the noise; that part is
+        replaced by the unbiased product term ``H_ab(x~_j)``.
         """
-        if self.mode != "corrected":
-            Lr = (self.library_rows(sl) if rows is None else rows).reshape(-1, self.library.n_terms)
-            return Lr.T @ Lr
+        K = self.library.n_terms
+        Lr = (self.library_rows(sl) if rows is None else rows).reshape(-1, K)
+        G = Lr.T @ Lr
+        if self.mode != "noisy":
+            return G
         t0 = time.perf_counter()
+        x = self.x[sl][:, 1:-1]
+        uj = self._node_controls(sl)
+        c = np.tile(self._window_counts() / float(self.lag - 1) ** 2, x.shape[0])
+        H = self.library.evaluate_unbiased(x, uj, self.noise_var).reshape(-1, K)
         plib, index = self.products
-        xh, uc = self._predicted_inputs(sl)
-        self.path_sums = plib.evaluate_unbiased(xh, uc, self.noise_var).sum(axis=1)
+        Hp = plib.evaluate_unbiased(x, uj, self.noise_var).reshape(-1, plib.n_terms)
+        G -= (H * c[:, None]).T @ H - (c @ Hp)[index]
         self.t_library += time.perf_counter() - t0
-        return self.path_sums.sum(axis=0)[index]
+        return G
 
     def targets(self, sl) -> np.ndarray:
         """Drift targets ``(x_{k+L} - x_k) / T`` of the rows, shape (n_chunk, n_rows, m)."""
-        k0, L, nr = self.first, self.lag, self.n_rows
+        L, nr = self.lag, self.n_rows
         x = self.x[sl]
-        return (x[:, k0 + L:k0 + L + nr] - x[:, k0:k0 + nr]) / (L * self.dt)
+        return (x[:, L:L + nr] - x[:, :nr]) / (L * self.dt)
 
     def increments(self, sl) -> np.ndarray:
         """``x_{k+L} - x_k`` of the rows, shape (n_chunk, n_rows, m)."""
@@ -288,9 +278,18 @@ class RegressionRows:
         u = None if self.u is None else self.u[sl]
         n = x.shape[1] - 1
         L = self.lag
-        if self.mode == "corrected":
-            xh, uc = self._predicted_inputs(sl)
-            out = self.library.evaluate_unbiased(xh, uc, self.noise_var)
+        n_rows = n - L + 1
+        if self.mode == "noisy":
+            H = self.library.evaluate_unbiased(x[:, 1:-1], self._node_controls(sl), self.noise_var)
+            c = np.concatenate([np.zeros_like(H[:, :1]), np.cumsum(H, axis=1)], axis=1)
+            out = (c[:, L - 1:L - 1 + n_rows] - c[:, :n_rows]) / (L - 1)  # samples k+1 .. k+L-1
+            if u is not None:
+                e, o, cp = self.library._arrays()
+                pure = np.flatnonzero(~(e.any(axis=1) | o.any(axis=1)) & cp.any(axis=1))
+                if pure.size:
+                    uu = np.prod(u[:, :, None, :] ** cp[pure][None, None], axis=-1)  # (c, n, n_pure)
+                    cu = np.concatenate([np.zeros_like(uu[:, :1]), np.cumsum(uu, axis=1)], axis=1)
+                    out[..., pure] = (cu[:, L:L + n_rows] - cu[:, :n_rows]) / L
         elif not self.weak:
             out = self.library.evaluate(x[:, :n - L + 1], None if u is None else u[:, :n - L + 1])
         else:
@@ -300,7 +299,6 @@ class RegressionRows:
             else:
                 A = 0.5 * (self.library.evaluate(x[:, :-1], u) + self.library.evaluate(x[:, 1:], u))
             c = np.cumsum(A, axis=1)
-            n_rows = n - L + 1
             out = c[:, L - 1:L - 1 + n_rows].copy()
             out[:, 1:] -= c[:, :n_rows - 1]
             out /= L
@@ -308,39 +306,51 @@ class RegressionRows:
         return out
 
 
-def _smoother_width(lag: int) -> int:
-    """Samples W of the causal prediction for lag L (see ``_SMOOTHER_WIDTH``)."""
-    return int(round(_SMOOTHER_WIDTH * lag))
+def residual_increments(library: Library, x, u, dt: float, theta: np.ndarray) -> np.ndarray:
+    """One-step residuals ``x~_{k+1} - x~_k - f(x~_k, u_k) dt`` of the drift ``f = phi theta``.
+
+    ``theta`` has shape (K, m); the result (n_paths, n_steps, m). The library is evaluated at the measured
+    states: their noise moves ``f dt`` by about ``grad(f) e dt``, a thousandth of ``e`` at ``dt`` = 1e-3.
+    """
+    n_paths, n1, m = x.shape
+    K = library.n_terms
+    out = np.empty((n_paths, n1 - 1, m))
+    per = max(1, int(_ROWS_PER_CHUNK_TIMES_K // (n1 * K)))
+    for s in range(0, n_paths, per):
+        sl = slice(s, min(s + per, n_paths))
+        xs = x[sl]
+        f = library.evaluate(xs[:, :-1], None if u is None else u[sl]) @ theta
+        out[sl] = xs[:, 1:] - xs[:, :-1] - f * dt
+    return out
 
 
-def _causal_smoother(lag: int, width: int) -> tuple[np.ndarray, np.ndarray]:
-    """Offsets ``-W .. -1`` (relative to row k) and weights of the least-squares quadratic in time through
-    those samples, evaluated at the window centre ``k + L/2``."""
-    off = np.arange(-width, 0)
-    tau = (off - lag / 2) / (width + lag / 2)
-    X = np.stack([tau ** p for p in range(3)], axis=1)
-    w = np.linalg.solve(X.T @ X, X.T)[0]  # row of the hat matrix at tau = 0 (the centre)
-    return off, w
+def pilot_drift(stats, *, prior, weights, offsets) -> list[tuple[np.ndarray, np.ndarray]]:
+    """A quick drift per equation: greedy forward selection on the marginal likelihood, then least squares.
+
+    ``stats``: one :class:`~masmpc.gibbs.SufficientStats` per equation (scaled columns). Returns, per
+    equation, the selected columns and their least-squares coefficients on the scaled columns.
+    """
+    out = []
+    for st in stats:
+        G, b, yty, n = st.target(0)
+        S = np.flatnonzero(greedy_support(G, b, yty, n, prior=prior, slab_weights=weights, log_prior_odds=offsets))
+        out.append((S, np.linalg.solve(G[np.ix_(S, S)], b[S]) if S.size else np.zeros(0)))
+    return out
 
 
-def project_gram(gram: np.ndarray, per_path: np.ndarray, n_se: float = 3.0, floor: float = 1e-12):
-    """Positive definite Gram matrix from the errors-in-variables corrected one.
+def project_gram(gram: np.ndarray, floor: float = 1e-12) -> np.ndarray:
+    """The corrected Gram matrix with the eigenvalues of its unit-diagonal form raised to ``floor`` times the
+    largest.
 
-    The corrected Gram matrix is unbiased but not positive definite by construction: in directions the
-    library barely resolves on the data its sampling error can exceed its value, and a support spanning
-    such a direction would get a spuriously good fit. The eigenvalues of its unit-diagonal form are
-    raised to at least ``n_se`` standard errors, estimated from the spread of the per-path contributions
-    (paths are independent; ``per_path`` has shape (n_paths, K, K)), and to ``floor`` times the largest.
-    This shrinks the fit in unresolvable directions only, like a ridge there.
+    The errors-in-variables corrected Gram matrix is unbiased but not positive definite by construction;
+    the correction of the noisy rows is a ``1 / (L - 1)`` share of the noise power, so this floor only
+    guards the Cholesky and eigen factorisations. (A floor at three standard errors of the per-path spread,
+    used with the earlier causal rows, shrank the directions a few far-travelling paths span and let
+    spurious terms in: docs/decisions.md, masmpc.)
     """
     d = np.sqrt(np.maximum(np.diag(gram), 1e-300))
     lam, vec = np.linalg.eigh(gram / np.outer(d, d))
-    P = per_path.shape[0]
-    se = np.zeros_like(lam)
-    if P > 1:
-        q = np.einsum("ik,pij,jk->pk", vec, per_path / np.outer(d, d), vec, optimize=True)
-        se = q.std(axis=0, ddof=1) * math.sqrt(P)
-    lam = np.maximum(lam, np.maximum(n_se * se, floor * lam.max()))
+    lam = np.maximum(lam, floor * lam.max())
     return (vec * lam) @ vec.T * np.outer(d, d)
 
 

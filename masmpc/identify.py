@@ -17,10 +17,19 @@ import warnings
 
 import numpy as np
 
-from ._rows import RegressionRows, choose_lag, duplicate_columns, hac_inflation, project_gram, row_inflation
+from ._rows import (
+    RegressionRows,
+    choose_lag,
+    duplicate_columns,
+    hac_inflation,
+    pilot_drift,
+    project_gram,
+    residual_increments,
+    row_inflation,
+)
 from .errors import IdentificationError
 from .gibbs import SpikeSlabPrior, SufficientStats, spike_slab
-from .kramers_moyal import diffusion_pairs, estimate_measurement_noise, second_moments
+from .kramers_moyal import diffusion_pairs, estimate_measurement_noise, second_moments, spectral_diffusion
 from .library import CONTROL_FAMILIES, Library
 from .sde import IdentifiedSDE
 
@@ -68,6 +77,21 @@ def _validate(x, dt, u):
                                       "constant input cannot be told apart from the constant term, expected a "
                                       "varying probe (or u=None)")
     return x, float(dt), u
+
+
+def _spectral_gamma(residual: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Constant Gamma (m, m) and the standard errors of its diagonal (m,) from one-step residuals: the spectral
+    likelihood of each state's residual and of each pair's sum (``Gamma_ii + Gamma_jj + 2 Gamma_ij``; the
+    measurement noise of different states independent)."""
+    m = residual.shape[-1]
+    pairs = [(i, j) for i in range(m) for j in range(i + 1, m)]
+    series = residual if not pairs else np.concatenate(
+        [residual] + [residual[..., i:i + 1] + residual[..., j:j + 1] for i, j in pairs], axis=-1)
+    spec = spectral_diffusion(series, dt)
+    gam = np.diag(spec.gamma[:m])
+    for p, (i, j) in enumerate(pairs):
+        gam[i, j] = gam[j, i] = 0.5 * (spec.gamma[m + p] - spec.gamma[i] - spec.gamma[j])
+    return gam, spec.gamma_std[:m]
 
 
 # --------------------------------------------------------------------------- the identifier
@@ -166,13 +190,13 @@ def identify_sde(x, dt, u=None, library: Library | None = None, *, prior: SpikeS
         if not (isinstance(lag, int | np.integer) and 1 <= lag <= n_steps // 2):
             raise IdentificationError(f"lag: expected an integer in [1, n_steps / 2 = {n_steps // 2}], got {lag!r}")
         lag_ = int(lag)
+    if noisy and lag_ < 2:
+        raise IdentificationError(f"lag: noisy data need a lag >= 2 (the window average uses the samples inside "
+                                  f"each increment), got {lag_}")
     weak = noisy or lag_ > 1
-    mode = "corrected" if noisy else ("weak" if lag_ > 1 else "ito")
+    mode = "noisy" if noisy else ("weak" if lag_ > 1 else "ito")
     rows = RegressionRows(lib, x, u, dt, lag_, mode, noise_std ** 2)
     n_rows = rows.n_rows
-    if n_rows < 1:
-        raise IdentificationError(f"x: too few samples per path ({n1}) for the noise-aware targets at lag {lag_}; "
-                                  f"expected at least {rows.first + lag_}")
     N = n_paths * n_rows
     K = lib.n_terms
     if K >= N:
@@ -183,7 +207,6 @@ def identify_sde(x, dt, u=None, library: Library | None = None, *, prior: SpikeS
     # ---- pass 1: Gram matrix and drift statistics
     t0 = time.perf_counter()
     gram = np.zeros((K, K))
-    path_sums = []
     cross = np.zeros((K, m))
     yty = np.zeros(m)
     jac_sum = np.zeros((K, m))
@@ -192,18 +215,10 @@ def identify_sde(x, dt, u=None, library: Library | None = None, *, prior: SpikeS
         Lr = rows.library_rows(sl).reshape(-1, K)
         y = rows.targets(sl).reshape(-1, m)
         gram += rows.gram(sl, Lr)
-        if mode == "corrected":
-            path_sums.append(rows.path_sums)  # (n_chunk, n_products)
         cross += Lr.T @ y
         yty += np.einsum("ij,ij->j", y, y)
-        if mode == "weak":
+        if weak:
             jac_sum += rows.jacobian_sum(sl)
-    if mode == "weak":
-        # Weak-form bias: the trapezoid-averaged library contains states after t_k, which are correlated
-        # with the process noise of the increment: E[phi_bar (dX - int f dt)] / T = 1/2 grad(phi) Gamma
-        # to leading order (for any lag). Subtract it with Gamma from the second-difference estimate
-        # (entries not significantly positive are 0, see estimate_measurement_noise).
-        cross -= 0.5 * jac_sum @ gamma_hat
     t_stats = time.perf_counter() - t0
     keep, dropped = duplicate_columns(gram, lib.names)
     if dropped:
@@ -212,9 +227,8 @@ def identify_sde(x, dt, u=None, library: Library | None = None, *, prior: SpikeS
     if keep.size >= N:
         raise IdentificationError(f"library: {keep.size} independent terms but only {N} rows of data")
     g_keep = gram[np.ix_(keep, keep)]
-    if mode == "corrected":
-        ps = np.concatenate(path_sums)[:, rows.products[1][np.ix_(keep, keep)]]  # (n_paths, k, k)
-        g_keep = project_gram(g_keep, ps)
+    if mode == "noisy":
+        g_keep = project_gram(g_keep)
     # The sampler always works on columns scaled to unit RMS (for conditioning: degree-6 monomials of
     # states ~ 50 span 20 orders of magnitude). Without normalisation the slab prior is the paper's
     # N(0, sigma^2 v_s I) on the unscaled coefficients, i.e. weights scale^2 on the scaled ones.
@@ -224,10 +238,34 @@ def identify_sde(x, dt, u=None, library: Library | None = None, *, prior: SpikeS
     if not (isinstance(degree_penalty, int | float | np.floating) and math.isfinite(degree_penalty)
             and degree_penalty >= 0):
         raise IdentificationError(f"degree_penalty: expected a finite number >= 0, got {degree_penalty!r}")
-    offsets = -float(degree_penalty) * np.maximum(lib.degrees[keep] - 1, 0).astype(float)
-    shared = SufficientStats(g_keep, cross[keep], yty, N).scaled(scale)
-    drift_stats = [SufficientStats(shared.gram, shared.cross[:, i:i + 1], shared.yty[i:i + 1], N)
-                   for i in range(m)]
+    offsets = -float(degree_penalty) * (np.maximum(lib.degrees[keep] - 1, 0) + lib.kinked[keep]).astype(float)
+
+    def drift_stats_of(cross_):
+        shared = SufficientStats(g_keep, cross_[keep], yty, N).scaled(scale)
+        return [SufficientStats(shared.gram, shared.cross[:, i:i + 1], shared.yty[i:i + 1], N) for i in range(m)]
+
+    def theta_of(pilot) -> np.ndarray:
+        """Unscaled drift coefficients (K, m) of a pilot_drift result."""
+        th = np.zeros((K, m))
+        for i, (S, t) in enumerate(pilot):
+            th[keep[S], i] = t / scale[S]
+        return th
+
+    # Weak-form bias: the window-averaged library contains states after t_k, correlated with the process
+    # noise of the increment: E[phi_bar (dX - int f dt)] / T = 1/2 grad(phi) Gamma to leading order (for any
+    # lag), subtracted from the cross products. Gamma: from the lag-1/lag-2 second differences on clean
+    # data; under measurement noise (where those are a small difference of large variances) from the
+    # spectral likelihood of the residuals of a pilot drift (greedy support, least squares).
+    pilot = None
+    gamma_w = gamma_hat
+    t0 = time.perf_counter()
+    if mode == "noisy":
+        pilot = pilot_drift(drift_stats_of(cross), prior=prior, weights=weights, offsets=offsets)
+        gamma_w = _spectral_gamma(residual_increments(lib, x, u, dt, theta_of(pilot)), dt)[0]
+    if weak:
+        cross = cross - 0.5 * jac_sum @ gamma_w
+    drift_stats = drift_stats_of(cross)
+    t_stats += time.perf_counter() - t0
 
     pairs = diffusion_pairs(m)
     P = len(pairs)
@@ -257,7 +295,8 @@ def identify_sde(x, dt, u=None, library: Library | None = None, *, prior: SpikeS
     rho_f, rho_g = row_inflation(noise, noise_std, lag_, dt, weak, pairs)
     if weak:
         t0 = time.perf_counter()
-        rho_f = hac_inflation(rows, x, drift_stats, keep, scale, weights, offsets, prior, lag_, T)
+        pilot = pilot_drift(drift_stats, prior=prior, weights=weights, offsets=offsets)
+        rho_f = hac_inflation(rows, x, drift_stats, pilot, keep, scale, lag_)
         t_stats += time.perf_counter() - t0
     for i in range(m):
         run(i, drift_stats[i], 0, child[i], rho_f[i])
@@ -280,10 +319,30 @@ def identify_sde(x, dt, u=None, library: Library | None = None, *, prior: SpikeS
     for p in range(P):
         run(m + p, stats_g, p, child[m + p], rho_g[p])
 
+    # ---- under measurement noise: the constant diffusion by the spectral likelihood
+    # The second moments at lag L carry the noise as 2 s^2 / T, which can bury Gamma (Lotka-Volterra at 5 %:
+    # 8 against 0.04); the likelihood of the one-step residuals uses every frequency. A diagonal entry whose
+    # regression kept at most the constant term gets that estimate and its Cramer-Rao standard error.
+    limit = None
+    if noisy:
+        t0 = time.perf_counter()
+        spec = spectral_diffusion(residual_increments(lib, x, u, dt, coef[:m].T), dt)
+        limit = spec.gamma_limit
+        const = [k for k, t in enumerate(lib.terms) if not (any(t.abs_pow) or any(t.sgn_pow) or any(t.u_pow))]
+        for p, (i, j) in enumerate(pairs):
+            others = np.flatnonzero(coef[m + p] != 0)
+            if i == j and const and set(others.tolist()) <= set(const):
+                coef[m + p] = 0.0
+                std[m + p] = 0.0
+                coef[m + p, const[0]] = spec.gamma[i]
+                std[m + p, const[0]] = spec.gamma_std[i]
+        t_stats += time.perf_counter() - t0
+
     t_lib = rows.t_library
     timings = {"library": t_lib, "statistics": t_stats - t_lib, "sampling": t_sampling,
                "total": time.perf_counter() - t_start}
     return IdentifiedSDE(library=lib, drift_coef=coef[:m], drift_std=std[:m], drift_pip=pip[:m],
                          diffusion_coef=coef[m:], diffusion_std=std[m:], diffusion_pip=pip[m:], pairs=pairs,
                          dt=dt, lag=lag_, noise_std=noise_std, dropped_terms=tuple(dropped), rhat_max=rhat,
+                         diffusion_limit=limit,
                          sigma2=sigma2, timings=timings)

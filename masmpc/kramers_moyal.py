@@ -29,7 +29,11 @@ correlated with the target through ``e_k`` (errors in variables). The noise-awar
 * the second moments corrected for measurement noise: ``E[(dx~ - f T)_i (dx~ - f T)_j] / T =
   Gamma_ij + 2 s_i^2 delta_ij / T``, so ``2 s_i^2 / T`` is subtracted (Boettcher et al., Phys. Rev. Lett.
   97 (2006) 090603; Lehle, J. Stat. Phys. 152 (2013) 1145; Friedrich et al., Phys. Rep. 506 (2011) 87);
-* ``s_i`` estimated from the high-frequency part of the signal (:func:`estimate_measurement_noise`).
+* ``s_i`` estimated from the high-frequency part of the signal (:func:`estimate_measurement_noise`);
+* a constant diffusion under measurement noise by the exact Gaussian likelihood of the one-step residual
+  increments ``d_k = x~_{k+1} - x~_k - f dt``, whose covariance ``Gamma dt I + s^2 D`` (D the second-difference
+  matrix) the discrete sine transform diagonalises (:func:`spectral_diffusion`): it uses every frequency,
+  where the lagged second moment uses one, and gives the Fisher information of Gamma under the noise.
 
 Axis convention: ensembles ``(n_paths, n_steps + 1, m)`` of states, ``(n_paths, n_steps, q)`` of controls
 (``u[:, k]`` held over step k), targets ``(n_paths, n_rows, m)`` and ``(n_paths, n_rows, n_pairs)``.
@@ -37,6 +41,7 @@ Axis convention: ensembles ``(n_paths, n_steps + 1, m)`` of states, ``(n_paths, 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -50,7 +55,9 @@ __all__ = [
     "estimate_measurement_noise",
     "kramers_moyal",
     "nonfinite_at",
+    "SpectralDiffusion",
     "second_moments",
+    "spectral_diffusion",
     "window_average",
 ]
 
@@ -349,3 +356,99 @@ def estimate_measurement_noise(x) -> MeasurementNoise:
     cov = np.where(np.outer(sig, sig), cov, 0.0)
     return MeasurementNoise(std=np.where(detected, raw, 0.0), std_raw=raw, process_var_dt=q, detected=detected,
                             process_cov_dt=cov)
+
+
+@dataclass(frozen=True)
+class SpectralDiffusion:
+    """Constant diffusion and white measurement noise of residual increments (:func:`spectral_diffusion`).
+
+    Attributes
+    ----------
+    gamma : ndarray, shape (n_series,)
+        Maximum-likelihood variance rate ``Gamma`` of each series (state unit^2 / time unit), >= 0.
+    noise_var : ndarray, shape (n_series,)
+        Maximum-likelihood measurement-noise variance ``s^2`` (state unit^2).
+    gamma_std : ndarray, shape (n_series,)
+        Standard error of ``gamma``: the Cramer-Rao bound from the Fisher information of (Gamma, s^2) at the
+        estimate, the smallest standard error any unbiased estimator can have with the drift known.
+    gamma_limit : ndarray, shape (n_series,)
+        The smallest Gamma these data resolve from zero: two standard errors of the estimate at Gamma = 0.
+    """
+
+    gamma: np.ndarray
+    noise_var: np.ndarray
+    gamma_std: np.ndarray
+    gamma_limit: np.ndarray
+
+    @property
+    def resolved(self) -> np.ndarray:
+        """Whether each ``gamma`` exceeds ``gamma_limit`` (bool, shape (n_series,))."""
+        return self.gamma > self.gamma_limit
+
+
+def _fisher(g: float, s2: float, dt: float, lam: np.ndarray, n_paths: int) -> np.ndarray:
+    """Fisher information of (Gamma, s^2) for ``n_paths`` paths of independent N(0, Gamma dt + s^2 lam_j)."""
+    mu2 = (g * dt + s2 * lam) ** 2
+    a, b, c = np.sum(dt * dt / mu2), np.sum(dt * lam / mu2), np.sum(lam * lam / mu2)
+    return 0.5 * n_paths * np.array([[a, b], [b, c]])
+
+
+def spectral_diffusion(residual, dt: float) -> SpectralDiffusion:
+    """Constant variance rate and white-noise variance of residual increments, by exact maximum likelihood.
+
+    For ``x~_k = x_k + e_k`` with ``dx = f dt + g dB`` and ``e_k ~ N(0, s^2)`` white, the one-step residuals
+    ``d_k = x~_{k+1} - x~_k - f(x_k) dt`` of a path have the covariance ``Gamma dt I + s^2 D``, D tridiagonal
+    (2 on the diagonal, -1 beside it). The orthonormal type-I discrete sine transform diagonalises D
+    (eigenvalues ``lam_j = 2 - 2 cos(pi j / (n + 1))``), so its coefficients are independent
+    ``N(0, Gamma dt + s^2 lam_j)`` and the likelihood is a sum over frequencies. At the low frequencies
+    ``Gamma dt`` dominates, at the high ones ``s^2 lam_j``: the estimate separates the two at every noise
+    level, and its Fisher information says how well the data can. Assumes a constant Gamma and a known
+    drift (a drift error adds low-frequency power, so Gamma comes out high; measured in docs/decisions.md).
+
+    Parameters
+    ----------
+    residual : array_like, shape (n_paths, n_steps, n_series)
+        One-step residual increments per path (state unit).
+    dt : float
+        Sampling interval (time unit).
+
+    Returns
+    -------
+    SpectralDiffusion
+    """
+    from scipy.fft import dst
+    from scipy.optimize import minimize_scalar
+
+    d = np.asarray(residual, dtype=float)
+    if d.ndim != 3 or d.shape[1] < 4:
+        raise IdentificationError(f"residual: expected shape (n_paths, n_steps >= 4, n_series), got {d.shape}")
+    bad = nonfinite_at(d)
+    if bad is not None:
+        raise IdentificationError(f"residual: expected finite values, got {d[bad]} at index {bad}")
+    if not (isinstance(dt, int | float | np.floating) and math.isfinite(dt) and dt > 0):
+        raise IdentificationError(f"dt: expected a finite number > 0, got {dt!r}")
+    n_paths, n, n_series = d.shape
+    power = np.sum(dst(d, type=1, norm="ortho", axis=1) ** 2, axis=0)  # (n, n_series), summed over paths
+    lam = 2.0 - 2.0 * np.cos(np.pi * np.arange(1, n + 1) / (n + 1))
+    out = np.zeros((4, n_series))
+    for i in range(n_series):
+        S = power[:, i] / n_paths
+
+        def profile(log_ratio: float, S=S) -> float:
+            # Gamma dt = r s^2: for a fixed ratio the noise variance has the closed form mean(S / (r + lam))
+            r = math.exp(log_ratio)
+            s2 = float(np.mean(S / (r + lam)))
+            return float(np.sum(np.log(s2 * (r + lam))))
+
+        lo = math.log(lam[0] * 1e-6)
+        best = minimize_scalar(profile, bounds=(lo, math.log(1e3 * lam[-1])), method="bounded",
+                               options={"xatol": 1e-8})
+        r = math.exp(best.x)
+        if profile(lo) <= best.fun:  # the likelihood is largest at Gamma -> 0
+            r = 0.0
+        s2 = float(np.mean(S / (r + lam)))
+        g = r * s2 / dt
+        cov = np.linalg.inv(_fisher(g, s2, dt, lam, n_paths))
+        cov0 = np.linalg.inv(_fisher(0.0, s2, dt, lam, n_paths))
+        out[:, i] = g, s2, math.sqrt(max(cov[0, 0], 0.0)), 2.0 * math.sqrt(max(cov0[0, 0], 0.0))
+    return SpectralDiffusion(gamma=out[0], noise_var=out[1], gamma_std=out[2], gamma_limit=out[3])

@@ -61,6 +61,11 @@ class Term:
         return int(sum(self.abs_pow) + sum(self.u_pow)
                    + sum(1 for e, o in zip(self.abs_pow, self.sgn_pow, strict=True) if o and not e))
 
+    @property
+    def kinked(self) -> bool:
+        """Whether the term has a |x_i| or sgn(x_i) factor that is not a plain power (a kink at x_i = 0)."""
+        return any((e + o) % 2 for e, o in zip(self.abs_pow, self.sgn_pow, strict=True))
+
     def to_dict(self) -> dict:
         return {"name": self.name, "abs_pow": list(self.abs_pow), "sgn_pow": list(self.sgn_pow),
                 "u_pow": list(self.u_pow)}
@@ -269,6 +274,12 @@ class Library:
         """Total degree of every term, shape (K,)."""
         self._require_bound()
         return np.array([t.degree for t in self.terms], dtype=int)
+
+    @property
+    def kinked(self) -> np.ndarray:
+        """Whether each term has a kink (an |x_i| or sgn(x_i) factor that is not a plain power), shape (K,)."""
+        self._require_bound()
+        return np.array([t.kinked for t in self.terms], dtype=bool)
 
     @property
     def n_terms(self) -> int:

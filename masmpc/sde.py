@@ -44,6 +44,11 @@ class IdentifiedSDE:
         Posterior mean residual variance per regression.
     timings : dict
         Seconds spent in the stages ``library``, ``statistics``, ``sampling``.
+    diffusion_limit : ndarray, shape (m,), optional
+        Under measurement noise: the smallest constant ``Gamma_ii`` these data resolve from zero (two
+        Cramer-Rao standard errors at ``Gamma_ii = 0`` of the spectral likelihood,
+        :func:`masmpc.kramers_moyal.spectral_diffusion`); None for data without noise.
+        :attr:`diffusion_identified` compares the estimate with it.
 
     Construction checks every value (shapes, finite coefficients, ranges of the standard deviations and
     probabilities, ``dt``, ``lag``, and a constant diffusion's ``Gamma_ii`` against the least an estimate can
@@ -66,6 +71,7 @@ class IdentifiedSDE:
     rhat_max: np.ndarray | None = None
     sigma2: np.ndarray | None = None
     timings: dict = field(default_factory=dict)
+    diffusion_limit: np.ndarray | None = None
 
     def __post_init__(self):
         if not isinstance(self.library, Library) or self.library.n_states is None:
@@ -77,7 +83,7 @@ class IdentifiedSDE:
         for name, rows in (("drift_coef", m), ("drift_std", m), ("drift_pip", m),
                            ("diffusion_coef", P), ("diffusion_std", P), ("diffusion_pip", P)):
             object.__setattr__(self, name, _check_values(name, getattr(self, name), (rows, K)))
-        for name, length in (("noise_std", m), ("rhat_max", m + P), ("sigma2", m + P)):
+        for name, length in (("noise_std", m), ("rhat_max", m + P), ("sigma2", m + P), ("diffusion_limit", m)):
             if getattr(self, name) is not None:
                 object.__setattr__(self, name, _check_values(name, getattr(self, name), (length,)))
         dt = self.dt
@@ -133,6 +139,24 @@ class IdentifiedSDE:
                 for p, row in zip(self.pairs, self.diffusion_coef, strict=True)}
 
     # ------------------------------------------------------------------ evaluation
+    @property
+    def diffusion_identified(self) -> np.ndarray:
+        """Whether each state's variance rate ``Gamma_ii`` (its constant part) is resolved
+        from zero: the constant coefficient above :attr:`diffusion_limit` (True everywhere when there is no
+        limit, i.e. noise-free data), shape (m,)."""
+        m = self.n_states
+        if self.diffusion_limit is None:
+            return np.ones(m, dtype=bool)
+        const = [k for k, t in enumerate(self.library.terms)
+                 if not (any(t.abs_pow) or any(t.sgn_pow) or any(t.u_pow))]
+        out = np.ones(m, dtype=bool)
+        for p, (i, j) in enumerate(self.pairs):
+            if i == j and const:
+                others = np.flatnonzero(self.diffusion_coef[p])
+                if set(others.tolist()) <= set(const):
+                    out[i] = self.diffusion_coef[p, const[0]] > self.diffusion_limit[i]
+        return out
+
     def _inputs(self, x, u):
         x = np.asarray(x, dtype=float)
         if x.ndim < 1 or x.shape[-1] != self.n_states:
@@ -296,9 +320,15 @@ class IdentifiedSDE:
         for i in range(self.n_states):
             lines.append(f"  f{i + 1} = dx{i + 1}/dt = "
                          + fmt(self.drift_coef[i], self.drift_std[i], self.drift_pip[i]))
+        resolved = self.diffusion_identified
         for p, (i, j) in enumerate(self.pairs):
-            lines.append(f"  Gamma{i + 1}{j + 1} = "
-                         + fmt(self.diffusion_coef[p], self.diffusion_std[p], self.diffusion_pip[p]))
+            line = f"  Gamma{i + 1}{j + 1} = " + fmt(self.diffusion_coef[p], self.diffusion_std[p],
+                                                   self.diffusion_pip[p])
+            if i == j and self.diffusion_limit is not None:
+                line += (f"  (resolvable above {self.diffusion_limit[i]:.3g})" if resolved[i] else
+                         f"  NOT IDENTIFIABLE from these data: below the {self.diffusion_limit[i]:.3g} the "
+                         "measurement noise lets them resolve")
+            lines.append(line)
         if self.dropped_terms:
             lines.append(f"  ({len(self.dropped_terms)} library terms duplicated others on the data and were "
                          "dropped)")
@@ -321,6 +351,7 @@ class IdentifiedSDE:
             "rhat_max": None if self.rhat_max is None else np.asarray(self.rhat_max).tolist(),
             "sigma2": None if self.sigma2 is None else np.asarray(self.sigma2).tolist(),
             "timings": dict(self.timings),
+            "diffusion_limit": None if self.diffusion_limit is None else np.asarray(self.diffusion_limit).tolist(),
         }
 
     @classmethod
@@ -343,7 +374,7 @@ class IdentifiedSDE:
                                       f"{type(d).__name__}")
         if d.get("format") != "masmpc.IdentifiedSDE":
             raise IdentificationError(f"format: expected 'masmpc.IdentifiedSDE', got {d.get('format')!r}")
-        check_keys(d, _SDE_KEYS, "")
+        check_keys(d, _SDE_KEYS, "", optional=("diffusion_limit",))  # optional: files of earlier versions
         if isinstance(d["version"], bool) or d["version"] != 1:
             raise IdentificationError(f"version: expected 1, got {d['version']!r}")
         library = _read_library(d["library"])
@@ -353,8 +384,8 @@ class IdentifiedSDE:
         arrays = {key: _read_array(d[key], key, (rows, K)) for key, rows in (
             ("drift_coef", m), ("drift_std", m), ("drift_pip", m),
             ("diffusion_coef", P), ("diffusion_std", P), ("diffusion_pip", P))}
-        for key, length in (("noise_std", m), ("rhat_max", m + P), ("sigma2", m + P)):
-            arrays[key] = None if d[key] is None else _read_array(d[key], key, (length,))
+        for key, length in (("noise_std", m), ("rhat_max", m + P), ("sigma2", m + P), ("diffusion_limit", m)):
+            arrays[key] = None if d.get(key) is None else _read_array(d[key], key, (length,))
         dropped = d["dropped_terms"]
         if not (isinstance(dropped, list) and all(isinstance(t, str) for t in dropped)):
             raise IdentificationError(f"dropped_terms: expected a list of term names (str), got {dropped!r}")
@@ -430,6 +461,7 @@ _TERM_KEYS = ("name", "abs_pow", "sgn_pow", "u_pow")
 _RANGES = {"drift_std": (0.0, np.inf, False), "diffusion_std": (0.0, np.inf, False),
            "drift_pip": (0.0, 1.0, False), "diffusion_pip": (0.0, 1.0, False),
            "noise_std": (0.0, np.inf, False), "sigma2": (0.0, np.inf, False),
+           "diffusion_limit": (0.0, np.inf, False),
            "rhat_max": (0.0, np.inf, True)}  # R-hat is NaN for a regression that selected nothing
 
 

@@ -134,7 +134,9 @@ def test_negative_constant_variance_within_the_noise_correction_loads():
 @pytest.mark.parametrize("measurement_noise", ["auto", [0.05, 0.0]], ids=["auto", "overestimated"])
 def test_identified_model_with_noise_correction_passes_the_checks(tmp_path, measurement_noise):
     # the checks refuse no estimate: the oscillator's x1 has no process noise (true Gamma11 = 0), measured
-    # with noise 1e-3; even a noise_std 50 times too large (Gamma11 estimate far below 0) stays above the bound
+    # with noise 1e-3, even with a noise_std 50 times too large. Its Gamma11 comes from the spectral likelihood,
+    # which estimates the noise itself: >= 0 by construction, and near 0 (measured 2.0e-6, from the drift's
+    # error, against Gamma22 = 0.039)
     from masmpc import identify_sde
 
     rng = np.random.default_rng(0)
@@ -148,8 +150,8 @@ def test_identified_model_with_noise_correction_passes_the_checks(tmp_path, meas
     sde = identify_sde(y, dt, library=Library.polynomial(degree=1), rng=1, n_iter=300, burn_in=100,
                        measurement_noise=measurement_noise)
     assert sde.constant_diffusion
-    if measurement_noise != "auto":
-        assert sde.diffusion_coef[0, sde.library.names.index("1")] < 0  # the case the bound is for
+    one = sde.library.names.index("1")
+    assert 0 <= sde.diffusion_coef[0, one] < 1e-3 * sde.diffusion_coef[2, one]
     sde.save(tmp_path / "sde.json")
     back = IdentifiedSDE.load(tmp_path / "sde.json")
     assert json.dumps(back.to_dict(), indent=1) == (tmp_path / "sde.json").read_text()
