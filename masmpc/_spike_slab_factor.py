@@ -38,11 +38,8 @@ class Problem:
         self.off_hw = self.offset - 0.5 * self.logw  # each term's prior offset less half its log weight
         self.c = self.prior.a_sigma + self.n / 2
         self.two_bs = 2.0 * self.prior.b_sigma
-        self.offset_sum = float(self.offset.sum())
-        self.offset_list = self.offset.tolist()
-        values, counts = np.unique(self.offset, return_counts=True)
-        self.offset_counts = (tuple(zip(values.tolist(), counts.tolist(), strict=True)) if values.size <= 16
-                              else self.offset)
+        values, counts = np.unique(self.offset, return_counts=True)  # p0's Metropolis step sums over these
+        self.offset_groups = tuple(zip(values.tolist(), counts.tolist(), strict=True))
         self.supports: dict[bytes, Support] = {}
 
     def support(self, z) -> Support:
@@ -139,7 +136,6 @@ class Factor:
         self.A, self.sup, self.D, self.mu = A, sup, D, mu
         self.quad, self.lml, self.gain = quad, lml, gain
 
-    def draw_theta(self, rng, sigma2: float) -> np.ndarray:
-        """theta_A ~ N(M^-1 b_A, sigma^2 M^-1): ``mu + sigma S Q sqrt(D) xi``."""
-        xi = rng.standard_normal(self.A.size)
+    def draw_theta(self, xi: np.ndarray, sigma2: float) -> np.ndarray:
+        """theta_A ~ N(M^-1 b_A, sigma^2 M^-1): ``mu + sigma S Q sqrt(D) xi`` for standard normal ``xi`` (h,)."""
         return self.mu + math.sqrt(sigma2) * (self.sup.SQ @ (np.sqrt(self.D) * xi))

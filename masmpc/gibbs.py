@@ -217,38 +217,32 @@ def _greedy_support(P: Problem, v0, p0) -> np.ndarray:
     return z
 
 
-def _log_prior_ratio(p, off_out, h, K, offsets):
-    """log prod_k [pi_k / p]^Z_k [(1 - pi_k) / (1 - p)]^(1 - Z_k), pi_k = sigmoid(logit p + offset_k), for a
-    support of ``h`` of the ``K`` terms whose excluded terms' offsets sum to ``off_out``.
-
-    ``log(1 - pi_k) = log(pi_k) - logit(pi_k)``, so one log-sigmoid per term and ``p``; ``offsets`` are the
-    distinct offsets with their counts (the degree penalty has a handful), summed in plain floats, or all the
-    offsets as an array when they are many."""
+def _log_sigmoid_sum(p: float, P: Problem) -> float:
+    """``sum_k log pi_k`` with ``pi_k = sigmoid(logit p + o_k)``, over the distinct offsets and their counts."""
     logit = math.log(p) - math.log1p(-p)
-    if isinstance(offsets, np.ndarray):  # many distinct offsets: one vector operation
-        total = float(-np.logaddexp(0.0, -(logit + offsets)).sum())
-    else:
-        total = 0.0
-        for o, count in offsets:
-            t = logit + o
-            # log sigmoid(t), stable on both sides
-            total += count * (-math.log1p(math.exp(-t)) if t > 0 else t - math.log1p(math.exp(t)))
-    return total - (K - h) * logit - off_out - h * math.log(p) - (K - h) * math.log1p(-p)
+    total = 0.0
+    for o, count in P.offset_groups:
+        t = logit + o
+        total += count * (-math.log1p(math.exp(-t)) if t > 0 else t - math.log1p(math.exp(t)))  # stable
+    return total
 
 
-def _update_p0(rng, p0, A, K, P):
-    """p0 | Z (``A`` the indices of the support). Without offsets the Beta(a_p + h, b_p + K - h) draw of the
-    paper; with per-term prior log-odds offsets that Beta is an independence Metropolis-Hastings proposal (exact,
-    usually accepted)."""
-    h = A.size
+def _update_p0(rng, p0, s0, h, K, P):
+    """p0 | Z for a support of ``h`` terms, with ``s0 = _log_sigmoid_sum(p0)`` (carried by the chain); returns
+    the new p0 and its sum.
+
+    Without offsets the Beta(a_p + h, b_p + K - h) draw of the paper; with per-term prior log-odds offsets that
+    Beta is an independence Metropolis-Hastings proposal (exact, usually accepted). ``log P(Z | p) = sum_k log
+    pi_k - sum_{k out} (logit p + o_k)`` (as ``log(1 - pi_k) = log(pi_k) - logit(pi_k)``): the excluded terms'
+    offsets cancel in the ratio, and the proposal's density ``p^h (1 - p)^(K - h)`` comes off it."""
     prop = rng.beta(P.prior.a_p + h, P.prior.b_p + K - h)
     prop = min(max(prop, 1e-300), 1 - 1e-16)
     if not P.has_offset:
-        return prop
-    off_out = P.offset_sum - sum(P.offset_list[k] for k in A.tolist())
-    log_acc = (_log_prior_ratio(prop, off_out, h, K, P.offset_counts)
-               - _log_prior_ratio(p0, off_out, h, K, P.offset_counts))
-    return prop if math.log(rng.random()) < log_acc else p0
+        return prop, 0.0
+    s1 = _log_sigmoid_sum(prop, P)
+    lo1, lo0 = math.log(prop) - math.log1p(-prop), math.log(p0) - math.log1p(-p0)
+    log_acc = (s1 - s0) - (K - h) * (lo1 - lo0) - h * math.log(prop / p0) - (K - h) * math.log((1 - prop) / (1 - p0))
+    return (prop, s1) if math.log(rng.random()) < log_acc else (p0, s0)
 
 
 def greedy_support(G, b, yty, n, *, prior: SpikeSlabPrior | None = None, slab_weights=None,
@@ -293,10 +287,16 @@ def _run_chain(P: Problem, z0, n_iter, rng, v0=10.0, p00=0.1):
     v_s = np.empty(n_iter)
     p_s = np.empty(n_iter)
     c_shape = prior.a_sigma + n / 2
+    # The draws whose distribution does not depend on the chain's state, a block per chain (fewer calls per
+    # sweep): the flips' uniforms as logits, sigma^2's gamma variates (its shape is fixed), theta's normals.
+    lu_all = _logit(rng.random((n_iter, K)))
+    gam_sigma = rng.gamma(c_shape, size=n_iter)
+    xi_all = rng.standard_normal((n_iter, K))
+    s_p0 = _log_sigmoid_sum(p0, P) if P.has_offset else 0.0
     for it in range(n_iter):
         f = Factor(P, z, v)
         # P(Z_k = 1) = 1 / (1 + exp(-logit)); Z_k = 1 iff U_k < P  <=>  logit(U) < logit
-        lu = _logit(rng.random(K))
+        lu = lu_all[it]
         log_odds = math.log(p0) - math.log1p(-p0)
         k0 = 0
         while k0 < K:
@@ -308,20 +308,19 @@ def _run_chain(P: Problem, z0, n_iter, rng, v0=10.0, p00=0.1):
             f = Factor(P, z, v)
             k0 = k + 1
         # sigma^2 | Z, v (theta integrated out)
-        resid = max(yty - f.quad, 0.0)
-        sigma2 = _inv_gamma(rng, c_shape, prior.b_sigma + 0.5 * resid)
+        sigma2 = (prior.b_sigma + 0.5 * max(yty - f.quad, 0.0)) / gam_sigma[it]
         # theta_A | sigma^2, Z, v ~ N(M^-1 b_A, sigma^2 M^-1), into the draws' row (zeros elsewhere)
         A = f.A
         h = A.size
         q = 0.0
         if h:
-            th = f.draw_theta(rng, sigma2)
+            th = f.draw_theta(xi_all[it, :h], sigma2)
             theta_s[it, A] = th
             q = float(th @ (th * P.invw[A]))
         # v_s | theta, sigma^2, Z
         v = _inv_gamma(rng, prior.a_v + h / 2, prior.b_v + q / (2 * sigma2))
         # p0 | Z
-        p0 = _update_p0(rng, p0, A, K, P)
+        p0, s_p0 = _update_p0(rng, p0, s_p0, h, K, P)
         z_s[it], sig_s[it], v_s[it], p_s[it] = z, sigma2, v, p0
     return theta_s, z_s, sig_s, v_s, p_s
 

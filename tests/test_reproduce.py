@@ -53,11 +53,25 @@ def test_markdown_and_csv_hold_ours_beside_the_paper(tmp_path):
         rows = list(csv.reader(fh))
     assert tuple(rows[0]) == CSV_COLUMNS
     assert rows[1][:5] == ["a|b", "2.0", repr(float(np.std([1.0, 3.0], ddof=1))), "", "2"]
-    assert rows[2][3] == "skipped: no torch" and rows[2][5] == "claim"
+    assert rows[2][3] == "skipped: no torch" and rows[2][5:7] == ["", "claim"]  # no before cell, the paper's
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["demo.csv", "demo.md"]  # no temp files left
     assert res.row("c").ours_text == "skipped: no torch"
     with pytest.raises(ScenarioError, match="no row 'zz' in demo"):
         res.row("zz")
+
+
+def test_a_before_column_holds_the_earlier_version_s_figures(tmp_path):
+    # the rows of an earlier version beside ours and the paper's, its origin in the header line
+    res = ExperimentResult("demo", [Row("a", 0.5, 0.1, 1.0, "d", n_seeds=5, before="7.5 ± 9.9"),
+                                    Row("b", 1.0, 0.0, None, "e", n_seeds=5)], seeds=5, before="commit abc, 5 seeds")
+    md = format_markdown(res)
+    assert "Before: commit abc, 5 seeds." in md and "| quantity | ours | before | paper | definition |" in md
+    assert "| a | 0.5 ± 0.1 | 7.5 ± 9.9 | 1 | d |" in md and "| b | 1 ± 0 | - | - | e |" in md
+    with open(write_result(res, tmp_path)["csv"], newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert [r["before"] for r in rows] == ["7.5 ± 9.9", ""]
+    with pytest.raises(ScenarioError, match="before of 'a': expected a str or None"):
+        Row("a", 0.5, 0.1, None, "d", before=7.5)
 
 
 def test_experiment_result_names_are_file_stems():

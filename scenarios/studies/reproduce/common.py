@@ -45,7 +45,7 @@ from ...errors import ScenarioError
 
 __all__ = ["NOISE_PERCENT", "PREDICTION_PATHS", "PROBE_HOLD", "SETUPS", "TRAIN_DT", "TRAIN_PATHS", "TRAIN_STEPS",
            "SystemSetup", "Training", "check_noise", "check_seed", "check_seeds", "common_noise_paths",
-           "control_true_system", "diffusion_ratio", "ensemble_error", "out_folder", "pathwise_error",
+           "control_true_system", "diffusion_limit_ratio", "diffusion_ratio", "ensemble_error", "out_folder", "pathwise_error",
            "progress_log", "seed_sequences", "support_score", "train", "window_errors"]
 
 TRAIN_PATHS, TRAIN_STEPS, TRAIN_DT = 200, 1000, 1e-3  # the paper: 200 ensembles of 1 s at 1000 Hz
@@ -234,14 +234,20 @@ def diffusion_ratio(sde, system) -> np.ndarray:
     return gam / system.sigma ** 2
 
 
+def diffusion_limit_ratio(sde, system) -> np.ndarray | None:
+    """``IdentifiedSDE.diffusion_limit`` over the true ``sigma_i^2``, shape (m,); None for noise-free data."""
+    if sde.diffusion_limit is None:
+        return None
+    return np.asarray(sde.diffusion_limit, dtype=float) / system.sigma ** 2
+
+
 def support_score(sde, system) -> tuple[int, int, float]:
-    """False-positive and false-negative drift terms (control terms excluded) and the worst relative error of
-    the true coefficients (a missed term counts as 100 %)."""
+    """False-positive and false-negative drift terms (the control terms included: ``u1`` in the prey's equation
+    is a false term) and the worst relative error of the true coefficients (a missed term counts as 100 %)."""
     fp = fn = 0
     worst = 0.0
     for i, true in enumerate(system.true_drift):
-        true = {k: v for k, v in true.items() if "u" not in k}
-        got = {k: v for k, v in sde.drift_terms[i].items() if "u" not in k}
+        got = dict(sde.drift_terms[i])
         fp += len(set(got) - set(true))
         fn += len(set(true) - set(got))
         for k, v in true.items():

@@ -8,9 +8,12 @@ relative prediction error against the noiseless true response and the control er
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from ...errors import ScenarioError
+from .before import BEFORE, BEFORE_LABEL
 from .common import (
     PREDICTION_PATHS,
     SETUPS,
@@ -77,7 +80,7 @@ def run_noise(*, seeds: int = 5, out=None, seed: int = 2026, log=None,
             ctrl_err, _ = window_errors(res, setup.reference, setup.settle_time)
             early = n_pred // 10 + 1
             runs.append(dict(fp=fp, fn=fn, worst=worst, ok=float(fp == 0 and fn == 0),
-                             gamma=diffusion_ratio(tr.sde, system),
+                             gamma=diffusion_ratio(tr.sde, system), resolved=tr.sde.diffusion_identified.astype(float),
                              pred=_relative_error(id_p, true_p), ctrl=ctrl_err,
                              pred_early=_relative_error(id_p[:, :early], true_p[:, :early]),
                              paths=(true_p, id_p) if not runs else None, closed_loop=res if not runs else None))
@@ -91,7 +94,7 @@ def run_noise(*, seeds: int = 5, out=None, seed: int = 2026, log=None,
         tag = f"LV {p:g} % noise"
         rows.append(Row.from_samples(f"{tag}: true support found (fraction of seeds)", [r["ok"] for r in runs],
                                      paper=claim_pred if p else None,
-                                     definition="1 when the selected drift terms (control terms excluded) are "
+                                     definition="1 when the selected drift terms (control terms included) are "
                                                 "exactly the true ones"))
         rows.append(Row.from_samples(f"{tag}: false-positive drift terms", [r["fp"] for r in runs], paper=None,
                                      definition="selected terms not in the true drift, over both equations"))
@@ -104,6 +107,12 @@ def run_noise(*, seeds: int = 5, out=None, seed: int = 2026, log=None,
                 f"{tag}: identified Gamma_{i + 1}{i + 1} over the true ({st})", [r["gamma"][i] for r in runs],
                 paper=None, definition="identified diffusion at X(0) over sigma_i^2 = 0.04 (1 is exact; the "
                                        "pathwise prediction error grows with its error)"))
+            if p:
+                rows.append(Row.from_samples(
+                    f"{tag}: Gamma_{i + 1}{i + 1} resolved from zero ({st}, fraction of seeds)",
+                    [r["resolved"][i] for r in runs], paper=None,
+                    definition="1 when the identified constant Gamma_ii exceeds the smallest value these noisy data "
+                               "resolve from zero (IdentifiedSDE.diffusion_identified)"))
             rows.append(Row.from_samples(
                 f"{tag}: relative prediction error {st}", [r["pred"][i] for r in runs],
                 paper=claim_pred if p else None,
@@ -132,5 +141,6 @@ def run_noise(*, seeds: int = 5, out=None, seed: int = 2026, log=None,
              "every seed (the noise-corrected second moments go negative and are clipped: 5 % of the prey's std "
              "is ~0.4, twice the process sigma of 0.2 per sqrt(s)), so the pathwise prediction error compares a "
              "deterministic model with the stochastic truth; see the rows 'identified Gamma'."]
-    return ExperimentResult("noise", rows, figures=figures, notes=notes, seeds=seeds)
+    rows = [replace(r, before=BEFORE["noise"].get(r.quantity)) for r in rows]
+    return ExperimentResult("noise", rows, figures=figures, notes=notes, seeds=seeds, before=BEFORE_LABEL)
 

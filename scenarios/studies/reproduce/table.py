@@ -24,7 +24,7 @@ from ...errors import ScenarioError
 
 __all__ = ["ExperimentResult", "Row", "format_markdown", "write_result"]
 
-CSV_COLUMNS = ("quantity", "ours_mean", "ours_std", "ours_text", "n_seeds", "paper", "definition")
+CSV_COLUMNS = ("quantity", "ours_mean", "ours_std", "ours_text", "n_seeds", "before", "paper", "definition")
 
 
 @dataclass(frozen=True)
@@ -47,6 +47,9 @@ class Row:
         A text cell instead of numbers, e.g. ``"skipped: the LSTM baseline needs PyTorch: ..."``.
     n_seeds : int
         Seeds the mean is taken over (0 for a text cell).
+    before : str or None
+        The same figure from an earlier version of the package, as printed then (``ExperimentResult.before``
+        says which version and draws), or None.
     """
 
     quantity: str
@@ -56,8 +59,11 @@ class Row:
     definition: str
     ours_text: str | None = None
     n_seeds: int = 0
+    before: str | None = None
 
     def __post_init__(self):
+        if self.before is not None and not isinstance(self.before, str):
+            raise ScenarioError(f"before of {self.quantity!r}: expected a str or None, got {self.before!r}")
         if not isinstance(self.quantity, str) or not self.quantity:
             raise ScenarioError(f"quantity: expected a non-empty str, got {self.quantity!r}")
         for name in ("ours_mean", "ours_std"):
@@ -133,6 +139,8 @@ class ExperimentResult:
         Choices made where the paper is ambiguous, what is skipped and why, caveats.
     seeds : int
         Seeds every row is averaged over.
+    before : str or None
+        Which earlier version and draws the rows' ``before`` cells come from (the column's header), or None.
     elapsed : float
         Wall time of the experiment, s (filled by the runner that times it; NaN when not timed).
     """
@@ -142,6 +150,7 @@ class ExperimentResult:
     figures: tuple[Path, ...] = ()
     notes: tuple[str, ...] = ()
     seeds: int = 1
+    before: str | None = None
     elapsed: float = field(default=math.nan)
 
     def __post_init__(self):
@@ -171,10 +180,15 @@ def format_markdown(result: ExperimentResult) -> str:
     """The experiment's table in Markdown: quantity, ours (mean ± std over the seeds), paper, definition."""
     timing = f"{result.elapsed:.1f} s" if math.isfinite(result.elapsed) else "not timed"
     lines = [f"# {result.name}", "",
-             f"Seeds: {result.seeds}; wall time: {timing}. Ours: mean ± sample standard deviation over the seeds.",
-             "", "| quantity | ours | paper | definition |", "|---|---|---|---|"]
+             f"Seeds: {result.seeds}; wall time: {timing}. Ours: mean ± sample standard deviation over the seeds."]
+    if result.before is not None:
+        lines += ["", f"Before: {result.before}."]
+        lines += ["", "| quantity | ours | before | paper | definition |", "|---|---|---|---|---|"]
+    else:
+        lines += ["", "| quantity | ours | paper | definition |", "|---|---|---|---|"]
     for r in result.rows:
-        lines.append(f"| {_cell(r.quantity)} | {_cell(r.ours_cell())} | {_cell(r.paper_cell())} | "
+        before = f" {_cell(r.before or '-')} |" if result.before is not None else ""
+        lines.append(f"| {_cell(r.quantity)} | {_cell(r.ours_cell())} |{before} {_cell(r.paper_cell())} | "
                      f"{_cell(r.definition)} |")
     if result.notes:
         lines += ["", "## Notes", ""] + [f"- {' '.join(n.split())}" for n in result.notes]
@@ -190,7 +204,7 @@ def format_csv(result: ExperimentResult) -> str:
     for r in result.rows:
         w.writerow([r.quantity, "" if r.ours_mean is None else repr(float(r.ours_mean)),
                     "" if r.ours_std is None else repr(float(r.ours_std)), r.ours_text or "", r.n_seeds,
-                    "" if r.paper is None else r.paper, r.definition])
+                    r.before or "", "" if r.paper is None else r.paper, r.definition])
     return buf.getvalue()
 
 

@@ -11,12 +11,14 @@ our mean ± std beside the paper's :data:`PAPER_TABLE2`, with the definition of 
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 
 from masmpc import run_closed_loop
 
 from ...errors import ScenarioError
+from .before import BEFORE, BEFORE_LABEL
 from .common import (
     NOISE_PERCENT,
     PREDICTION_PATHS,
@@ -29,6 +31,7 @@ from .common import (
     check_seeds,
     common_noise_paths,
     control_true_system,
+    diffusion_limit_ratio,
     diffusion_ratio,
     ensemble_error,
     out_folder,
@@ -149,6 +152,7 @@ def _table2_seed(setup: SystemSetup, ss, noise_percent: float, log) -> dict:
                 pred_path=pathwise_error(id_p, true_p), pred_mean=ensemble_error(id_p, true_p),
                 pred_early=pathwise_error(id_p[:, :early], true_p[:, :early]),
                 ctrl=ctrl_err, offset=ctrl_off, fp=fp, fn=fn, worst=worst, gamma=diffusion_ratio(tr.sde, system),
+                resolved=tr.sde.diffusion_identified.astype(float), limit=diffusion_limit_ratio(tr.sde, system),
                 solve_ms=1e3 * float(np.median(res.solve_time)) if res.solve_time.size else math.nan)
 
 
@@ -219,7 +223,8 @@ def run_table2(*, seeds: int = 5, out=None, seed: int = 2026, log=None, noise_pe
             figures.append(table2_figure(setup, runs[0], lstm_runs[0] if lstm_runs else None,
                                          out / f"table2_{key}.png"))
     notes += _table2_notes(noise_percent, lstm_reason, lstm_epochs, lstm_control_time, n_lstm, seeds)
-    return ExperimentResult("table2", rows, figures=figures, notes=notes, seeds=seeds)
+    rows = [replace(r, before=BEFORE["table2"].get(r.quantity)) for r in rows]
+    return ExperimentResult("table2", rows, figures=figures, notes=notes, seeds=seeds, before=BEFORE_LABEL)
 
 
 def _pred_definition(setup: SystemSetup) -> str:
@@ -266,7 +271,8 @@ def _table2_rows(setup, runs, lstm_runs, lstm_reason) -> list[Row]:
                                      definition="the LSTM-MPC baseline (masmpc.lstm)"))
     rows.append(Row.from_samples(f"{setup.label}: false-positive drift terms", [r["fp"] for r in runs],
                                  paper=None, definition="terms selected (PIP > 0.5) that the true drift does not "
-                                                        "have, control terms excluded, over all equations"))
+                                                        "have, over all equations, control terms included (u1 in "
+                                                        "an equation it does not enter counts)"))
     rows.append(Row.from_samples(f"{setup.label}: false-negative drift terms", [r["fn"] for r in runs],
                                  paper=None, definition="true drift terms not selected"))
     rows.append(Row.from_samples(f"{setup.label}: worst coefficient error", [r["worst"] for r in runs],
@@ -276,6 +282,17 @@ def _table2_rows(setup, runs, lstm_runs, lstm_reason) -> list[Row]:
         rows.append(Row.from_samples(f"{setup.label}: identified Gamma_{i + 1}{i + 1} over the true ({st})",
                                      [r["gamma"][i] for r in runs], paper=None,
                                      definition="identified diffusion Gamma_ii at X(0) over sigma_i^2 (1 is exact)"))
+        if runs[0]["limit"] is not None:
+            rows.append(Row.from_samples(
+                f"{setup.label}: Gamma_{i + 1}{i + 1} resolved from zero ({st}, fraction of seeds)",
+                [r["resolved"][i] for r in runs], paper=None,
+                definition="1 when the identified constant Gamma_ii exceeds the smallest value the noisy data "
+                           "resolve from zero (IdentifiedSDE.diffusion_identified)"))
+            rows.append(Row.from_samples(
+                f"{setup.label}: smallest resolvable Gamma_{i + 1}{i + 1} over the true ({st})",
+                [r["limit"][i] for r in runs], paper=None,
+                definition="IdentifiedSDE.diffusion_limit (two Cramer-Rao standard errors at Gamma_ii = 0 under "
+                           "the measurement noise, drift known) over sigma_i^2"))
     rows.append(Row.from_samples(f"{setup.label}: SMPC solve time (ms)", [r["solve_ms"] for r in runs],
                                  paper=None, definition="median wall time of one control instant, ms"))
     if lstm_runs:
