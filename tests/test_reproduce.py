@@ -32,6 +32,7 @@ def test_a_diverged_seed_is_text_never_nan():
     r = Row.from_samples("q", [1.0, math.nan, 3.0], definition="d")
     assert (r.ours_mean, r.n_seeds) == (2.0, 2)  # over the finite seeds only
     assert r.ours_cell() == "2 ± 1.414 over 2 seeds; not finite (diverged) on 1 of 3"
+    assert r.values[0] == 1.0 and math.isnan(r.values[1]) and r.values[2] == 3.0  # every seed's value is kept
     none = Row.from_samples("q", [math.inf], definition="d")
     assert none.ours_mean is None and none.ours_cell() == "not finite on all 1 seeds (diverged)"
     with pytest.raises(ScenarioError, match="ours_mean of 'q': expected a finite number"):

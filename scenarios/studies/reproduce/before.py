@@ -95,9 +95,13 @@ BEFORE: dict[str, dict[str, str]] = {
         "LV 10 % noise: false-negative drift terms": "1.2 ± 0.8367",
         "LV 10 % noise: worst coefficient error": "0.9364 ± 0.1422",
         "LV 10 % noise: identified Gamma_11 over the true (prey)": "0 ± 0",
+        "LV 10 % noise: relative prediction error prey":
+            "0.7736 ± 0.03804 over 3 seeds; not finite (diverged) on 2 of 5",
         "LV 10 % noise: relative prediction error prey, first 13 s": "1.007 ± 1.178",
         "LV 10 % noise: control error prey": "14.24 ± 7.295",
         "LV 10 % noise: identified Gamma_22 over the true (predator)": "0 ± 0",
+        "LV 10 % noise: relative prediction error predator":
+            "0.7861 ± 0.1385 over 3 seeds; not finite (diverged) on 2 of 5",
         "LV 10 % noise: relative prediction error predator, first 13 s": "1.623 ± 2.793",
         "LV 10 % noise: control error predator": "0.3401 ± 0.3821",
         "LV 15 % noise: true support found (fraction of seeds)": "0.2 ± 0.4472",
@@ -105,8 +109,16 @@ BEFORE: dict[str, dict[str, str]] = {
         "LV 15 % noise: false-negative drift terms": "0.8 ± 1.095",
         "LV 15 % noise: worst coefficient error": "0.5533 ± 0.4631",
         "LV 15 % noise: identified Gamma_11 over the true (prey)": "0 ± 0",
+        "LV 15 % noise: relative prediction error prey":
+            "0.6682 ± 0.1869 over 4 seeds; not finite (diverged) on 1 of 5",
+        "LV 15 % noise: relative prediction error prey, first 13 s":
+            "0.3932 ± 0.3218 over 4 seeds; not finite (diverged) on 1 of 5",
         "LV 15 % noise: control error prey": "7.794 ± 7.842",
         "LV 15 % noise: identified Gamma_22 over the true (predator)": "0 ± 0",
+        "LV 15 % noise: relative prediction error predator":
+            "0.6763 ± 0.2332 over 4 seeds; not finite (diverged) on 1 of 5",
+        "LV 15 % noise: relative prediction error predator, first 13 s":
+            "0.2768 ± 0.1612 over 4 seeds; not finite (diverged) on 1 of 5",
         "LV 15 % noise: control error predator": "0.4422 ± 0.544",
         "LV 20 % noise: true support found (fraction of seeds)": "0 ± 0",
         "LV 20 % noise: false-positive drift terms": "2.8 ± 1.789",

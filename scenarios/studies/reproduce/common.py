@@ -44,9 +44,10 @@ from masmpc import SMPC, identify_sde, run_closed_loop, systems
 from ...errors import ScenarioError
 
 __all__ = ["NOISE_PERCENT", "PREDICTION_PATHS", "PROBE_HOLD", "SETUPS", "TRAIN_DT", "TRAIN_PATHS", "TRAIN_STEPS",
-           "SystemSetup", "Training", "check_noise", "check_seed", "check_seeds", "common_noise_paths",
-           "control_true_system", "diffusion_limit_ratio", "diffusion_ratio", "ensemble_error", "out_folder", "pathwise_error",
-           "progress_log", "seed_sequences", "support_score", "train", "window_errors"]
+           "IdentificationScore", "SystemSetup", "Training", "check_noise", "check_seed", "check_seeds",
+           "clean_least_squares", "common_noise_paths", "control_true_system", "diffusion_limit_ratio",
+           "diffusion_ratio", "ensemble_error", "out_folder", "pathwise_error", "progress_log", "score_identification",
+           "seed_sequences", "support_score", "train", "training_data", "window_errors"]
 
 TRAIN_PATHS, TRAIN_STEPS, TRAIN_DT = 200, 1000, 1e-3  # the paper: 200 ensembles of 1 s at 1000 Hz
 PROBE_HOLD = 50  # samples a probe level is held (0.05 s)
@@ -200,12 +201,9 @@ class Training:
 _SDE_CACHE: dict[tuple, tuple[object, float]] = {}  # (system, seed, noise) -> (identified SDE, seconds)
 
 
-def train(setup: SystemSetup, ss: np.random.SeedSequence, noise_percent: float) -> Training:
-    """Simulate the paper's training ensemble of seed ``ss`` and identify the SDE.
-
-    The data are drawn afresh at every call (a fraction of a second); the identification (seconds) is cached
-    per system, seed and noise level, so the experiments of one ``reproduce all`` share the model of a seed.
-    """
+def training_data(setup: SystemSetup, ss: np.random.SeedSequence, noise_percent: float):
+    """The training ensemble of seed ``ss``: ``(x_clean, x, u, id_rng)``, the true and the measured states
+    (200, 1001, m), the control probe (200, 1000, 1) and the generator of the identification."""
     g_probe, g_sim, g_noise, g_id = (np.random.default_rng(s) for s in
                                      np.random.SeedSequence(ss.entropy, spawn_key=ss.spawn_key + (1,)).spawn(4))
     system = setup.system()
@@ -213,6 +211,17 @@ def train(setup: SystemSetup, ss: np.random.SeedSequence, noise_percent: float) 
                              rng=g_probe)
     x_clean = system.simulate(n_paths=TRAIN_PATHS, n_steps=TRAIN_STEPS, dt=TRAIN_DT, rng=g_sim, u=u)
     x = systems.add_measurement_noise(x_clean, noise_percent, rng=g_noise) if noise_percent else x_clean
+    return x_clean, x, u, g_id
+
+
+def train(setup: SystemSetup, ss: np.random.SeedSequence, noise_percent: float) -> Training:
+    """Simulate the paper's training ensemble of seed ``ss`` and identify the SDE.
+
+    The data are drawn afresh at every call (a fraction of a second); the identification (seconds) is cached
+    per system, seed and noise level, so the experiments of one ``reproduce all`` share the model of a seed.
+    """
+    system = setup.system()
+    x_clean, x, u, g_id = training_data(setup, ss, noise_percent)
     noise_std = noise_percent / 100.0 * x_clean.reshape(-1, system.n_states).std(axis=0)
     key = (setup.key, ss.entropy, ss.spawn_key, float(noise_percent))
     if key not in _SDE_CACHE:
@@ -225,6 +234,90 @@ def train(setup: SystemSetup, ss: np.random.SeedSequence, noise_percent: float) 
         _SDE_CACHE[key] = (sde, time.perf_counter() - t0)
     sde, seconds = _SDE_CACHE[key]
     return Training(x_clean=x_clean, x=x, u=u, sde=sde, noise_std=noise_std, seconds=seconds)
+
+
+def _term_column(name: str, X: np.ndarray, U: np.ndarray) -> np.ndarray:
+    """A product term of a true drift (``x1*x3``, ``u1``) on the rows X (N, m), U (N, q)."""
+    col = np.ones(X.shape[0])
+    for f in name.split("*"):
+        col = col * (U[:, int(f[1:]) - 1] if f.startswith("u") else X[:, int(f[1:]) - 1])
+    return col
+
+
+def clean_least_squares(system, x_clean: np.ndarray, u: np.ndarray) -> list[dict[str, float]]:
+    """Least squares of the one-step Ito targets on the TRUE support of every equation, from noise-free states:
+    the maximum-likelihood drift of the clean data, so what the data design itself allows any identifier."""
+    m = system.n_states
+    X = x_clean[:, :-1].reshape(-1, m)
+    U = u.reshape(-1, u.shape[-1])
+    Y = ((x_clean[:, 1:] - x_clean[:, :-1]) / TRAIN_DT).reshape(-1, m)
+    out = []
+    for i, true in enumerate(system.true_drift):
+        names = list(true)
+        L = np.stack([_term_column(n, X, U) for n in names], axis=1)
+        out.append(dict(zip(names, np.linalg.lstsq(L, Y[:, i], rcond=None)[0].tolist(), strict=True)))
+    return out
+
+
+@dataclass(frozen=True)
+class IdentificationScore:
+    """How one identification of a training draw compares with the truth (:func:`score_identification`).
+
+    Attributes
+    ----------
+    fp, fn : int
+        False and missed drift terms (control terms counted).
+    errors : dict
+        ``"eq<i>:<term>"`` -> relative error of every true drift coefficient (a missed term 1).
+    worst : float
+        The largest of ``errors``.
+    design : float
+        The same for :func:`clean_least_squares` of the draw's noise-free states.
+    vs_clean : float
+        Largest ``|ours - clean least squares| / |true|``: the error the noise adds.
+    gamma : ndarray, shape (m,)
+        Identified ``Gamma_ii`` at X(0) over the true ``sigma_i^2``.
+    limit : ndarray or None, shape (m,)
+        ``IdentifiedSDE.diffusion_limit`` over ``sigma_i^2`` (None for noise-free data).
+    resolved : ndarray of bool, shape (m,)
+        ``IdentifiedSDE.diffusion_identified``.
+    lag : int
+    seconds : float
+        Identification wall time, s.
+    """
+
+    fp: int
+    fn: int
+    errors: dict
+    worst: float
+    design: float
+    vs_clean: float
+    gamma: np.ndarray
+    limit: np.ndarray | None
+    resolved: np.ndarray
+    lag: int
+    seconds: float
+
+
+def score_identification(setup: SystemSetup, ss: np.random.SeedSequence, noise_percent: float) -> IdentificationScore:
+    """Identify training draw ``ss`` at ``noise_percent`` and score it (not cached: for benchmarks and tests)."""
+    system = setup.system()
+    x_clean, x, u, g_id = training_data(setup, ss, noise_percent)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        t0 = time.perf_counter()
+        sde = identify_sde(x, TRAIN_DT, u=u, rng=g_id)
+        seconds = time.perf_counter() - t0
+    fp, fn, worst = support_score(sde, system)
+    ls = clean_least_squares(system, x_clean, u)
+    pairs = [(i, k, v) for i, true in enumerate(system.true_drift) for k, v in true.items()]
+    errors = {f"eq{i + 1}:{k}": abs(sde.drift_terms[i].get(k, 0.0) - v) / abs(v) for i, k, v in pairs}
+    return IdentificationScore(
+        fp=fp, fn=fn, errors=errors, worst=worst,
+        design=max(abs(ls[i][k] - v) / abs(v) for i, k, v in pairs),
+        vs_clean=max(abs(sde.drift_terms[i].get(k, 0.0) - ls[i][k]) / abs(v) for i, k, v in pairs),
+        gamma=diffusion_ratio(sde, system), limit=diffusion_limit_ratio(sde, system),
+        resolved=sde.diffusion_identified, lag=sde.lag, seconds=seconds)
 
 
 def diffusion_ratio(sde, system) -> np.ndarray:

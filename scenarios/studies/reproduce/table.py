@@ -15,7 +15,7 @@ import io
 import math
 import os
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -50,6 +50,8 @@ class Row:
     before : str or None
         The same figure from an earlier version of the package, as printed then (``ExperimentResult.before``
         says which version and draws), or None.
+    values : tuple of float
+        The value of every seed (:meth:`from_samples`; NaN for a diverged one), for per-seed checks.
     """
 
     quantity: str
@@ -60,6 +62,7 @@ class Row:
     ours_text: str | None = None
     n_seeds: int = 0
     before: str | None = None
+    values: tuple[float, ...] = ()
 
     def __post_init__(self):
         if self.before is not None and not isinstance(self.before, str):
@@ -89,6 +92,10 @@ class Row:
         arr = np.asarray(values, dtype=float).reshape(-1)
         if arr.size == 0:
             raise ScenarioError(f"values of {quantity!r}: expected at least one value per seed, got none")
+        return replace(cls._from_array(quantity, arr, paper, definition), values=tuple(arr.tolist()))
+
+    @classmethod
+    def _from_array(cls, quantity: str, arr: np.ndarray, paper, definition: str) -> Row:
         finite = arr[np.isfinite(arr)]
         if finite.size == 0:
             return cls(quantity, None, None, paper, definition, ours_text=f"not finite on all {arr.size} seeds "
