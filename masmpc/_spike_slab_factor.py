@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["Factor", "Problem", "Support"]
+__all__ = ["Factor", "Problem", "Support", "factor_rows"]
 
 
 @dataclass
@@ -85,6 +85,55 @@ class Support:
             self.Qb = self.SQ.T @ prob.b[A]
 
 
+def factor_rows(P: Problem, sup: Support, v: np.ndarray):
+    """The flip gains of support ``sup`` at every slab variance of ``v`` (T,): the algebra of :class:`Factor`
+    with the slab variance along the first axis.
+
+    Returns ``gain`` (T, K), ``quad`` = b_A^T M^-1 b_A (T,), ``D`` and ``mu`` = M^-1 b_A in the eigenbasis
+    scaled back (T, h), and the log marginal likelihood ``lml`` (T,) of the support.
+    """
+    A, h = sup.A, sup.h
+    c, two_bs = P.c, P.two_bs
+    iv = 1.0 / v
+    logv = np.log(v)
+    ridge = P.invw[None, :] * iv[:, None]  # 1 / (v_s w_k)
+    lw = sup.logw_A  # log|W_A| for the prior covariance v_s W_A of the active block
+    # log(b_sigma + r / 2) = log(2 b_sigma + r) - log 2: the -c log 2 cancels in every difference below
+    if h:
+        t = sup.lam[None, :] + iv[:, None]
+        D = 1.0 / t
+        DQb = D * sup.Qb
+        quad = DQb @ sup.Qb
+        logdet = np.log(t).sum(axis=1) - lw
+        # candidates to add: the Schur complement s_k of each and its fit
+        s = P.diagG + ridge - D @ sup.P2
+        np.maximum(s, 1e-12 * ridge, out=s)
+        cc = P.b - DQb @ sup.P
+        r_add = (P.yty - quad)[:, None] - cc * cc / s
+    else:
+        D = np.zeros((v.size, 0))
+        quad = logdet = np.zeros(v.size)
+        s = P.diagG + ridge
+        r_add = P.yty - P.b * P.b / s
+    log_r = np.log(two_bs + np.maximum(P.yty - quad, 0.0))
+    lml = -h / 2 * logv - 0.5 * lw - 0.5 * logdet - c * (log_r - math.log(2.0))
+    # lml with term k added less lml, plus the offset
+    np.maximum(r_add, 0.0, out=r_add)
+    r_add += two_bs
+    gain = (-0.5 * logv + c * log_r)[:, None] + P.off_hw - 0.5 * np.log(s) - c * np.log(r_add)
+    if h:
+        # candidates to remove: diag(M^-1) and M^-1 b_A; lml less lml with term a removed, plus the offset
+        minv_diag = D @ sup.SQ2.T
+        mu = DQb @ sup.SQ.T
+        r_rem = np.maximum((P.yty - quad)[:, None] + mu * mu / minv_diag, 0.0)
+        r_rem += two_bs
+        gain[:, A] = ((-0.5 * logv - c * log_r)[:, None] + sup.ow_A + 0.5 * np.log(minv_diag)
+                      + c * np.log(r_rem))
+    else:
+        mu = D
+    return gain, quad, D, mu, lml
+
+
 class Factor:
     """The active block at one slab variance and the log marginal likelihood of every single flip.
 
@@ -96,45 +145,9 @@ class Factor:
 
     def __init__(self, P: Problem, z, v):
         sup = P.support(z)
-        A, h = sup.A, sup.h
-        c, two_bs = P.c, P.two_bs
-        logv = math.log(v)
-        ridge = P.invw / v  # 1 / (v_s w_k)
-        lw = sup.logw_A  # log|W_A| for the prior covariance v_s W_A of the active block
-        # log(b_sigma + r / 2) = log(2 b_sigma + r) - log 2: the -c log 2 cancels in every difference below
-        if h:
-            D = 1.0 / (sup.lam + 1.0 / v)
-            DQb = D * sup.Qb
-            quad = float(DQb @ sup.Qb)
-            logdet = -float(np.log(D).sum()) - lw
-            # candidates to add: the Schur complement s_k of each and its fit
-            s = P.diagG + ridge - D @ sup.P2
-            np.maximum(s, 1e-12 * ridge, out=s)
-            cc = P.b - DQb @ sup.P
-            r_add = (P.yty - quad) - cc * cc / s
-        else:
-            D = np.zeros(0)
-            quad = logdet = 0.0
-            s = P.diagG + ridge
-            r_add = P.yty - P.b * P.b / s
-        r = max(P.yty - quad, 0.0)
-        lml = -h / 2 * logv - 0.5 * lw - 0.5 * logdet - c * math.log(0.5 * (two_bs + r))
-        # lml with term k added less lml, plus the offset
-        np.maximum(r_add, 0.0, out=r_add)
-        r_add += two_bs
-        gain = (-0.5 * logv + c * math.log(two_bs + r)) + P.off_hw - 0.5 * np.log(s) - c * np.log(r_add)
-        if h:
-            # candidates to remove: diag(M^-1) and M^-1 b_A; lml less lml with term a removed, plus the offset
-            minv_diag = sup.SQ2 @ D
-            mu = sup.SQ @ DQb
-            r_rem = np.maximum((P.yty - quad) + mu * mu / minv_diag, 0.0)
-            r_rem += two_bs
-            gain[A] = ((-0.5 * logv - c * math.log(two_bs + r)) + sup.ow_A + 0.5 * np.log(minv_diag)
-                       + c * np.log(r_rem))
-        else:
-            mu = D
-        self.A, self.sup, self.D, self.mu = A, sup, D, mu
-        self.quad, self.lml, self.gain = quad, lml, gain
+        gain, quad, D, mu, lml = factor_rows(P, sup, np.array([float(v)]))
+        self.A, self.sup, self.D, self.mu = sup.A, sup, D[0], mu[0]
+        self.quad, self.lml, self.gain = float(quad[0]), float(lml[0]), gain[0]
 
     def draw_theta(self, xi: np.ndarray, sigma2: float) -> np.ndarray:
         """theta_A ~ N(M^-1 b_A, sigma^2 M^-1): ``mu + sigma S Q sqrt(D) xi`` for standard normal ``xi`` (h,)."""

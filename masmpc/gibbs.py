@@ -37,7 +37,7 @@ from scipy.linalg import solve_triangular
 from scipy.special import gammaln
 from scipy.special import logit as _logit
 
-from ._spike_slab_factor import Factor, Problem
+from ._spike_slab_factor import Factor, Problem, factor_rows
 from .errors import IdentificationError
 
 __all__ = [
@@ -227,22 +227,21 @@ def _log_sigmoid_sum(p: float, P: Problem) -> float:
     return total
 
 
-def _update_p0(rng, p0, s0, h, K, P):
-    """p0 | Z for a support of ``h`` terms, with ``s0 = _log_sigmoid_sum(p0)`` (carried by the chain); returns
-    the new p0 and its sum.
+def _p0_step(prop: float, u: float, p0: float, s0: float, h: int, K: int, P) -> tuple[float, float]:
+    """p0 | Z for a support of ``h`` terms from the Beta(a_p + h, b_p + K - h) draw ``prop`` and a uniform ``u``,
+    with ``s0 = _log_sigmoid_sum(p0)`` (carried by the chain); returns the new p0 and its sum.
 
-    Without offsets the Beta(a_p + h, b_p + K - h) draw of the paper; with per-term prior log-odds offsets that
-    Beta is an independence Metropolis-Hastings proposal (exact, usually accepted). ``log P(Z | p) = sum_k log
-    pi_k - sum_{k out} (logit p + o_k)`` (as ``log(1 - pi_k) = log(pi_k) - logit(pi_k)``): the excluded terms'
-    offsets cancel in the ratio, and the proposal's density ``p^h (1 - p)^(K - h)`` comes off it."""
-    prop = rng.beta(P.prior.a_p + h, P.prior.b_p + K - h)
+    Without offsets ``prop`` is the draw (the paper's Gibbs step); with per-term prior log-odds offsets that Beta
+    is an independence Metropolis-Hastings proposal (exact, usually accepted). ``log P(Z | p) = sum_k log pi_k -
+    sum_{k out} (logit p + o_k)`` (as ``log(1 - pi_k) = log(pi_k) - logit(pi_k)``): the excluded terms' offsets
+    cancel in the ratio, and the proposal's density ``p^h (1 - p)^(K - h)`` comes off it."""
     prop = min(max(prop, 1e-300), 1 - 1e-16)
     if not P.has_offset:
         return prop, 0.0
     s1 = _log_sigmoid_sum(prop, P)
     lo1, lo0 = math.log(prop) - math.log1p(-prop), math.log(p0) - math.log1p(-p0)
     log_acc = (s1 - s0) - (K - h) * (lo1 - lo0) - h * math.log(prop / p0) - (K - h) * math.log((1 - prop) / (1 - p0))
-    return (prop, s1) if math.log(rng.random()) < log_acc else (p0, s0)
+    return (prop, s1) if math.log(u) < log_acc else (p0, s0)
 
 
 def greedy_support(G, b, yty, n, *, prior: SpikeSlabPrior | None = None, slab_weights=None,
@@ -272,11 +271,22 @@ def _problem(G, b, yty, n, *, prior, slab_weights, log_prior_odds) -> Problem:
     return Problem(0.5 * (G + G.T), b, yty, n, prior, w, offset)
 
 
-def _inv_gamma(rng, shape, scale):
-    return scale / rng.gamma(shape)
+#: Sweeps a chain advances on its current support before checking them for flips at once (doubling from the
+#: first to the second after every block without a flip, back to the first after a flip).
+_BLOCK = (4, 64)
 
 
 def _run_chain(P: Problem, z0, n_iter, rng, v0=10.0, p00=0.1):
+    """One chain of ``n_iter`` sweeps from support ``z0``: theta, Z, sigma^2, v_s and p0 draws.
+
+    A sweep with no flip changes only (sigma^2, theta, v_s, p0), which on a fixed support of h terms costs
+    h-vector algebra; only the flip decisions need all K gains. So the chain runs a block of sweeps on its
+    support first, then evaluates the K gains at the block's slab variances in one (T, K) computation
+    (:func:`masmpc._spike_slab_factor.factor_rows`) and keeps the sweeps before the first that would flip; that
+    sweep is done in full (scan, flips, draws), and the next block starts after it. The kept sweeps are
+    exactly the sequential sampler's (each used the same uniforms, normals and gamma variates it would have);
+    the variates drawn for the sweeps after a flip are dropped unused, which leaves the chain's law unchanged.
+    """
     K = P.diagG.shape[0]
     prior, n, yty = P.prior, P.n, P.yty
     z = z0.copy()
@@ -286,21 +296,61 @@ def _run_chain(P: Problem, z0, n_iter, rng, v0=10.0, p00=0.1):
     sig_s = np.empty(n_iter)
     v_s = np.empty(n_iter)
     p_s = np.empty(n_iter)
-    c_shape = prior.a_sigma + n / 2
-    # The draws whose distribution does not depend on the chain's state, a block per chain (fewer calls per
-    # sweep): the flips' uniforms as logits, sigma^2's gamma variates (its shape is fixed), theta's normals.
+    # the draws of every sweep whose distribution does not depend on the chain's state: the flips' uniforms as
+    # logits, sigma^2's gamma variates (its shape is fixed), theta's normals
     lu_all = _logit(rng.random((n_iter, K)))
-    gam_sigma = rng.gamma(c_shape, size=n_iter)
+    gam_sigma = rng.gamma(prior.a_sigma + n / 2, size=n_iter)
     xi_all = rng.standard_normal((n_iter, K))
     s_p0 = _log_sigmoid_sum(p0, P) if P.has_offset else 0.0
-    for it in range(n_iter):
+    it, block = 0, _BLOCK[0]
+    while it < n_iter:
+        sup = P.support(z)
+        A, h = sup.A, sup.h
+        T = min(block, n_iter - it)
+        g_v = rng.gamma(prior.a_v + h / 2, size=T)
+        props = rng.beta(prior.a_p + h, prior.b_p + K - h, size=T)
+        u_mh = rng.random(T)
+        vs, ps, ss = np.empty(T + 1), np.empty(T + 1), np.empty(T + 1)
+        vs[0], ps[0], ss[0] = v, p0, s_p0
+        sig = np.empty(T)
+        ths = np.empty((T, h))
+        invw_A = P.invw[A]
+        for j in range(T):  # the block's sweeps on this support, assuming no flip
+            q = 0.0
+            if h:
+                D = 1.0 / (sup.lam + 1.0 / vs[j])
+                DQb = D * sup.Qb
+                sig[j] = (prior.b_sigma + 0.5 * max(yty - float(DQb @ sup.Qb), 0.0)) / gam_sigma[it + j]
+                th = sup.SQ @ (DQb + math.sqrt(sig[j]) * np.sqrt(D) * xi_all[it + j, :h])
+                ths[j] = th
+                q = float(th @ (th * invw_A))
+            else:
+                sig[j] = (prior.b_sigma + 0.5 * max(yty, 0.0)) / gam_sigma[it + j]
+            vs[j + 1] = (prior.b_v + q / (2 * sig[j])) / g_v[j]
+            ps[j + 1], ss[j + 1] = _p0_step(float(props[j]), float(u_mh[j]), ps[j], ss[j], h, K, P)
+        gains = factor_rows(P, sup, vs[:T])[0]
+        log_odds = np.log(ps[:T]) - np.log1p(-ps[:T])
+        flips = np.flatnonzero(((lu_all[it:it + T] - gains < log_odds[:, None]) != z).any(axis=1))
+        keep = T if flips.size == 0 else int(flips[0])
+        if keep:
+            sl = slice(it, it + keep)
+            theta_s[sl, A] = ths[:keep]
+            z_s[sl] = z
+            sig_s[sl], v_s[sl], p_s[sl] = sig[:keep], vs[1:keep + 1], ps[1:keep + 1]
+        it += keep
+        v, p0, s_p0 = float(vs[keep]), float(ps[keep]), float(ss[keep])
+        if flips.size == 0:
+            block = min(2 * block, _BLOCK[1])
+            continue
+        # sweep ``it`` flips: the scan in full, then the draws on the new support
+        block = _BLOCK[0]
         f = Factor(P, z, v)
         # P(Z_k = 1) = 1 / (1 + exp(-logit)); Z_k = 1 iff U_k < P  <=>  logit(U) < logit
         lu = lu_all[it]
-        log_odds = math.log(p0) - math.log1p(-p0)
+        lo = math.log(p0) - math.log1p(-p0)
         k0 = 0
         while k0 < K:
-            diff = np.flatnonzero((lu[k0:] - f.gain[k0:] < log_odds) != z[k0:])
+            diff = np.flatnonzero((lu[k0:] - f.gain[k0:] < lo) != z[k0:])
             if diff.size == 0:
                 break
             k = k0 + int(diff[0])
@@ -318,10 +368,11 @@ def _run_chain(P: Problem, z0, n_iter, rng, v0=10.0, p00=0.1):
             theta_s[it, A] = th
             q = float(th @ (th * P.invw[A]))
         # v_s | theta, sigma^2, Z
-        v = _inv_gamma(rng, prior.a_v + h / 2, prior.b_v + q / (2 * sigma2))
+        v = (prior.b_v + q / (2 * sigma2)) / rng.gamma(prior.a_v + h / 2)
         # p0 | Z
-        p0, s_p0 = _update_p0(rng, p0, s_p0, h, K, P)
+        p0, s_p0 = _p0_step(rng.beta(prior.a_p + h, prior.b_p + K - h), rng.random(), p0, s_p0, h, K, P)
         z_s[it], sig_s[it], v_s[it], p_s[it] = z, sigma2, v, p0
+        it += 1
     return theta_s, z_s, sig_s, v_s, p_s
 
 

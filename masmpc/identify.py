@@ -1,7 +1,8 @@
 """Sparse Bayesian identification of ``dX = f(X, u) dt + g(X, u) dB`` from measured states (Algorithm 1).
 
 :func:`identify_sde` builds the library, accumulates the sufficient statistics of the Kramers-Moyal
-regressions in chunks of paths (memory O(K^2) plus one chunk), runs the spike-and-slab sampler for the m
+regressions in chunks of paths (memory O(K^2) plus one chunk, plus the library rows of every chunk when they
+fit in 256 MB, for the second pass), runs the spike-and-slab sampler for the m
 drift components and the m(m+1)/2 entries of the diffusion covariance, and returns an
 :class:`IdentifiedSDE`.
 
@@ -34,6 +35,11 @@ from .library import CONTROL_FAMILIES, Library
 from .sde import IdentifiedSDE
 
 __all__ = ["IdentifiedSDE", "identify_sde"]
+
+
+#: Library rows up to this size (bytes) are kept from the drift pass for the diffusion pass instead of being
+#: evaluated again (the paper's Lorenz design: 200 x 1000 rows x 84 terms = 134 MB, 0.1 s saved).
+_KEEP_ROWS_BYTES = 256 * 2 ** 20
 
 
 # --------------------------------------------------------------------------- validation
@@ -211,8 +217,12 @@ def identify_sde(x, dt, u=None, library: Library | None = None, *, prior: SpikeS
     yty = np.zeros(m)
     jac_sum = np.zeros((K, m))
     gamma_hat = noise.process_cov_dt / dt if noise is not None else np.zeros((m, m))
+    # the library rows are kept for the diffusion pass when they fit in _KEEP_ROWS_BYTES (else evaluated again)
+    kept: list[np.ndarray] | None = [] if N * K * 8 <= _KEEP_ROWS_BYTES else None
     for sl in rows.chunks():
         Lr = rows.library_rows(sl).reshape(-1, K)
+        if kept is not None:
+            kept.append(Lr)
         y = rows.targets(sl).reshape(-1, m)
         gram += rows.gram(sl, Lr)
         cross += Lr.T @ y
@@ -306,12 +316,11 @@ def identify_sde(x, dt, u=None, library: Library | None = None, *, prior: SpikeS
     cross_g = np.zeros((K, P))
     yty_g = np.zeros(P)
     theta_f = coef[:m].T  # (K, m)
-    for sl in rows.chunks():
-        Lr = rows.library_rows(sl)
-        fhat = Lr @ theta_f
-        yg = second_moments(rows.increments(sl) - T * fhat, T,
-                            noise_std=noise_std if noisy else None).reshape(-1, P)
-        Lr = Lr.reshape(-1, K)
+    for c, sl in enumerate(rows.chunks()):
+        Lr = rows.library_rows(sl).reshape(-1, K) if kept is None else kept[c]
+        inc = rows.increments(sl)
+        fhat = (Lr @ theta_f).reshape(inc.shape)
+        yg = second_moments(inc - T * fhat, T, noise_std=noise_std if noisy else None).reshape(-1, P)
         cross_g += Lr.T @ yg
         yty_g += np.einsum("ij,ij->j", yg, yg)
     t_stats += time.perf_counter() - t0
