@@ -1,5 +1,5 @@
-"""Why the paper's identifier gets the building's kinematic row and v_76's sensor noise wrong under white
-floor forces (issue 8), with numbers.
+"""Why the paper's identifier got the building's kinematic row (until issue 23) and gets v_76's sensor noise
+wrong under white floor forces (issue 8), with numbers.
 
 Run ``python bench/bench_identify_building.py`` (about a minute). Single-threaded BLAS is forced.
 
@@ -16,8 +16,9 @@ What the script computes:
 
    * the least-squares coefficients of row 1 (``dx76/dt``) on the four sensors that the identifier's rows
      converge to with unlimited data (no probe, no control terms): the one-step Ito rows of noise-free data,
-     and the noise-aware corrected rows at lag 2 (target ``(x76_{k+2} - x76_k) / (2 dt)`` on a causal
-     quadratic-in-time prediction of the state from the 8 samples before the window, :mod:`masmpc._rows`);
+     and the noise-aware rows at lag 2 (target ``(x76_{k+2} - x76_k) / (2 dt)`` on the library averaged over the
+     window's interior samples, here the middle one, :mod:`masmpc._rows`; until issue 23 a causal
+     quadratic-in-time prediction from the 8 samples before the window);
    * the bias that the noise-free signal adds to the noise estimator ``s^2 = (2 Var D_1 - Var D_2) / 6``
      (second differences at lag 1 and 2; :func:`masmpc.kramers_moyal.estimate_measurement_noise`):
      ``b = (6 R0 - 16 R1 + 12 R2 - 2 R4) / 6``, against the true ``s^2 = 1e-8``;
@@ -47,7 +48,6 @@ from scipy.linalg import expm, solve_discrete_lyapunov  # noqa: E402
 
 import structures as st  # noqa: E402
 from masmpc import identify_sde  # noqa: E402
-from masmpc._rows import _causal_smoother, _smoother_width  # noqa: E402
 from masmpc.kramers_moyal import estimate_measurement_noise  # noqa: E402
 from masmpc.library import Library  # noqa: E402
 
@@ -80,11 +80,11 @@ def population(plant, *, lag: int = 2):
     Phi, G = _discrete(plant)
     Sigma = solve_discrete_lyapunov(Phi, G @ G.T * (SIGMA ** 2 / DT))
     C = _sensor_matrix(plant)
-    W = _smoother_width(lag)
-    off, w = _causal_smoother(lag, W)
+    off = np.arange(1, lag)  # the window's interior samples (masmpc._rows, mode "noisy")
+    w = np.full(off.size, 1.0 / off.size)
     R = [C @ Sigma @ C.T]
     P = Sigma
-    for _ in range(W + lag + 4):
+    for _ in range(lag + 4):
         P = Phi @ P
         R.append(C @ P @ C.T)
 
@@ -92,8 +92,8 @@ def population(plant, *, lag: int = 2):
         return R[n] if n >= 0 else R[-n].T
 
     ito = (cov(1)[0] - cov(0)[0]) / DT @ np.linalg.inv(R[0])  # E[dx1/dt y'] E[y y']^-1
-    # corrected rows: target (x1_{k+L} - x1_k) / (L dt) on the causal quadratic prediction
-    # y^ = sum_j w_j y_{k+off_j} (masmpc._rows), whose measurement noise the Hermite correction removes
+    # noise-aware rows: target (x1_{k+L} - x1_k) / (L dt) on the window average y^ = sum_j w_j y_{k+off_j}
+    # (masmpc._rows), whose measurement noise the Hermite correction removes
     e_ty = sum(wj * (cov(lag - oj)[0] - cov(-oj)[0]) for oj, wj in zip(off, w, strict=True)) / (lag * DT)
     e_yy = sum(wi * wj * cov(oi - oj) for oi, wi in zip(off, w, strict=True) for oj, wj in zip(off, w, strict=True))
     corrected = e_ty @ np.linalg.inv(e_yy)
@@ -138,10 +138,10 @@ def main():
     n_building = model.n_dof - 1
     print("== 1. Population values (exact ZOH model at 0.01 s, nominal damping, 1e5 N/sqrt(Hz) at every floor)")
     print("   row 1 (dx76/dt) on [x76, v76, xtmd, vtmd]: of the one-step Ito rows (noise-free data) and of the")
-    print("   noise-aware corrected rows at lag 2 (causal quadratic prediction over 8 samples before the window);")
+    print("   noise-aware rows at lag 2 (the library at the window's middle sample, its noise corrected);")
     print(f"   bias b of the noise estimator from the noise-free signal (true s^2 = {NOISE ** 2:.0e}) on the four sensors")
     print(f"   {'model':<22s} {'top f (Hz)':>10s} {'RMS v76':>8s}  {'Ito rows, lag 1':<30s}  "
-          f"{'corrected rows, lag 2':<30s}  bias b")
+          f"{'noise-aware rows, lag 2':<30s}  bias b")
     rows = {}
     for r in (2, 3, 5, 10, 20, None):
         plant = model.plant() if r is None else model.plant(modes=r)
@@ -174,21 +174,16 @@ def main():
     ito, corr, bias = rows[None][0], rows[None][1], rows[None][2]
     print(f"""
 == Finding
-   1. The wrong kinematic row comes from the noise-aware ("corrected") rows, not from the data: the one-step Ito
-      regression converges to {ito[1]:.3f} x2 on the full model (section 1), and identify_sde with
-      measurement_noise=None finds {found[(None, None)]:.3f} x2 on the simulated run. Because noise was detected on
-      xtmd and vtmd, the identifier switched to lag-2 increments regressed on a causal quadratic-in-time
-      prediction of the state from the 8 samples (0.08 s) before each window. Independent white forces at every
-      floor excite building modes 6-10 (6-28 Hz, periods 0.035-0.16 s): only {rows[10][3][1] / full_var
-      - rows[5][3][1] / full_var:.1%} of v76's variance, but they dominate
-      its second differences (b grows from {rows[5][2][1]:.1e} to {rows[10][2][1]:.1e}), and a quadratic
-      through 0.08 s of samples cannot extrapolate them: the predicted v76 is a poor proxy of the velocity in
-      the window, so its coefficient is attenuated and x1, x3 make up for it (modes above the 10th change
-      nothing: the 10- and 20-mode rows equal the full model's). The
-      population value of these rows is [{', '.join(f'{b:.3f}' for b in corr)}] (identified on the run:
-      {found[(None, 'auto')]:.3f} x2; the issue's draw: 0.088 x1 + 0.534 x2 - 0.097 x3); with 5 building modes
-      {rows[5][1][1]:.3f} (run: {found[(5, 'auto')]:.3f}), with 2 modes {rows[2][1][1]:.3f}.
-   2. The zero noise on v76 has the same root: the noise estimator assumes increments that are Brownian or
+   1. The kinematic row is right with the noise-aware rows since issue 23: their population value is
+      [{', '.join(f'{b:.3f}' for b in corr)}] (identified on the run: {found[(None, 'auto')]:.3f} x2; with 5 building
+      modes {rows[5][1][1]:.3f}, run {found[(5, 'auto')]:.3f}), beside the one-step Ito regression's {ito[1]:.3f} x2 and
+      measurement_noise=None's {found[(None, None)]:.3f} x2 on the run. Noise is detected on xtmd and vtmd, so the
+      identifier uses lag-2 increments on the library at the window's middle sample. Before issue 23 it used a
+      causal quadratic-in-time prediction of the state from the 8 samples (0.08 s) before each window, which
+      cannot extrapolate building modes 6-10 (6-28 Hz: {rows[10][3][1] / full_var - rows[5][3][1] / full_var:.1%}
+      of v76's variance, but most of its second differences): population 0.054 x1 + 0.602 x2 - 0.056 x3, and
+      0.088 x1 + 0.534 x2 - 0.097 x3 on the issue's draw.
+   2. The zero noise on v76: the noise estimator assumes increments that are Brownian or
       smooth at the sampling step, so that (2 Var D1 - Var D2) / 6 of the noise-free signal is ~0; the roof
       velocity's modes at 6-30 Hz (w dt ~ 0.4-2) make it {bias[1]:.1e}, 3400 times the true s^2 = {NOISE ** 2:.0e}
       and negative, so the estimate is clipped to 0. For x76 the bias ({bias[0]:.1e}) is about -s^2 (its noise
@@ -196,8 +191,7 @@ def main():
       found.
    3. The state [x76, v76, xtmd, vtmd] is not Markov at 0.01 s under this load (higher modes are hidden
       states). Remedies (not built): low-pass the roof sensors below the first few modes before identifying
-      (then the noise test and the causal prediction both see a smooth signal), a shorter causal window when a
-      signal is not smooth at the sampling step, or a model with memory (masmpc.varx).""")
+      (then the noise test sees a smooth signal), or a model with memory (masmpc.varx).""")
     print(f"\nbenchmark wall time {time.perf_counter() - t0:.0f} s")
 
 
