@@ -46,7 +46,7 @@ from ...errors import ScenarioError
 __all__ = ["NOISE_PERCENT", "PREDICTION_PATHS", "PROBE_HOLD", "SETUPS", "TRAIN_DT", "TRAIN_PATHS", "TRAIN_STEPS",
            "IdentificationScore", "SystemSetup", "Training", "check_noise", "check_seed", "check_seeds",
            "clean_least_squares", "common_noise_paths", "control_true_system", "diffusion_limit_ratio",
-           "diffusion_ratio", "ensemble_error", "out_folder", "pathwise_error", "progress_log", "score_identification",
+           "diffusion_ratio", "ensemble_error", "out_folder", "pathwise_error", "progress_log", "resolved_row", "score_identification",
            "seed_sequences", "support_score", "train", "training_data", "window_errors"]
 
 TRAIN_PATHS, TRAIN_STEPS, TRAIN_DT = 200, 1000, 1e-3  # the paper: 200 ensembles of 1 s at 1000 Hz
@@ -332,6 +332,16 @@ def diffusion_limit_ratio(sde, system) -> np.ndarray | None:
     if sde.diffusion_limit is None:
         return None
     return np.asarray(sde.diffusion_limit, dtype=float) / system.sigma ** 2
+
+
+def resolved_row(tag: str, i: int, state: str, values):
+    """The table row "Gamma_ii resolved from zero" of state ``i`` (``values``: 1 or 0 per seed)."""
+    from .table import Row
+
+    return Row.from_samples(f"{tag}: Gamma_{i + 1}{i + 1} resolved from zero ({state}, fraction of seeds)", values,
+                            paper=None, definition="1 when the identified constant Gamma_ii exceeds the smallest "
+                                                   "value the noisy data resolve from zero "
+                                                   "(IdentifiedSDE.diffusion_identified)")
 
 
 def support_score(sde, system) -> tuple[int, int, float]:

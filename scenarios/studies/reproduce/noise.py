@@ -25,6 +25,7 @@ from .common import (
     diffusion_ratio,
     out_folder,
     progress_log,
+    resolved_row,
     seed_sequences,
     support_score,
     train,
@@ -108,11 +109,7 @@ def run_noise(*, seeds: int = 5, out=None, seed: int = 2026, log=None,
                 paper=None, definition="identified diffusion at X(0) over sigma_i^2 = 0.04 (1 is exact; the "
                                        "pathwise prediction error grows with its error)"))
             if p:
-                rows.append(Row.from_samples(
-                    f"{tag}: Gamma_{i + 1}{i + 1} resolved from zero ({st}, fraction of seeds)",
-                    [r["resolved"][i] for r in runs], paper=None,
-                    definition="1 when the identified constant Gamma_ii exceeds the smallest value these noisy data "
-                               "resolve from zero (IdentifiedSDE.diffusion_identified)"))
+                rows.append(resolved_row(tag, i, st, [r["resolved"][i] for r in runs]))
             rows.append(Row.from_samples(
                 f"{tag}: relative prediction error {st}", [r["pred"][i] for r in runs],
                 paper=claim_pred if p else None,

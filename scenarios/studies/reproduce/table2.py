@@ -37,6 +37,7 @@ from .common import (
     out_folder,
     pathwise_error,
     progress_log,
+    resolved_row,
     seed_sequences,
     support_score,
     train,
@@ -283,11 +284,7 @@ def _table2_rows(setup, runs, lstm_runs, lstm_reason) -> list[Row]:
                                      [r["gamma"][i] for r in runs], paper=None,
                                      definition="identified diffusion Gamma_ii at X(0) over sigma_i^2 (1 is exact)"))
         if runs[0]["limit"] is not None:
-            rows.append(Row.from_samples(
-                f"{setup.label}: Gamma_{i + 1}{i + 1} resolved from zero ({st}, fraction of seeds)",
-                [r["resolved"][i] for r in runs], paper=None,
-                definition="1 when the identified constant Gamma_ii exceeds the smallest value the noisy data "
-                           "resolve from zero (IdentifiedSDE.diffusion_identified)"))
+            rows.append(resolved_row(setup.label, i, st, [r["resolved"][i] for r in runs]))
             rows.append(Row.from_samples(
                 f"{setup.label}: smallest resolvable Gamma_{i + 1}{i + 1} over the true ({st})",
                 [r["limit"][i] for r in runs], paper=None,
