@@ -1,6 +1,6 @@
 """The SDE identifier against PySINDy's STLSQ on the same data, in the same process (issue 23).
 
-Lorenz with the paper's degree-6 library (84 candidates; 5 duplicated on the data and dropped), 200 paths of
+Lorenz with the paper's degree-6 library (99 candidates; 5 duplicated on the data and dropped), 200 paths of
 1 s at 1 kHz: ``masmpc.identify_sde`` (drift, diffusion and their posteriors: 3 + 6 spike-and-slab regressions of
 2000 Gibbs sweeps) against ``pysindy.SINDy`` with ``STLSQ(threshold=0.5)`` and a degree-6 polynomial library on the
 one-step finite differences (drift only). The two run alternately ``--repeats`` times (default 5); printed: each

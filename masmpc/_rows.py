@@ -15,6 +15,7 @@ import time
 
 import numpy as np
 
+from .errors import IdentificationError
 from .gibbs import greedy_support
 from .library import Library
 
@@ -22,6 +23,10 @@ __all__ = ["RegressionRows", "choose_lag", "duplicate_columns", "hac_inflation",
            "residual_increments", "row_inflation"]
 
 _ROWS_PER_CHUNK_TIMES_K = 4_000_000  # about 32 MB of library per chunk
+#: The noisy rows' Gram correction is summed over every r-th sample, weighted by r (unbiased; its product terms
+#: are the costly part of a noisy identification: 1119 of them for Lorenz's 103 terms). Measured:
+#: docs/decisions.md, masmpc ("Measurement noise").
+_CORRECTION_STRIDE = 4
 #: The longest lag is this fraction of a path (so a path holds at least ten disjoint windows).
 _MAX_LAG_FRACTION = 10
 
@@ -91,27 +96,27 @@ def row_inflation(noise, noise_std, lag: int, dt: float, weak: bool, pairs):
     return rho_f, np.asarray(rho_g)
 
 
-def hac_inflation(rows, x, drift_stats, pilot, keep, scale, lag):
+def hac_inflation(rows, drift_stats, pilot, keep, scale, lag):
     """Calibrate the likelihood of windowed (overlapping, noisy) drift rows, per equation.
 
     The Gaussian likelihood treats rows as independent, but windowed residuals are correlated: the
     process noise over L overlapping rows (too confident by up to L), the measurement noise
-    ``(e_{k+L} - e_k)`` telescopes along a path (too cautious for slowly varying terms). For a pilot
-    support (greedy forward selection, :func:`pilot_drift`) the least-squares coefficients get a heteroscedasticity and
-    autocorrelation consistent (Newey-West, Bartlett weights over 2L rows) covariance along each path; the
+    ``(e_{k+L} - e_k)`` telescopes along a path (too cautious for slowly varying terms). For the pilot
+    drift ``pilot`` (:func:`pilot_drift` of ``drift_stats``: a greedy support and its least-squares
+    coefficients per equation) the coefficients get a heteroscedasticity and autocorrelation consistent
+    (Newey-West, Bartlett weights over 2L rows) covariance along each path; the
     ratio rho of its variances to the independent-rows ones (geometric mean over the pilot terms, clipped
     to [1/50, L]) divides the sufficient statistics, so the posterior spread matches the sandwich one
     (Newey & West, Econometrica 55 (1987) 703; the same idea as tempered or "effective sample size"
     likelihoods).
     """
     m = len(drift_stats)
-    n_paths = x.shape[0]
     supports, thetas, ginv = [], [], []
     for st, (S, theta) in zip(drift_stats, pilot, strict=True):
         supports.append(S)
         thetas.append(theta)
         ginv.append(np.linalg.inv(st.target(0)[0][np.ix_(S, S)]) if S.size else np.zeros((0, 0)))
-    union = np.unique(np.concatenate([s for s in supports] + [np.zeros(0, dtype=int)])).astype(int)
+    union = np.unique(np.concatenate(supports + [np.zeros(0, dtype=int)])).astype(int)
     if union.size == 0:
         return np.ones(m)
     sub = RegressionRows(rows.library.select(keep[union]), rows.x, rows.u, rows.dt, rows.lag, rows.mode,
@@ -130,7 +135,7 @@ def hac_inflation(rows, x, drift_stats, pilot, keep, scale, lag):
             P = Phi[..., cols]
             r = y3[..., i] - P @ thetas[i]
             sc = P * r[..., None]  # scores (c, n_rows, h)
-            iid[i] += np.einsum("pk,pkh,pkg->hg", r ** 2, P, P) / 1.0
+            iid[i] += np.einsum("pk,pkh,pkg->hg", r ** 2, P, P)
             acc = np.einsum("pkh,pkg->hg", sc, sc)
             for ell in range(1, bw + 1):
                 w = 1.0 - ell / (bw + 1)
@@ -145,7 +150,6 @@ def hac_inflation(rows, x, drift_stats, pilot, keep, scale, lag):
         v_iid = np.diag(ginv[i] @ iid[i] @ ginv[i])
         ratio = v_hac / np.maximum(v_iid, 1e-300)
         rho[i] = float(np.clip(np.exp(np.mean(np.log(np.maximum(ratio, 1e-300)))), 1.0 / 50, lag))
-    del n_paths
     return rho
 
 
@@ -160,7 +164,9 @@ class RegressionRows:
       :mod:`masmpc.kramers_moyal`; needs the 1/2 grad(phi) Gamma correction);
     * ``"noisy"`` (data with measurement noise, L >= 2): the library averaged over the interior samples
       ``x~_{k+1} .. x~_{k+L-1}`` of the window. The average of ``f`` over them equals the increment's mean
-      drift to second order in ``dt`` (as the trapezoid does), and it uses neither end sample, so its
+      drift up to ``-f'' L dt^2 / 12`` (L times the trapezoid's quadrature error: relative ``T dt / (12
+      tau^2)`` for a drift that changes on a time scale tau, 3e-6 for Lotka-Volterra at L = 36), and it uses
+      neither end sample, so its
       measurement noise is independent of the target noise ``e_{k+L} - e_k`` (a weak form in the spirit of
       weak SINDy, Messenger & Bortz, J. Comput. Phys. 443 (2021) 110525). Its own noise is removed by
       evaluating every term with scaled Hermite polynomials (:meth:`Library.evaluate_unbiased`), and the
@@ -182,14 +188,25 @@ class RegressionRows:
         self.noise_var = None if noise_var is None else np.asarray(noise_var, dtype=float)
         if mode == "noisy":
             if lag < 2:
-                raise ValueError(f"lag: the noisy rows need lag >= 2, got {lag}")
+                raise IdentificationError(f"lag: the noisy rows need lag >= 2, got {lag}")
             self.products = library.products()
         self.n_rows = n - lag + 1
         self.t_library = 0.0
+        self._nodes = None  # (chunk start, stop, H): the noisy mode's node values of the chunk last evaluated
+        self._bandwidth = None  # per state, of the sgn terms' kernel in jacobian_sum
 
     def _node_controls(self, sl):
         """The control at the interior samples 1 .. n - 1: the mean of the steps on either side."""
         return None if self.u is None else 0.5 * (self.u[sl][:, :-1] + self.u[sl][:, 1:])
+
+    def _node_values(self, sl) -> np.ndarray:
+        """The Hermite-corrected library at the interior samples 1 .. n - 1 of the chunk, (c, n - 1, K); kept for
+        the chunk last asked (``library_rows`` and ``gram`` both need it)."""
+        key = (sl.start, sl.stop)
+        if self._nodes is None or self._nodes[0] != key:
+            H = self.library.evaluate_unbiased(self.x[sl][:, 1:-1], self._node_controls(sl), self.noise_var)
+            self._nodes = (key, H)
+        return self._nodes[1]
 
     def _window_counts(self) -> np.ndarray:
         """How many rows have sample j (1 .. n - 1) inside their window, shape (n - 1,)."""
@@ -211,10 +228,12 @@ class RegressionRows:
         if self.mode != "noisy":
             return G
         t0 = time.perf_counter()
-        x = self.x[sl][:, 1:-1]
+        r = _CORRECTION_STRIDE
+        x = self.x[sl][:, 1:-1:r]
         uj = self._node_controls(sl)
-        c = np.tile(self._window_counts() / float(self.lag - 1) ** 2, x.shape[0])
-        H = self.library.evaluate_unbiased(x, uj, self.noise_var).reshape(-1, K)
+        uj = None if uj is None else uj[:, ::r]
+        c = np.tile(self._window_counts()[::r] * (r / float(self.lag - 1) ** 2), x.shape[0])
+        H = self._node_values(sl)[:, ::r].reshape(-1, K)
         plib, index = self.products
         Hp = plib.evaluate_unbiased(x, uj, self.noise_var).reshape(-1, plib.n_terms)
         G -= (H * c[:, None]).T @ H - (c @ Hp)[index]
@@ -239,10 +258,12 @@ class RegressionRows:
         for s in range(0, n_paths, per):
             yield slice(s, min(s + per, n_paths))
 
-    def jacobian_sum(self, sl, stride: int = 5) -> np.ndarray:
+    def jacobian_sum(self, sl, stride: int = 20) -> np.ndarray:
         """Sum over the rows of the chunk of d phi / dx at the window centres, shape (K, m).
 
-        Evaluated on every ``stride``-th row and scaled up (the sum is smooth along the paths).
+        Evaluated on every ``stride``-th row and scaled up (the sum is smooth along the paths). On noisy data
+        at the measured states, without a Hermite correction (``E[3 x~^2] = 3 x^2 + 3 s^2``): the error is
+        of order ``s^2 Gamma`` in the ``grad(phi) Gamma / 2`` correction it serves, second order.
         """
         t0 = time.perf_counter()
         n = self.x.shape[1] - 1
@@ -261,9 +282,11 @@ class RegressionRows:
         if bare.any():
             phi = self.library.evaluate(xs, us).reshape(-1, len(self.library.terms))
             xf = xs.reshape(-1, xs.shape[-1])
+            if self._bandwidth is None:  # Silverman's, from every sample of the state (once, not per chunk)
+                self._bandwidth = 1.06 * self.x.reshape(-1, self.x.shape[-1]).std(axis=0) * \
+                    (self.x.size // self.x.shape[-1]) ** -0.2
             for i in np.flatnonzero(bare.any(axis=0)):
-                sd = float(self.x[..., i].std())
-                h = 1.06 * sd * self.x[..., i].size ** -0.2
+                h = float(self._bandwidth[i])
                 kern = np.exp(-0.5 * (xf[:, i] / h) ** 2) / (h * math.sqrt(2 * math.pi))
                 ks = bare[:, i]
                 out[ks, i] += 2 * (kern * np.sign(xf[:, i])) @ phi[:, ks]
@@ -280,7 +303,7 @@ class RegressionRows:
         L = self.lag
         n_rows = n - L + 1
         if self.mode == "noisy":
-            H = self.library.evaluate_unbiased(x[:, 1:-1], self._node_controls(sl), self.noise_var)
+            H = self._node_values(sl)
             c = np.concatenate([np.zeros_like(H[:, :1]), np.cumsum(H, axis=1)], axis=1)
             out = (c[:, L - 1:L - 1 + n_rows] - c[:, :n_rows]) / (L - 1)  # samples k+1 .. k+L-1
             if u is not None:
@@ -306,22 +329,39 @@ class RegressionRows:
         return out
 
 
-def residual_increments(library: Library, x, u, dt: float, theta: np.ndarray) -> np.ndarray:
-    """One-step residuals ``x~_{k+1} - x~_k - f(x~_k, u_k) dt`` of the drift ``f = phi theta``.
+def residual_increments(library: Library, x, u, dt: float, theta: np.ndarray, noise_var: np.ndarray,
+                        stride: int = 50) -> tuple[np.ndarray, np.ndarray]:
+    """One-step residuals ``x~_{k+1} - x~_k - f(x~_k, u_k) dt`` of the drift ``f = phi theta``, and what the
+    measurement noise adds to them through ``f``.
 
-    ``theta`` has shape (K, m); the result (n_paths, n_steps, m). The library is evaluated at the measured
-    states: their noise moves ``f dt`` by about ``grad(f) e dt``, a thousandth of ``e`` at ``dt`` = 1e-3.
+    The library is evaluated at the measured states with the Hermite correction (``noise_var``, the noise
+    variance per state), so ``E f(x~) = f(x)`` for polynomial terms: a plain evaluation would leave a smooth
+    bias (``3 s^2 x`` for ``x^3``), low-frequency power that the spectral likelihood reads as diffusion. What
+    remains is ``dt grad(f) e_k``, white: the second result is the mean over the samples (every ``stride``-th)
+    of ``(df_i/dx_l) (df_j/dx_l)``, shape (m, m, m), from which the white floor of a series is computed.
+
+    Returns
+    -------
+    residual : ndarray, shape (n_paths, n_steps, m)
+    jj : ndarray, shape (m, m, m)
     """
     n_paths, n1, m = x.shape
     K = library.n_terms
     out = np.empty((n_paths, n1 - 1, m))
+    jj = np.zeros((m, m, m))
+    count = 0
     per = max(1, int(_ROWS_PER_CHUNK_TIMES_K // (n1 * K)))
     for s in range(0, n_paths, per):
         sl = slice(s, min(s + per, n_paths))
         xs = x[sl]
-        f = library.evaluate(xs[:, :-1], None if u is None else u[sl]) @ theta
+        us = None if u is None else u[sl]
+        f = library.evaluate_unbiased(xs[:, :-1], us, noise_var) @ theta
         out[sl] = xs[:, 1:] - xs[:, :-1] - f * dt
-    return out
+        jx, _ = library.jacobian(xs[:, :-1:stride], None if us is None else us[:, ::stride])
+        J = np.einsum("...kl,ki->...il", jx, theta).reshape(-1, m, m)  # df_i / dx_l
+        jj += np.einsum("nil,njl->ijl", J, J)
+        count += J.shape[0]
+    return out, jj / max(count, 1)
 
 
 def pilot_drift(stats, *, prior, weights, offsets) -> list[tuple[np.ndarray, np.ndarray]]:

@@ -86,11 +86,29 @@ class Support:
 
 
 def factor_rows(P: Problem, sup: Support, v: np.ndarray):
-    """The flip gains of support ``sup`` at every slab variance of ``v`` (T,): the algebra of :class:`Factor`
-    with the slab variance along the first axis.
+    """The flip gains of support ``sup`` at every slab variance of ``v``: the algebra of :class:`Factor` with the
+    slab variance along the first axis.
 
-    Returns ``gain`` (T, K), ``quad`` = b_A^T M^-1 b_A (T,), ``D`` and ``mu`` = M^-1 b_A in the eigenbasis
-    scaled back (T, h), and the log marginal likelihood ``lml`` (T,) of the support.
+    Parameters
+    ----------
+    P : Problem
+    sup : Support
+        The support's eigendecomposition (h active terms).
+    v : ndarray, shape (T,)
+        Slab variances.
+
+    Returns
+    -------
+    gain : ndarray, shape (T, K)
+        Log-odds of every flip less ``logit(p0)`` (see :class:`Factor`).
+    quad : ndarray, shape (T,)
+        ``b_A^T M^-1 b_A``.
+    D : ndarray, shape (T, h)
+        ``1 / (lam + 1 / v)``, the eigenvalues of ``S^-1 M^-1 S^-1`` in the basis ``Q``.
+    mu : ndarray, shape (T, h)
+        ``M^-1 b_A``, the active coefficients' conditional mean (original coordinates).
+    lml : ndarray, shape (T,)
+        Log marginal likelihood of the support, less the constant its differences cancel.
     """
     A, h = sup.A, sup.h
     c, two_bs = P.c, P.two_bs
@@ -112,7 +130,7 @@ def factor_rows(P: Problem, sup: Support, v: np.ndarray):
         r_add = (P.yty - quad)[:, None] - cc * cc / s
     else:
         D = np.zeros((v.size, 0))
-        quad = logdet = np.zeros(v.size)
+        quad, logdet = np.zeros(v.size), np.zeros(v.size)
         s = P.diagG + ridge
         r_add = P.yty - P.b * P.b / s
     log_r = np.log(two_bs + np.maximum(P.yty - quad, 0.0))

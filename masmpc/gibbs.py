@@ -24,7 +24,10 @@ with ``S = diag(sqrt(w_A))`` and ``S G_AA S = Q diag(lam) Q^T``, ``M^-1 = S Q D 
 G_Ak``, ``c_k = b_k - G_kA M^-1 b_A``), removing j changes them by ``log (M^-1)_jj`` and
 ``-(M^-1 b_A)_j^2 / (M^-1)_jj``: at a new slab variance all of them are products with ``D``. The uniforms of a
 sweep are drawn first; the scan jumps to the next k whose indicator changes and re-evaluates only then, so a
-sweep costs a few vector operations over K plus one evaluation per accepted flip, and nothing in N.
+sweep costs a few vector operations over K plus one evaluation per accepted flip, and nothing in N. A chain
+advances a block of sweeps on its support first (h-vector algebra) and evaluates the K gains of the whole block
+at once; the sweeps before the first that would flip are kept, exactly as a sweep-by-sweep chain would have
+drawn them (``_run_chain``).
 """
 
 from __future__ import annotations
@@ -218,8 +221,11 @@ def _greedy_support(P: Problem, v0, p0) -> np.ndarray:
 
 
 def _log_sigmoid_sum(p: float, P: Problem) -> float:
-    """``sum_k log pi_k`` with ``pi_k = sigmoid(logit p + o_k)``, over the distinct offsets and their counts."""
+    """``sum_k log pi_k`` with ``pi_k = sigmoid(logit p + o_k)``, over the distinct offsets and their counts (in
+    plain floats for the handful of the degree penalty, one vector operation when there are many)."""
     logit = math.log(p) - math.log1p(-p)
+    if len(P.offset_groups) > 16:
+        return float(-np.logaddexp(0.0, -(logit + P.offset)).sum())
     total = 0.0
     for o, count in P.offset_groups:
         t = logit + o
@@ -227,7 +233,7 @@ def _log_sigmoid_sum(p: float, P: Problem) -> float:
     return total
 
 
-def _p0_step(prop: float, u: float, p0: float, s0: float, h: int, K: int, P) -> tuple[float, float]:
+def _p0_step(prop: float, u: float, p0: float, s0: float, h: int, K: int, P: Problem) -> tuple[float, float]:
     """p0 | Z for a support of ``h`` terms from the Beta(a_p + h, b_p + K - h) draw ``prop`` and a uniform ``u``,
     with ``s0 = _log_sigmoid_sum(p0)`` (carried by the chain); returns the new p0 and its sum.
 
@@ -241,7 +247,7 @@ def _p0_step(prop: float, u: float, p0: float, s0: float, h: int, K: int, P) -> 
     s1 = _log_sigmoid_sum(prop, P)
     lo1, lo0 = math.log(prop) - math.log1p(-prop), math.log(p0) - math.log1p(-p0)
     log_acc = (s1 - s0) - (K - h) * (lo1 - lo0) - h * math.log(prop / p0) - (K - h) * math.log((1 - prop) / (1 - p0))
-    return (prop, s1) if math.log(u) < log_acc else (p0, s0)
+    return (prop, s1) if u < math.exp(min(log_acc, 0.0)) else (p0, s0)
 
 
 def greedy_support(G, b, yty, n, *, prior: SpikeSlabPrior | None = None, slab_weights=None,

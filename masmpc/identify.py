@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 import time
 import warnings
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -37,8 +38,12 @@ from .sde import IdentifiedSDE
 __all__ = ["IdentifiedSDE", "identify_sde"]
 
 
+#: Under measurement noise a diagonal diffusion entry keeps the regression's state-dependent terms only when one
+#: of them has at least this inclusion probability; else it is the spectral likelihood's constant (why:
+#: docs/decisions.md, masmpc, "the diffusion by the spectral likelihood").
+_STRONG_PIP = 0.95
 #: Library rows up to this size (bytes) are kept from the drift pass for the diffusion pass instead of being
-#: evaluated again (the paper's Lorenz design: 200 x 1000 rows x 84 terms = 134 MB, 0.1 s saved).
+#: evaluated again (the paper's Lorenz design: 200 x 1000 rows x 94 terms = 150 MB, 0.1 s saved).
 _KEEP_ROWS_BYTES = 256 * 2 ** 20
 
 
@@ -85,19 +90,33 @@ def _validate(x, dt, u):
     return x, float(dt), u
 
 
-def _spectral_gamma(residual: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
-    """Constant Gamma (m, m) and the standard errors of its diagonal (m,) from one-step residuals: the spectral
-    likelihood of each state's residual and of each pair's sum (``Gamma_ii + Gamma_jj + 2 Gamma_ij``; the
-    measurement noise of different states independent)."""
+@dataclass(frozen=True)
+class _ConstantGamma:
+    """A constant diffusion from the spectral likelihood: ``gamma`` (m, m); the standard errors ``std`` and the
+    resolvable limits ``limit`` of its diagonal, (m,)."""
+
+    gamma: np.ndarray
+    std: np.ndarray
+    limit: np.ndarray
+
+
+def _spectral_gamma(residual: np.ndarray, jj: np.ndarray, noise_var: np.ndarray, dt: float) -> _ConstantGamma:
+    """Constant Gamma from one-step residuals (:func:`masmpc._rows.residual_increments`): the spectral likelihood
+    of each state's residual and of each pair's sum (``Gamma_ii + Gamma_jj + 2 Gamma_ij``; the measurement noise
+    of different states independent), less the white floor the noise adds through the drift, ``dt sum_l
+    E[(df_i/dx_l)^2] s_l^2`` per series (from ``jj``, the mean of ``(df_i/dx_l) (df_j/dx_l)``)."""
     m = residual.shape[-1]
     pairs = [(i, j) for i in range(m) for j in range(i + 1, m)]
     series = residual if not pairs else np.concatenate(
         [residual] + [residual[..., i:i + 1] + residual[..., j:j + 1] for i, j in pairs], axis=-1)
-    spec = spectral_diffusion(series, dt)
-    gam = np.diag(spec.gamma[:m])
+    floor = dt * np.array([jj[i, i] @ noise_var for i in range(m)]
+                          + [(jj[i, i] + jj[j, j] + 2 * jj[i, j]) @ noise_var for i, j in pairs])
+    spec = spectral_diffusion(series, dt, white_floor=floor)
+    g = spec.gamma
+    gam = np.diag(g[:m])
     for p, (i, j) in enumerate(pairs):
-        gam[i, j] = gam[j, i] = 0.5 * (spec.gamma[m + p] - spec.gamma[i] - spec.gamma[j])
-    return gam, spec.gamma_std[:m]
+        gam[i, j] = gam[j, i] = 0.5 * (g[m + p] - g[i] - g[j])
+    return _ConstantGamma(gamma=gam, std=spec.gamma_std[:m], limit=spec.gamma_limit[:m])
 
 
 # --------------------------------------------------------------------------- the identifier
@@ -130,19 +149,23 @@ def identify_sde(x, dt, u=None, library: Library | None = None, *, prior: SpikeS
         noise standard deviation per state.
     lag : "auto" or int
         Increment lag in steps. ``"auto"``: 1 (the paper's one-step Ito targets) for noise-free data, else
-        chosen from the estimated noise levels (see ``choose_lag``). Noisy data use lagged increments
-        against errors-in-variables corrected statistics of the library at a state predicted causally from
-        the ``3.75 L`` preceding samples (Hermite-corrected monomials, see ``RegressionRows`` and
-        :meth:`Library.evaluate_unbiased`); noise-free data with ``lag > 1`` the trapezoid-averaged library
+        chosen from the estimated noise levels (see ``choose_lag``; at least 2). Noisy data use lagged
+        increments against errors-in-variables corrected statistics of the library averaged over each
+        increment's interior samples (Hermite-corrected terms, see ``RegressionRows`` and
+        :meth:`Library.evaluate_unbiased`), and a constant diffusion from the spectral likelihood of the
+        one-step residuals (:func:`masmpc.kramers_moyal.spectral_diffusion`, with its resolvable limit in
+        ``IdentifiedSDE.diffusion_limit``); noise-free data with ``lag > 1`` the trapezoid-averaged library
         with the Ito correction (see :mod:`masmpc.kramers_moyal`). Windowed rows overlap; their likelihood
         is calibrated by a Newey-West ratio (see ``hac_inflation``).
     degree_penalty : float
-        Prior log-odds penalty (nats) per degree above 1 of a term: ``P(Z_k = 1) = sigmoid(logit(p0) -
-        degree_penalty * max(deg_k - 1, 0))``. Not in the paper. Training data from one initial state cover
+        Prior log-odds penalty (nats) per degree above 1 of a term, a term with a kink (an ``|x_i|`` or
+        ``sgn(x_i)`` factor that is not a plain power) counted one degree more: ``P(Z_k = 1) = sigmoid(logit(p0)
+        - degree_penalty * (max(deg_k - 1, 0) + kinked_k))``. Not in the paper. Training data from one initial state cover
         a thin tube around one trajectory, on which pairs of degree-3 monomials fit the Lotka-Volterra drift
         as well as the true ``x1, x1*x2`` (log marginal likelihoods within 1-3 nats either way, depending on
-        the noise draw); the penalty breaks such ties in favour of the lower-degree model. 0 gives the
-        paper's common Bern(p0) prior.
+        the noise draw); the penalty breaks such ties in favour of the lower-degree model, and a kinked term's
+        extra degree those between ``|x3|`` and ``x3`` where x3 seldom crosses 0. 0 gives the paper's common
+        Bern(p0) prior.
 
     Returns
     -------
@@ -152,7 +175,7 @@ def identify_sde(x, dt, u=None, library: Library | None = None, *, prior: SpikeS
     ------
     IdentificationError
         NaN or inf in the data, too few samples, a constant signal, mismatched shapes, an unknown term
-        family or a library wider than the number of rows.
+        family, a library wider than the number of rows, or a lag below 2 for noisy data.
     """
     t_start = time.perf_counter()
     x, dt, u = _validate(x, dt, u)
@@ -191,7 +214,7 @@ def identify_sde(x, dt, u=None, library: Library | None = None, *, prior: SpikeS
         if noisy and noise is not None:
             lag_ = choose_lag(x, noise_std)
         else:
-            lag_ = 1
+            lag_ = 2 if noisy else 1  # a given noise level on paths too short to estimate one
     else:
         if not (isinstance(lag, int | np.integer) and 1 <= lag <= n_steps // 2):
             raise IdentificationError(f"lag: expected an integer in [1, n_steps / 2 = {n_steps // 2}], got {lag!r}")
@@ -266,12 +289,14 @@ def identify_sde(x, dt, u=None, library: Library | None = None, *, prior: SpikeS
     # lag), subtracted from the cross products. Gamma: from the lag-1/lag-2 second differences on clean
     # data; under measurement noise (where those are a small difference of large variances) from the
     # spectral likelihood of the residuals of a pilot drift (greedy support, least squares).
-    pilot = None
     gamma_w = gamma_hat
     t0 = time.perf_counter()
     if mode == "noisy":
         pilot = pilot_drift(drift_stats_of(cross), prior=prior, weights=weights, offsets=offsets)
-        gamma_w = _spectral_gamma(residual_increments(lib, x, u, dt, theta_of(pilot)), dt)[0]
+        gamma_w = _spectral_gamma(*residual_increments(lib, x, u, dt, theta_of(pilot), noise_std ** 2),
+                                  noise_std ** 2, dt).gamma
+        # the overlapping windows' likelihood calibration by this Gamma, not the second differences' one
+        noise = replace(noise, process_var_dt=np.diag(gamma_w) * dt)
     if weak:
         cross = cross - 0.5 * jac_sum @ gamma_w
     drift_stats = drift_stats_of(cross)
@@ -306,7 +331,7 @@ def identify_sde(x, dt, u=None, library: Library | None = None, *, prior: SpikeS
     if weak:
         t0 = time.perf_counter()
         pilot = pilot_drift(drift_stats, prior=prior, weights=weights, offsets=offsets)
-        rho_f = hac_inflation(rows, x, drift_stats, pilot, keep, scale, lag_)
+        rho_f = hac_inflation(rows, drift_stats, pilot, keep, scale, lag_)
         t_stats += time.perf_counter() - t0
     for i in range(m):
         run(i, drift_stats[i], 0, child[i], rho_f[i])
@@ -331,20 +356,20 @@ def identify_sde(x, dt, u=None, library: Library | None = None, *, prior: SpikeS
     # ---- under measurement noise: the constant diffusion by the spectral likelihood
     # The second moments at lag L carry the noise as 2 s^2 / T, which can bury Gamma (Lotka-Volterra at 5 %:
     # 8 against 0.04); the likelihood of the one-step residuals uses every frequency. A diagonal entry whose
-    # regression kept at most the constant term gets that estimate and its Cramer-Rao standard error.
+    # regression kept no state-dependent term with a PIP of at least _STRONG_PIP gets that estimate, its
+    # Cramer-Rao standard error and PIP 1 (the likelihood selects nothing; R-hat and sigma2 stay those of the
+    # regression): under the noise the diagonal regressions' own selections are weak evidence.
     limit = None
     if noisy:
         t0 = time.perf_counter()
-        spec = spectral_diffusion(residual_increments(lib, x, u, dt, coef[:m].T), dt)
-        limit = spec.gamma_limit
-        const = [k for k, t in enumerate(lib.terms) if not (any(t.abs_pow) or any(t.sgn_pow) or any(t.u_pow))]
+        spec = _spectral_gamma(*residual_increments(lib, x, u, dt, coef[:m].T, noise_std ** 2), noise_std ** 2, dt)
+        limit = spec.limit
+        const = lib.constant_index
         for p, (i, j) in enumerate(pairs):
-            others = np.flatnonzero(coef[m + p] != 0)
-            if i == j and const and set(others.tolist()) <= set(const):
-                coef[m + p] = 0.0
-                std[m + p] = 0.0
-                coef[m + p, const[0]] = spec.gamma[i]
-                std[m + p, const[0]] = spec.gamma_std[i]
+            strong = np.flatnonzero((coef[m + p] != 0) & (pip[m + p] >= _STRONG_PIP))
+            if i == j and const is not None and all(int(k) == const for k in strong):
+                coef[m + p], std[m + p], pip[m + p] = 0.0, 0.0, 0.0
+                coef[m + p, const], std[m + p, const], pip[m + p, const] = spec.gamma[i, i], spec.std[i], 1.0
         t_stats += time.perf_counter() - t0
 
     t_lib = rows.t_library

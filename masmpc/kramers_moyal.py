@@ -15,17 +15,13 @@ correlated with the target through ``e_k`` (errors in variables). The noise-awar
 ``identify_sde``:
 
 * increments over a lag of L steps, ``(x~_{k+L} - x~_k) / (L dt)``, whose noise variance falls as 1/L^2;
-* a library that uses no sample of the increment: evaluated at the state predicted for the window centre
-  by a quadratic in time fitted to the preceding samples (smoothing before differencing, done causally).
-  It is uncorrelated with ``e_{k+L} - e_k`` and, by the Ito property, with the process noise of the
-  window; its own noise is removed by errors-in-variables corrected (Hermite) evaluation of the terms and
-  of their pairwise products, which makes the sufficient statistics unbiased (see
-  ``masmpc._rows.RegressionRows``).
-  (The symmetric alternative, the trapezoid average of the library over the window, see
-  :func:`window_average`, a weak form in the spirit of weak SINDy, Messenger & Bortz, J. Comput. Phys.
-  443 (2021) 110525, is also uncorrelated with ``e_{k+L} - e_k`` by exchangeability, but correlated with
-  the process noise, ``E[phi_bar dW] / T = 1/2 grad(phi) Gamma``; ``identify_sde`` uses it with that
-  correction for noise-free data at lag > 1);
+* a library that uses neither end sample of the increment: averaged over its interior samples ``x~_{k+1} ..
+  x~_{k+L-1}``, a weak form in the spirit of weak SINDy (Messenger & Bortz, J. Comput. Phys. 443 (2021)
+  110525), so its measurement noise is independent of ``e_{k+L} - e_k``; its own noise is removed by
+  errors-in-variables corrected (Hermite) evaluation of the terms and of their pairwise products, which makes
+  the sufficient statistics unbiased (see ``masmpc._rows.RegressionRows``). Like the trapezoid average of
+  noise-free data at lag > 1 (:func:`window_average`), it is correlated with the process noise of the window,
+  ``E[phi_bar dW] / T = 1/2 grad(phi) Gamma``, which ``identify_sde`` subtracts;
 * the second moments corrected for measurement noise: ``E[(dx~ - f T)_i (dx~ - f T)_j] / T =
   Gamma_ij + 2 s_i^2 delta_ij / T``, so ``2 s_i^2 / T`` is subtracted (Boettcher et al., Phys. Rev. Lett.
   97 (2006) 090603; Lehle, J. Stat. Phys. 152 (2013) 1145; Friedrich et al., Phys. Rep. 506 (2011) 87);
@@ -45,17 +41,19 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.fft import dst
+from scipy.optimize import minimize_scalar
 
 from .errors import IdentificationError
 
 __all__ = [
     "KramersMoyalTargets",
     "MeasurementNoise",
+    "SpectralDiffusion",
     "diffusion_pairs",
     "estimate_measurement_noise",
     "kramers_moyal",
     "nonfinite_at",
-    "SpectralDiffusion",
     "second_moments",
     "spectral_diffusion",
     "window_average",
@@ -365,14 +363,16 @@ class SpectralDiffusion:
     Attributes
     ----------
     gamma : ndarray, shape (n_series,)
-        Maximum-likelihood variance rate ``Gamma`` of each series (state unit^2 / time unit), >= 0.
+        Maximum-likelihood variance rate ``Gamma`` of each series (state unit^2 / time unit), less the white
+        floor it was given, >= 0.
     noise_var : ndarray, shape (n_series,)
         Maximum-likelihood measurement-noise variance ``s^2`` (state unit^2).
     gamma_std : ndarray, shape (n_series,)
         Standard error of ``gamma``: the Cramer-Rao bound from the Fisher information of (Gamma, s^2) at the
         estimate, the smallest standard error any unbiased estimator can have with the drift known.
     gamma_limit : ndarray, shape (n_series,)
-        The smallest Gamma these data resolve from zero: two standard errors of the estimate at Gamma = 0.
+        The smallest Gamma these data resolve from zero: the Gamma that is two of its own Cramer-Rao standard
+        errors (noise variance as estimated).
     """
 
     gamma: np.ndarray
@@ -393,7 +393,34 @@ def _fisher(g: float, s2: float, dt: float, lam: np.ndarray, n_paths: int) -> np
     return 0.5 * n_paths * np.array([[a, b], [b, c]])
 
 
-def spectral_diffusion(residual, dt: float) -> SpectralDiffusion:
+def _gamma_sd(g: float, s2: float, dt: float, lam: np.ndarray, n_paths: int) -> float:
+    """Cramer-Rao standard error of Gamma at Gamma = g (the noise variance estimated with it)."""
+    return math.sqrt(max(np.linalg.inv(_fisher(g, s2, dt, lam, n_paths))[0, 0], 0.0))
+
+
+def _detection_limit(s2: float, dt: float, lam: np.ndarray, n_paths: int, floor: float = 0.0) -> float:
+    """The smallest Gamma that is two of its own Cramer-Rao standard errors above a white floor:
+    ``g = 2 sd(floor + g)``.
+
+    At Gamma -> 0 the lowest frequencies carry almost no noise and the information about Gamma grows without
+    bound, so the standard error at 0 says little about how large a Gamma must be to be told from 0; the fixed
+    point does (found by bisection on log g; ``g - 2 sd(g)`` changes sign once: sd grows slower than g).
+    """
+    lo, hi = 1e-12 * s2 * lam[0] / dt, 10.0 * s2 * lam[-1] / dt + floor
+    if hi - 2 * _gamma_sd(floor + hi, s2, dt, lam, n_paths) <= 0:
+        return hi
+    for _ in range(80):
+        mid = math.sqrt(lo * hi)
+        if mid - 2 * _gamma_sd(floor + mid, s2, dt, lam, n_paths) > 0:
+            hi = mid
+        else:
+            lo = mid
+        if hi / lo < 1.001:
+            break
+    return hi
+
+
+def spectral_diffusion(residual, dt: float, *, white_floor=None) -> SpectralDiffusion:
     """Constant variance rate and white-noise variance of residual increments, by exact maximum likelihood.
 
     For ``x~_k = x_k + e_k`` with ``dx = f dt + g dB`` and ``e_k ~ N(0, s^2)`` white, the one-step residuals
@@ -402,8 +429,10 @@ def spectral_diffusion(residual, dt: float) -> SpectralDiffusion:
     (eigenvalues ``lam_j = 2 - 2 cos(pi j / (n + 1))``), so its coefficients are independent
     ``N(0, Gamma dt + s^2 lam_j)`` and the likelihood is a sum over frequencies. At the low frequencies
     ``Gamma dt`` dominates, at the high ones ``s^2 lam_j``: the estimate separates the two at every noise
-    level, and its Fisher information says how well the data can. Assumes a constant Gamma and a known
-    drift (a drift error adds low-frequency power, so Gamma comes out high; measured in docs/decisions.md).
+    level, and its Fisher information says how well the data can. Assumes a constant Gamma, white noise and a
+    known drift: the standard error and the limit are those of that model (Cramer-Rao), not of an estimate
+    with the drift identified from the same data; a drift error adds low-frequency power, so Gamma comes out
+    high (measured in docs/decisions.md, masmpc).
 
     Parameters
     ----------
@@ -411,23 +440,28 @@ def spectral_diffusion(residual, dt: float) -> SpectralDiffusion:
         One-step residual increments per path (state unit).
     dt : float
         Sampling interval (time unit).
+    white_floor : array_like, shape (n_series,), optional
+        A known white part of each series, in the unit of Gamma (state unit^2 / time unit), to be told apart
+        from it: the measurement noise entering through the drift, ``dt sum_l E[(df_i/dx_l)^2] s_l^2``
+        (``identify_sde``). It is subtracted from the estimate (floored at 0), and the limit is the Gamma that
+        is two standard errors above the floor.
 
     Returns
     -------
     SpectralDiffusion
     """
-    from scipy.fft import dst
-    from scipy.optimize import minimize_scalar
-
     d = np.asarray(residual, dtype=float)
     if d.ndim != 3 or d.shape[1] < 4:
         raise IdentificationError(f"residual: expected shape (n_paths, n_steps >= 4, n_series), got {d.shape}")
     bad = nonfinite_at(d)
     if bad is not None:
         raise IdentificationError(f"residual: expected finite values, got {d[bad]} at index {bad}")
-    if not (isinstance(dt, int | float | np.floating) and math.isfinite(dt) and dt > 0):
+    if isinstance(dt, bool) or not (isinstance(dt, int | float | np.floating) and math.isfinite(dt) and dt > 0):
         raise IdentificationError(f"dt: expected a finite number > 0, got {dt!r}")
     n_paths, n, n_series = d.shape
+    floor = np.zeros(n_series) if white_floor is None else np.asarray(white_floor, dtype=float).reshape(-1)
+    if floor.shape != (n_series,) or not np.all(np.isfinite(floor)) or np.any(floor < 0):
+        raise IdentificationError(f"white_floor: expected {n_series} finite values >= 0, got {white_floor!r}")
     power = np.sum(dst(d, type=1, norm="ortho", axis=1) ** 2, axis=0)  # (n, n_series), summed over paths
     lam = 2.0 - 2.0 * np.cos(np.pi * np.arange(1, n + 1) / (n + 1))
     out = np.zeros((4, n_series))
@@ -448,7 +482,6 @@ def spectral_diffusion(residual, dt: float) -> SpectralDiffusion:
             r = 0.0
         s2 = float(np.mean(S / (r + lam)))
         g = r * s2 / dt
-        cov = np.linalg.inv(_fisher(g, s2, dt, lam, n_paths))
-        cov0 = np.linalg.inv(_fisher(0.0, s2, dt, lam, n_paths))
-        out[:, i] = g, s2, math.sqrt(max(cov[0, 0], 0.0)), 2.0 * math.sqrt(max(cov0[0, 0], 0.0))
+        out[:, i] = (max(g - floor[i], 0.0), s2, _gamma_sd(g, s2, dt, lam, n_paths),
+                     _detection_limit(s2, dt, lam, n_paths, float(floor[i])))
     return SpectralDiffusion(gamma=out[0], noise_var=out[1], gamma_std=out[2], gamma_limit=out[3])

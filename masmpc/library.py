@@ -276,6 +276,23 @@ class Library:
         return np.array([t.degree for t in self.terms], dtype=int)
 
     @property
+    def constant_index(self) -> int | None:
+        """Index of the constant term (no power of any |x_i|, sgn(x_i) or u_k; found by its powers, not its
+        name), None when the library has none."""
+        self._require_bound()
+        for k, t in enumerate(self.terms):
+            if not (any(t.abs_pow) or any(t.sgn_pow) or any(t.u_pow)):
+                return k
+        return None
+
+    def constant_only(self, coef) -> bool:
+        """Whether the coefficients ``coef`` (K,) of one regression are nonzero at most at the constant term
+        (a constant entry of a diffusion; also True when all are zero and the library has a constant)."""
+        const = self.constant_index
+        nonzero = np.flatnonzero(np.asarray(coef) != 0)
+        return const is not None and all(int(k) == const for k in nonzero)
+
+    @property
     def kinked(self) -> np.ndarray:
         """Whether each term has a kink (an |x_i| or sgn(x_i) factor that is not a plain power), shape (K,)."""
         self._require_bound()

@@ -45,9 +45,9 @@ class IdentifiedSDE:
     timings : dict
         Seconds spent in the stages ``library``, ``statistics``, ``sampling``.
     diffusion_limit : ndarray, shape (m,), optional
-        Under measurement noise: the smallest constant ``Gamma_ii`` these data resolve from zero (two
-        Cramer-Rao standard errors at ``Gamma_ii = 0`` of the spectral likelihood,
-        :func:`masmpc.kramers_moyal.spectral_diffusion`); None for data without noise.
+        Under measurement noise: the smallest constant ``Gamma_ii`` these data resolve from zero (the value that
+        is two of its own Cramer-Rao standard errors in the spectral likelihood of the one-step residuals, the
+        drift taken as known: :func:`masmpc.kramers_moyal.spectral_diffusion`); None for data without noise.
         :attr:`diffusion_identified` compares the estimate with it.
 
     Construction checks every value (shapes, finite coefficients, ranges of the standard deviations and
@@ -141,20 +141,16 @@ class IdentifiedSDE:
     # ------------------------------------------------------------------ evaluation
     @property
     def diffusion_identified(self) -> np.ndarray:
-        """Whether each state's variance rate ``Gamma_ii`` (its constant part) is resolved
-        from zero: the constant coefficient above :attr:`diffusion_limit` (True everywhere when there is no
-        limit, i.e. noise-free data), shape (m,)."""
-        m = self.n_states
-        if self.diffusion_limit is None:
-            return np.ones(m, dtype=bool)
-        const = [k for k, t in enumerate(self.library.terms)
-                 if not (any(t.abs_pow) or any(t.sgn_pow) or any(t.u_pow))]
-        out = np.ones(m, dtype=bool)
+        """Whether each state's constant variance rate ``Gamma_ii`` is resolved from zero: its constant
+        coefficient above :attr:`diffusion_limit`, for a diagonal entry that has only the constant term; True for
+        a state-dependent entry and everywhere when there is no limit (noise-free data), shape (m,)."""
+        out = np.ones(self.n_states, dtype=bool)
+        const = self.library.constant_index
+        if self.diffusion_limit is None or const is None:
+            return out
         for p, (i, j) in enumerate(self.pairs):
-            if i == j and const:
-                others = np.flatnonzero(self.diffusion_coef[p])
-                if set(others.tolist()) <= set(const):
-                    out[i] = self.diffusion_coef[p, const[0]] > self.diffusion_limit[i]
+            if i == j and self.library.constant_only(self.diffusion_coef[p]):
+                out[i] = self.diffusion_coef[p, const] > self.diffusion_limit[i]
         return out
 
     def _inputs(self, x, u):
@@ -324,10 +320,11 @@ class IdentifiedSDE:
         for p, (i, j) in enumerate(self.pairs):
             line = f"  Gamma{i + 1}{j + 1} = " + fmt(self.diffusion_coef[p], self.diffusion_std[p],
                                                    self.diffusion_pip[p])
-            if i == j and self.diffusion_limit is not None:
-                line += (f"  (resolvable above {self.diffusion_limit[i]:.3g})" if resolved[i] else
-                         f"  NOT IDENTIFIABLE from these data: below the {self.diffusion_limit[i]:.3g} the "
-                         "measurement noise lets them resolve")
+            if i == j and self.diffusion_limit is not None and self.library.constant_only(self.diffusion_coef[p]):
+                line += (f"  (resolved: these data resolve Gamma{i + 1}{i + 1} from 0 above "
+                         f"{self.diffusion_limit[i]:.3g})" if resolved[i] else
+                         f"  NOT IDENTIFIABLE from these data: below {self.diffusion_limit[i]:.3g}, the smallest "
+                         f"Gamma{i + 1}{i + 1} they resolve from 0 under the measurement noise")
             lines.append(line)
         if self.dropped_terms:
             lines.append(f"  ({len(self.dropped_terms)} library terms duplicated others on the data and were "
@@ -351,8 +348,7 @@ class IdentifiedSDE:
             "rhat_max": None if self.rhat_max is None else np.asarray(self.rhat_max).tolist(),
             "sigma2": None if self.sigma2 is None else np.asarray(self.sigma2).tolist(),
             "timings": dict(self.timings),
-            "diffusion_limit": None if self.diffusion_limit is None else np.asarray(self.diffusion_limit).tolist(),
-        }
+        } | ({} if self.diffusion_limit is None else {"diffusion_limit": np.asarray(self.diffusion_limit).tolist()})
 
     @classmethod
     def from_dict(cls, d: dict) -> IdentifiedSDE:

@@ -128,7 +128,7 @@ def test_identified_model_reports_its_diffusion_limit_and_round_trips(tmp_path):
     one = sde.library.names.index("1")
     # Gamma22 from the spectral likelihood: within 30 % of 0.04 (its Cramer-Rao error here ~3 %)
     assert abs(sde.diffusion_coef[2, one] / 0.04 - 1) < 0.3 and sde.diffusion_identified[1]
-    assert "resolvable above" in str(sde)
+    assert "resolved: these data resolve Gamma22 from 0 above" in str(sde)
     sde.save(tmp_path / "sde.json")
     back = IdentifiedSDE.load(tmp_path / "sde.json")
     np.testing.assert_array_equal(back.diffusion_limit, sde.diffusion_limit)
@@ -143,3 +143,34 @@ def test_identified_model_reports_its_diffusion_limit_and_round_trips(tmp_path):
     assert not low.diffusion_identified[1] and "NOT IDENTIFIABLE from these data" in str(low)
     with pytest.raises(IdentificationError, match="diffusion_limit"):
         IdentifiedSDE.from_dict({**sde.to_dict(), "diffusion_limit": [-1.0, 0.0]})
+
+
+def test_a_diffusion_the_noisy_data_cannot_resolve_is_reported_so():
+    # an Ornstein-Uhlenbeck state without process noise (Gamma = 0) under white noise 0.1: the drift's response
+    # to the noise (dt (df/dx)^2 s^2 = 1e-4, white) is taken off the spectral estimate, which is then inside its
+    # limit (measured 2.1e-5 +- 2.6e-5 against a limit of 6.4e-5) and printed as not identifiable; with Gamma =
+    # 0.01 the same data design resolves it (0.0099 +- 0.0006, limit 6.3e-5)
+    rng = np.random.default_rng(0)
+    P, n, dt = 20, 1000, 0.01
+    for gamma, resolved in ((0.0, False), (0.01, True)):
+        x = np.zeros((P, n + 1, 1))
+        x[:, 0, 0] = rng.normal(size=P)
+        for k in range(n):
+            x[:, k + 1, 0] = x[:, k, 0] * (1 - dt) + math.sqrt(gamma * dt) * rng.normal(size=P)
+        y = x + 0.1 * rng.normal(size=x.shape)
+        sde = identify_sde(y, dt, library=Library.polynomial(degree=3), rng=1, n_iter=600, burn_in=200)
+        assert bool(sde.diffusion_identified[0]) is resolved
+        assert ("NOT IDENTIFIABLE" in str(sde)) is not resolved
+    # within 4 Cramer-Rao errors of 0.01 (a fixed draw)
+    one = sde.library.constant_index
+    assert abs(sde.diffusion_coef[0, one] - 0.01) < 4 * sde.diffusion_std[0, one]
+
+
+def test_white_floor_is_checked_and_taken_off():
+    rng = np.random.default_rng(4)
+    d = _residuals([0.04], [0.3], 50, 400, rng)
+    plain, floored = spectral_diffusion(d, DT), spectral_diffusion(d, DT, white_floor=[0.01])
+    np.testing.assert_allclose(floored.gamma, np.maximum(plain.gamma - 0.01, 0.0), rtol=1e-12)
+    assert floored.gamma_limit[0] > plain.gamma_limit[0]  # a floor makes a Gamma harder to tell from 0
+    with pytest.raises(IdentificationError, match="white_floor: expected 1 finite values >= 0"):
+        spectral_diffusion(d, DT, white_floor=[-1.0])

@@ -54,7 +54,7 @@ def test_markdown_and_csv_hold_ours_beside_the_paper(tmp_path):
         rows = list(csv.reader(fh))
     assert tuple(rows[0]) == CSV_COLUMNS
     assert rows[1][:5] == ["a|b", "2.0", repr(float(np.std([1.0, 3.0], ddof=1))), "", "2"]
-    assert rows[2][3] == "skipped: no torch" and rows[2][5:7] == ["", "claim"]  # no before cell, the paper's
+    assert rows[2][3] == "skipped: no torch" and rows[2][5] == "claim" and rows[2][7] == ""  # the paper's, no before
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["demo.csv", "demo.md"]  # no temp files left
     assert res.row("c").ours_text == "skipped: no torch"
     with pytest.raises(ScenarioError, match="no row 'zz' in demo"):
@@ -73,6 +73,39 @@ def test_a_before_column_holds_the_earlier_version_s_figures(tmp_path):
     assert [r["before"] for r in rows] == ["7.5 ± 9.9", ""]
     with pytest.raises(ScenarioError, match="before of 'a': expected a str or None"):
         Row("a", 0.5, 0.1, None, "d", before=7.5)
+    with pytest.raises(ScenarioError, match="before: expected a str"):
+        ExperimentResult("demo", [], before=3)
+
+
+def _fake_runs(system_states: int, seeds: int = 2, limit=True):
+    """Per-seed dicts with every key the table2 rows read (values arbitrary)."""
+    z = np.ones(system_states)
+    return [dict(pred_path=z, pred_early=z, pred_mean=z, ctrl=z, offset=z, fp=0, fn=0, worst=0.01, gamma=z,
+                 resolved=z, limit=z if limit else None, solve_ms=1.0) for _ in range(seeds)]
+
+
+def test_before_cells_match_the_rows_and_go_only_with_the_same_draws():
+    # every recorded cell names a row the experiments produce (a renamed row would silently lose its cell)
+    from scenarios.studies.reproduce.before import BEFORE, BEFORE_LABEL, attach_before
+    from scenarios.studies.reproduce.common import SETUPS
+    from scenarios.studies.reproduce.noise import NOISE_LEVELS, _noise_rows
+    from scenarios.studies.reproduce.table2 import _table2_rows
+
+    names = set()
+    for setup in SETUPS.values():
+        names |= {r.quantity for r in _table2_rows(setup, _fake_runs(len(setup.states)), [], "no torch")}
+    assert set(BEFORE["table2"]) <= names
+    lv = SETUPS["lotka_volterra"]
+    runs = [dict(fp=0, fn=0, worst=0.0, ok=1.0, gamma=np.ones(2), resolved=np.ones(2), pred=np.ones(2),
+                 ctrl=np.ones(2), pred_early=np.ones(2)) for _ in range(2)]
+    noise_names = {r.quantity for r in _noise_rows(lv, {p: runs for p in NOISE_LEVELS})}
+    assert set(BEFORE["noise"]) <= noise_names
+    rows = _table2_rows(lv, _fake_runs(2), [], "no torch")
+    kept, label = attach_before("table2", rows, comparable=True)
+    assert label == BEFORE_LABEL and sum(r.before is not None for r in kept) == sum(
+        r.quantity in BEFORE["table2"] for r in rows) > 10
+    other, none = attach_before("table2", rows, comparable=False)
+    assert none is None and all(r.before is None for r in other)
 
 
 def test_experiment_result_names_are_file_stems():

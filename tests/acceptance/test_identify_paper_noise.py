@@ -37,7 +37,8 @@ def test_lotka_volterra_support_and_diffusion_at_5_percent(lotka_volterra_draws)
         # the diffusion within 30 % (6 Cramer-Rao errors), or reported as not identifiable with its limit
         ok = np.abs(r.gamma - 1) < 0.3
         assert np.all(ok | ~r.resolved) and r.limit is not None and np.all(np.isfinite(r.limit))
-    # and on these draws it is resolved everywhere (the limit is ~1e-4 of the true Gamma)
+    # and on these draws it is resolved everywhere (the limit is about 7e-3 of the true Gamma for the prey and
+    # 2e-3 for the predator)
     assert all(np.all(r.resolved) for r in runs)
 
 
@@ -52,14 +53,18 @@ def test_lorenz_support_and_coefficients_at_5_percent(lorenz_draws):
     for r in runs:
         assert max(v for k, v in r.errors.items() if k != "eq2:x2") < 0.05
         assert r.vs_clean < 0.10
-        np.testing.assert_allclose(r.gamma, 1.0, atol=0.1)  # measured 0.978-1.027 (Cramer-Rao error ~0.4 %)
+        # measured 0.978-1.027 (sd 1.3 % over the 36 entries, the Cramer-Rao error ~1.2 %): 0.1 is ~8 of it
+        np.testing.assert_allclose(r.gamma, 1.0, atol=0.1)
 
 
 def test_table2_prey_control_error_below_one_on_every_seed():
     """Table 2 on Lotka-Volterra, the shipped root 2026, 5 seeds: the prey's control error (mean |x - r| after the
     transient, SMPC on the identified SDE controlling the true system) measured 0.17-0.38 per seed; before
     (commit 2774cf6) 7.05 +- 9.95, with the control failing on some seeds."""
-    res = run_table2(seeds=5, systems_=("lotka_volterra",))
+    res = run_table2(seeds=5, systems_=("lotka_volterra",), lstm_epochs=1, lstm_control_time=0.2)
     prey = res.row("Lotka-Volterra prey: control error (MASMPC)").values
-    assert len(prey) == 5 and all(v < 1.0 for v in prey)
-    assert res.row("Lotka-Volterra: false-positive drift terms").values == (0.0,) * 5
+    assert len(prey) == 5 and all(v < 1.0 for v in prey)  # the must-hold
+    # why it holds: the true support on every one of these seeds (measured; before, 2 false and 0.4 missed
+    # terms per seed on average)
+    for what in ("false-positive", "false-negative"):
+        assert res.row(f"Lotka-Volterra: {what} drift terms").values == (0.0,) * 5

@@ -174,12 +174,11 @@ def test_noise_aware_estimator_on_the_true_support(lv_noisy):
 
 
 def test_lotka_volterra_with_5_percent_measurement_noise(lv_noisy):
-    """The issue's requirement: at 5 % noise, the full degree-6 library gives the true support, coefficients
-    within 10 % (measured errors 0.1-0.2 % on this draw). The data (one initial state) leave little margin:
-    over 13 data/noise draws (this one and draws 0-11 of bench/bench_identify.py section 5) the true support
-    is found in 9, and this draw was among those used to choose the smoother width (see
-    ``masmpc._rows._SMOOTHER_WIDTH``). Even noise-free, the true support beats its nearest competitors by
-    only a few nats on this design (section 7), so no identifier can make this hold on every draw."""
+    """At 5 % noise the full degree-6 library gives the true support (without the probe: no control terms),
+    coefficients within 10 % (measured errors 0.1-0.2 % on this draw with the earlier causal rows; the window
+    rows of issue 23 keep it). The rate over draws of the paper's design with the probe is the acceptance test
+    test_identify_paper_noise.py's (12 of 12 on root 31337); this one fixed draw guards the design without a
+    probe."""
     s, x = lv_noisy
     sde = _identify(x, rng=0)
     assert sde.lag > 1 and np.all(sde.noise_std > 0)

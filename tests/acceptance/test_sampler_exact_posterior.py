@@ -17,7 +17,7 @@ def _exact_support_posterior(G, b, yty, n, prior, offsets):
     import itertools
 
     K = G.shape[0]
-    logv = np.linspace(np.log(1e-5), np.log(1e7), 400)
+    logv = np.linspace(np.log(1e-5), np.log(1e7), 300)
     v = np.exp(logv)
     # IG(a_v, b_v) density of v, times v for the log grid
     log_pv = prior.a_v * np.log(prior.b_v) - gammaln(prior.a_v) - (prior.a_v + 1) * logv - prior.b_v / v + logv
@@ -44,7 +44,8 @@ def test_chain_visits_supports_at_their_exact_posterior_probabilities(offsets):
     # the block sampler (sweeps advanced on a support, flips checked for the block at once) must leave the
     # posterior unchanged: on 4 terms, two of them nearly collinear so that the chain flips often, the
     # frequency of every support over 40 000 sweeps matches P(Z | y) from the marginal likelihood integrated
-    # over v_s and p0 on grids
+    # over v_s and p0 on grids. The control: the same chain run without the offsets misses the penalised case's
+    # posterior by 76 of these standard errors (measured), so the bound below can fail
     rng = np.random.default_rng(7)
     N = 60
     x = rng.normal(size=N)
@@ -57,10 +58,13 @@ def test_chain_visits_supports_at_their_exact_posterior_probabilities(offsets):
     z = res.z_samples[0]
     flips = int(np.sum(np.any(z[1:] != z[:-1], axis=1)))
     assert flips > 2000  # the test exercises the flip sweeps, not only the blocks
-    keys, counts = np.unique(z, axis=0, return_counts=True)
-    freq = {tuple(k): c / z.shape[0] for k, c in zip(keys, counts, strict=True)}
-    # Monte Carlo error of a frequency from 40 000 correlated sweeps: with an integrated autocorrelation time
-    # of at most ~20 sweeps here, sd <= sqrt(p (1 - p) 20 / 40 000); the bound is 5 of those plus 0.005
+    codes = z @ (1 << np.arange(4))  # the support of every sweep as one integer
     for support, p in exact.items():
-        sd = np.sqrt(p * (1 - p) * 20 / z.shape[0])
-        assert abs(freq.get(support, 0.0) - p) < 5 * sd + 0.005, (support, freq.get(support, 0.0), p)
+        hit = (codes == int(np.dot(support, 1 << np.arange(4)))).astype(float)
+        # Monte Carlo error of the frequency from the chain itself: batch means over 40 batches of 1000 sweeps
+        # (much longer than the chain's autocorrelation: measured 1-10 sweeps)
+        batches = hit.reshape(40, -1).mean(axis=1)
+        se = batches.std(ddof=1) / np.sqrt(batches.size)
+        # 4.5 standard errors: over the 32 frequencies of the two cases a false alarm has probability ~2e-4;
+        # supports with a frequency under 1e-3 have too few visits for batch means and are bounded by 0.002
+        assert abs(hit.mean() - p) < max(4.5 * se, 0.002), (support, hit.mean(), p, se)

@@ -4,15 +4,19 @@ Measured with ``masmpc reproduce table2 noise --seeds 5`` (root seed 2026, no Py
 identifier regressed noisy increments on the library at a causal extrapolation of the window centre and floored
 its corrected Gram matrix at three standard errors; the support scores count the control terms as the current
 ones do (``common.support_score``). Cells are as printed then: mean ± sample standard deviation over the 5 seeds.
-Rows that did not exist then, and the LSTM rows (unchanged, skipped without PyTorch), have none.
+Rows that did not exist then, the LSTM rows (unchanged, skipped without PyTorch) and the SMPC solve times (a
+property of the machine) have none. :func:`attach_before` gives them only to a run on the same draws.
 """
 
 from __future__ import annotations
 
-__all__ = ["BEFORE", "BEFORE_LABEL"]
+from dataclasses import replace
 
+__all__ = ["BEFORE", "BEFORE_LABEL", "BEFORE_SEED", "BEFORE_SEEDS", "attach_before"]
+
+BEFORE_SEED, BEFORE_SEEDS = 2026, 5  # the draws the cells were measured on
 BEFORE_LABEL = ("the identifier of commit 2774cf6, before issue 23's noise-aware rows, on the same draws (root seed "
-                "2026, seeds 0-4; only comparable row by row when this run used --seed 2026 and its first 5 seeds)")
+                "2026, seeds 0-4)")
 
 BEFORE: dict[str, dict[str, str]] = {
     "table2": {
@@ -134,3 +138,13 @@ BEFORE: dict[str, dict[str, str]] = {
         "LV 20 % noise: control error predator": "0.5131 ± 0.5568",
     },
 }
+
+
+def attach_before(experiment: str, rows, *, comparable: bool):
+    """``rows`` with their ``before`` cells and the column's label, when the run used the draws the cells were
+    measured on (``comparable``: root seed 2026, 5 seeds, and the experiment's default noise); else ``rows``
+    unchanged and None (a 1-seed run beside 5-seed figures, or other draws, would read as a comparison)."""
+    if not comparable:
+        return list(rows), None
+    cells = BEFORE[experiment]
+    return [replace(r, before=cells.get(r.quantity)) for r in rows], BEFORE_LABEL

@@ -8,12 +8,10 @@ relative prediction error against the noiseless true response and the control er
 
 from __future__ import annotations
 
-from dataclasses import replace
-
 import numpy as np
 
 from ...errors import ScenarioError
-from .before import BEFORE, BEFORE_LABEL
+from .before import BEFORE_SEED, BEFORE_SEEDS, attach_before
 from .common import (
     PREDICTION_PATHS,
     SETUPS,
@@ -40,6 +38,47 @@ NOISE_LEVELS = (0.0, 1.0, 5.0, 10.0, 15.0, 20.0)  # Fig. 6 (1-20 %) and noise-fr
 def _relative_error(pred: np.ndarray, true: np.ndarray) -> np.ndarray:
     """Mean |pred - true| over paths and time, over the mean |true|, per state."""
     return np.abs(pred - true).mean(axis=(0, 1)) / np.abs(true).mean(axis=(0, 1))
+
+
+def _noise_rows(setup, results: dict) -> list[Row]:
+    """The table's rows from the runs of every noise level (``results``: level -> one dict per seed)."""
+    rows = []
+    for p, runs in results.items():
+        claim_pred = "correct up to 15 % (claimed)" if p <= 15 else "degraded above 15 % (claimed)"
+        tag = f"LV {p:g} % noise"
+        rows.append(Row.from_samples(f"{tag}: true support found (fraction of seeds)", [r["ok"] for r in runs],
+                                     paper=claim_pred if p else None,
+                                     definition="1 when the selected drift terms (control terms included) are "
+                                                "exactly the true ones"))
+        rows.append(Row.from_samples(f"{tag}: false-positive drift terms", [r["fp"] for r in runs], paper=None,
+                                     definition="selected terms not in the true drift, over both equations, control terms "
+                                                "included"))
+        rows.append(Row.from_samples(f"{tag}: false-negative drift terms", [r["fn"] for r in runs], paper=None,
+                                     definition="true drift terms not selected"))
+        rows.append(Row.from_samples(f"{tag}: worst coefficient error", [r["worst"] for r in runs], paper=None,
+                                     definition="largest relative error of the true drift coefficients (missed = 1)"))
+        for i, st in enumerate(setup.states):
+            rows.append(Row.from_samples(
+                f"{tag}: identified Gamma_{i + 1}{i + 1} over the true ({st})", [r["gamma"][i] for r in runs],
+                paper=None, definition="identified diffusion at X(0) over sigma_i^2 = 0.04 (1 is exact; the "
+                                       "pathwise prediction error grows with its error)"))
+            if p:
+                rows.append(resolved_row(tag, i, st, [r["resolved"][i] for r in runs]))
+            rows.append(Row.from_samples(
+                f"{tag}: relative prediction error {st}", [r["pred"][i] for r in runs],
+                paper=claim_pred if p else None,
+                definition=f"mean |x_identified - x_true| / mean |x_true| over {PREDICTION_PATHS} common-noise "
+                           f"paths and {setup.prediction_time:g} s against the noiseless true response"))
+            rows.append(Row.from_samples(
+                f"{tag}: relative prediction error {st}, first {setup.prediction_time / 10:g} s",
+                [r["pred_early"][i] for r in runs], paper=claim_pred if p else None,
+                definition="the same over the first tenth of the window (before phase errors accumulate)"))
+            rows.append(Row.from_samples(
+                f"{tag}: control error {st}", [r["ctrl"][i] for r in runs],
+                paper="controlled at every level (claimed)" if p else None,
+                definition=f"mean |x_true - r| after {setup.settle_time:g} s of {setup.control_time:g} s of SMPC "
+                           f"on the true system, measurements with the same noise"))
+    return rows
 
 
 def run_noise(*, seeds: int = 5, out=None, seed: int = 2026, log=None,
@@ -89,41 +128,7 @@ def run_noise(*, seeds: int = 5, out=None, seed: int = 2026, log=None,
             f"true support on {int(sum(r['ok'] for r in runs))} of {seeds} seeds, relative prediction error "
             f"{np.round(np.mean([r['pred'] for r in runs], axis=0), 4).tolist()}")
         results[p] = runs
-    rows = []
-    for p, runs in results.items():
-        claim_pred = "correct up to 15 % (claimed)" if p <= 15 else "degraded above 15 % (claimed)"
-        tag = f"LV {p:g} % noise"
-        rows.append(Row.from_samples(f"{tag}: true support found (fraction of seeds)", [r["ok"] for r in runs],
-                                     paper=claim_pred if p else None,
-                                     definition="1 when the selected drift terms (control terms included) are "
-                                                "exactly the true ones"))
-        rows.append(Row.from_samples(f"{tag}: false-positive drift terms", [r["fp"] for r in runs], paper=None,
-                                     definition="selected terms not in the true drift, over both equations"))
-        rows.append(Row.from_samples(f"{tag}: false-negative drift terms", [r["fn"] for r in runs], paper=None,
-                                     definition="true drift terms not selected"))
-        rows.append(Row.from_samples(f"{tag}: worst coefficient error", [r["worst"] for r in runs], paper=None,
-                                     definition="largest relative error of the true drift coefficients (missed = 1)"))
-        for i, st in enumerate(setup.states):
-            rows.append(Row.from_samples(
-                f"{tag}: identified Gamma_{i + 1}{i + 1} over the true ({st})", [r["gamma"][i] for r in runs],
-                paper=None, definition="identified diffusion at X(0) over sigma_i^2 = 0.04 (1 is exact; the "
-                                       "pathwise prediction error grows with its error)"))
-            if p:
-                rows.append(resolved_row(tag, i, st, [r["resolved"][i] for r in runs]))
-            rows.append(Row.from_samples(
-                f"{tag}: relative prediction error {st}", [r["pred"][i] for r in runs],
-                paper=claim_pred if p else None,
-                definition=f"mean |x_identified - x_true| / mean |x_true| over {PREDICTION_PATHS} common-noise "
-                           f"paths and {setup.prediction_time:g} s against the noiseless true response"))
-            rows.append(Row.from_samples(
-                f"{tag}: relative prediction error {st}, first {setup.prediction_time / 10:g} s",
-                [r["pred_early"][i] for r in runs], paper=claim_pred if p else None,
-                definition="the same over the first tenth of the window (before phase errors accumulate)"))
-            rows.append(Row.from_samples(
-                f"{tag}: control error {st}", [r["ctrl"][i] for r in runs],
-                paper="controlled at every level (claimed)" if p else None,
-                definition=f"mean |x_true - r| after {setup.settle_time:g} s of {setup.control_time:g} s of SMPC "
-                           f"on the true system, measurements with the same noise"))
+    rows = _noise_rows(setup, results)
     figures = []
     if out is not None:
         from .figures import noise_figure
@@ -134,10 +139,9 @@ def run_noise(*, seeds: int = 5, out=None, seed: int = 2026, log=None,
              "Same training design, prediction and control as table2 (Lotka-Volterra only: the paper's Fig. 6).",
              "The identifier detects white measurement noise and then uses lagged increments with "
              "errors-in-variables corrected statistics (docs/architecture.md).",
-             "Measured (seed 2026, 5 seeds): at 5 % and above the identified Lotka-Volterra diffusion is 0 on "
-             "every seed (the noise-corrected second moments go negative and are clipped: 5 % of the prey's std "
-             "is ~0.4, twice the process sigma of 0.2 per sqrt(s)), so the pathwise prediction error compares a "
-             "deterministic model with the stochastic truth; see the rows 'identified Gamma'."]
-    rows = [replace(r, before=BEFORE["noise"].get(r.quantity)) for r in rows]
-    return ExperimentResult("noise", rows, figures=figures, notes=notes, seeds=seeds, before=BEFORE_LABEL)
+             "The identified diffusion under noise is the spectral likelihood of the one-step residuals "
+             "(masmpc.kramers_moyal.spectral_diffusion); the rows 'resolved from zero' say whether it exceeds the "
+             "smallest value these data resolve (IdentifiedSDE.diffusion_limit)."]
+    rows, before = attach_before("noise", rows, comparable=seed == BEFORE_SEED and seeds == BEFORE_SEEDS)
+    return ExperimentResult("noise", rows, figures=figures, notes=notes, seeds=seeds, before=before)
 

@@ -24,7 +24,7 @@ from ...errors import ScenarioError
 
 __all__ = ["ExperimentResult", "Row", "format_markdown", "write_result"]
 
-CSV_COLUMNS = ("quantity", "ours_mean", "ours_std", "ours_text", "n_seeds", "before", "paper", "definition")
+CSV_COLUMNS = ("quantity", "ours_mean", "ours_std", "ours_text", "n_seeds", "paper", "definition", "before")
 
 
 @dataclass(frozen=True)
@@ -161,6 +161,9 @@ class ExperimentResult:
     elapsed: float = field(default=math.nan)
 
     def __post_init__(self):
+        if self.before is not None and not isinstance(self.before, str):
+            raise ScenarioError(f"before: expected a str (the origin of the before column) or None, got "
+                                f"{self.before!r}")
         if not (isinstance(self.name, str) and self.name.replace("_", "").isalnum()):
             raise ScenarioError(f"name: expected letters, digits and '_' (a file stem), got {self.name!r}")
         object.__setattr__(self, "rows", tuple(self.rows))
@@ -184,7 +187,8 @@ def _cell(text: str) -> str:
 
 
 def format_markdown(result: ExperimentResult) -> str:
-    """The experiment's table in Markdown: quantity, ours (mean ± std over the seeds), paper, definition."""
+    """The experiment's table in Markdown: quantity, ours (mean ± std over the seeds), before (when the result has
+    a ``before`` label), paper, definition."""
     timing = f"{result.elapsed:.1f} s" if math.isfinite(result.elapsed) else "not timed"
     lines = [f"# {result.name}", "",
              f"Seeds: {result.seeds}; wall time: {timing}. Ours: mean ± sample standard deviation over the seeds."]
@@ -211,7 +215,7 @@ def format_csv(result: ExperimentResult) -> str:
     for r in result.rows:
         w.writerow([r.quantity, "" if r.ours_mean is None else repr(float(r.ours_mean)),
                     "" if r.ours_std is None else repr(float(r.ours_std)), r.ours_text or "", r.n_seeds,
-                    r.before or "", "" if r.paper is None else r.paper, r.definition])
+                    "" if r.paper is None else r.paper, r.definition, r.before or ""])
     return buf.getvalue()
 
 

@@ -11,14 +11,13 @@ our mean ± std beside the paper's :data:`PAPER_TABLE2`, with the definition of 
 from __future__ import annotations
 
 import math
-from dataclasses import replace
 
 import numpy as np
 
 from masmpc import run_closed_loop
 
 from ...errors import ScenarioError
-from .before import BEFORE, BEFORE_LABEL
+from .before import BEFORE_SEED, BEFORE_SEEDS, attach_before
 from .common import (
     NOISE_PERCENT,
     PREDICTION_PATHS,
@@ -224,8 +223,9 @@ def run_table2(*, seeds: int = 5, out=None, seed: int = 2026, log=None, noise_pe
             figures.append(table2_figure(setup, runs[0], lstm_runs[0] if lstm_runs else None,
                                          out / f"table2_{key}.png"))
     notes += _table2_notes(noise_percent, lstm_reason, lstm_epochs, lstm_control_time, n_lstm, seeds)
-    rows = [replace(r, before=BEFORE["table2"].get(r.quantity)) for r in rows]
-    return ExperimentResult("table2", rows, figures=figures, notes=notes, seeds=seeds, before=BEFORE_LABEL)
+    same_draws = seed == BEFORE_SEED and seeds == BEFORE_SEEDS and noise_percent == NOISE_PERCENT
+    rows, before = attach_before("table2", rows, comparable=same_draws)
+    return ExperimentResult("table2", rows, figures=figures, notes=notes, seeds=seeds, before=before)
 
 
 def _pred_definition(setup: SystemSetup) -> str:
@@ -283,13 +283,13 @@ def _table2_rows(setup, runs, lstm_runs, lstm_reason) -> list[Row]:
         rows.append(Row.from_samples(f"{setup.label}: identified Gamma_{i + 1}{i + 1} over the true ({st})",
                                      [r["gamma"][i] for r in runs], paper=None,
                                      definition="identified diffusion Gamma_ii at X(0) over sigma_i^2 (1 is exact)"))
-        if runs[0]["limit"] is not None:
+        if all(r["limit"] is not None for r in runs):  # noisy training data on every seed
             rows.append(resolved_row(setup.label, i, st, [r["resolved"][i] for r in runs]))
             rows.append(Row.from_samples(
                 f"{setup.label}: smallest resolvable Gamma_{i + 1}{i + 1} over the true ({st})",
                 [r["limit"][i] for r in runs], paper=None,
-                definition="IdentifiedSDE.diffusion_limit (two Cramer-Rao standard errors at Gamma_ii = 0 under "
-                           "the measurement noise, drift known) over sigma_i^2"))
+                definition="IdentifiedSDE.diffusion_limit (the Gamma_ii that is two of its own Cramer-Rao "
+                           "standard errors under the measurement noise, drift known) over sigma_i^2"))
     rows.append(Row.from_samples(f"{setup.label}: SMPC solve time (ms)", [r["solve_ms"] for r in runs],
                                  paper=None, definition="median wall time of one control instant, ms"))
     if lstm_runs:
