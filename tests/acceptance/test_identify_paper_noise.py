@@ -29,25 +29,27 @@ def lorenz_draws():
 
 def test_lotka_volterra_support_and_diffusion_at_5_percent(lotka_volterra_draws):
     """Measured: the true drift support (control terms counted) on 12 of 12 draws, worst coefficient error
-    0.3-1.5 %, Gamma_ii / true 0.93-1.07 (Cramer-Rao standard error ~5 % for the prey, ~4 % for the predator),
-    resolved on every draw. Before (commit 2774cf6) 0 of 5 seeds had the true support and Gamma was 0."""
+    0.3-1.5 %, Gamma_ii / true 0.929-1.062 (Cramer-Rao standard error ~5 % for the prey, ~4 % for the predator),
+    resolved on every draw; on the fresh root 4242: 12 of 12, 0.3-2.7 %, 0.852-1.139. Before (commit 2774cf6) 0
+    of 5 seeds of Table 2 had the true support and Gamma was 0."""
     runs = lotka_volterra_draws
     assert sum(r.fp == 0 and r.fn == 0 for r in runs) >= 11  # the must-hold
     for r in runs:
         # the diffusion within 30 % (6 Cramer-Rao errors), or reported as not identifiable with its limit
         ok = np.abs(r.gamma - 1) < 0.3
         assert np.all(ok | ~r.resolved) and r.limit is not None and np.all(np.isfinite(r.limit))
-    # and on these draws it is resolved everywhere (the limit is about 7e-3 of the true Gamma for the prey and
+    # and on these draws it is resolved everywhere (the limit is about 9e-3 of the true Gamma for the prey and
     # 2e-3 for the predator)
     assert all(np.all(r.resolved) for r in runs)
 
 
 def test_lorenz_support_and_coefficients_at_5_percent(lorenz_draws):
     """Measured: the true support on 12 of 12; every coefficient but eq2's x2 within 2.7 % of the truth; eq2's x2
-    (-1, beside 28 x1 and -x1 x3) within 0.1-13 %: least squares on the true support from the same draw's
+    (-1, beside 28 x1 and -x1 x3) within 13.4 %: least squares on the true support from the same draw's
     NOISE-FREE states is itself off by 1.2-11.8 % (standard error 6 %), so "within 5 %" cannot hold for it on
-    every draw of this design. Ours against that noise-free fit: 1.9-6.4 % (mean 4.8, sd 1.4 over the 12 draws;
-    the bound 10 % at mean + 3.7 sd)."""
+    every draw of this design. Ours against that noise-free fit: 2.0-6.5 % (mean 4.9, sd 1.4 over the 12 draws;
+    on the fresh root 4242 2.5-8.2 %, mean 5.1, sd 1.5, the others within 2.2 %): the bound 10 % is the mean
+    plus 3.4 sd."""
     runs = lorenz_draws
     assert all(r.fp == 0 and r.fn == 0 for r in runs)
     for r in runs:
