@@ -34,6 +34,8 @@ def main() -> None:
     ap.add_argument("--noise", type=float, default=5.0)
     ap.add_argument("--systems", default="lotka_volterra,lorenz")
     a = ap.parse_args()
+    if a.draws < 1:
+        ap.error(f"--draws: expected at least 1, got {a.draws}")
     for key in a.systems.split(","):
         setup = SETUPS[key]
         print(f"== {setup.label} at {a.noise:g} % noise, root {a.root}, {a.draws} draws")
@@ -51,9 +53,10 @@ def main() -> None:
         ok = sum(r.fp == 0 and r.fn == 0 for r in rows)
         g = np.array([r.gamma for r in rows])
         vs = np.array([r.vs_clean for r in rows])
+        sd = vs.std(ddof=1) if vs.size > 1 else 0.0
         print(f"  true support on {ok} of {a.draws}; worst error median {100 * np.median([r.worst for r in rows]):.1f} % "
               f"(clean least squares {100 * np.median([r.design for r in rows]):.1f} %); ours against clean least "
-              f"squares {100 * vs.mean():.1f} +- {100 * vs.std(ddof=1):.1f} % (max {100 * vs.max():.1f} %); "
+              f"squares {100 * vs.mean():.1f} +- {100 * sd:.1f} % (max {100 * vs.max():.1f} %); "
               f"Gamma/true in [{g.min():.3f}, {g.max():.3f}]; median time {np.median([r.seconds for r in rows]):.1f} s")
 
 

@@ -201,7 +201,8 @@ class Training:
 _SDE_CACHE: dict[tuple, tuple[object, float]] = {}  # (system, seed, noise) -> (identified SDE, seconds)
 
 
-def training_data(setup: SystemSetup, ss: np.random.SeedSequence, noise_percent: float):
+def training_data(setup: SystemSetup, ss: np.random.SeedSequence,
+                  noise_percent: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.random.Generator]:
     """The training ensemble of seed ``ss``: ``(x_clean, x, u, id_rng)``, the true and the measured states
     (200, 1001, m), the control probe (200, 1000, 1) and the generator of the identification."""
     g_probe, g_sim, g_noise, g_id = (np.random.default_rng(s) for s in
@@ -240,6 +241,8 @@ def _term_column(name: str, X: np.ndarray, U: np.ndarray) -> np.ndarray:
     """A product term of a true drift (``x1*x3``, ``u1``) on the rows X (N, m), U (N, q)."""
     col = np.ones(X.shape[0])
     for f in name.split("*"):
+        if not (f[:1] in ("x", "u") and f[1:].isdigit()):
+            raise ScenarioError(f"true drift term {name!r}: expected a product of x<i> and u<k> factors, got {f!r}")
         col = col * (U[:, int(f[1:]) - 1] if f.startswith("u") else X[:, int(f[1:]) - 1])
     return col
 
@@ -282,6 +285,7 @@ class IdentificationScore:
     resolved : ndarray of bool, shape (m,)
         ``IdentifiedSDE.diffusion_identified``.
     lag : int
+        The increment lag the identification chose (steps).
     seconds : float
         Identification wall time, s.
     """
