@@ -252,8 +252,9 @@ class RegressionRows:
 
     def chunks(self):
         n_paths, n1, _ = self.x.shape
-        K = self.library.n_terms if self.products is None else max(self.library.n_terms,
-                                                                       self.products[0].n_terms)
+        # the noisy Gram correction evaluates the product terms on every _CORRECTION_STRIDE-th sample
+        K = self.library.n_terms if self.products is None else max(
+            self.library.n_terms, self.products[0].n_terms // _CORRECTION_STRIDE)
         per = max(1, int(_ROWS_PER_CHUNK_TIMES_K // (n1 * K * (2 if self.u is not None else 1))))
         for s in range(0, n_paths, per):
             yield slice(s, min(s + per, n_paths))

@@ -219,6 +219,9 @@ def identify_sde(x, dt, u=None, library: Library | None = None, *, prior: SpikeS
         if not (isinstance(lag, int | np.integer) and 1 <= lag <= n_steps // 2):
             raise IdentificationError(f"lag: expected an integer in [1, n_steps / 2 = {n_steps // 2}], got {lag!r}")
         lag_ = int(lag)
+    if noisy and n_steps < 4:
+        raise IdentificationError(f"x: noisy data need at least 5 samples per path (the window rows and the "
+                                  f"spectral diffusion), got {n1}")
     if noisy and lag_ < 2:
         raise IdentificationError(f"lag: noisy data need a lag >= 2 (the window average uses the samples inside "
                                   f"each increment), got {lag_}")
@@ -296,7 +299,8 @@ def identify_sde(x, dt, u=None, library: Library | None = None, *, prior: SpikeS
         gamma_w = _spectral_gamma(*residual_increments(lib, x, u, dt, theta_of(pilot), noise_std ** 2),
                                   noise_std ** 2, dt).gamma
         # the overlapping windows' likelihood calibration by this Gamma, not the second differences' one
-        noise = replace(noise, process_var_dt=np.diag(gamma_w) * dt)
+        if noise is not None:
+            noise = replace(noise, process_var_dt=np.diag(gamma_w) * dt)
     if weak:
         cross = cross - 0.5 * jac_sum @ gamma_w
     drift_stats = drift_stats_of(cross)

@@ -72,6 +72,8 @@ X_OK = np.cumsum(np.random.default_rng(0).normal(size=(3, 40, 2)), axis=1)
         (X_OK, {"library": Library.polynomial(degree=2, n_states=3)}, "library: built for 3 states"),
         (X_OK, {"lag": 100}, r"lag: expected an integer in \[1, n_steps / 2 = 19\]"),
         (X_OK, {"measurement_noise": [0.1]}, "measurement_noise: expected 2 finite values"),
+        # a given noise level on paths of 4 samples (too short to estimate the noise): an error, not a TypeError
+        (X_OK[:, :4], {"measurement_noise": [0.1, 0.1]}, "x: noisy data need at least 5 samples per path"),
         (X_OK, {"degree_penalty": -1.0}, "degree_penalty: expected a finite number >= 0"),
     ],
 )
